@@ -1,0 +1,24 @@
+"""The compiled core of hoprs (private: use the ``hoprs`` package)."""
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+def check_robot(robot: Any) -> None: ...
+def check_problem(problem: Any) -> None: ...
+def check_swarm(swarm: Any, dimension: int) -> None: ...
+def optimize(
+    problem: Any,
+    swarm: Any,
+    *,
+    seed: int,
+    parallel: bool = True,
+    callback: Callable[[int, float], Any] | None = None,
+    callback_every: int = 10,
+    samples: int = 201,
+) -> dict[str, Any]: ...
+def simulate(problem: Any, params: npt.NDArray[np.float64], *, samples: int = 201) -> dict[str, Any]: ...

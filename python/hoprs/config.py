@@ -1,0 +1,126 @@
+"""The settings of a run: the robot, the planning problem and the swarm (paper Secs. 2-5).
+
+Each is a frozen dataclass whose defaults are the paper's Sec. 5 experiment. Types are checked here, ranges by
+the compiled core, so every bad value raises at construction with a message naming the field.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Any
+
+from . import _hoprs
+
+__all__ = ["Problem", "Robot", "Swarm"]
+
+
+def _real(owner: str, name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{owner}.{name} must be a float, got {type(value).__name__}")
+    return float(value)
+
+
+def _integer(owner: str, name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{owner}.{name} must be an int, got {type(value).__name__}")
+    if value < 0:
+        raise ValueError(f"{owner}.{name} must be a positive int, got {value}")
+    return int(value)
+
+
+def _reals(owner: str, name: str, value: Any, length: int) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        raise TypeError(f"{owner}.{name} must be a sequence of {length} floats, got {type(value).__name__}")
+    if len(value) != length:
+        raise ValueError(f"{owner}.{name} must have length {length}, got {len(value)}")
+    return tuple(_real(owner, f"{name}[{i}]", v) for i, v in enumerate(value))
+
+
+def _set(obj: object, name: str, value: Any) -> None:
+    object.__setattr__(obj, name, value)
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The robot in flight (Sec. 2): body inertia ``I`` [kg m^2], leg mass ``m`` at the foot [kg], upper-leg
+    length ``d`` [m], the leg's maximum extension ``stroke`` [m] (Sec. 5's ``l = 0.5 m``), and the conserved
+    angular momentum ``momentum`` [kg m^2/s] (Eq. 2 takes it as zero)."""
+
+    body_inertia: float = 16.66
+    leg_mass: float = 10.0
+    upper_leg: float = 0.5
+    stroke: float = 0.5
+    momentum: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("body_inertia", "leg_mass", "upper_leg", "stroke", "momentum"):
+            _set(self, name, _real("Robot", name, getattr(self, name)))
+        if not (math.isfinite(self.stroke) and self.stroke > 0):
+            raise ValueError(f"Robot.stroke must be finite and > 0, got {self.stroke}")
+        _hoprs.check_robot(self)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A motion to plan (Sec. 3): reach ``target`` from ``start`` in ``duration`` seconds with minimum energy.
+
+    Each control is a natural cubic spline through ``intervals + 1`` equally spaced knots, zero at both ends,
+    so it has ``intervals - 1`` free values. ``penalty`` is ``mu`` of Eq. 6. The state equation is integrated
+    with fixed-step RK4 (``rk4_steps`` over ``[0, T]``, 200 when neither is given) or adaptive RK4 with the
+    local error tolerance ``rk4_tolerance``.
+    """
+
+    robot: Robot = field(default_factory=Robot)
+    duration: float = 5.0
+    intervals: int = 5
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    target: tuple[float, float, float] = (-math.pi / 4, 0.25, math.pi / 12)
+    penalty: float = 1e4
+    rk4_steps: int | None = None
+    rk4_tolerance: float | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.robot, Robot):
+            raise TypeError(f"Problem.robot must be a hoprs.Robot, got {type(self.robot).__name__}")
+        _set(self, "duration", _real("Problem", "duration", self.duration))
+        _set(self, "intervals", _integer("Problem", "intervals", self.intervals))
+        _set(self, "start", _reals("Problem", "start", self.start, 3))
+        _set(self, "target", _reals("Problem", "target", self.target, 3))
+        _set(self, "penalty", _real("Problem", "penalty", self.penalty))
+        if self.rk4_steps is not None:
+            _set(self, "rk4_steps", _integer("Problem", "rk4_steps", self.rk4_steps))
+        if self.rk4_tolerance is not None:
+            _set(self, "rk4_tolerance", _real("Problem", "rk4_tolerance", self.rk4_tolerance))
+        _hoprs.check_problem(self)
+
+    @property
+    def dimension(self) -> int:
+        """``D = 2 (N - 1)``, the length of ``lambda``."""
+        return 2 * (self.intervals - 1)
+
+
+@dataclass(frozen=True)
+class Swarm:
+    """The particle swarm (Sec. 4; defaults from Sec. 5): ``particles``, ``iterations``, acceleration factors
+    ``c1`` and ``c2``, and the inertia ``w`` falling linearly from ``inertia[0]`` to ``inertia[1]``. Every knot
+    value is searched in ``bounds`` with speed at most ``max_velocity`` per iteration."""
+
+    particles: int = 15
+    iterations: int = 500
+    c1: float = 1.494
+    c2: float = 1.494
+    inertia: tuple[float, float] = (0.9, 0.4)
+    bounds: tuple[float, float] = (-1.0, 1.0)
+    max_velocity: float = 0.2
+
+    def __post_init__(self) -> None:
+        _set(self, "particles", _integer("Swarm", "particles", self.particles))
+        _set(self, "iterations", _integer("Swarm", "iterations", self.iterations))
+        _set(self, "c1", _real("Swarm", "c1", self.c1))
+        _set(self, "c2", _real("Swarm", "c2", self.c2))
+        _set(self, "inertia", _reals("Swarm", "inertia", self.inertia, 2))
+        _set(self, "bounds", _reals("Swarm", "bounds", self.bounds, 2))
+        _set(self, "max_velocity", _real("Swarm", "max_velocity", self.max_velocity))
+        _hoprs.check_swarm(self, 2)

@@ -1,0 +1,25 @@
+//! hoprs: minimum-energy attitude motions for a one-legged hopping robot in flight.
+//!
+//! The controls are natural cubic splines with zero ends ([`basis`]), the state equation is the
+//! angular-momentum constraint ([`model`], Eq. 3) integrated by RK4 ([`ode`]), the cost is Eq. 6
+//! ([`objective`]) and the optimiser a global-best particle swarm ([`pso`]).
+
+pub mod basis;
+pub mod error;
+pub mod model;
+pub mod objective;
+pub mod ode;
+pub mod plan;
+pub mod pso;
+pub mod spline;
+
+#[cfg(feature = "python")]
+mod python;
+
+pub use basis::SplineBasis;
+pub use error::{HoprsError, Result};
+pub use model::Robot;
+pub use objective::{Accuracy, Planner, Problem, Trajectory};
+pub use plan::{optimize, Plan, RunOptions};
+pub use pso::{Objective, Stream, SwarmConfig, SwarmResult};
+pub use spline::Spline;

@@ -1,0 +1,279 @@
+//! The planning problem (paper Sec. 3) as a cost of the knot values `lambda` (Eq. 6):
+//! `J(lambda) = integral_0^T |u|^2 dt + mu || q(T; lambda) - q_f ||^2`.
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::basis::SplineBasis;
+use crate::error::{finite_slice, positive, HoprsError, Result};
+use crate::model::Robot;
+use crate::ode::{self, Adaptive};
+use crate::pso::Objective;
+
+/// How `q(T)` is integrated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Accuracy {
+    /// Fixed-step RK4 with this many steps over `[0, T]`, split evenly over the knot intervals.
+    Steps(usize),
+    /// Adaptive RK4 (step doubling) with this local error tolerance per step.
+    Tolerance(f64),
+}
+
+/// A motion to plan: the robot, the horizon, the boundary configurations, the penalty and the integrator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// The robot.
+    pub robot: Robot,
+    /// The horizon `T` in s.
+    pub duration: f64,
+    /// Number of equal knot intervals `N`; each control has `N - 1` free values.
+    pub intervals: usize,
+    /// `q_0 = (psi, l, theta)` at `t = 0`.
+    pub start: Vector3<f64>,
+    /// `q_f`, the configuration to reach at `t = T`.
+    pub target: Vector3<f64>,
+    /// The penalty factor `mu` of Eq. 6.
+    pub penalty: f64,
+    /// How the state equation is integrated.
+    pub accuracy: Accuracy,
+}
+
+impl Default for Problem {
+    /// The experiment of the paper's Sec. 5.
+    fn default() -> Self {
+        Self {
+            robot: Robot::default(),
+            duration: 5.0,
+            intervals: 5,
+            start: Vector3::zeros(),
+            target: Vector3::new(
+                -std::f64::consts::FRAC_PI_4,
+                0.25,
+                std::f64::consts::PI / 12.0,
+            ),
+            penalty: 1e4,
+            accuracy: Accuracy::Steps(200),
+        }
+    }
+}
+
+/// Most knot intervals a problem may have; the spline build is `O(N^2)` per evaluation.
+pub const MAX_INTERVALS: usize = 1000;
+
+impl Problem {
+    /// Checks every setting; called before any work starts.
+    pub fn validate(&self) -> Result<()> {
+        Robot::new(
+            self.robot.body_inertia,
+            self.robot.leg_mass,
+            self.robot.upper_leg,
+            self.robot.momentum,
+        )?;
+        positive("Problem.duration", self.duration)?;
+        if !(2..=MAX_INTERVALS).contains(&self.intervals) {
+            return Err(HoprsError::invalid(
+                "Problem.intervals",
+                &format!("an integer in [2, {MAX_INTERVALS}]"),
+                self.intervals,
+            ));
+        }
+        finite_slice("Problem.start", self.start.as_slice(), 3)?;
+        finite_slice("Problem.target", self.target.as_slice(), 3)?;
+        positive("Problem.penalty", self.penalty)?;
+        match self.accuracy {
+            Accuracy::Steps(steps) if steps < self.intervals || steps > 10_000_000 => {
+                Err(HoprsError::invalid(
+                    "Problem.rk4_steps",
+                    &format!("an integer in [intervals = {}, 10000000]", self.intervals),
+                    steps,
+                ))
+            }
+            Accuracy::Tolerance(tol) if !(tol.is_finite() && (1e-15..=1.0).contains(&tol)) => Err(
+                HoprsError::invalid("Problem.rk4_tolerance", "in [1e-15, 1]", tol),
+            ),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// A sampled motion: times, configurations and controls.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trajectory {
+    /// Sample times, `0` to `T`.
+    pub t: Vec<f64>,
+    /// `q(t)` at each sample.
+    pub q: Vec<Vector3<f64>>,
+    /// `u(t)` at each sample.
+    pub u: Vec<Vector2<f64>>,
+}
+
+/// The planning problem prepared for evaluation: the problem and its spline basis.
+#[derive(Debug, Clone)]
+pub struct Planner {
+    problem: Problem,
+    basis: SplineBasis,
+}
+
+impl Planner {
+    /// Validates `problem` and precomputes its basis.
+    pub fn new(problem: Problem) -> Result<Self> {
+        problem.validate()?;
+        let basis = SplineBasis::uniform(problem.duration, problem.intervals)?;
+        Ok(Self { problem, basis })
+    }
+
+    /// The problem.
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    /// The control basis.
+    pub fn basis(&self) -> &SplineBasis {
+        &self.basis
+    }
+
+    /// `D = 2 (N - 1)`.
+    pub fn dimension(&self) -> usize {
+        2 * self.basis.len()
+    }
+
+    /// Refuses a `lambda` of the wrong length or with a non-finite entry.
+    pub fn check_params(&self, lambda: &[f64]) -> Result<()> {
+        finite_slice("params", lambda, self.dimension())
+    }
+
+    /// Splits `lambda` into the knot values of `u1` and `u2`.
+    #[inline]
+    pub fn split<'a>(&self, lambda: &'a [f64]) -> (&'a [f64], &'a [f64]) {
+        lambda.split_at(self.basis.len())
+    }
+
+    /// The exact energy `integral_0^T |u|^2 dt` (Eq. 4).
+    #[inline]
+    pub fn energy(&self, lambda: &[f64]) -> f64 {
+        let (u1, u2) = self.split(lambda);
+        self.basis.energy(u1) + self.basis.energy(u2)
+    }
+
+    /// Integrates Eq. 3 from `q_0` and returns `q(T)`, calling `observe(t, q, u)` at `t = 0` and after every
+    /// RK4 step. Each knot interval is integrated with its own two cubic pieces, so no step crosses a knot.
+    pub fn integrate(
+        &self,
+        lambda: &[f64],
+        observe: &mut impl FnMut(f64, &Vector3<f64>, Vector2<f64>),
+    ) -> Result<Vector3<f64>> {
+        let (v1, v2) = self.split(lambda);
+        let knots = self.basis.knots();
+        let robot = self.problem.robot;
+        let n = self.problem.intervals;
+        let mut q = self.problem.start;
+        observe(0.0, &q, Vector2::zeros());
+        let mut adaptive = match self.problem.accuracy {
+            Accuracy::Tolerance(tol) => Some(Adaptive::new(tol, self.problem.duration / n as f64)),
+            Accuracy::Steps(_) => None,
+        };
+        for i in 0..n {
+            let (t0, t1) = (knots[i], knots[i + 1]);
+            let (p1, p2) = (self.basis.piece(v1, i), self.basis.piece(v2, i));
+            let control = |t: f64| {
+                let s = t - t0;
+                Vector2::new(
+                    crate::spline::piece_value(&p1, s),
+                    crate::spline::piece_value(&p2, s),
+                )
+            };
+            let f = |t: f64, q: &Vector3<f64>| robot.velocity(q, &control(t));
+            let mut step_observer = |t: f64, q: &Vector3<f64>| observe(t, q, control(t));
+            q = match (&mut adaptive, self.problem.accuracy) {
+                (Some(rk), _) => rk.integrate(&f, t0, t1, q, &mut step_observer)?,
+                (None, Accuracy::Steps(steps)) => {
+                    let here = steps / n + usize::from(i < steps % n);
+                    ode::fixed(&f, t0, t1, q, here, &mut step_observer)
+                }
+                (None, Accuracy::Tolerance(_)) => {
+                    unreachable!("the adaptive integrator exists for a tolerance")
+                }
+            };
+        }
+        Ok(q)
+    }
+
+    /// `q(T; lambda)`.
+    #[inline]
+    pub fn final_state(&self, lambda: &[f64]) -> Result<Vector3<f64>> {
+        self.integrate(lambda, &mut |_, _, _| {})
+    }
+
+    /// Eq. 6 from an energy and a final state.
+    #[inline]
+    pub fn cost_from(&self, energy: f64, final_state: &Vector3<f64>) -> f64 {
+        energy + self.problem.penalty * (final_state - self.problem.target).norm_squared()
+    }
+
+    /// The motion sampled at `samples` equally spaced times in `[0, T]`. `q` between RK4 steps is the cubic
+    /// Hermite interpolant of the steps' states and slopes (the RK4 dense output, accurate to the step's
+    /// order), so the last sample is exactly [`Planner::final_state`]; `u` is the spline itself.
+    pub fn trajectory(&self, lambda: &[f64], samples: usize) -> Result<Trajectory> {
+        if samples < 2 {
+            return Err(HoprsError::invalid("samples", "an integer >= 2", samples));
+        }
+        let robot = self.problem.robot;
+        let mut grid: Vec<(f64, Vector3<f64>, Vector3<f64>)> = Vec::new();
+        self.integrate(lambda, &mut |t, q, u| {
+            grid.push((t, *q, robot.velocity(q, &u)))
+        })?;
+        let (v1, v2) = self.split(lambda);
+        let (s1, s2) = (self.basis.spline(v1), self.basis.spline(v2));
+        let duration = self.problem.duration;
+        let mut out = Trajectory::default();
+        let mut k = 0;
+        for j in 0..samples {
+            let t = if j + 1 == samples {
+                duration
+            } else {
+                duration * j as f64 / (samples - 1) as f64
+            };
+            while k + 2 < grid.len() && grid[k + 1].0 <= t {
+                k += 1;
+            }
+            let (ta, qa, fa) = grid[k];
+            let (tb, qb, fb) = grid[k + 1];
+            let h = tb - ta;
+            let x = ((t - ta) / h).clamp(0.0, 1.0);
+            let q = if x == 1.0 {
+                qb
+            } else {
+                let (x2, x3) = (x * x, x * x * x);
+                qa * (2.0 * x3 - 3.0 * x2 + 1.0)
+                    + fa * (h * (x3 - 2.0 * x2 + x))
+                    + qb * (3.0 * x2 - 2.0 * x3)
+                    + fb * (h * (x3 - x2))
+            };
+            out.t.push(t);
+            out.q.push(q);
+            out.u.push(Vector2::new(s1.value(t), s2.value(t)));
+        }
+        Ok(out)
+    }
+}
+
+impl Objective for Planner {
+    fn dimension(&self) -> usize {
+        Planner::dimension(self)
+    }
+
+    /// Eq. 6; a failed or non-finite integration costs `+inf` so that it never wins a comparison.
+    #[inline]
+    fn cost(&self, lambda: &[f64]) -> f64 {
+        match self.final_state(lambda) {
+            Ok(q) => {
+                let cost = self.cost_from(self.energy(lambda), &q);
+                if cost.is_nan() {
+                    f64::INFINITY
+                } else {
+                    cost
+                }
+            }
+            Err(_) => f64::INFINITY,
+        }
+    }
+}

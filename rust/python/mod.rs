@@ -1,0 +1,165 @@
+//! The Python binding `hoprs._hoprs`: extract and copy the settings, release the GIL, run the core, convert
+//! the result to numpy arrays. Nothing here computes; see `python/hoprs/` for the public face.
+
+mod convert;
+mod errors;
+mod watch;
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::objective::Planner;
+use crate::plan::{self, RunOptions};
+use convert::{extract_problem, extract_swarm};
+use errors::to_py;
+use watch::Watch;
+
+/// Validates a `hoprs.Robot`; raises `ValueError` naming the field.
+#[pyfunction]
+fn check_robot(robot: &Bound<'_, PyAny>) -> PyResult<()> {
+    let r = convert::extract_robot(robot)?;
+    crate::Robot::new(r.body_inertia, r.leg_mass, r.upper_leg, r.momentum)
+        .map(|_| ())
+        .map_err(to_py)
+}
+
+/// Validates a `hoprs.Problem` (with its robot); raises `ValueError` naming the field.
+#[pyfunction]
+fn check_problem(problem: &Bound<'_, PyAny>) -> PyResult<()> {
+    extract_problem(problem)?.validate().map_err(to_py)
+}
+
+/// Validates a `hoprs.Swarm` for a decision vector of length `dimension`.
+#[pyfunction]
+fn check_swarm(swarm: &Bound<'_, PyAny>, dimension: usize) -> PyResult<()> {
+    extract_swarm(swarm, dimension)?
+        .validate(dimension)
+        .map_err(to_py)
+}
+
+/// Runs the swarm on `problem` and returns the raw result as a dict of numpy arrays and numbers.
+#[pyfunction]
+#[pyo3(signature = (problem, swarm, *, seed, parallel=true, callback=None, callback_every=10, samples=201))]
+fn optimize<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    swarm: &Bound<'py, PyAny>,
+    seed: u64,
+    parallel: bool,
+    callback: Option<Bound<'py, PyAny>>,
+    callback_every: usize,
+    samples: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let problem = extract_problem(problem)?;
+    let planner = Planner::new(problem.clone()).map_err(to_py)?;
+    let swarm = extract_swarm(swarm, planner.dimension())?;
+    swarm.validate(planner.dimension()).map_err(to_py)?;
+    let callback = callback.map(Bound::unbind);
+    let mut watch = Watch::new(callback, callback_every.max(1));
+    let options = RunOptions { seed, parallel };
+    let outcome = py.detach(|| {
+        let plan = plan::optimize(&problem, &swarm, options, |p| {
+            watch.observe(p.iteration, p.best_cost)
+        })?;
+        let trajectory = planner.trajectory(&plan.params, samples)?;
+        Ok((plan, trajectory))
+    });
+    watch.finish()?;
+    let (plan, trajectory) = outcome.map_err(to_py)?;
+    let out = trajectory_dict(py, &planner, &plan.params, trajectory)?;
+    out.set_item("cost", plan.cost)?;
+    out.set_item("energy", plan.energy)?;
+    out.set_item(
+        "final_state",
+        plan.final_state.as_slice().to_vec().into_pyarray(py),
+    )?;
+    out.set_item("history", plan.history.into_pyarray(py))?;
+    out.set_item("evaluations", plan.evaluations)?;
+    out.set_item("stopped", plan.stopped)?;
+    Ok(out)
+}
+
+/// Integrates `problem` for the knot values `params` and returns the sampled motion and its energy.
+#[pyfunction]
+#[pyo3(signature = (problem, params, *, samples=201))]
+fn simulate<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    params: PyReadonlyArray1<'py, f64>,
+    samples: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let planner = Planner::new(extract_problem(problem)?).map_err(to_py)?;
+    let params = params
+        .as_slice()
+        .map_err(|_| pyo3::exceptions::PyValueError::new_err("params must be contiguous"))?
+        .to_vec();
+    planner.check_params(&params).map_err(to_py)?;
+    let (trajectory, final_state) = py
+        .detach(|| {
+            Ok::<_, crate::HoprsError>((
+                planner.trajectory(&params, samples)?,
+                planner.final_state(&params)?,
+            ))
+        })
+        .map_err(to_py)?;
+    let energy = planner.energy(&params);
+    let out = trajectory_dict(py, &planner, &params, trajectory)?;
+    out.set_item("cost", planner.cost_from(energy, &final_state))?;
+    out.set_item("energy", energy)?;
+    out.set_item(
+        "final_state",
+        final_state.as_slice().to_vec().into_pyarray(py),
+    )?;
+    Ok(out)
+}
+
+/// The sampled motion, the knots and each control's cubic pieces as a dict of numpy arrays.
+fn trajectory_dict<'py>(
+    py: Python<'py>,
+    planner: &Planner,
+    params: &[f64],
+    trajectory: crate::Trajectory,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let n = trajectory.t.len();
+    let q: Vec<f64> = trajectory.q.iter().flat_map(|q| [q.x, q.y, q.z]).collect();
+    let u: Vec<f64> = trajectory.u.iter().flat_map(|u| [u.x, u.y]).collect();
+    out.set_item("params", params.to_vec().into_pyarray(py))?;
+    out.set_item("t", trajectory.t.into_pyarray(py))?;
+    out.set_item("q", shaped(q, n, 3)?.into_pyarray(py))?;
+    out.set_item("u", shaped(u, n, 2)?.into_pyarray(py))?;
+    let basis = planner.basis();
+    out.set_item("knots", basis.knots().to_vec().into_pyarray(py))?;
+    let (v1, v2) = planner.split(params);
+    for (name, values) in [("u1_pieces", v1), ("u2_pieces", v2)] {
+        let pieces: Vec<f64> = basis
+            .spline(values)
+            .pieces()
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        let rows = pieces.len() / 4;
+        out.set_item(name, shaped(pieces, rows, 4)?.into_pyarray(py))?;
+    }
+    Ok(out)
+}
+
+fn shaped(flat: Vec<f64>, rows: usize, columns: usize) -> PyResult<Array2<f64>> {
+    Array2::from_shape_vec((rows, columns), flat)
+        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
+}
+
+/// The compiled core of hoprs.
+#[pymodule]
+fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(check_robot, m)?)?;
+    m.add_function(wrap_pyfunction!(check_problem, m)?)?;
+    m.add_function(wrap_pyfunction!(check_swarm, m)?)?;
+    m.add_function(wrap_pyfunction!(optimize, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
