@@ -138,14 +138,14 @@ impl SplineBasis {
     /// `lambda^T G lambda` for one control.
     #[inline]
     pub fn energy(&self, values: &[f64]) -> f64 {
-        let n = values.len();
         let mut total = 0.0;
-        for j in 0..n {
-            let mut row = 0.0;
-            for k in 0..n {
-                row += self.gram[(j, k)] * values[k];
-            }
-            total += values[j] * row;
+        for (j, vj) in values.iter().enumerate() {
+            let row: f64 = values
+                .iter()
+                .enumerate()
+                .map(|(k, vk)| self.gram[(j, k)] * vk)
+                .sum();
+            total += vj * row;
         }
         total
     }

@@ -50,7 +50,7 @@ impl Default for Problem {
                 0.25,
                 std::f64::consts::PI / 12.0,
             ),
-            penalty: 1e4,
+            penalty: 1e6,
             accuracy: Accuracy::Steps(200),
         }
     }
@@ -219,7 +219,7 @@ impl Planner {
         let robot = self.problem.robot;
         let mut grid: Vec<(f64, Vector3<f64>, Vector3<f64>)> = Vec::new();
         self.integrate(lambda, &mut |t, q, u| {
-            grid.push((t, *q, robot.velocity(q, &u)))
+            grid.push((t, *q, robot.velocity(q, &u)));
         })?;
         let (v1, v2) = self.split(lambda);
         let (s1, s2) = (self.basis.spline(v1), self.basis.spline(v2));
@@ -239,15 +239,12 @@ impl Planner {
             let (tb, qb, fb) = grid[k + 1];
             let h = tb - ta;
             let x = ((t - ta) / h).clamp(0.0, 1.0);
-            let q = if x == 1.0 {
-                qb
-            } else {
-                let (x2, x3) = (x * x, x * x * x);
-                qa * (2.0 * x3 - 3.0 * x2 + 1.0)
-                    + fa * (h * (x3 - 2.0 * x2 + x))
-                    + qb * (3.0 * x2 - 2.0 * x3)
-                    + fb * (h * (x3 - x2))
-            };
+            // At x = 1 the weights are exactly (0, 0, 1, 0), so the last sample is q(T) to the bit.
+            let (x2, x3) = (x * x, x * x * x);
+            let q = qa * (2.0 * x3 - 3.0 * x2 + 1.0)
+                + fa * (h * (x3 - 2.0 * x2 + x))
+                + qb * (3.0 * x2 - 2.0 * x3)
+                + fb * (h * (x3 - x2));
             out.t.push(t);
             out.q.push(q);
             out.u.push(Vector2::new(s1.value(t), s2.value(t)));

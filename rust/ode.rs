@@ -157,6 +157,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::float_cmp)] // the last step must land on the end time exactly
     fn adaptive_meets_its_tolerance() {
         let q0 = Vector2::new(1.0, 0.0);
         let exact = Vector2::new(10f64.cos(), -10f64.sin());

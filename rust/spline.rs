@@ -30,9 +30,9 @@ pub fn piece_product_integral(p: &Piece, q: &Piece, h: f64) -> f64 {
     let mut power = h; // h^(i+j+1)
     for k in 0..=6usize {
         let mut coefficient = 0.0;
-        for i in 0..=3usize {
+        for (i, pi) in p.iter().enumerate() {
             if let Some(j) = k.checked_sub(i).filter(|&j| j <= 3) {
-                coefficient += p[i] * q[j];
+                coefficient += pi * q[j];
             }
         }
         total += coefficient * power / (k + 1) as f64;

@@ -6,6 +6,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+__all__ = ["__version__", "check_problem", "check_robot", "check_swarm", "optimize", "simulate"]
 __version__: str
 
 def check_robot(robot: Any) -> None: ...

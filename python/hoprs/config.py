@@ -77,7 +77,7 @@ class Problem:
     intervals: int = 5
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     target: tuple[float, float, float] = (-math.pi / 4, 0.25, math.pi / 12)
-    penalty: float = 1e4
+    penalty: float = 1e6
     rk4_steps: int | None = None
     rk4_tolerance: float | None = None
 
@@ -112,8 +112,8 @@ class Swarm:
     c1: float = 1.494
     c2: float = 1.494
     inertia: tuple[float, float] = (0.9, 0.4)
-    bounds: tuple[float, float] = (-1.0, 1.0)
-    max_velocity: float = 0.2
+    bounds: tuple[float, float] = (-0.5, 0.5)
+    max_velocity: float = 0.1
 
     def __post_init__(self) -> None:
         _set(self, "particles", _integer("Swarm", "particles", self.particles))

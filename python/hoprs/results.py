@@ -46,7 +46,8 @@ class Trajectory:
     @property
     def terminal_residual(self) -> Array:
         """``q(T) - q_f`` per component."""
-        return self.final_state - np.asarray(self.problem.target)
+        residual: Array = self.final_state - np.asarray(self.problem.target, dtype=np.float64)
+        return residual
 
     @property
     def max_extension(self) -> float:
@@ -94,9 +95,7 @@ class Result(Trajectory):
     wall_time: float = 0.0
 
     @classmethod
-    def from_run(
-        cls, problem: Problem, swarm: Swarm, seed: int, raw: dict[str, Any], wall_time: float
-    ) -> Result:
+    def from_run(cls, problem: Problem, swarm: Swarm, seed: int, raw: dict[str, Any], wall_time: float) -> Result:
         """Wraps the compiled core's output of one run."""
         return cls(
             **cls._from_raw(problem, raw),

@@ -27,6 +27,7 @@ impl Stream {
     }
 
     /// A copy of this stream, and this stream moved `2^128` draws ahead.
+    #[must_use]
     pub fn split(&mut self) -> Self {
         let here = self.clone();
         self.0.jump();

@@ -6,11 +6,13 @@ use pyo3::PyErr;
 use crate::error::HoprsError;
 
 /// Invalid settings and shapes become `ValueError`; numerical failures `RuntimeError`.
-pub fn to_py(error: HoprsError) -> PyErr {
-    match error {
-        HoprsError::InvalidSetting { .. } | HoprsError::Shape { .. } => {
-            PyValueError::new_err(error.to_string())
+impl From<HoprsError> for PyErr {
+    fn from(error: HoprsError) -> Self {
+        match error {
+            HoprsError::InvalidSetting { .. } | HoprsError::Shape { .. } => {
+                PyValueError::new_err(error.to_string())
+            }
+            HoprsError::Numerical(_) => PyRuntimeError::new_err(error.to_string()),
         }
-        HoprsError::Numerical(_) => PyRuntimeError::new_err(error.to_string()),
     }
 }

@@ -13,30 +13,26 @@ use pyo3::types::PyDict;
 use crate::objective::Planner;
 use crate::plan::{self, RunOptions};
 use convert::{extract_problem, extract_swarm};
-use errors::to_py;
 use watch::Watch;
 
 /// Validates a `hoprs.Robot`; raises `ValueError` naming the field.
 #[pyfunction]
 fn check_robot(robot: &Bound<'_, PyAny>) -> PyResult<()> {
     let r = convert::extract_robot(robot)?;
-    crate::Robot::new(r.body_inertia, r.leg_mass, r.upper_leg, r.momentum)
-        .map(|_| ())
-        .map_err(to_py)
+    crate::Robot::new(r.body_inertia, r.leg_mass, r.upper_leg, r.momentum)?;
+    Ok(())
 }
 
 /// Validates a `hoprs.Problem` (with its robot); raises `ValueError` naming the field.
 #[pyfunction]
 fn check_problem(problem: &Bound<'_, PyAny>) -> PyResult<()> {
-    extract_problem(problem)?.validate().map_err(to_py)
+    Ok(extract_problem(problem)?.validate()?)
 }
 
 /// Validates a `hoprs.Swarm` for a decision vector of length `dimension`.
 #[pyfunction]
 fn check_swarm(swarm: &Bound<'_, PyAny>, dimension: usize) -> PyResult<()> {
-    extract_swarm(swarm, dimension)?
-        .validate(dimension)
-        .map_err(to_py)
+    Ok(extract_swarm(swarm, dimension)?.validate(dimension)?)
 }
 
 /// Runs the swarm on `problem` and returns the raw result as a dict of numpy arrays and numbers.
@@ -53,9 +49,9 @@ fn optimize<'py>(
     samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let problem = extract_problem(problem)?;
-    let planner = Planner::new(problem.clone()).map_err(to_py)?;
+    let planner = Planner::new(problem.clone())?;
     let swarm = extract_swarm(swarm, planner.dimension())?;
-    swarm.validate(planner.dimension()).map_err(to_py)?;
+    swarm.validate(planner.dimension())?;
     let callback = callback.map(Bound::unbind);
     let mut watch = Watch::new(callback, callback_every.max(1));
     let options = RunOptions { seed, parallel };
@@ -64,10 +60,10 @@ fn optimize<'py>(
             watch.observe(p.iteration, p.best_cost)
         })?;
         let trajectory = planner.trajectory(&plan.params, samples)?;
-        Ok((plan, trajectory))
+        Ok::<_, crate::HoprsError>((plan, trajectory))
     });
     watch.finish()?;
-    let (plan, trajectory) = outcome.map_err(to_py)?;
+    let (plan, trajectory) = outcome?;
     let out = trajectory_dict(py, &planner, &plan.params, trajectory)?;
     out.set_item("cost", plan.cost)?;
     out.set_item("energy", plan.energy)?;
@@ -84,26 +80,24 @@ fn optimize<'py>(
 /// Integrates `problem` for the knot values `params` and returns the sampled motion and its energy.
 #[pyfunction]
 #[pyo3(signature = (problem, params, *, samples=201))]
+#[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
 fn simulate<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyAny>,
     params: PyReadonlyArray1<'py, f64>,
     samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let planner = Planner::new(extract_problem(problem)?).map_err(to_py)?;
+    let planner = Planner::new(extract_problem(problem)?)?;
     let params = params
         .as_slice()
         .map_err(|_| pyo3::exceptions::PyValueError::new_err("params must be contiguous"))?
         .to_vec();
-    planner.check_params(&params).map_err(to_py)?;
-    let (trajectory, final_state) = py
-        .detach(|| {
-            Ok::<_, crate::HoprsError>((
-                planner.trajectory(&params, samples)?,
-                planner.final_state(&params)?,
-            ))
-        })
-        .map_err(to_py)?;
+    planner.check_params(&params)?;
+    let trajectory = py.detach(|| planner.trajectory(&params, samples))?;
+    let final_state = *trajectory
+        .q
+        .last()
+        .expect("a trajectory has at least two samples");
     let energy = planner.energy(&params);
     let out = trajectory_dict(py, &planner, &params, trajectory)?;
     out.set_item("cost", planner.cost_from(energy, &final_state))?;
@@ -122,12 +116,13 @@ fn trajectory_dict<'py>(
     params: &[f64],
     trajectory: crate::Trajectory,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let crate::Trajectory { t, q, u } = trajectory;
     let out = PyDict::new(py);
-    let n = trajectory.t.len();
-    let q: Vec<f64> = trajectory.q.iter().flat_map(|q| [q.x, q.y, q.z]).collect();
-    let u: Vec<f64> = trajectory.u.iter().flat_map(|u| [u.x, u.y]).collect();
+    let n = t.len();
+    let q: Vec<f64> = q.iter().flat_map(|q| [q.x, q.y, q.z]).collect();
+    let u: Vec<f64> = u.iter().flat_map(|u| [u.x, u.y]).collect();
     out.set_item("params", params.to_vec().into_pyarray(py))?;
-    out.set_item("t", trajectory.t.into_pyarray(py))?;
+    out.set_item("t", t.into_pyarray(py))?;
     out.set_item("q", shaped(q, n, 3)?.into_pyarray(py))?;
     out.set_item("u", shaped(u, n, 2)?.into_pyarray(py))?;
     let basis = planner.basis();

@@ -45,9 +45,7 @@ impl Watch {
                 (Some(f), true) => {
                     let answer = f.call1(py, (iteration, best_cost))?;
                     // Only an explicit `False` stops the run; `None` (a function without return) goes on.
-                    Ok(!answer
-                        .bind(py)
-                        .is(&pyo3::types::PyBool::new(py, false).to_owned()))
+                    Ok(!matches!(answer.extract::<bool>(py), Ok(false)))
                 }
                 _ => Ok(true),
             }

@@ -1,0 +1,34 @@
+# The two jobs of the README. Each makes its own virtual environment in .venv and installs what it needs.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+
+.PHONY: paper test lint bench
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+# Install the package (a release wheel built by maturin) and run the paper's Sec. 5 experiment.
+paper: $(PY)
+	$(PY) -m pip install --quiet .
+	$(VENV)/bin/hoprs paper
+
+# Install the package with its test extra and run every check: the Rust core's tests, pytest, types, lints.
+test: $(PY)
+	$(PY) -m pip install --quiet '.[test]'
+	cargo test --quiet
+	$(PY) -m pytest
+	$(PY) -m mypy
+	$(PY) -m mypy.stubtest hoprs._hoprs
+	$(PY) -m ruff check python tests benches
+	$(PY) -m ruff format --check python tests benches
+
+lint:
+	cargo fmt --check
+	cargo clippy --all-targets --features python -- -D warnings
+	cargo clippy --all-targets -- -D warnings
+
+bench: $(PY)
+	$(PY) -m pip install --quiet '.[bench]'
+	cargo bench
+	$(PY) benches/compare.py

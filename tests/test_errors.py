@@ -1,0 +1,65 @@
+"""Bad input raises ValueError or TypeError naming the field, before any work starts."""
+
+import math
+
+import hoprs
+import numpy as np
+import pytest
+
+BAD = [
+    (lambda: hoprs.Robot(body_inertia=0.0), ValueError, "Robot.body_inertia"),
+    (lambda: hoprs.Robot(leg_mass=-1.0), ValueError, "Robot.leg_mass"),
+    (lambda: hoprs.Robot(upper_leg=math.nan), ValueError, "Robot.upper_leg"),
+    (lambda: hoprs.Robot(momentum=math.inf), ValueError, "Robot.momentum"),
+    (lambda: hoprs.Robot(stroke=0.0), ValueError, "Robot.stroke"),
+    (lambda: hoprs.Robot(leg_mass="10"), TypeError, "Robot.leg_mass"),
+    (lambda: hoprs.Problem(robot="robot"), TypeError, "Problem.robot"),
+    (lambda: hoprs.Problem(duration=-5.0), ValueError, "Problem.duration"),
+    (lambda: hoprs.Problem(duration=math.inf), ValueError, "Problem.duration"),
+    (lambda: hoprs.Problem(intervals=1), ValueError, "Problem.intervals"),
+    (lambda: hoprs.Problem(intervals=2.5), TypeError, "Problem.intervals"),
+    (lambda: hoprs.Problem(intervals=True), TypeError, "Problem.intervals"),
+    (lambda: hoprs.Problem(target=(0.0, 1.0)), ValueError, "Problem.target"),
+    (lambda: hoprs.Problem(target=(0.0, math.nan, 1.0)), ValueError, "Problem.target[1]"),
+    (lambda: hoprs.Problem(start="abc"), TypeError, "Problem.start"),
+    (lambda: hoprs.Problem(penalty=0.0), ValueError, "Problem.penalty"),
+    (lambda: hoprs.Problem(rk4_steps=3), ValueError, "Problem.rk4_steps"),
+    (lambda: hoprs.Problem(rk4_tolerance=0.0), ValueError, "Problem.rk4_tolerance"),
+    (lambda: hoprs.Problem(rk4_steps=100, rk4_tolerance=1e-8), ValueError, "Problem.rk4_tolerance"),
+    (lambda: hoprs.Swarm(particles=0), ValueError, "Swarm.particles"),
+    (lambda: hoprs.Swarm(iterations=-3), ValueError, "Swarm.iterations"),
+    (lambda: hoprs.Swarm(c1=math.nan), ValueError, "Swarm.c1"),
+    (lambda: hoprs.Swarm(inertia=(0.9,)), ValueError, "Swarm.inertia"),
+    (lambda: hoprs.Swarm(inertia=(0.9, -0.1)), ValueError, "Swarm.inertia[1]"),
+    (lambda: hoprs.Swarm(bounds=(1.0, -1.0)), ValueError, "Swarm.bounds"),
+    (lambda: hoprs.Swarm(max_velocity=0.0), ValueError, "Swarm.max_velocity"),
+    (lambda: hoprs.optimize(seed=-1), ValueError, "seed"),
+    (lambda: hoprs.optimize(seed=1.5), TypeError, "seed"),
+    (lambda: hoprs.optimize(problem=hoprs.Swarm()), TypeError, "problem"),
+    (lambda: hoprs.optimize(samples=1), ValueError, "samples"),
+    (lambda: hoprs.optimize(callback=3), TypeError, "callback"),
+    (lambda: hoprs.simulate(hoprs.Problem(), np.zeros(7)), ValueError, "params"),
+    (lambda: hoprs.simulate(hoprs.Problem(), np.full(8, np.nan)), ValueError, "params[0]"),
+    (lambda: hoprs.simulate(hoprs.Problem(), np.zeros((2, 4))), ValueError, "params"),
+    (lambda: hoprs.simulate(hoprs.Problem(), ["a"] * 8), TypeError, "params"),
+]
+
+
+@pytest.mark.parametrize(("call", "kind", "field"), BAD, ids=[f"{i}-{b[2]}" for i, b in enumerate(BAD)])
+def test_bad_input_names_the_field(call, kind, field) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(kind) as raised:
+        call()
+    assert field in str(raised.value)
+
+
+def test_rk4_steps_and_tolerance_each_accepted_alone() -> None:
+    assert hoprs.Problem(rk4_steps=400).rk4_steps == 400
+    assert hoprs.Problem(rk4_tolerance=1e-9).rk4_tolerance == 1e-9
+
+
+def test_settings_are_frozen() -> None:
+    with pytest.raises(AttributeError):
+        hoprs.Problem().duration = 1.0  # type: ignore[misc]
+    res = hoprs.optimize(swarm=hoprs.Swarm(iterations=5))
+    with pytest.raises(ValueError):
+        res.params[0] = 1.0

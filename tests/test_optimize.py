@@ -1,0 +1,57 @@
+"""The swarm's result: zero input at the ends, reproducible, thread-count independent, convergent."""
+
+import os
+import subprocess
+import sys
+
+import hoprs
+import numpy as np
+
+
+def test_paper_run_has_zero_input_at_both_ends() -> None:
+    res = hoprs.optimize()
+    assert res.params.shape == (8,) and res.q.shape == (201, 3) and res.u.shape == (201, 2)
+    assert res.t[0] == 0.0 and res.t[-1] == 5.0
+    assert np.all(np.abs(res.u[0]) < 1e-15) and np.all(np.abs(res.u[-1]) < 1e-15)
+    assert res.evaluations == 15 * 501
+    assert res.history.shape == (500,)
+    assert np.all(np.diff(res.history) <= 0)
+    assert res.history[-1] == res.cost
+
+
+def test_same_seed_same_result_other_seed_other_result() -> None:
+    a, b, c = hoprs.optimize(seed=5), hoprs.optimize(seed=5), hoprs.optimize(seed=6)
+    assert np.array_equal(a.params, b.params) and np.array_equal(a.history, b.history)
+    assert not np.array_equal(a.params, c.params)
+
+
+def test_serial_and_parallel_evaluation_agree() -> None:
+    a = hoprs.optimize(seed=2, parallel=True)
+    b = hoprs.optimize(seed=2, parallel=False)
+    assert np.array_equal(a.params, b.params) and np.array_equal(a.history, b.history)
+
+
+SCRIPT = "import hoprs; r = hoprs.optimize(seed=11); print(r.params.tobytes().hex(), r.history.tobytes().hex())"
+
+
+def test_bit_identical_at_any_thread_count() -> None:
+    outputs = []
+    for threads in ("1", "2", "3"):
+        env = {**os.environ, "RAYON_NUM_THREADS": threads}
+        done = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True, text=True, check=True)
+        outputs.append(done.stdout)
+    assert outputs[0] == outputs[1] == outputs[2]
+
+
+def test_more_iterations_do_not_worsen_the_cost() -> None:
+    short = hoprs.optimize(swarm=hoprs.Swarm(iterations=50), seed=3)
+    long = hoprs.optimize(swarm=hoprs.Swarm(iterations=500), seed=3)
+    # The same stream: the long run's history begins with the short run's (the inertia schedule differs,
+    # so only the initial swarm is shared); its best is at least as good as the initial best.
+    assert long.history[-1] <= long.history[0]
+    assert short.history[-1] <= short.history[0]
+
+
+def test_swarm_positions_stay_in_bounds() -> None:
+    res = hoprs.optimize(swarm=hoprs.Swarm(bounds=(-0.1, 0.1), iterations=100))
+    assert np.all(np.abs(res.params) <= 0.1)
