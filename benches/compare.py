@@ -40,9 +40,8 @@ from typing import Any
 sys.dont_write_bytecode = True  # keep benches/ free of __pycache__
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import numpy as np  # noqa: E402
-
 import hoprs  # noqa: E402
+import numpy as np  # noqa: E402
 from baselines import Setup, cost_numba, cost_numpy, pso_numba, pso_numpy, scipy_objective  # noqa: E402
 
 PYSWARMS_ITERATIONS = 3
@@ -209,11 +208,15 @@ def main(argv: list[str] | None = None) -> None:
     problem, swarm = hoprs.Problem(rk4_steps=200), hoprs.Swarm()
     s = setup_from_hoprs(problem, swarm)
     print(f"hoprs {hoprs.__version__}, numpy {np.__version__}, Python {platform.python_version()}")
-    print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
-          f"os.cpu_count() = {os.cpu_count()}")
+    print(
+        f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
+        f"os.cpu_count() = {os.cpu_count()}"
+    )
     print(f"date: {datetime.datetime.now().astimezone().isoformat(timespec='seconds')}")
-    print(f"problem: Sec. 5, RK4 {s.rk4_steps} steps; swarm {s.particles} x {s.iterations} iterations = "
-          f"{s.evaluations} evaluations per run")
+    print(
+        f"problem: Sec. 5, RK4 {s.rk4_steps} steps; swarm {s.particles} x {s.iterations} iterations = "
+        f"{s.evaluations} evaluations per run"
+    )
     print(f"runs: {args.runs} per implementation, interleaved, seeds 0..{args.runs - 1}, 1 warm-up; medians")
     check_baselines(s, problem)
 
@@ -241,8 +244,10 @@ def main(argv: list[str] | None = None) -> None:
 
     reference = statistics.median(run.seconds for run in results["hoprs"])
     print()
-    header = (f"{'implementation':<22} {'median s/run':>13} {'x hoprs':>9} {'ns/eval':>11} "
-              f"{'best cost (median)':>19} {'final error (median)':>21}")
+    header = (
+        f"{'implementation':<22} {'median s/run':>13} {'x hoprs':>9} {'ns/eval':>11} "
+        f"{'best cost (median)':>19} {'final error (median)':>21}"
+    )
     print(header)
     print("-" * len(header))
     for row in rows:
@@ -252,14 +257,21 @@ def main(argv: list[str] | None = None) -> None:
         error = statistics.median(run.error for run in runs)
         ratio = f"{seconds / reference:.1f}" if row.extrapolated else f"{seconds / reference:.2f}"
         note = f"  extrapolated from {PYSWARMS_ITERATIONS} iterations" if row.extrapolated else ""
-        print(f"{row.name:<22} {seconds:>13.4g} {ratio:>9} {seconds / s.evaluations * 1e9:>11.0f} "
-              f"{cost:>19.6g} {error:>21.3e}{note}")
+        print(
+            f"{row.name:<22} {seconds:>13.4g} {ratio:>9} {seconds / s.evaluations * 1e9:>11.0f} "
+            f"{cost:>19.6g} {error:>21.3e}{note}"
+        )
     print()
-    print(f"s/run: wall time of one full plan ({s.evaluations} evaluations, PSO bookkeeping included); "
-          f"ns/eval = s/run / {s.evaluations}.")
+    print(
+        f"s/run: wall time of one full plan ({s.evaluations} evaluations, PSO bookkeeping included); "
+        f"ns/eval = s/run / {s.evaluations}."
+    )
     if any(row.extrapolated for row in rows):
-        print(f"scipy+pyswarms: time per evaluation over {PYSWARMS_ITERATIONS} pyswarms iterations, times "
-              f"{s.evaluations}; its best cost and error are after {PYSWARMS_ITERATIONS} iterations only.")
+        print(
+            f"scipy+pyswarms: time per evaluation over {PYSWARMS_ITERATIONS} pyswarms iterations, times "
+            f"{s.evaluations}; its best cost and error are after {PYSWARMS_ITERATIONS} iterations only."
+        )
+
 
 if __name__ == "__main__":
     main()
