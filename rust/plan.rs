@@ -55,8 +55,13 @@ pub fn optimize(
 ) -> Result<Plan> {
     let planner = Planner::new(problem.clone())?;
     swarm.validate(planner.dimension())?;
-    let mut stream = Stream::new(options.seed);
-    let found = pso::run(&planner, swarm, &mut stream, options.parallel, observe)?;
+    let found = pso::run(
+        &planner,
+        swarm,
+        &Stream::new(options.seed),
+        options.parallel,
+        observe,
+    )?;
     let final_state = planner.final_state(&found.best)?;
     let energy = planner.energy(&found.best);
     Ok(Plan {

@@ -3,10 +3,11 @@
 mod config;
 mod random;
 mod run;
+mod swarm;
 
 pub use config::SwarmConfig;
 pub use random::Stream;
-pub use run::{run, Progress, SwarmResult};
+pub use run::{run, run_many, Progress, SwarmResult, MAX_SWARMS};
 
 /// A cost to minimise over `R^D`; it must be pure, since the swarm evaluates it from several threads at once.
 pub trait Objective: Sync {

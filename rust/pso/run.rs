@@ -1,24 +1,25 @@
-//! The swarm's run loop (paper Sec. 4 steps 1-4).
+//! The run loop (paper Sec. 4 steps 1-4) over one or several independent swarms.
 
 use std::ops::ControlFlow;
 
 use rayon::prelude::*;
 
+use super::swarm::Swarm;
 use super::{Objective, Stream, SwarmConfig};
-use crate::error::Result;
+use crate::error::{HoprsError, Result};
 
 /// What the observer sees after each iteration.
 #[derive(Debug, Clone, Copy)]
 pub struct Progress<'a> {
     /// Iterations done, `1..=iterations`.
     pub iteration: usize,
-    /// The best cost found so far.
+    /// The best cost found so far over all swarms.
     pub best_cost: f64,
-    /// The best position found so far.
+    /// The best position found so far over all swarms.
     pub best: &'a [f64],
 }
 
-/// The outcome of a swarm run.
+/// The outcome of one swarm.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SwarmResult {
     /// The global best position `P_g`.
@@ -33,143 +34,123 @@ pub struct SwarmResult {
     pub stopped: bool,
 }
 
-/// NaN never enters a comparison: it ranks as `+inf`.
-#[inline]
-fn rank(cost: f64) -> f64 {
-    if cost.is_nan() {
-        f64::INFINITY
-    } else {
-        cost
-    }
-}
+/// Most swarms one run may carry.
+pub const MAX_SWARMS: usize = 1024;
 
-/// Evaluates every particle. Only these pure evaluations run in parallel (when `parallel`), and each result
-/// lands at its particle's index, so the outcome does not depend on the number of threads.
+/// Evaluates every particle of every swarm into `costs` (swarm-major). Only these pure evaluations run in
+/// parallel (when `parallel`), and each cost lands at its particle's index, so the outcome does not depend on
+/// the number of threads.
 fn evaluate(
     objective: &impl Objective,
-    positions: &[f64],
+    swarms: &[Swarm],
     dimension: usize,
     parallel: bool,
-    costs: &mut Vec<f64>,
+    costs: &mut [f64],
 ) {
+    let particles = costs.len() / swarms.len();
+    let cost = |j: usize| {
+        let (s, i) = (j / particles, j % particles);
+        objective.cost(&swarms[s].positions[i * dimension..(i + 1) * dimension])
+    };
     if parallel {
-        positions
-            .par_chunks(dimension)
-            .map(|x| rank(objective.cost(x)))
-            .collect_into_vec(costs);
+        costs
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(j, c)| *c = cost(j));
     } else {
-        costs.clear();
-        costs.extend(positions.chunks(dimension).map(|x| rank(objective.cost(x))));
+        costs.iter_mut().enumerate().for_each(|(j, c)| *c = cost(j));
     }
 }
 
-/// Runs the swarm from `stream`. `observe` is called on the calling thread after every iteration and may stop
-/// the run by returning `ControlFlow::Break`.
-///
-/// Each iteration (Eqs. 7-8), particle by particle and dimension by dimension:
-/// `v <- w v + c1 r1 (p - x) + c2 r2 (g - x)`, clamped to `[-v_max, v_max]`; `x <- x + v`, clamped to the
-/// position range. Where a position is clamped its velocity component is set to zero: an absorbing wall, so
-/// the particle does not keep pushing outward and stick to the bound, and its next move is set by the pulls
-/// toward its own and the global best alone.
-pub fn run(
+/// Runs one swarm per stream, in lockstep: each iteration moves every swarm (draws on this thread, swarm by
+/// swarm), then evaluates all their particles in one batch. `observe` is called on this thread after every
+/// iteration with the best over all swarms, and may stop the run by returning `ControlFlow::Break`.
+pub fn run_many(
     objective: &impl Objective,
     config: &SwarmConfig,
-    stream: &mut Stream,
+    streams: Vec<Stream>,
     parallel: bool,
     mut observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
-) -> Result<SwarmResult> {
+) -> Result<Vec<SwarmResult>> {
     let dimension = objective.dimension();
     config.validate(dimension)?;
-    let n = config.particles;
-    let (lower, upper, vmax) = (&config.lower, &config.upper, &config.max_velocity);
-
-    // Step 1: random positions in the range, random velocities within the clamp; draws particle-major.
-    let mut positions = Vec::with_capacity(n * dimension);
-    let mut velocities = Vec::with_capacity(n * dimension);
-    for _ in 0..n {
-        for d in 0..dimension {
-            positions.push(stream.between(lower[d], upper[d]));
-            velocities.push(stream.between(-vmax[d], vmax[d]));
-        }
+    if !(1..=MAX_SWARMS).contains(&streams.len()) {
+        return Err(HoprsError::invalid(
+            "starts",
+            &format!("an integer in [1, {MAX_SWARMS}]"),
+            streams.len(),
+        ));
     }
-    let mut costs = Vec::with_capacity(n);
-    evaluate(objective, &positions, dimension, parallel, &mut costs);
-    let mut personal = positions.clone();
-    let mut personal_cost = costs.clone();
-    let mut g = argmin(&personal_cost);
-    let mut best = personal[g * dimension..(g + 1) * dimension].to_vec();
-    let mut best_cost = personal_cost[g];
-    let mut history = Vec::with_capacity(config.iterations);
-    let mut evaluations = n;
+    let mut swarms: Vec<Swarm> = streams.into_iter().map(|s| Swarm::new(config, s)).collect();
+    let mut costs = vec![0.0; swarms.len() * config.particles];
+    let mut histories = vec![Vec::with_capacity(config.iterations); swarms.len()];
+    evaluate(objective, &swarms, dimension, parallel, &mut costs);
+    for (s, c) in swarms.iter_mut().zip(costs.chunks(config.particles)) {
+        s.absorb(c);
+    }
+    let mut iterations = 0;
     let mut stopped = false;
-
     for k in 0..config.iterations {
-        // Step 2: Eqs. 7-8, with every random draw on this thread in a fixed order.
         let w = config.inertia(k);
-        for i in 0..n {
-            for d in 0..dimension {
-                let j = i * dimension + d;
-                let (r1, r2) = (stream.uniform(), stream.uniform());
-                let x = positions[j];
-                let v = w * velocities[j]
-                    + config.c1 * r1 * (personal[j] - x)
-                    + config.c2 * r2 * (best[d] - x);
-                let v = v.clamp(-vmax[d], vmax[d]);
-                let moved = x + v;
-                if moved < lower[d] || moved > upper[d] {
-                    positions[j] = moved.clamp(lower[d], upper[d]);
-                    velocities[j] = 0.0;
-                } else {
-                    positions[j] = moved;
-                    velocities[j] = v;
-                }
-            }
+        for s in &mut swarms {
+            s.step(config, w);
         }
-        evaluate(objective, &positions, dimension, parallel, &mut costs);
-        evaluations += n;
-        // Step 3: personal bests, then the global best, after the whole swarm has moved.
-        for i in 0..n {
-            if costs[i] < personal_cost[i] {
-                personal_cost[i] = costs[i];
-                personal[i * dimension..(i + 1) * dimension]
-                    .copy_from_slice(&positions[i * dimension..(i + 1) * dimension]);
-            }
+        evaluate(objective, &swarms, dimension, parallel, &mut costs);
+        for ((s, c), h) in swarms
+            .iter_mut()
+            .zip(costs.chunks(config.particles))
+            .zip(&mut histories)
+        {
+            s.absorb(c);
+            h.push(s.best_cost);
         }
-        g = argmin(&personal_cost);
-        if personal_cost[g] < best_cost {
-            best_cost = personal_cost[g];
-            best.copy_from_slice(&personal[g * dimension..(g + 1) * dimension]);
-        }
-        history.push(best_cost);
-        // Step 4: stop at the last iteration, or when the observer says so.
+        iterations = k + 1;
+        let leader = leader(&swarms);
         let flow = observe(Progress {
             iteration: k + 1,
-            best_cost,
-            best: &best,
+            best_cost: swarms[leader].best_cost,
+            best: &swarms[leader].best,
         });
         if flow.is_break() && k + 1 < config.iterations {
             stopped = true;
             break;
         }
     }
-    Ok(SwarmResult {
-        best,
-        best_cost,
-        history,
-        evaluations,
-        stopped,
-    })
+    let evaluations = config.particles * (iterations + 1);
+    Ok(swarms
+        .into_iter()
+        .zip(histories)
+        .map(|(s, history)| SwarmResult {
+            best: s.best,
+            best_cost: s.best_cost,
+            history,
+            evaluations,
+            stopped,
+        })
+        .collect())
 }
 
-/// The index of the smallest cost, the first one on ties (costs are NaN-free by [`rank`]).
-fn argmin(costs: &[f64]) -> usize {
-    let mut best = 0;
-    for (i, &c) in costs.iter().enumerate() {
-        if c < costs[best] {
-            best = i;
+/// The swarm with the lowest best cost (the first on ties).
+fn leader(swarms: &[Swarm]) -> usize {
+    let mut g = 0;
+    for (i, s) in swarms.iter().enumerate() {
+        if s.best_cost < swarms[g].best_cost {
+            g = i;
         }
     }
-    best
+    g
+}
+
+/// Runs a single swarm from `stream`; see [`run_many`].
+pub fn run(
+    objective: &impl Objective,
+    config: &SwarmConfig,
+    stream: &Stream,
+    parallel: bool,
+    observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
+) -> Result<SwarmResult> {
+    let mut all = run_many(objective, config, vec![stream.clone()], parallel, observe)?;
+    Ok(all.remove(0))
 }
 
 #[cfg(test)]
@@ -206,7 +187,7 @@ mod tests {
 
     #[test]
     fn finds_the_minimum_of_the_sphere() {
-        let r = run(&Sphere, &config(4, 300), &mut Stream::new(1), true, |_| {
+        let r = run(&Sphere, &config(4, 300), &Stream::new(1), true, |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
@@ -221,7 +202,7 @@ mod tests {
         let r = run(
             &Rosenbrock,
             &config(2, 2000),
-            &mut Stream::new(3),
+            &Stream::new(3),
             false,
             |_| ControlFlow::Continue(()),
         )
@@ -236,11 +217,11 @@ mod tests {
     #[test]
     fn parallel_and_serial_runs_are_identical() {
         let c = config(4, 50);
-        let a = run(&Sphere, &c, &mut Stream::new(9), true, |_| {
+        let a = run(&Sphere, &c, &Stream::new(9), true, |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
-        let b = run(&Sphere, &c, &mut Stream::new(9), false, |_| {
+        let b = run(&Sphere, &c, &Stream::new(9), false, |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
@@ -259,7 +240,7 @@ mod tests {
             }
         }
         let mut calls = 0;
-        let r = run(&Edge, &config(2, 100), &mut Stream::new(0), false, |p| {
+        let r = run(&Edge, &config(2, 100), &Stream::new(0), false, |p| {
             calls += 1;
             if p.iteration == 10 {
                 ControlFlow::Break(())
@@ -288,7 +269,7 @@ mod tests {
                 }
             }
         }
-        let r = run(&Nan, &config(1, 50), &mut Stream::new(2), false, |_| {
+        let r = run(&Nan, &config(1, 50), &Stream::new(2), false, |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
@@ -299,16 +280,54 @@ mod tests {
     fn refuses_bad_settings() {
         let mut c = config(2, 10);
         c.particles = 0;
-        assert!(run(&Rosenbrock, &c, &mut Stream::new(0), false, |_| {
+        assert!(run(&Rosenbrock, &c, &Stream::new(0), false, |_| {
             ControlFlow::Continue(())
         })
         .is_err());
         let mut c = config(2, 10);
         c.upper[1] = c.lower[1];
-        let e = run(&Rosenbrock, &c, &mut Stream::new(0), false, |_| {
+        let e = run(&Rosenbrock, &c, &Stream::new(0), false, |_| {
             ControlFlow::Continue(())
         })
         .unwrap_err();
         assert!(e.to_string().contains("Swarm.upper[1]"));
+    }
+}
+
+#[cfg(test)]
+mod many {
+    use super::*;
+
+    struct Shifted;
+    impl Objective for Shifted {
+        fn dimension(&self) -> usize {
+            3
+        }
+        fn cost(&self, x: &[f64]) -> f64 {
+            x.iter().map(|v| (v + 0.25).powi(2)).sum()
+        }
+    }
+
+    #[test]
+    fn each_swarm_follows_its_own_stream() {
+        let config = SwarmConfig {
+            particles: 10,
+            iterations: 40,
+            ..SwarmConfig::paper(3, 1.0, 0.2)
+        };
+        let mut root = Stream::new(4);
+        let streams: Vec<Stream> = (0..3).map(|_| root.split()).collect();
+        let together = run_many(&Shifted, &config, streams.clone(), true, |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        for (stream, joint) in streams.iter().zip(&together) {
+            let alone = run(&Shifted, &config, stream, false, |_| {
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+            assert_eq!(&alone, joint);
+        }
+        assert_ne!(together[0].best, together[1].best);
     }
 }
