@@ -34,10 +34,11 @@ fn paper_run(c: &mut Criterion) {
     for (name, parallel) in [("serial", false), ("parallel", true)] {
         group.bench_function(name, |b| {
             b.iter(|| {
-                optimize(&problem, &swarm, RunOptions { seed: 0, parallel }, |_| {
-                    ControlFlow::Continue(())
-                })
-                .unwrap()
+                let options = RunOptions {
+                    parallel,
+                    ..RunOptions::paper(0)
+                };
+                optimize(&problem, &swarm, options, |_| ControlFlow::Continue(())).unwrap()
             });
         });
     }

@@ -115,6 +115,12 @@ impl SplineBasis {
         p
     }
 
+    /// The piece of `phi_j` on `interval`.
+    #[inline]
+    pub fn cardinal_piece(&self, j: usize, interval: usize) -> &Piece {
+        &self.cardinal[j][interval]
+    }
+
     /// `phi_j(t)` for every `j`, written into `out`; `t` outside `[t_0, t_N]` extrapolates the end pieces.
     pub fn values_at(&self, t: f64, out: &mut [f64]) {
         let n = self.knots.len() - 1;

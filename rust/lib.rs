@@ -10,8 +10,11 @@ pub mod model;
 pub mod objective;
 pub mod ode;
 pub mod plan;
+pub mod polish;
 pub mod pso;
+pub mod sensitivity;
 pub mod spline;
+pub mod subspace;
 
 #[cfg(feature = "python")]
 mod python;
@@ -20,6 +23,8 @@ pub use basis::SplineBasis;
 pub use error::{HoprsError, Result};
 pub use model::Robot;
 pub use objective::{Accuracy, Planner, Problem, Trajectory};
-pub use plan::{optimize, Plan, RunOptions};
+pub use plan::{optimize, search_dimension, Plan, RunOptions};
+pub use polish::{PolishSettings, Polished};
 pub use pso::{Objective, Stream, SwarmConfig, SwarmResult};
 pub use spline::Spline;
+pub use subspace::Subspace;

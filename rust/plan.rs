@@ -1,27 +1,54 @@
-//! Planning a motion end to end: validate, run the swarm on Eq. 6, report what was computed.
+//! Planning a motion end to end: validate, search with one or several swarms, polish, report.
 
 use std::ops::ControlFlow;
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
-use crate::error::Result;
+use crate::error::{HoprsError, Result};
 use crate::objective::{Planner, Problem};
-use crate::pso::{self, Progress, Stream, SwarmConfig};
+use crate::polish::{polish, PolishSettings, Polished};
+use crate::pso::{self, Objective, Progress, Stream, SwarmConfig, MAX_SWARMS};
+use crate::subspace::{ReducedObjective, Subspace};
 
 /// How a run is carried out, beyond the problem and the swarm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunOptions {
-    /// The seed of the swarm's random stream; the same seed gives the same result at any thread count.
+    /// The seed of the random streams; the same seed gives the same result at any thread count.
     pub seed: u64,
-    /// Evaluate the swarm's particles in parallel (rayon).
+    /// Evaluate the swarms' particles in parallel (rayon).
     pub parallel: bool,
+    /// Independent swarms, each on its own stream split from the seed; the best is kept.
+    pub starts: usize,
+    /// Search only the knot values that meet `psi(T)` and `l(T)` exactly ([`Subspace`]); `false` searches
+    /// all of `lambda` against the full penalty of Eq. 6, as the paper does.
+    pub subspace: bool,
+    /// Polish each swarm's best into the exact constrained optimum; `None` keeps the swarm's answer.
+    pub polish: Option<PolishSettings>,
 }
 
 impl Default for RunOptions {
+    /// hoprs's defaults: four polished swarms over the exact subspace.
     fn default() -> Self {
         Self {
             seed: 0,
             parallel: true,
+            starts: 4,
+            subspace: true,
+            polish: Some(PolishSettings::default()),
+        }
+    }
+}
+
+impl RunOptions {
+    /// The paper's method: one swarm over all of `lambda`, no polish.
+    pub fn paper(seed: u64) -> Self {
+        Self {
+            seed,
+            parallel: true,
+            starts: 1,
+            subspace: false,
+            polish: None,
         }
     }
 }
@@ -37,16 +64,23 @@ pub struct Plan {
     pub energy: f64,
     /// `q(T; lambda)`.
     pub final_state: Vector3<f64>,
-    /// Best cost after each swarm iteration.
+    /// Best cost over all swarms after each iteration.
     pub history: Vec<f64>,
-    /// Objective evaluations spent.
+    /// Objective evaluations spent by the swarms.
     pub evaluations: usize,
-    /// True when the observer stopped the swarm early.
+    /// True when the observer stopped the swarms early.
     pub stopped: bool,
+    /// The polish of the kept motion, when the run polished.
+    pub polish: Option<Polished>,
 }
 
-/// Plans `problem` with the swarm `swarm`; `observe` sees each iteration on the calling thread and may stop
-/// the run.
+/// The length of the vector the swarm searches: `D`, or `D - 2` over the subspace.
+pub fn search_dimension(planner: &Planner, options: &RunOptions) -> usize {
+    planner.dimension() - if options.subspace { 2 } else { 0 }
+}
+
+/// Plans `problem`; `swarm` must have [`search_dimension`] dimensions. `observe` sees each iteration on the
+/// calling thread and may stop the swarms; the polish still runs on what they found.
 pub fn optimize(
     problem: &Problem,
     swarm: &SwarmConfig,
@@ -54,23 +88,98 @@ pub fn optimize(
     observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
 ) -> Result<Plan> {
     let planner = Planner::new(problem.clone())?;
-    swarm.validate(planner.dimension())?;
-    let found = pso::run(
-        &planner,
-        swarm,
-        &Stream::new(options.seed),
-        options.parallel,
-        observe,
-    )?;
-    let final_state = planner.final_state(&found.best)?;
-    let energy = planner.energy(&found.best);
+    if !(1..=MAX_SWARMS).contains(&options.starts) {
+        return Err(HoprsError::invalid(
+            "starts",
+            &format!("an integer in [1, {MAX_SWARMS}]"),
+            options.starts,
+        ));
+    }
+    swarm.validate(search_dimension(&planner, &options))?;
+    let mut root = Stream::new(options.seed);
+    let streams: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
+    let (bests, runs) = if options.subspace {
+        let subspace = Subspace::new(&planner)?;
+        let reduced = ReducedObjective {
+            planner: &planner,
+            subspace: &subspace,
+        };
+        let runs = pso::run_many(&reduced, swarm, streams, options.parallel, observe)?;
+        (
+            runs.iter()
+                .map(|r| subspace.lift(&r.best))
+                .collect::<Vec<_>>(),
+            runs,
+        )
+    } else {
+        let runs = pso::run_many(&planner, swarm, streams, options.parallel, observe)?;
+        (runs.iter().map(|r| r.best.clone()).collect(), runs)
+    };
+    let history = (0..runs[0].history.len())
+        .map(|k| {
+            runs.iter()
+                .map(|r| r.history[k])
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    let evaluations = runs.iter().map(|r| r.evaluations).sum();
+    let stopped = runs[0].stopped;
+    let (params, polished) = match options.polish {
+        None => {
+            let costs: Vec<f64> = runs.iter().map(|r| r.best_cost).collect();
+            (bests[first_min(&costs)].clone(), None)
+        }
+        Some(settings) => {
+            let polished: Vec<Polished> = if options.parallel {
+                bests
+                    .par_iter()
+                    .map(|b| polish(&planner, b, &settings))
+                    .collect::<Result<_>>()?
+            } else {
+                bests
+                    .iter()
+                    .map(|b| polish(&planner, b, &settings))
+                    .collect::<Result<_>>()?
+            };
+            // Converged polishes first, then the lowest energy; the first start wins a tie.
+            let rank: Vec<f64> = polished
+                .iter()
+                .map(|p| if p.converged { p.energy } else { f64::INFINITY })
+                .collect();
+            let k = if rank.iter().all(|r| r.is_infinite()) {
+                first_min(
+                    &polished
+                        .iter()
+                        .map(|p| planner.cost(&p.params))
+                        .collect::<Vec<_>>(),
+                )
+            } else {
+                first_min(&rank)
+            };
+            (polished[k].params.clone(), Some(polished[k].clone()))
+        }
+    };
+    let final_state = planner.final_state(&params)?;
+    let energy = planner.energy(&params);
     Ok(Plan {
         cost: planner.cost_from(energy, &final_state),
         energy,
         final_state,
-        params: found.best,
-        history: found.history,
-        evaluations: found.evaluations,
-        stopped: found.stopped,
+        params,
+        history,
+        evaluations,
+        stopped,
+        polish: polished,
     })
+}
+
+/// The index of the smallest value, the first on ties; NaN never wins.
+fn first_min(values: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, &v) in values.iter().enumerate() {
+        if v < values[best] || values[best].is_nan() {
+            best = i;
+        }
+    }
+    best
 }

@@ -9,7 +9,7 @@ import numpy as np
 
 
 def test_paper_run_has_zero_input_at_both_ends() -> None:
-    res = hoprs.optimize()
+    res = hoprs.optimize(polish=False)
     assert res.params.shape == (8,) and res.q.shape == (201, 3) and res.u.shape == (201, 2)
     assert res.t[0] == 0.0 and res.t[-1] == 5.0
     assert np.all(np.abs(res.u[0]) < 1e-15) and np.all(np.abs(res.u[-1]) < 1e-15)
@@ -17,6 +17,12 @@ def test_paper_run_has_zero_input_at_both_ends() -> None:
     assert res.history.shape == (500,)
     assert np.all(np.diff(res.history) <= 0)
     assert res.history[-1] == res.cost
+
+
+def test_default_run_has_zero_input_at_both_ends() -> None:
+    res = hoprs.optimize()
+    assert np.all(np.abs(res.u[0]) < 1e-15) and np.all(np.abs(res.u[-1]) < 1e-15)
+    assert res.evaluations == 4 * 15 * 501 and res.starts == 4
 
 
 def test_same_seed_same_result_other_seed_other_result() -> None:
@@ -53,5 +59,5 @@ def test_more_iterations_do_not_worsen_the_cost() -> None:
 
 
 def test_swarm_positions_stay_in_bounds() -> None:
-    res = hoprs.optimize(swarm=hoprs.Swarm(bounds=(-0.1, 0.1), iterations=100))
+    res = hoprs.optimize(swarm=hoprs.Swarm(bounds=(-0.1, 0.1), iterations=100), polish=False)
     assert np.all(np.abs(res.params) <= 0.1)

@@ -6,7 +6,7 @@ of angular momentum; the hot loop is compiled Rust.
 
 from ._hoprs import __version__
 from .config import Problem, Robot, Swarm
-from .planning import optimize, simulate
+from .planning import jacobian, optimize, simulate
 from .results import Result, Trajectory
 
-__all__ = ["Problem", "Result", "Robot", "Swarm", "Trajectory", "__version__", "optimize", "simulate"]
+__all__ = ["Problem", "Result", "Robot", "Swarm", "Trajectory", "__version__", "jacobian", "optimize", "simulate"]

@@ -6,7 +6,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["__version__", "check_problem", "check_robot", "check_swarm", "optimize", "simulate"]
+__all__ = ["__version__", "check_problem", "check_robot", "check_swarm", "jacobian", "optimize", "simulate"]
 __version__: str
 
 def check_robot(robot: Any) -> None: ...
@@ -17,9 +17,13 @@ def optimize(
     swarm: Any,
     *,
     seed: int,
+    polish: bool = True,
+    starts: int = 4,
+    subspace: bool = True,
     parallel: bool = True,
     callback: Callable[[int, float], Any] | None = None,
     callback_every: int = 10,
     samples: int = 201,
 ) -> dict[str, Any]: ...
 def simulate(problem: Any, params: npt.NDArray[np.float64], *, samples: int = 201) -> dict[str, Any]: ...
+def jacobian(problem: Any, params: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]: ...

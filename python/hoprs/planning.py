@@ -14,7 +14,7 @@ from . import _hoprs
 from .config import Problem, Swarm
 from .results import Result, Trajectory
 
-__all__ = ["optimize", "simulate"]
+__all__ = ["jacobian", "optimize", "simulate"]
 
 Callback = Callable[[int, float], Any]
 
@@ -33,6 +33,9 @@ def optimize(
     swarm: Swarm | None = None,
     *,
     seed: int = 0,
+    polish: bool = True,
+    starts: int | None = None,
+    subspace: bool | None = None,
     samples: int = 201,
     callback: Callback | None = None,
     callback_every: int = 10,
@@ -40,9 +43,17 @@ def optimize(
 ) -> Result:
     """Plans a minimum-energy motion for ``problem`` with the particle swarm ``swarm``.
 
-    With no arguments this is the paper's Sec. 5 experiment. ``seed`` fixes the swarm's random stream: the
-    same seed gives a bit-identical result at any thread count. ``callback(iteration, best_cost)`` is called
-    every ``callback_every`` iterations from the calling thread; returning ``False`` stops the run early.
+    With no arguments this plans the paper's Sec. 5 experiment. ``seed`` fixes the random streams: the same
+    seed gives a bit-identical result at any thread count.
+
+    By default (``polish=True``) ``starts`` independent swarms (4) search the knot values that meet
+    ``psi(T)`` and ``l(T)`` exactly (``subspace``), and each swarm's best is polished by SQP into the exact
+    constrained optimum ``min E  s.t.  q(T) = q_f``; the lowest-energy converged one is returned.
+    ``polish=False`` is the paper's pure PSO: one swarm (``starts=1``) over all of ``lambda`` against the full
+    penalty of Eq. 6 (``subspace=False``). ``starts`` and ``subspace`` can be set either way.
+
+    ``callback(iteration, best_cost)`` is called every ``callback_every`` iterations from the calling thread;
+    returning ``False`` stops the swarms early (the polish still runs on what they found).
     The motion is sampled at ``samples`` equally spaced times. The GIL is released while the core runs and
     Ctrl-C raises ``KeyboardInterrupt``.
     """
@@ -53,6 +64,12 @@ def optimize(
     if not isinstance(swarm, Swarm):
         raise TypeError(f"swarm must be a hoprs.Swarm, got {type(swarm).__name__}")
     seed = _checked_int("seed", seed, 0, 2**64 - 1)
+    if not isinstance(polish, bool):
+        raise TypeError(f"polish must be a bool, got {type(polish).__name__}")
+    starts = (4 if polish else 1) if starts is None else _checked_int("starts", starts, 1, 1024)
+    subspace = polish if subspace is None else subspace
+    if not isinstance(subspace, bool):
+        raise TypeError(f"subspace must be a bool or None, got {type(subspace).__name__}")
     samples = _checked_int("samples", samples, 2, 10_000_000)
     callback_every = _checked_int("callback_every", callback_every, 1, 2**31)
     if callback is not None and not callable(callback):
@@ -62,12 +79,16 @@ def optimize(
         problem,
         swarm,
         seed=seed,
+        polish=polish,
+        starts=starts,
+        subspace=subspace,
         parallel=bool(parallel),
         callback=callback,
         callback_every=callback_every,
         samples=samples,
     )
-    return Result.from_run(problem, swarm, seed, raw, time.perf_counter() - started)
+    run = {"seed": seed, "starts": starts, "subspace": subspace}
+    return Result.from_run(problem, swarm, run, raw, time.perf_counter() - started)
 
 
 def simulate(problem: Problem, params: npt.ArrayLike, *, samples: int = 201) -> Trajectory:
@@ -76,10 +97,22 @@ def simulate(problem: Problem, params: npt.ArrayLike, *, samples: int = 201) -> 
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
     samples = _checked_int("samples", samples, 2, 10_000_000)
+    return Trajectory.from_raw(problem, _hoprs.simulate(problem, _params(problem, params), samples=samples))
+
+
+def jacobian(problem: Problem, params: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """``dq(T) / dlambda`` at ``params``: the ``(3, D)`` forward sensitivities of the final state (rows
+    ``psi, l, theta``), integrated alongside the same RK4 steps as the state."""
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+    return _hoprs.jacobian(problem, _params(problem, params))
+
+
+def _params(problem: Problem, params: npt.ArrayLike) -> npt.NDArray[np.float64]:
     try:
         lam = np.ascontiguousarray(params, dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise TypeError(f"params must be an array of floats: {e}") from None
     if lam.ndim != 1:
         raise ValueError(f"params must be one-dimensional of length {problem.dimension}, got shape {lam.shape}")
-    return Trajectory.from_raw(problem, _hoprs.simulate(problem, lam, samples=samples))
+    return lam

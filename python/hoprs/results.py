@@ -83,9 +83,14 @@ class Trajectory:
 
 @dataclass(frozen=True, eq=False)
 class Result(Trajectory):
-    """The outcome of :func:`hoprs.optimize`: the motion (as :class:`Trajectory`), the best cost after each
-    swarm iteration ``history``, the objective ``evaluations`` spent, whether a callback ``stopped`` the run
-    early, the ``seed`` and settings, and the ``wall_time`` in seconds."""
+    """The outcome of :func:`hoprs.optimize`: the motion (as :class:`Trajectory`), the best cost over all
+    swarms after each iteration ``history``, the swarms' objective ``evaluations``, whether a callback
+    ``stopped`` the run early, the ``seed`` and settings, and the ``wall_time`` in seconds.
+
+    When the run ``polished`` the swarms' answer into the constrained optimum: whether the polish
+    ``polish_converged``, its SQP ``polish_iterations``, the ``kkt_residual`` ``max |grad E + A^T nu|`` and
+    the ``multipliers`` ``nu`` of ``q(T) = q_f`` (per component ``psi, l, theta``); see also
+    ``terminal_residual``."""
 
     swarm: Swarm = field(default_factory=Swarm)
     seed: int = 0
@@ -93,18 +98,35 @@ class Result(Trajectory):
     evaluations: int = 0
     stopped: bool = False
     wall_time: float = 0.0
+    starts: int = 1
+    subspace: bool = False
+    polished: bool = False
+    polish_converged: bool = False
+    polish_iterations: int = 0
+    kkt_residual: float = float("nan")
+    multipliers: Array = field(default_factory=lambda: _frozen([np.nan] * 3))
 
     @classmethod
-    def from_run(cls, problem: Problem, swarm: Swarm, seed: int, raw: dict[str, Any], wall_time: float) -> Result:
-        """Wraps the compiled core's output of one run."""
+    def from_run(
+        cls, problem: Problem, swarm: Swarm, run: dict[str, Any], raw: dict[str, Any], wall_time: float
+    ) -> Result:
+        """Wraps the compiled core's output of one run made with the ``optimize`` settings ``run``."""
+        polished = "kkt_residual" in raw
         return cls(
             **cls._from_raw(problem, raw),
             swarm=swarm,
-            seed=seed,
+            seed=int(run["seed"]),
             history=_frozen(raw["history"]),
             evaluations=int(raw["evaluations"]),
             stopped=bool(raw["stopped"]),
             wall_time=wall_time,
+            starts=int(run["starts"]),
+            subspace=bool(run["subspace"]),
+            polished=polished,
+            polish_converged=bool(raw.get("polish_converged", False)),
+            polish_iterations=int(raw.get("polish_iterations", 0)),
+            kkt_residual=float(raw.get("kkt_residual", np.nan)),
+            multipliers=_frozen(raw.get("multipliers", [np.nan] * 3)),
         )
 
     def summary(self) -> str:
@@ -120,7 +142,16 @@ class Result(Trajectory):
             f"u(T)          ({self.u[-1, 0]:+.1e}, {self.u[-1, 1]:+.1e})",
             f"leg extension max {self.max_extension:.4f} m of stroke {self.problem.robot.stroke:g} m"
             + ("" if self.within_stroke else "  (OUTSIDE the stroke)"),
-            f"evaluations   {self.evaluations}" + ("  (stopped early)" if self.stopped else ""),
+            f"evaluations   {self.evaluations}"
+            + ("  (stopped early)" if self.stopped else "")
+            + f"  ({self.starts} swarm{'s' if self.starts > 1 else ''} of {self.swarm.particles} x "
+            + f"{self.swarm.iterations}{', over the exact subspace' if self.subspace else ''})",
+            (
+                f"polish        {'converged' if self.polish_converged else 'NOT converged'} in "
+                f"{self.polish_iterations} SQP iterations, KKT residual {self.kkt_residual:.1e}"
+                if self.polished
+                else "polish        off (the paper's pure PSO)"
+            ),
             f"wall time     {self.wall_time * 1e3:.1f} ms",
         ]
         return "\n".join(lines)

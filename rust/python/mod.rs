@@ -12,6 +12,7 @@ use pyo3::types::PyDict;
 
 use crate::objective::Planner;
 use crate::plan::{self, RunOptions};
+use crate::polish::PolishSettings;
 use convert::{extract_problem, extract_swarm};
 use watch::Watch;
 
@@ -37,12 +38,18 @@ fn check_swarm(swarm: &Bound<'_, PyAny>, dimension: usize) -> PyResult<()> {
 
 /// Runs the swarm on `problem` and returns the raw result as a dict of numpy arrays and numbers.
 #[pyfunction]
-#[pyo3(signature = (problem, swarm, *, seed, parallel=true, callback=None, callback_every=10, samples=201))]
+#[pyo3(signature = (
+    problem, swarm, *, seed, polish=true, starts=4, subspace=true, parallel=true, callback=None,
+    callback_every=10, samples=201
+))]
 fn optimize<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyAny>,
     swarm: &Bound<'py, PyAny>,
     seed: u64,
+    polish: bool,
+    starts: usize,
+    subspace: bool,
     parallel: bool,
     callback: Option<Bound<'py, PyAny>>,
     callback_every: usize,
@@ -50,11 +57,18 @@ fn optimize<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let problem = extract_problem(problem)?;
     let planner = Planner::new(problem.clone())?;
-    let swarm = extract_swarm(swarm, planner.dimension())?;
-    swarm.validate(planner.dimension())?;
+    let options = RunOptions {
+        seed,
+        parallel,
+        starts,
+        subspace,
+        polish: polish.then(PolishSettings::default),
+    };
+    let dimension = plan::search_dimension(&planner, &options);
+    let swarm = extract_swarm(swarm, dimension)?;
+    swarm.validate(dimension)?;
     let callback = callback.map(Bound::unbind);
     let mut watch = Watch::new(callback, callback_every.max(1));
-    let options = RunOptions { seed, parallel };
     let outcome = py.detach(|| {
         let plan = plan::optimize(&problem, &swarm, options, |p| {
             watch.observe(p.iteration, p.best_cost)
@@ -74,6 +88,15 @@ fn optimize<'py>(
     out.set_item("history", plan.history.into_pyarray(py))?;
     out.set_item("evaluations", plan.evaluations)?;
     out.set_item("stopped", plan.stopped)?;
+    if let Some(p) = &plan.polish {
+        out.set_item("polish_converged", p.converged)?;
+        out.set_item("polish_iterations", p.iterations)?;
+        out.set_item("kkt_residual", p.kkt_residual)?;
+        out.set_item(
+            "multipliers",
+            p.multipliers.as_slice().to_vec().into_pyarray(py),
+        )?;
+    }
     Ok(out)
 }
 
@@ -88,10 +111,7 @@ fn simulate<'py>(
     samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let planner = Planner::new(extract_problem(problem)?)?;
-    let params = params
-        .as_slice()
-        .map_err(|_| pyo3::exceptions::PyValueError::new_err("params must be contiguous"))?
-        .to_vec();
+    let params = contiguous(&params)?;
     planner.check_params(&params)?;
     let trajectory = py.detach(|| planner.trajectory(&params, samples))?;
     let final_state = *trajectory
@@ -107,6 +127,29 @@ fn simulate<'py>(
         final_state.as_slice().to_vec().into_pyarray(py),
     )?;
     Ok(out)
+}
+
+/// `dq(T) / dlambda` at `params`: the `3 x D` forward sensitivities, as a numpy array.
+#[pyfunction]
+#[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
+fn jacobian<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    params: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let planner = Planner::new(extract_problem(problem)?)?;
+    let params = contiguous(&params)?;
+    let matrix = py.detach(|| crate::sensitivity::jacobian(&planner, &params))?;
+    let rows: Vec<f64> = matrix.transpose().as_slice().to_vec();
+    Ok(shaped(rows, 3, matrix.ncols())?.into_pyarray(py))
+}
+
+/// A copy of a one-dimensional float array.
+fn contiguous(params: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
+    Ok(params
+        .as_slice()
+        .map_err(|_| pyo3::exceptions::PyValueError::new_err("params must be contiguous"))?
+        .to_vec())
 }
 
 /// The sampled motion, the knots and each control's cubic pieces as a dict of numpy arrays.
@@ -155,6 +198,7 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_swarm, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(jacobian, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

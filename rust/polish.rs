@@ -1,0 +1,220 @@
+//! The polish: the exact constrained optimum of the spline problem near a start point,
+//! `min E(lambda)  s.t.  q(T; lambda) = q_f`, by sequential quadratic programming.
+//!
+//! Each iteration linearises the terminal condition with the forward sensitivities, takes a null-space Newton
+//! step on the KKT system (the energy's Hessian is the exact `2 H`; `theta(T)`'s Hessian comes from central
+//! differences of its exact gradient), and globalises it by a backtracking line search on the l1 merit
+//! function `E + rho ||c||_1`, with a second-order correction against the Maratos effect. It stops when the
+//! terminal residual and the KKT residual `|| grad E + A^T nu ||` are both at the tolerance.
+
+use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
+
+use crate::error::{HoprsError, Result};
+use crate::objective::Planner;
+use crate::sensitivity::{jacobian, linearize};
+
+/// Stopping rule of the polish.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PolishSettings {
+    /// Largest terminal residual `max |q(T) - q_f|` accepted.
+    pub constraint_tolerance: f64,
+    /// Largest KKT residual `max |grad E + A^T nu|` accepted, relative to `max(1, |grad E|)`.
+    pub kkt_tolerance: f64,
+    /// Most SQP iterations.
+    pub max_iterations: usize,
+}
+
+impl Default for PolishSettings {
+    fn default() -> Self {
+        Self {
+            constraint_tolerance: 1e-12,
+            kkt_tolerance: 1e-10,
+            max_iterations: 100,
+        }
+    }
+}
+
+/// A polished motion and its optimality certificate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Polished {
+    /// The knot values.
+    pub params: Vec<f64>,
+    /// Their energy.
+    pub energy: f64,
+    /// `q(T)`.
+    pub final_state: Vector3<f64>,
+    /// The multipliers `nu` of `q(T) = q_f`, with `grad E + A^T nu = 0` at the optimum.
+    pub multipliers: Vector3<f64>,
+    /// `max |grad E + A^T nu|` at the returned point.
+    pub kkt_residual: f64,
+    /// SQP iterations taken.
+    pub iterations: usize,
+    /// True when both residuals met their tolerances.
+    pub converged: bool,
+}
+
+/// The block-diagonal Hessian half `H` of the energy `lambda^T H lambda`.
+fn energy_matrix(planner: &Planner) -> DMatrix<f64> {
+    let g = planner.basis().gram();
+    let n = g.nrows();
+    let mut h = DMatrix::zeros(2 * n, 2 * n);
+    h.view_mut((0, 0), (n, n)).copy_from(g);
+    h.view_mut((n, n), (n, n)).copy_from(g);
+    h
+}
+
+/// `nu` minimising `|g + A^T nu|`.
+fn least_squares_multipliers(a: &DMatrix<f64>, g: &DVector<f64>) -> DVector<f64> {
+    let normal = a * a.transpose();
+    normal
+        .lu()
+        .solve(&(-(a * g)))
+        .unwrap_or_else(|| DVector::zeros(a.nrows()))
+}
+
+/// The Hessian of `theta(T)` by central differences of its exact gradient.
+fn theta_hessian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> {
+    let d = lambda.len();
+    let mut hessian = DMatrix::zeros(d, d);
+    let mut x = lambda.to_vec();
+    for k in 0..d {
+        let step = 1e-5 * (1.0 + lambda[k].abs());
+        x[k] = lambda[k] + step;
+        let up = jacobian(planner, &x)?;
+        x[k] = lambda[k] - step;
+        let down = jacobian(planner, &x)?;
+        x[k] = lambda[k];
+        for j in 0..d {
+            hessian[(j, k)] = (up[(2, j)] - down[(2, j)]) / (2.0 * step);
+        }
+    }
+    Ok((&hessian + hessian.transpose()) * 0.5)
+}
+
+/// Polishes `start` into the nearest constrained optimum of `planner`'s problem.
+pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Result<Polished> {
+    planner.check_params(start)?;
+    let target = planner.problem().target;
+    let h = energy_matrix(planner);
+    let d = start.len();
+    let energy = |x: &DVector<f64>| x.dot(&(&h * x));
+    let residual = |x: &DVector<f64>| -> Result<Vector3<f64>> {
+        Ok(planner.final_state(x.as_slice())? - target)
+    };
+    let mut x = DVector::from_column_slice(start);
+    let mut rho = 1.0;
+    let mut iterations = 0;
+    let mut stalled = false;
+    loop {
+        let (q, a) = linearize(planner, x.as_slice())?;
+        let c = DVector::from_column_slice((q - target).as_slice());
+        let g = &h * &x * 2.0;
+        let nu = least_squares_multipliers(&a, &g);
+        let kkt = (&g + a.transpose() * &nu).amax();
+        let converged = c.amax() <= settings.constraint_tolerance
+            && kkt <= settings.kkt_tolerance * g.amax().max(1.0);
+        if converged || stalled || iterations >= settings.max_iterations {
+            return Ok(Polished {
+                energy: energy(&x),
+                final_state: q,
+                multipliers: Vector3::new(nu[0], nu[1], nu[2]),
+                kkt_residual: kkt,
+                iterations,
+                converged,
+                params: x.as_slice().to_vec(),
+            });
+        }
+        iterations += 1;
+        // The Lagrangian's Hessian: only theta(T) is nonlinear in lambda.
+        let w = &h * 2.0 + theta_hessian(planner, x.as_slice())? * nu[2];
+        // Range and null space of A from the eigenvectors of A^T A (3 nonzero eigenvalues).
+        let eigen = SymmetricEigen::new(a.transpose() * &a);
+        let mut order: Vec<usize> = (0..d).collect();
+        order.sort_by(|&i, &j| eigen.eigenvalues[j].total_cmp(&eigen.eigenvalues[i]));
+        let y = DMatrix::from_columns(
+            &order[..3]
+                .iter()
+                .map(|&i| eigen.eigenvectors.column(i))
+                .collect::<Vec<_>>(),
+        );
+        let z = DMatrix::from_columns(
+            &order[3..]
+                .iter()
+                .map(|&i| eigen.eigenvectors.column(i))
+                .collect::<Vec<_>>(),
+        );
+        let ay = &a * &y;
+        let py = ay.clone().lu().solve(&(-&c)).ok_or_else(|| {
+            HoprsError::Numerical(
+                "polish: the terminal condition's Jacobian is rank deficient".into(),
+            )
+        })?;
+        let p_range = &y * py;
+        // Modified Newton on the null space: the reduced Hessian's eigenvalues are floored at a small positive
+        // value, so the step is a descent direction even away from a minimum.
+        let reduced = SymmetricEigen::new(z.transpose() * &w * &z);
+        let floor = 1e-8 * reduced.eigenvalues.amax().max(1.0);
+        let clamped = reduced.eigenvalues.map(|e| e.max(floor));
+        let rhs = -(z.transpose() * (&g + &w * &p_range));
+        let pz = &reduced.eigenvectors
+            * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e))
+            * reduced.eigenvectors.transpose()
+            * rhs;
+        let p = p_range + &z * pz;
+        let step_nu = ay
+            .transpose()
+            .lu()
+            .solve(&(-(y.transpose() * (&g + &w * &p))))
+            .unwrap_or(nu);
+        rho = f64::max(rho, 2.0 * step_nu.amax() + 1e-3);
+        let merit = |x: &DVector<f64>, c: &DVector<f64>| energy(x) + rho * c.lp_norm(1);
+        let here = merit(&x, &c);
+        let slope = g.dot(&p) - rho * c.lp_norm(1);
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for attempt in 0..40 {
+            let trial = &x + &p * alpha;
+            let ct = DVector::from_column_slice(residual(&trial)?.as_slice());
+            if merit(&trial, &ct) <= here + 1e-4 * alpha * slope {
+                accepted = Some(trial);
+                break;
+            }
+            if attempt == 0 {
+                // Second-order correction: pull the full step back onto the linearised constraint.
+                let correction = a.transpose()
+                    * (&a * a.transpose())
+                        .lu()
+                        .solve(&ct)
+                        .unwrap_or_else(|| ct.clone());
+                let corrected = &trial - correction;
+                let cc = DVector::from_column_slice(residual(&corrected)?.as_slice());
+                if merit(&corrected, &cc) <= here + 1e-4 * slope {
+                    accepted = Some(corrected);
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        // Without a decrease along the step the point is as good as the linearisation can tell: stop there.
+        stalled = accepted.is_none();
+        x = accepted.unwrap_or(x);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::objective::Problem;
+
+    #[test]
+    fn reaches_the_target_and_a_kkt_point() {
+        let planner = Planner::new(Problem::default()).unwrap();
+        let start = [-0.05, -0.25, -0.25, -0.2, 0.3, 0.1, 0.0, -0.2];
+        let p = polish(&planner, &start, &PolishSettings::default()).unwrap();
+        assert!(p.converged, "{p:?}");
+        assert!((p.final_state - planner.problem().target).amax() < 1e-12);
+        // The best motion as found by SciPy's SLSQP from 30 random starts on the same model.
+        assert!((p.energy - 0.317_827_972_2).abs() < 1e-9, "{}", p.energy);
+        assert!(p.kkt_residual < 1e-10);
+    }
+}

@@ -1,0 +1,139 @@
+//! The exact linear part of the terminal condition (SPEC "Structure worth exploiting").
+//!
+//! `psi(T) - psi_0 = w^T lambda_1` and `l(T) - l_0 = w^T lambda_2` are linear in the knot values, and RK4
+//! reproduces them exactly (on `psi' = u1` it is Simpson's rule, exact for the cubic pieces). The affine set
+//! `{lambda : both hold}` is `lambda_p + Z y` with `lambda_p` its point nearest the origin and `Z` an
+//! orthonormal basis of the null space, so a swarm over `y` (`D - 2` dimensions) meets them by construction and
+//! only `theta(T)` is left to the penalty.
+
+use std::cell::RefCell;
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::error::Result;
+use crate::objective::Planner;
+use crate::pso::Objective;
+
+/// `lambda = origin + basis * y`, meeting the linear terminal conditions for every `y`.
+#[derive(Debug, Clone)]
+pub struct Subspace {
+    origin: DVector<f64>,
+    basis: DMatrix<f64>,
+}
+
+impl Subspace {
+    /// The affine set of `planner`'s knot values that reach `psi_f` and `l_f` exactly.
+    pub fn new(planner: &Planner) -> Result<Self> {
+        let w = planner.basis().weights();
+        let n = w.len();
+        let problem = planner.problem();
+        let change = problem.target - problem.start;
+        let norm2 = w.norm_squared();
+        // A Householder reflector `I - 2 v v^T / v^T v` maps `w` to a multiple of `e_1`; its other columns
+        // are an orthonormal basis of `w`'s orthogonal complement.
+        let mut v = w.clone();
+        v[0] += w[0].signum() * norm2.sqrt();
+        let reflector = DMatrix::identity(n, n) - (&v * v.transpose()) * (2.0 / v.norm_squared());
+        let complement = reflector.columns(1, n - 1).into_owned();
+        let mut origin = DVector::zeros(2 * n);
+        let mut basis = DMatrix::zeros(2 * n, 2 * (n - 1));
+        for c in 0..2 {
+            origin
+                .rows_mut(c * n, n)
+                .copy_from(&(w * (change[c] / norm2)));
+            basis
+                .view_mut((c * n, c * (n - 1)), (n, n - 1))
+                .copy_from(&complement);
+        }
+        Ok(Self { origin, basis })
+    }
+
+    /// `D - 2`, the length of `y`.
+    pub fn dimension(&self) -> usize {
+        self.basis.ncols()
+    }
+
+    /// `lambda = origin + Z y`, written into `lambda`.
+    #[inline]
+    pub fn lift_into(&self, y: &[f64], lambda: &mut [f64]) {
+        lambda.copy_from_slice(self.origin.as_slice());
+        for (k, &yk) in y.iter().enumerate() {
+            for (l, z) in lambda.iter_mut().zip(self.basis.column(k).iter()) {
+                *l += z * yk;
+            }
+        }
+    }
+
+    /// `lambda` for `y`.
+    pub fn lift(&self, y: &[f64]) -> Vec<f64> {
+        let mut lambda = vec![0.0; self.origin.len()];
+        self.lift_into(y, &mut lambda);
+        lambda
+    }
+
+    /// The `y` whose `lambda` is nearest to `lambda` (an orthogonal projection).
+    pub fn project(&self, lambda: &[f64]) -> Vec<f64> {
+        let offset = DVector::from_column_slice(lambda) - &self.origin;
+        (self.basis.transpose() * offset).as_slice().to_vec()
+    }
+}
+
+/// Eq. 6 over the subspace: the cost of `lambda = origin + Z y`.
+pub struct ReducedObjective<'a> {
+    /// The full problem.
+    pub planner: &'a Planner,
+    /// The subspace searched.
+    pub subspace: &'a Subspace,
+}
+
+thread_local! {
+    /// Each worker thread's buffer for `lambda`, so that an evaluation allocates nothing.
+    static LAMBDA: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+}
+
+impl Objective for ReducedObjective<'_> {
+    fn dimension(&self) -> usize {
+        self.subspace.dimension()
+    }
+
+    fn cost(&self, y: &[f64]) -> f64 {
+        LAMBDA.with_borrow_mut(|lambda| {
+            lambda.resize(self.planner.dimension(), 0.0);
+            self.subspace.lift_into(y, lambda);
+            self.planner.cost(lambda)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::objective::Problem;
+
+    #[test]
+    fn every_point_meets_the_linear_conditions() {
+        let planner = Planner::new(Problem {
+            intervals: 7,
+            ..Problem::default()
+        })
+        .unwrap();
+        let subspace = Subspace::new(&planner).unwrap();
+        assert_eq!(subspace.dimension(), planner.dimension() - 2);
+        let z = &subspace.basis;
+        assert!((z.transpose() * z - DMatrix::identity(10, 10)).amax() < 1e-14);
+        let target = planner.problem().target;
+        for y in [
+            vec![0.0; 10],
+            (0..10).map(|k| 0.1 * f64::from(k) - 0.4).collect(),
+        ] {
+            let lambda = subspace.lift(&y);
+            let q = planner.final_state(&lambda).unwrap();
+            assert!(
+                (q.x - target.x).abs() < 1e-14 && (q.y - target.y).abs() < 1e-14,
+                "{q}"
+            );
+            let back = subspace.project(&lambda);
+            assert!(back.iter().zip(&y).all(|(a, b)| (a - b).abs() < 1e-14));
+        }
+    }
+}
