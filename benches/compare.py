@@ -40,9 +40,10 @@ from typing import Any
 sys.dont_write_bytecode = True  # keep benches/ free of __pycache__
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import hoprs  # noqa: E402
 import numpy as np  # noqa: E402
 from baselines import Setup, cost_numba, cost_numpy, pso_numba, pso_numpy, scipy_objective  # noqa: E402
+
+import hoprs  # noqa: E402
 
 PYSWARMS_ITERATIONS = 3
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 import argparse
 import inspect
 
-import hoprs
 import numpy as np
+
+import hoprs
 
 
 def main() -> None:

@@ -2,10 +2,11 @@
 
 import itertools
 
-import hoprs
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
+
+import hoprs
 
 
 def reference(problem: hoprs.Problem, params: np.ndarray, t_eval: np.ndarray) -> np.ndarray:

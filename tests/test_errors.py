@@ -2,9 +2,10 @@
 
 import math
 
-import hoprs
 import numpy as np
 import pytest
+
+import hoprs
 
 BAD = [
     (lambda: hoprs.Robot(body_inertia=0.0), ValueError, "Robot.body_inertia"),

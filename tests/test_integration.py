@@ -1,9 +1,10 @@
 """RK4 against SciPy's DOP853 on the same controls, its order, and what a result carries."""
 
-import hoprs
 import numpy as np
 import pytest
 from reference import reference
+
+import hoprs
 
 
 @pytest.mark.parametrize("seed", range(5))

@@ -4,8 +4,9 @@ import os
 import subprocess
 import sys
 
-import hoprs
 import numpy as np
+
+import hoprs
 
 
 def test_paper_run_has_zero_input_at_both_ends() -> None:

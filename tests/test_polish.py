@@ -1,13 +1,14 @@
 """The polished optimum: an independent constrained solve, the terminal residual, the KKT conditions, and
 the same motion from every seed."""
 
-import hoprs
 import numpy as np
 import pytest
 from reference import reference
 from scipy.integrate import simpson
 from scipy.interpolate import CubicSpline
 from scipy.optimize import minimize
+
+import hoprs
 
 
 def scipy_model(problem: hoprs.Problem):  # type: ignore[no-untyped-def]

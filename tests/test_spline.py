@@ -2,11 +2,12 @@
 
 import itertools
 
-import hoprs
 import numpy as np
 import pytest
 from scipy.integrate import quad
 from scipy.interpolate import CubicSpline
+
+import hoprs
 
 
 def _scipy_controls(problem: hoprs.Problem, params: np.ndarray) -> list[CubicSpline]:
