@@ -17,8 +17,11 @@ use crate::spline::{
 #[derive(Debug, Clone)]
 pub struct SplineBasis {
     knots: Vec<f64>,
-    /// `cardinal[j][i]`: the piece of `phi_j` on interval `i`.
-    cardinal: Vec<Vec<Piece>>,
+    /// `N - 1`, the free values per control.
+    len: usize,
+    /// `by_interval[i * len + j]`: the piece of `phi_j` on interval `i`, contiguous per interval so that
+    /// building one interval's control reads one run of memory.
+    by_interval: Vec<Piece>,
     gram: DMatrix<f64>,
     weights: DVector<f64>,
 }
@@ -70,7 +73,10 @@ impl SplineBasis {
         });
         Ok(Self {
             knots: knots.to_vec(),
-            cardinal,
+            len: n - 1,
+            by_interval: (0..n)
+                .flat_map(|i| cardinal.iter().map(move |phi| phi[i]))
+                .collect(),
             gram,
             weights,
         })
@@ -78,12 +84,12 @@ impl SplineBasis {
 
     /// Free values per control, `N - 1`.
     pub fn len(&self) -> usize {
-        self.cardinal.len()
+        self.len
     }
 
     /// Always false: a basis has at least one function.
     pub fn is_empty(&self) -> bool {
-        self.cardinal.is_empty()
+        self.len == 0
     }
 
     /// The knots `t_0..t_N`.
@@ -105,8 +111,8 @@ impl SplineBasis {
     #[inline]
     pub fn piece(&self, values: &[f64], interval: usize) -> Piece {
         let mut p = [0.0; 4];
-        for (v, phi) in values.iter().zip(&self.cardinal) {
-            let c = &phi[interval];
+        let row = &self.by_interval[interval * self.len..(interval + 1) * self.len];
+        for (v, c) in values.iter().zip(row) {
             p[0] += v * c[0];
             p[1] += v * c[1];
             p[2] += v * c[2];
@@ -118,7 +124,7 @@ impl SplineBasis {
     /// The piece of `phi_j` on `interval`.
     #[inline]
     pub fn cardinal_piece(&self, j: usize, interval: usize) -> &Piece {
-        &self.cardinal[j][interval]
+        &self.by_interval[interval * self.len + j]
     }
 
     /// `phi_j(t)` for every `j`, written into `out`; `t` outside `[t_0, t_N]` extrapolates the end pieces.
@@ -126,8 +132,8 @@ impl SplineBasis {
         let n = self.knots.len() - 1;
         let i = self.knots[1..n].partition_point(|&k| k <= t);
         let s = t - self.knots[i];
-        for (o, phi) in out.iter_mut().zip(&self.cardinal) {
-            *o = piece_value(&phi[i], s);
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = piece_value(self.cardinal_piece(j, i), s);
         }
     }
 

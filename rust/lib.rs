@@ -6,6 +6,7 @@
 
 pub mod basis;
 pub mod error;
+pub mod flight;
 pub mod model;
 pub mod objective;
 pub mod ode;

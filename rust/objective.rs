@@ -5,6 +5,7 @@ use nalgebra::{Vector2, Vector3};
 
 use crate::basis::SplineBasis;
 use crate::error::{finite_slice, positive, HoprsError, Result};
+use crate::flight;
 use crate::model::Robot;
 use crate::ode::{self, Adaptive};
 use crate::pso::Objective;
@@ -197,10 +198,22 @@ impl Planner {
         Ok(q)
     }
 
-    /// `q(T; lambda)`.
+    /// `q(T; lambda)`. Fixed-step RK4 takes the hot loop of [`crate::flight`]; `psi` and `l` are then the
+    /// exact integrals of the controls, as RK4 gives them up to rounding.
     #[inline]
     pub fn final_state(&self, lambda: &[f64]) -> Result<Vector3<f64>> {
-        self.integrate(lambda, &mut |_, _, _| {})
+        let Accuracy::Steps(steps) = self.problem.accuracy else {
+            return self.integrate(lambda, &mut |_, _, _| {});
+        };
+        let (v1, v2) = self.split(lambda);
+        Ok(flight::final_state(
+            &self.problem.robot,
+            &self.basis,
+            v1,
+            v2,
+            self.problem.start,
+            steps,
+        ))
     }
 
     /// Eq. 6 from an energy and a final state.
@@ -211,7 +224,8 @@ impl Planner {
 
     /// The motion sampled at `samples` equally spaced times in `[0, T]`. `q` between RK4 steps is the cubic
     /// Hermite interpolant of the steps' states and slopes (the RK4 dense output, accurate to the step's
-    /// order), so the last sample is exactly [`Planner::final_state`]; `u` is the spline itself.
+    /// order); the last sample is [`Planner::final_state`], which the hot loop computes equal to the dense
+    /// output's end to rounding, so that a trajectory and a cost always agree on `q(T)`. `u` is the spline.
     pub fn trajectory(&self, lambda: &[f64], samples: usize) -> Result<Trajectory> {
         if samples < 2 {
             return Err(HoprsError::invalid("samples", "an integer >= 2", samples));
@@ -239,7 +253,6 @@ impl Planner {
             let (tb, qb, fb) = grid[k + 1];
             let h = tb - ta;
             let x = ((t - ta) / h).clamp(0.0, 1.0);
-            // At x = 1 the weights are exactly (0, 0, 1, 0), so the last sample is q(T) to the bit.
             let (x2, x3) = (x * x, x * x * x);
             let q = qa * (2.0 * x3 - 3.0 * x2 + 1.0)
                 + fa * (h * (x3 - 2.0 * x2 + x))
@@ -248,6 +261,9 @@ impl Planner {
             out.t.push(t);
             out.q.push(q);
             out.u.push(Vector2::new(s1.value(t), s2.value(t)));
+        }
+        if let Some(last) = out.q.last_mut() {
+            *last = self.final_state(lambda)?;
         }
         Ok(out)
     }

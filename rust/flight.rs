@@ -1,0 +1,274 @@
+//! The hot loop: fixed-step RK4 of Eq. 3 over one knot interval, specialised to cubic controls.
+//!
+//! On an interval the controls are the cubics `p1`, `p2`, so RK4's `psi` and `l` components are Simpson's
+//! rule on a cubic and exact: `l` at each step start is the closed-form integral of `p2`, the same number
+//! RK4's recursion gives up to rounding. Only `theta` needs the stages, and its increments then depend on no
+//! earlier step, so the steps are evaluated `LANES` at a time in plain arrays that the compiler turns into
+//! SIMD; the four stage fractions of a step share one division. Every stage still evaluates its cubic by
+//! Horner's rule and the result is classical RK4 to rounding.
+//!
+//! The arithmetic is written without fused multiply-adds and in a fixed order, so the SIMD builds chosen at
+//! run time (AVX-512, AVX2) and the portable one give bit-identical results.
+
+// The kernel must be inlined into each target-feature build to be compiled for that instruction set.
+#![allow(clippy::inline_always)]
+
+use nalgebra::Vector3;
+
+use crate::basis::SplineBasis;
+use crate::model::Robot;
+use crate::spline::{piece_integral, Piece};
+
+/// Steps evaluated together: one plain loop over a chunk's steps, with no dependence between them, that the
+/// compiler's loop vectoriser turns into SIMD.
+const CHUNK: usize = 64;
+
+/// Steps a vectorised loop takes at once (eight f64 lanes).
+const PAD: usize = 8;
+
+/// `0, 1, 2, ...` as floats, so that step times need no integer conversion in the loop.
+const COUNT: [f64; CHUNK] = {
+    let mut c = [0.0; CHUNK];
+    let mut k = 0;
+    while k < CHUNK {
+        c[k] = k as f64;
+        k += 1;
+    }
+    c
+};
+
+/// `p(s)` by Horner's rule.
+#[inline(always)]
+fn cubic(p: &Piece, s: f64) -> f64 {
+    ((p[3] * s + p[2]) * s + p[1]) * s + p[0]
+}
+
+/// The change of `theta` over `steps` RK4 steps on an interval of width `width` whose controls are the
+/// cubics `p1`, `p2`, from leg extension `l0`; `root` is `sqrt(m)`.
+///
+/// With `J = m r^2`, `r = l + d`, the body rate is `(L0 - J u1) / (I + J) = (L0 + I u1) / (I + J) - u1`,
+/// so a step's increment `h/6 (f1 + 2 f2 + 2 f3 + f4)` is `h/6 sum_i c_i w_i / D_i` minus Simpson's rule of
+/// `u1`, with `w = L0 + I u1` and `D = I + J = I + rho^2`, `rho = sqrt(m) r`. Summed over the steps, the
+/// Simpson part is `psi`'s exact change. `w` is a cubic and `rho` at a step start a quartic in the local time.
+#[inline(always)]
+fn theta_change(
+    robot: &Robot,
+    root: f64,
+    p1: &Piece,
+    p2: &Piece,
+    l0: f64,
+    width: f64,
+    steps: usize,
+) -> f64 {
+    let h = width / steps as f64;
+    let inertia = robot.body_inertia;
+    let w: Piece = [
+        robot.momentum + inertia * p1[0],
+        inertia * p1[1],
+        inertia * p1[2],
+        inertia * p1[3],
+    ];
+    let g = 0.5 * h * root;
+    let offset: Piece = [g * p2[0], g * p2[1], g * p2[2], g * p2[3]];
+    let rho = [
+        root * (l0 + robot.upper_leg),
+        root * p2[0],
+        root * p2[1] / 2.0,
+        root * p2[2] / 3.0,
+        root * p2[3] / 4.0,
+    ];
+    let mut total = [0.0; CHUNK];
+    for first in (0..steps).step_by(CHUNK) {
+        let m = CHUNK.min(steps - first);
+        // Whole vectors only: the steps past `m` are computed and dropped, which is cheaper than a scalar tail.
+        let padded = m.next_multiple_of(PAD).min(CHUNK);
+        let base = first as f64;
+        for (t, c) in total[..padded].iter_mut().zip(&COUNT[..padded]) {
+            let s = (base + c) * h;
+            let (mid, end) = (s + 0.5 * h, s + h);
+            let (wa, wm, wb) = (cubic(&w, s), cubic(&w, mid), cubic(&w, end));
+            let (ka, km) = (cubic(&offset, s), cubic(&offset, mid));
+            // Stage values of rho: at l, l + h/2 k1, l + h/2 k2, l + h k3 (k_i = u2 at the stage time).
+            let r1 = (((rho[4] * s + rho[3]) * s + rho[2]) * s + rho[1]) * s + rho[0];
+            let r2 = r1 + ka;
+            let r3 = r1 + km;
+            let r4 = r3 + km;
+            let (d1, d2, d3, d4) = (
+                inertia + r1 * r1,
+                inertia + r2 * r2,
+                inertia + r3 * r3,
+                inertia + r4 * r4,
+            );
+            // w1/D1 + 2 w2 (1/D2 + 1/D3) + w4/D4 (w2 = w3) over the common denominator: one division.
+            let (d14, d23) = (d1 * d4, d2 * d3);
+            let ends = wa * d4 + wb * d1;
+            let middle = wm * (d2 + d3);
+            let rate = (ends * d23 + (middle + middle) * d14) / (d14 * d23);
+            *t += if *c < m as f64 { rate } else { 0.0 };
+        }
+    }
+    // A fixed pairwise order, the same for every build.
+    let mut span = CHUNK;
+    while span > 1 {
+        span /= 2;
+        for k in 0..span {
+            total[k] += total[k + span];
+        }
+    }
+    total[0] * (h / 6.0) - piece_integral(p1, width)
+}
+
+/// The signature of the per-interval kernel [`theta_change`].
+type Kernel = fn(&Robot, f64, &Piece, &Piece, f64, f64, usize) -> f64;
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline(never)]
+fn theta_change_avx512(
+    robot: &Robot,
+    root: f64,
+    p1: &Piece,
+    p2: &Piece,
+    l0: f64,
+    width: f64,
+    steps: usize,
+) -> f64 {
+    theta_change(robot, root, p1, p2, l0, width, steps)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn theta_change_avx2(
+    robot: &Robot,
+    root: f64,
+    p1: &Piece,
+    p2: &Piece,
+    l0: f64,
+    width: f64,
+    steps: usize,
+) -> f64 {
+    theta_change(robot, root, p1, p2, l0, width, steps)
+}
+
+#[inline(never)]
+fn theta_change_portable(
+    robot: &Robot,
+    root: f64,
+    p1: &Piece,
+    p2: &Piece,
+    l0: f64,
+    width: f64,
+    steps: usize,
+) -> f64 {
+    theta_change(robot, root, p1, p2, l0, width, steps)
+}
+
+/// The widest build of the kernel the processor runs, chosen once.
+#[allow(unsafe_code)]
+fn kernel() -> Kernel {
+    static CHOSEN: std::sync::OnceLock<Kernel> = std::sync::OnceLock::new();
+    *CHOSEN.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the processor supports AVX-512F, checked just above.
+                return |r, m, p1, p2, l0, w, n| unsafe {
+                    theta_change_avx512(r, m, p1, p2, l0, w, n)
+                };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor supports AVX2, checked just above.
+                return |r, m, p1, p2, l0, w, n| unsafe {
+                    theta_change_avx2(r, m, p1, p2, l0, w, n)
+                };
+            }
+        }
+        theta_change_portable
+    })
+}
+
+/// `q(T)` by RK4 with `steps` steps over the knot intervals of `basis` (split evenly, so that no step
+/// crosses a knot), for the controls with interior knot values `v1`, `v2`, from `start`.
+fn final_state_with(
+    kernel: Kernel,
+    robot: &Robot,
+    basis: &SplineBasis,
+    v: (&[f64], &[f64]),
+    start: Vector3<f64>,
+    steps: usize,
+) -> Vector3<f64> {
+    let knots = basis.knots();
+    let n = knots.len() - 1;
+    let root = robot.leg_mass.sqrt();
+    let mut q = start;
+    for i in 0..n {
+        let (p1, p2) = (basis.piece(v.0, i), basis.piece(v.1, i));
+        let width = knots[i + 1] - knots[i];
+        let here = steps / n + usize::from(i < steps % n);
+        q.z += kernel(robot, root, &p1, &p2, q.y, width, here);
+        q.x += piece_integral(&p1, width);
+        q.y += piece_integral(&p2, width);
+    }
+    q
+}
+
+/// `q(T)` by fixed-step RK4 (`steps` over `[0, T]`) for the spline controls with interior knot values `v1`,
+/// `v2` of `basis`, from `start`; the widest SIMD build the processor runs is used.
+#[inline]
+pub fn final_state(
+    robot: &Robot,
+    basis: &SplineBasis,
+    v1: &[f64],
+    v2: &[f64],
+    start: Vector3<f64>,
+    steps: usize,
+) -> Vector3<f64> {
+    final_state_with(kernel(), robot, basis, (v1, v2), start, steps)
+}
+
+/// The portable build of [`final_state`], for tests that compare it with the SIMD builds.
+pub fn final_state_portable(
+    robot: &Robot,
+    basis: &SplineBasis,
+    v1: &[f64],
+    v2: &[f64],
+    start: Vector3<f64>,
+    steps: usize,
+) -> Vector3<f64> {
+    final_state_with(theta_change_portable, robot, basis, (v1, v2), start, steps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::objective::{Accuracy, Planner, Problem};
+
+    #[test]
+    fn equals_classical_rk4_to_rounding() {
+        let robot = Robot {
+            momentum: 0.3,
+            ..Robot::default()
+        };
+        let lambda = [0.1, -0.4, 0.3, -0.05, -0.05, 0.2, -0.1, 0.02];
+        for steps in [5, 7, 40, 41, 200, 203] {
+            let problem = Problem {
+                robot,
+                accuracy: Accuracy::Steps(steps),
+                ..Problem::default()
+            };
+            let planner = Planner::new(problem.clone()).unwrap();
+            let generic = planner.integrate(&lambda, &mut |_, _, _| {}).unwrap();
+            let (v1, v2) = planner.split(&lambda);
+            let fast = final_state(&robot, planner.basis(), v1, v2, problem.start, steps);
+            assert!(
+                (fast - generic).amax() < 1e-15,
+                "steps {steps}: {fast} vs {generic}"
+            );
+            // The portable build and the dispatched SIMD build agree to the bit.
+            let portable =
+                final_state_portable(&robot, planner.basis(), v1, v2, problem.start, steps);
+            assert_eq!(fast, portable);
+        }
+    }
+}
