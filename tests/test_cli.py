@@ -1,25 +1,180 @@
-"""The command line: `hoprs paper` prints the Sec. 5 summary."""
+"""The command line: commands, files they write, exit codes and one-line errors."""
 
+import dataclasses
+import json
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hoprs
+from hoprs import cli, configfile
+
+
+def hoprs_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "hoprs", *args], capture_output=True, text=True, cwd=cwd)
 
 
 def test_paper_prints_summary() -> None:
-    done = subprocess.run([sys.executable, "-m", "hoprs", "paper"], capture_output=True, text=True, check=True)
-    for line in (
-        "cost",
-        "energy",
-        "final state",
-        "target",
-        "final error",
-        "u(0)",
-        "u(T)",
-        "evaluations",
-        "wall time",
-    ):
+    done = hoprs_cli("paper")
+    assert done.returncode == 0, done.stderr
+    for line in ("cost", "energy", "final state", "target", "final error", "u(0)", "u(T)", "evaluations", "wall time"):
         assert line in done.stdout
+    assert done.stderr == ""  # no progress bar when stderr is not a terminal
 
 
-def test_bad_usage_exits_2() -> None:
-    done = subprocess.run([sys.executable, "-m", "hoprs", "nonsense"], capture_output=True, text=True)
-    assert done.returncode == 2
+def test_config_prints_the_paper_configuration() -> None:
+    done = hoprs_cli("config")
+    assert done.returncode == 0
+    config = configfile.loads(done.stdout)
+    assert config.problem == hoprs.Problem() and config.swarm == hoprs.Swarm() and config.seed == 0
+
+
+@pytest.fixture(scope="module")
+def paper_out(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("paper")
+    done = hoprs_cli("paper", "--out", str(out), "--seed", "3")
+    assert done.returncode == 0, done.stderr
+    assert "wrote" in done.stdout and "final error" in done.stdout
+    return out
+
+
+def assert_same_run(a: hoprs.Result, b: hoprs.Result) -> None:
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name == "wall_time":
+            continue
+        if isinstance(x, np.ndarray):
+            assert x.tobytes() == y.tobytes(), f.name
+        elif isinstance(x, float) and np.isnan(x):
+            assert np.isnan(y), f.name
+        else:
+            assert x == y, f.name
+
+
+def test_paper_out_writes_result_config_figures_and_animation(paper_out: Path) -> None:
+    names = {p.name for p in paper_out.iterdir()}
+    assert names == {cli.RESULT, cli.CONFIG, *cli.FIGURES.values()}
+    for name in cli.FIGURES.values():
+        data = (paper_out / name).read_bytes()
+        assert len(data) > 10_000 and data[:4] in (b"\x89PNG", b"GIF8"), name
+    result = hoprs.Result.load(paper_out / cli.RESULT)
+    assert result.seed == 3 and result.problem == hoprs.Problem() and result.swarm == hoprs.Swarm()
+    assert configfile.load(paper_out / cli.CONFIG).seed == 3
+
+
+def test_the_saved_configuration_reruns_bit_for_bit(paper_out: Path, tmp_path: Path) -> None:
+    done = hoprs_cli("run", str(paper_out / cli.CONFIG), "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    assert {p.name for p in tmp_path.iterdir()} == {cli.RESULT, cli.CONFIG}
+    assert_same_run(hoprs.Result.load(paper_out / cli.RESULT), hoprs.Result.load(tmp_path / cli.RESULT))
+    assert (tmp_path / cli.CONFIG).read_text() == (paper_out / cli.CONFIG).read_text()
+
+
+def test_run_seed_and_out_from_file_and_flags(tmp_path: Path) -> None:
+    config = tmp_path / "study.toml"
+    config.write_text('[swarm]\niterations = 30\n[run]\nseed = 4\nout = "results"\npolish = false\n')
+    assert hoprs_cli("run", str(config), "--plot").returncode == 0
+    saved = hoprs.Result.load(tmp_path / "results" / cli.RESULT)
+    assert saved.seed == 4 and len(saved.history) == 30 and not saved.polished
+    assert (tmp_path / "results" / cli.FIGURES["animation"]).exists()
+    assert hoprs_cli("run", str(config), "--seed", "9", "--out", str(tmp_path / "other")).returncode == 0
+    other = hoprs.Result.load(tmp_path / "other" / cli.RESULT)
+    assert other.seed == 9 and not np.array_equal(other.params, saved.params)
+    direct = hoprs.optimize(swarm=hoprs.Swarm(iterations=30), seed=9, polish=False)
+    assert_same_run(direct, other)
+
+
+def test_plot_writes_figures_of_a_saved_result(paper_out: Path, tmp_path: Path) -> None:
+    done = hoprs_cli("plot", str(paper_out / cli.RESULT), "--out", str(tmp_path / "figs"))
+    assert done.returncode == 0, done.stderr
+    assert {p.name for p in (tmp_path / "figs").iterdir()} == set(cli.FIGURES.values())
+
+
+def test_export_csv_and_json(paper_out: Path, tmp_path: Path) -> None:
+    result = str(paper_out / cli.RESULT)
+    done = hoprs_cli("export", result, "--rate", "50", "--format", "csv")
+    assert done.returncode == 0 and done.stderr == ""
+    lines = done.stdout.splitlines()
+    assert lines[0] == "t,u1,u2,psi,l,theta" and len(lines) == 1 + 251
+    assert hoprs_cli("export", result, "--format", "json", "--out", str(tmp_path / "u.json")).returncode == 0
+    document = json.loads((tmp_path / "u.json").read_text())
+    assert len(document["controls"]["u1"]["pieces"]) == 5
+    done = hoprs_cli("export", result, "--rate", "1.1")
+    assert done.returncode == 0 and len(done.stdout.splitlines()) == 1 + 7  # 6 steps of 1/1.2 s
+    assert done.stderr.startswith("hoprs: note: 1.1 Hz does not divide T = 5 s") and "1.2 Hz" in done.stderr
+
+
+def one_line_error(done: subprocess.CompletedProcess[str], code: int, *words: str) -> None:
+    assert done.returncode == code, (done.returncode, done.stderr)
+    assert done.stderr.startswith("hoprs") and done.stderr.count("\n") == 1, done.stderr
+    assert "Traceback" not in done.stderr
+    for word in words:
+        assert word in done.stderr, (word, done.stderr)
+
+
+def test_bad_usage_exits_2_with_one_line() -> None:
+    one_line_error(hoprs_cli("nonsense"), 2, "hoprs: error: argument COMMAND")
+    one_line_error(hoprs_cli("paper", "--seed", "-1"), 2, "--seed")
+    one_line_error(hoprs_cli("export", "r.npz", "--rate", "0"), 2, "--rate")
+    one_line_error(hoprs_cli("run"), 2, "CONFIG.toml")
+
+
+def test_bad_configuration_exits_2_naming_file_and_key(tmp_path: Path) -> None:
+    config = tmp_path / "bad.toml"
+    config.write_text("[problem]\npenalty = -3.0\n")
+    one_line_error(hoprs_cli("run", str(config)), 2, str(config), "[problem] penalty")
+    config.write_text("[swarm]\nparticels = 3\n")
+    one_line_error(hoprs_cli("run", str(config)), 2, "[swarm] particels: unknown key")
+    config.write_text("[run]\nsamples = 1\n")  # checked by optimize() itself, before any work
+    one_line_error(hoprs_cli("run", str(config)), 2, f"{config}: [run] samples must be")
+    one_line_error(hoprs_cli("run", str(tmp_path / "none.toml")), 2, "none.toml", "cannot read")
+    one_line_error(hoprs_cli("plot", str(tmp_path / "none.npz")), 2, "none.npz")
+    (tmp_path / "junk.npz").write_text("junk")
+    one_line_error(hoprs_cli("export", str(tmp_path / "junk.npz"), "--rate", "10"), 2, "not a hoprs result")
+
+
+def test_csv_export_needs_a_rate(paper_out: Path) -> None:
+    one_line_error(hoprs_cli("export", str(paper_out / cli.RESULT), "--format", "csv"), 2, "--rate")
+
+
+def test_failure_while_working_exits_1_and_debug_shows_the_traceback(paper_out: Path, tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    args = ("plot", str(paper_out / cli.RESULT), "--out", str(blocker / "figs"))
+    one_line_error(hoprs_cli(*args), 1, "hoprs: error:")
+    done = hoprs_cli("--debug", *args)
+    assert (
+        done.returncode == 1
+        and "Traceback" in done.stderr
+        and done.stderr.rstrip().splitlines()[-1].startswith("hoprs: error:")
+    )
+    assert hoprs_cli(*args[:1], "--debug", *args[1:]).returncode == 1  # --debug after the command too
+
+
+@pytest.mark.skipif(os.name != "posix", reason="SIGINT to a child process")
+def test_ctrl_c_exits_130(tmp_path: Path) -> None:
+    config = tmp_path / "long.toml"
+    config.write_text("[swarm]\niterations = 10000000\n[run]\npolish = false\n")
+    child = subprocess.Popen(
+        [sys.executable, "-m", "hoprs", "run", str(config)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert child.stdout is not None
+    assert child.stdout.readline().startswith("hoprs run:")
+    time.sleep(0.5)
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=10)
+    assert child.returncode == 130 and err.strip() == "hoprs: interrupted"
+
+
+def test_main_returns_codes_in_process(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["config"]) == 0
+    assert "[swarm]" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as raised:
+        cli.main(["--help"])
+    assert raised.value.code == 0

@@ -1,46 +1,228 @@
-"""The ``hoprs`` command line.
+"""The ``hoprs`` command line: run the paper or a configuration file, plot and export a saved result.
 
-argparse (standard library) rather than a CLI framework: the commands are few, and the package then needs
-nothing beyond numpy to run.
+argparse (standard library) rather than a CLI framework: the commands are few and flat, and the package then
+needs nothing beyond numpy to run (click or typer would be a dependency for every user, for help texts
+argparse writes as well). Exit codes: 0 success, 2 bad usage or bad input (arguments, configuration and
+result files), 1 failure while working, 130 interrupted. An error is one line ``hoprs: error: ...`` on stderr;
+``--debug`` adds the traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+import traceback
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
 
-from .config import Problem, Swarm
+from . import configfile
+from .configfile import Config
 from .planning import optimize
+from .progress import Progress
+from .results import Result
 
 __all__ = ["main"]
 
+RESULT = "result.npz"
+CONFIG = "config.toml"
+FIGURES = {
+    "configuration": "fig2_configuration.png",
+    "controls": "fig3_controls.png",
+    "convergence": "convergence.png",
+    "snapshots": "robot.png",
+    "animation": "robot.gif",
+}
+
+
+class UsageError(Exception):
+    """Bad arguments or input files: exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _inputs(load: Callable[[], Any]) -> Any:
+    """Runs ``load``; any failure is the user's input (exit 2), not a failure of the work."""
+    try:
+        return load()
+    except (OSError, ValueError, TypeError, KeyError) as e:
+        raise UsageError(str(e) if not isinstance(e, OSError) else f"{e.filename}: {e.strerror}") from e
+
+
+def _nonnegative(text: str) -> int:
+    value = int(text)
+    if value < 0 or value >= 2**64:
+        raise argparse.ArgumentTypeError(f"must be in [0, 2^64 - 1], got {value}")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be finite and > 0, got {text}")
+    return value
+
+
+def _solve(config: Config, progress: bool, source: str) -> Result:
+    """Runs :func:`hoprs.optimize` on ``config`` with a progress bar on stderr. optimize() checks its
+    keywords before any work and raises ValueError or TypeError naming one: a bad ``[run]`` table."""
+    kwargs = config.optimize_kwargs()
+    with Progress(config.swarm.iterations, enabled=None if progress else False) as bar:
+        try:
+            result = optimize(config.problem, config.swarm, callback=bar, **kwargs)
+        except (ValueError, TypeError) as e:
+            raise UsageError(f"{source}: [run] {e}") from e
+        bar.close(len(result.history), float(result.history[-1]) if len(result.history) else None)
+    return result
+
+
+def write_figures(result: Result, out: Path) -> list[Path]:
+    """Writes the four figures and the animation of ``result`` into the folder ``out``."""
+    from . import animation, plotting
+
+    out.mkdir(parents=True, exist_ok=True)
+    return [
+        plotting.save(plotting.configuration_figure(result), out / FIGURES["configuration"]),
+        plotting.save(plotting.controls_figure(result), out / FIGURES["controls"]),
+        plotting.save(plotting.convergence_figure(result), out / FIGURES["convergence"]),
+        animation.write_snapshots(result, out / FIGURES["snapshots"]),
+        animation.animate(result, out / FIGURES["animation"]),
+    ]
+
+
+def _report(config: Config, result: Result, out: Path | None, figures: bool) -> None:
+    print(result.summary())
+    if out is None:
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    written = [result.save(out / RESULT)]
+    header = f"re-runs the result in {RESULT} bit for bit: hoprs run {CONFIG}"
+    used = Config(config.problem, config.swarm, {**config.optimize_kwargs(), "seed": result.seed})
+    (out / CONFIG).write_text(configfile.dumps(used, header=header), encoding="utf-8")
+    written.append(out / CONFIG)
+    if figures:
+        written += write_figures(result, out)
+    print("wrote         " + "  ".join(str(p) for p in written))
+
+
+def _config(args: argparse.Namespace) -> int:
+    header = (
+        "The paper's Sec. 5 experiment: edit and run with `hoprs run FILE [--seed N] [--out DIR]`.\n"
+        '[run] takes seed, out = "DIR" (relative to this file) and the keywords of hoprs.optimize().'
+    )
+    sys.stdout.write(configfile.dumps(header=header))
+    return 0
+
 
 def _paper(args: argparse.Namespace) -> int:
-    problem, swarm = Problem(), Swarm()
-    print("hoprs paper: Sec. 5 of the paper (I = 16.66, m = 10, d = 0.5; T = 5 s, N = 5; 15 particles x 500)")
-    result = optimize(problem, swarm, seed=args.seed)
-    print(result.summary())
+    config = Config(run={"seed": args.seed})
+    robot, problem, swarm = config.problem.robot, config.problem, config.swarm
+    print(
+        f"hoprs paper: Sec. 5 of the paper (I = {robot.body_inertia:g}, m = {robot.leg_mass:g}, "
+        f"d = {robot.upper_leg:g}; T = {problem.duration:g} s, N = {problem.intervals}; "
+        f"{swarm.particles} particles x {swarm.iterations}; seed {args.seed})",
+        flush=True,
+    )
+    out = None if args.out is None else Path(args.out)
+    _report(config, _solve(config, not args.no_progress, "paper"), out, figures=True)
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    config: Config = _inputs(lambda: configfile.load(args.config))
+    if args.seed is not None:
+        config = Config(config.problem, config.swarm, {**config.run, "seed": args.seed})
+    out = Path(args.out) if args.out is not None else config.out
+    print(f"hoprs run: {args.config} (seed {config.seed})", flush=True)
+    _report(config, _solve(config, not args.no_progress, args.config), out, figures=args.plot)
+    return 0
+
+
+def _load(path: str) -> Result:
+    result: Result = _inputs(lambda: Result.load(path))
+    return result
+
+
+def _plot(args: argparse.Namespace) -> int:
+    result = _load(args.result)
+    out = Path(args.out) if args.out is not None else Path(args.result).parent
+    print("wrote " + "  ".join(str(p) for p in write_figures(result, out)))
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from . import export
+
+    result = _load(args.result)
+    if args.format == "csv" and args.rate is None:
+        raise UsageError("--format csv needs --rate HZ")
+    if args.rate is not None:
+        steps, used = export.sample_rate(result.problem.duration, args.rate)
+        if used != args.rate:
+            print(
+                f"hoprs: note: {args.rate:g} Hz does not divide T = {result.problem.duration:g} s into whole steps; "
+                f"using {steps} steps, {used:.10g} Hz",
+                file=sys.stderr,
+            )
+    text = export.to_csv(result, args.rate)[0] if args.format == "csv" else export.to_json(result, args.rate)
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        Path(args.out).write_text(text, encoding="utf-8")
     return 0
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hoprs", description=__doc__.splitlines()[0] if __doc__ else None)
-    commands = parser.add_subparsers(dest="command", required=True)
-    paper = commands.add_parser("paper", help="run the paper's Sec. 5 experiment and print a summary")
-    paper.add_argument("--seed", type=int, default=0, help="seed of the swarm (default 0)")
-    paper.set_defaults(run=_paper)
+    parser = _Parser(prog="hoprs", description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    common = _Parser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, run: Callable[[argparse.Namespace], int], text: str) -> argparse.ArgumentParser:
+        sub = commands.add_parser(name, help=text, description=text, parents=[common])
+        sub.set_defaults(run=run)
+        return sub
+
+    command("config", _config, "print the paper's configuration as a TOML file to start from")
+    paper = command("paper", _paper, "run the paper's Sec. 5 experiment; with --out also save and plot it")
+    paper.add_argument("--seed", type=_nonnegative, default=0, help="seed of the swarm (default 0)")
+    paper.add_argument("--out", metavar="DIR", help="write the result, its configuration, figures and GIF here")
+    run = command("run", _run, "run a TOML configuration file (see hoprs config)")
+    run.add_argument("config", metavar="CONFIG.toml")
+    run.add_argument("--seed", type=_nonnegative, help="seed of the swarm (overrides [run] seed)")
+    run.add_argument("--out", metavar="DIR", help="write the result and its configuration here (overrides [run] out)")
+    run.add_argument("--plot", action="store_true", help="also write the figures and the GIF into the output folder")
+    for sub in (paper, run):
+        sub.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    plot = command("plot", _plot, "write the figures and the GIF of a saved result")
+    plot.add_argument("result", metavar="RESULT", help=f"a saved result ({RESULT})")
+    plot.add_argument("--out", metavar="DIR", help="folder of the figures (default: the result's folder)")
+    export = command("export", _export, "export a saved result's control law for a motor controller")
+    export.add_argument("result", metavar="RESULT", help=f"a saved result ({RESULT})")
+    export.add_argument("--rate", type=_positive, metavar="HZ", help="samples per second (csv: required)")
+    export.add_argument("--format", choices=("csv", "json"), default="csv", help="csv samples or json pieces")
+    export.add_argument("--out", metavar="FILE", help="output file (default: stdout)")
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Runs the command line; returns the exit code (0 success, 2 bad usage, 1 failure)."""
+    """Runs the command line; returns the exit code (0 success, 2 bad usage or input, 1 failure,
+    130 interrupted)."""
     args = _parser().parse_args(argv)
     try:
         return int(args.run(args))
-    except (ValueError, TypeError) as e:
-        print(f"hoprs: error: {e}", file=sys.stderr)
-        return 2
-    except RuntimeError as e:
-        print(f"hoprs: failed: {e}", file=sys.stderr)
-        return 1
+    except KeyboardInterrupt:
+        print("hoprs: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:
+        code = 2 if isinstance(e, (UsageError, configfile.ConfigError)) else 1
+        if args.debug:
+            traceback.print_exc()
+        plain = (UsageError, configfile.ConfigError, ImportError, OSError)
+        message = str(e) if isinstance(e, plain) else f"{type(e).__name__}: {e}"
+        print(f"hoprs: error: {message}", file=sys.stderr)
+        return code

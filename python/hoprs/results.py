@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
+from . import storage
 from .config import Problem, Swarm
+from .summary import html_table
 
 __all__ = ["Result", "Trajectory"]
 
 Array = npt.NDArray[np.float64]
+_T = TypeVar("_T", bound="Trajectory")
 
 
 def _frozen(a: Any) -> Array:
@@ -79,6 +83,19 @@ class Trajectory:
     def from_raw(cls, problem: Problem, raw: dict[str, Any]) -> Trajectory:
         """Wraps the compiled core's output."""
         return cls(**cls._from_raw(problem, raw))
+
+    def save(self, path: str | Path) -> Path:
+        """Writes every field to ``path`` (an ``.npz`` archive, see :mod:`hoprs.storage`); :meth:`load` reads
+        it back equal, arrays bit for bit."""
+        return storage.write(self, path)
+
+    @classmethod
+    def load(cls: type[_T], path: str | Path) -> _T:
+        """Reads a file written by :meth:`save`."""
+        return storage.read(path, cls)
+
+    def _repr_html_(self) -> str:
+        return html_table(self)
 
 
 @dataclass(frozen=True, eq=False)
