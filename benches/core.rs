@@ -1,21 +1,73 @@
+//! Criterion benches of the core: the spline, one evaluation of Eq. 6, one swarm iteration, the paper's
+//! full Sec. 5 run, and how they scale with particles, knot intervals and threads.
 #![allow(missing_docs)] // criterion_group! generates undocumented items
-//! Criterion benches of the core: one evaluation of Eq. 6 and the paper's full Sec. 5 run.
 
 use std::hint::black_box;
 use std::ops::ControlFlow;
 
-use criterion::{criterion_group, criterion_main, Criterion};
-use hoprs::{optimize, Accuracy, Objective, Planner, Problem, RunOptions, SwarmConfig};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use hoprs::{
+    optimize, Accuracy, Objective, Planner, Problem, RunOptions, Spline, SplineBasis, SwarmConfig,
+};
 
 /// A typical decision vector of the Sec. 5 problem (near its optimum).
-const LAMBDA: [f64; 8] = [-0.05, -0.3, -0.25, 0.05, 0.1, 0.05, -0.05, 0.05];
+const LAMBDA: [f64; 8] = [-0.05, -0.23, -0.26, -0.22, 0.30, 0.12, 0.03, -0.21];
+
+fn go(_: hoprs::pso::Progress<'_>) -> ControlFlow<()> {
+    ControlFlow::Continue(())
+}
+
+/// The paper's pure PSO on `problem` with `particles` x `iterations`.
+fn paper_run(
+    problem: &Problem,
+    particles: usize,
+    iterations: usize,
+    parallel: bool,
+) -> hoprs::Plan {
+    let swarm = SwarmConfig {
+        particles,
+        iterations,
+        ..SwarmConfig::paper(2 * (problem.intervals - 1), 0.5, 0.1)
+    };
+    optimize(
+        problem,
+        &swarm,
+        RunOptions {
+            parallel,
+            ..RunOptions::paper(0)
+        },
+        go,
+    )
+    .unwrap()
+}
+
+fn spline(c: &mut Criterion) {
+    let mut group = c.benchmark_group("spline");
+    let knots: Vec<f64> = (0..=5).map(f64::from).collect();
+    let values = [0.0, -0.2, 0.3, 0.1, -0.25, 0.0];
+    group.bench_function("fit_natural_n5", |b| {
+        b.iter(|| Spline::natural(black_box(&knots), black_box(&values)))
+    });
+    let s = Spline::natural(&knots, &values).unwrap();
+    group.bench_function("value", |b| b.iter(|| s.value(black_box(2.7))));
+    let basis = SplineBasis::uniform(5.0, 5).unwrap();
+    group.bench_function("basis_piece", |b| {
+        b.iter(|| basis.piece(black_box(&LAMBDA[..4]), black_box(2)))
+    });
+    group.bench_function("basis_energy", |b| {
+        b.iter(|| basis.energy(black_box(&LAMBDA[..4])))
+    });
+    group.finish();
+}
 
 fn objective(c: &mut Criterion) {
     let mut group = c.benchmark_group("objective");
-    for (name, accuracy) in [
+    let cases = [
         ("rk4_200_steps", Accuracy::Steps(200)),
+        ("rk4_25_steps", Accuracy::Steps(25)),
         ("adaptive_1e-10", Accuracy::Tolerance(1e-10)),
-    ] {
+    ];
+    for (name, accuracy) in cases {
         let planner = Planner::new(Problem {
             accuracy,
             ..Problem::default()
@@ -23,27 +75,95 @@ fn objective(c: &mut Criterion) {
         .unwrap();
         group.bench_function(name, |b| b.iter(|| planner.cost(black_box(&LAMBDA))));
     }
+    let planner = Planner::new(Problem::default()).unwrap();
+    group.bench_function("jacobian_200_steps", |b| {
+        b.iter(|| hoprs::sensitivity::jacobian(&planner, black_box(&LAMBDA)).unwrap());
+    });
     group.finish();
 }
 
-fn paper_run(c: &mut Criterion) {
+fn iteration(c: &mut Criterion) {
+    let mut group = c.benchmark_group("pso_iteration");
     let problem = Problem::default();
-    let swarm = SwarmConfig::paper(8, 0.5, 0.1);
-    let mut group = c.benchmark_group("sec5_run");
-    group.sample_size(20);
-    for (name, parallel) in [("serial", false), ("parallel", true)] {
-        group.bench_function(name, |b| {
-            b.iter(|| {
-                let options = RunOptions {
-                    parallel,
-                    ..RunOptions::paper(0)
-                };
-                optimize(&problem, &swarm, options, |_| ControlFlow::Continue(())).unwrap()
-            });
-        });
+    // One iteration is the difference of a 2-iteration and a 1-iteration run; criterion reports both.
+    for iterations in [1, 2] {
+        group.bench_with_input(
+            BenchmarkId::new("iterations", iterations),
+            &iterations,
+            |b, &k| {
+                b.iter(|| paper_run(&problem, 15, k, false));
+            },
+        );
     }
     group.finish();
 }
 
-criterion_group!(benches, objective, paper_run);
+fn paper(c: &mut Criterion) {
+    let mut group = c.benchmark_group("sec5_run");
+    group.sample_size(20);
+    let problem = Problem::default();
+    group.bench_function("pure_pso_serial", |b| {
+        b.iter(|| paper_run(&problem, 15, 500, false))
+    });
+    group.bench_function("pure_pso_parallel", |b| {
+        b.iter(|| paper_run(&problem, 15, 500, true))
+    });
+    // Python's default polished run: four swarms of 15 x 100 over the subspace.
+    let swarm = SwarmConfig { iterations: 100, ..SwarmConfig::paper(6, 0.5, 0.1) };
+    group.bench_function("default_polished_4_starts", |b| {
+        b.iter(|| optimize(&problem, &swarm, RunOptions::default(), go).unwrap());
+    });
+    group.finish();
+}
+
+fn scaling(c: &mut Criterion) {
+    let mut group = c.benchmark_group("scaling");
+    group.sample_size(10);
+    let problem = Problem::default();
+    for particles in [15, 60, 250, 1000] {
+        for (mode, parallel) in [("serial", false), ("parallel", true)] {
+            group.bench_with_input(
+                BenchmarkId::new(format!("particles_{mode}"), particles),
+                &particles,
+                |b, &n| {
+                    b.iter(|| paper_run(&problem, n, 20, parallel));
+                },
+            );
+        }
+    }
+    for intervals in [5, 10, 20, 40] {
+        let problem = Problem {
+            intervals,
+            accuracy: Accuracy::Steps(40 * intervals),
+            ..Problem::default()
+        };
+        let planner = Planner::new(problem).unwrap();
+        let lambda: Vec<f64> = (0..planner.dimension())
+            .map(|k| 0.1 * ((k % 5) as f64 - 2.0))
+            .collect();
+        group.bench_with_input(
+            BenchmarkId::new("intervals_evaluation", intervals),
+            &lambda,
+            |b, x| {
+                b.iter(|| planner.cost(black_box(x)));
+            },
+        );
+    }
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        group.bench_with_input(
+            BenchmarkId::new("threads_250_particles", threads),
+            &threads,
+            |b, _| {
+                b.iter(|| pool.install(|| paper_run(&problem, 250, 20, true)));
+            },
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, spline, objective, iteration, paper, scaling);
 criterion_main!(benches);

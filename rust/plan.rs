@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::error::{HoprsError, Result};
-use crate::objective::{Planner, Problem};
+use crate::objective::{Accuracy, Planner, Problem};
 use crate::polish::{polish, PolishSettings, Polished};
 use crate::pso::{self, Objective, Progress, Stream, SwarmConfig, MAX_SWARMS};
 use crate::subspace::{ReducedObjective, Subspace};
@@ -25,6 +25,10 @@ pub struct RunOptions {
     pub subspace: bool,
     /// Polish each swarm's best into the exact constrained optimum; `None` keeps the swarm's answer.
     pub polish: Option<PolishSettings>,
+    /// Fixed RK4 steps per knot interval for the swarms' evaluations, when they may be coarser than the
+    /// problem's own integrator: the swarms only pick a basin, and the polish and the reported motion use the
+    /// problem's accuracy. `None` searches at the problem's accuracy.
+    pub search_steps: Option<usize>,
 }
 
 impl Default for RunOptions {
@@ -36,6 +40,7 @@ impl Default for RunOptions {
             starts: 4,
             subspace: true,
             polish: Some(PolishSettings::default()),
+            search_steps: Some(SEARCH_STEPS_PER_INTERVAL),
         }
     }
 }
@@ -49,9 +54,14 @@ impl RunOptions {
             starts: 1,
             subspace: false,
             polish: None,
+            search_steps: None,
         }
     }
 }
+
+/// The default coarse search: RK4 steps per knot interval for the swarms of a polished run. At 5 per
+/// interval the error in `q(T)` is about `1e-7` (SPEC), far below what separates two basins.
+pub const SEARCH_STEPS_PER_INTERVAL: usize = 5;
 
 /// A planned motion: the knot values and what they achieve.
 #[derive(Debug, Clone, PartialEq)]
@@ -96,6 +106,20 @@ pub fn optimize(
         ));
     }
     swarm.validate(search_dimension(&planner, &options))?;
+    if options.search_steps == Some(0) {
+        return Err(HoprsError::invalid(
+            "search_steps",
+            "an integer >= 1 (steps per knot interval)",
+            0,
+        ));
+    }
+    let searcher = match options.search_steps {
+        Some(per_interval) => Planner::new(Problem {
+            accuracy: Accuracy::Steps(per_interval.saturating_mul(problem.intervals)),
+            ..problem.clone()
+        })?,
+        None => planner.clone(),
+    };
     let mut root = Stream::new(options.seed);
     let streams: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
     let (bests, runs) = if options.subspace {
@@ -112,7 +136,7 @@ pub fn optimize(
             runs,
         )
     } else {
-        let runs = pso::run_many(&planner, swarm, streams, options.parallel, observe)?;
+        let runs = pso::run_many(&searcher, swarm, streams, options.parallel, observe)?;
         (runs.iter().map(|r| r.best.clone()).collect(), runs)
     };
     let history = (0..runs[0].history.len())

@@ -72,23 +72,22 @@ fn least_squares_multipliers(a: &DMatrix<f64>, g: &DVector<f64>) -> DVector<f64>
         .unwrap_or_else(|| DVector::zeros(a.nrows()))
 }
 
-/// The Hessian of `theta(T)` by central differences of its exact gradient.
-fn theta_hessian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> {
-    let d = lambda.len();
-    let mut hessian = DMatrix::zeros(d, d);
-    let mut x = lambda.to_vec();
-    for k in 0..d {
-        let step = 1e-5 * (1.0 + lambda[k].abs());
-        x[k] = lambda[k] + step;
-        let up = jacobian(planner, &x)?;
-        x[k] = lambda[k] - step;
-        let down = jacobian(planner, &x)?;
-        x[k] = lambda[k];
-        for j in 0..d {
-            hessian[(j, k)] = (up[(2, j)] - down[(2, j)]) / (2.0 * step);
-        }
+/// `v -> d/de grad theta(T)(lambda + e v)` at `e = 0` by a forward difference of the exact gradient (`base`
+/// is the gradient at `lambda`): the product of `theta(T)`'s Hessian with `v`, one sensitivity integration each.
+fn theta_curvature(
+    planner: &Planner,
+    lambda: &DVector<f64>,
+    base: &DVector<f64>,
+    v: &DVector<f64>,
+) -> Result<DVector<f64>> {
+    let size = v.amax();
+    if size == 0.0 {
+        return Ok(DVector::zeros(v.len()));
     }
-    Ok((&hessian + hessian.transpose()) * 0.5)
+    let step = 1e-6 * (1.0 + lambda.amax()) / size;
+    let moved = lambda + v * step;
+    let row = jacobian(planner, moved.as_slice())?.row(2).transpose();
+    Ok((row - base) / step)
 }
 
 /// Polishes `start` into the nearest constrained optimum of `planner`'s problem.
@@ -125,8 +124,6 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
             });
         }
         iterations += 1;
-        // The Lagrangian's Hessian: only theta(T) is nonlinear in lambda.
-        let w = &h * 2.0 + theta_hessian(planner, x.as_slice())? * nu[2];
         // Range and null space of A from the eigenvectors of A^T A (3 nonzero eigenvalues).
         let eigen = SymmetricEigen::new(a.transpose() * &a);
         let mut order: Vec<usize> = (0..d).collect();
@@ -150,23 +147,31 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
             )
         })?;
         let p_range = &y * py;
+        // The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T) (only theta(T) is nonlinear in lambda) is
+        // needed only on the null space and along the range step: one sensitivity integration per direction.
+        let grad_theta = a.row(2).transpose();
+        let w_times = |v: &DVector<f64>| -> Result<DVector<f64>> {
+            Ok(&h * v * 2.0 + theta_curvature(planner, &x, &grad_theta, v)? * nu[2])
+        };
+        let wz = DMatrix::from_columns(
+            &z.column_iter()
+                .map(|c| w_times(&c.into_owned()))
+                .collect::<Result<Vec<_>>>()?,
+        );
+        let zwz = z.transpose() * &wz;
         // Modified Newton on the null space: the reduced Hessian's eigenvalues are floored at a small positive
         // value, so the step is a descent direction even away from a minimum.
-        let reduced = SymmetricEigen::new(z.transpose() * &w * &z);
+        let reduced = SymmetricEigen::new((&zwz + zwz.transpose()) * 0.5);
         let floor = 1e-8 * reduced.eigenvalues.amax().max(1.0);
         let clamped = reduced.eigenvalues.map(|e| e.max(floor));
-        let rhs = -(z.transpose() * (&g + &w * &p_range));
+        let rhs = -(z.transpose() * (&g + w_times(&p_range)?));
         let pz = &reduced.eigenvectors
             * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e))
             * reduced.eigenvectors.transpose()
             * rhs;
         let p = p_range + &z * pz;
-        let step_nu = ay
-            .transpose()
-            .lu()
-            .solve(&(-(y.transpose() * (&g + &w * &p))))
-            .unwrap_or(nu);
-        rho = f64::max(rho, 2.0 * step_nu.amax() + 1e-3);
+        // The l1 merit function needs a penalty above the multipliers' size.
+        rho = f64::max(rho, 2.0 * nu.amax() + 1e-3);
         let merit = |x: &DVector<f64>, c: &DVector<f64>| energy(x) + rho * c.lp_norm(1);
         let here = merit(&x, &c);
         let slope = g.dot(&p) - rho * c.lp_norm(1);

@@ -23,7 +23,7 @@ def test_paper_run_has_zero_input_at_both_ends() -> None:
 def test_default_run_has_zero_input_at_both_ends() -> None:
     res = hoprs.optimize()
     assert np.all(np.abs(res.u[0]) < 1e-15) and np.all(np.abs(res.u[-1]) < 1e-15)
-    assert res.evaluations == 4 * 15 * 501 and res.starts == 4
+    assert res.evaluations == 4 * 15 * 101 and res.starts == 4 and res.swarm == hoprs.planning.POLISHED_SWARM
 
 
 def test_same_seed_same_result_other_seed_other_result() -> None:

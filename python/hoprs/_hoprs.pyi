@@ -20,6 +20,7 @@ def optimize(
     polish: bool = True,
     starts: int = 4,
     subspace: bool = True,
+    search_steps: int | None = None,
     parallel: bool = True,
     callback: Callable[[int, float], Any] | None = None,
     callback_every: int = 10,

@@ -118,12 +118,13 @@ def _config(args: argparse.Namespace) -> int:
 
 
 def _paper(args: argparse.Namespace) -> int:
-    config = Config(run={"seed": args.seed})
+    config = Config(run={"seed": args.seed, "polish": not args.pure})
     robot, problem, swarm = config.problem.robot, config.problem, config.swarm
+    method = "the paper's pure PSO" if args.pure else "swarms over the exact subspace, polished by SQP"
     print(
         f"hoprs paper: Sec. 5 of the paper (I = {robot.body_inertia:g}, m = {robot.leg_mass:g}, "
         f"d = {robot.upper_leg:g}; T = {problem.duration:g} s, N = {problem.intervals}; "
-        f"{swarm.particles} particles x {swarm.iterations}; seed {args.seed})",
+        f"{swarm.particles} particles x {swarm.iterations}; seed {args.seed}); {method}",
         flush=True,
     )
     out = None if args.out is None else Path(args.out)
@@ -191,6 +192,9 @@ def _parser() -> argparse.ArgumentParser:
     paper = command("paper", _paper, "run the paper's Sec. 5 experiment; with --out also save and plot it")
     paper.add_argument("--seed", type=_nonnegative, default=0, help="seed of the swarm (default 0)")
     paper.add_argument("--out", metavar="DIR", help="write the result, its configuration, figures and GIF here")
+    paper.add_argument(
+        "--pure", action="store_true", help="the paper's own method: one swarm, no polish (default: hoprs's polish)"
+    )
     run = command("run", _run, "run a TOML configuration file (see hoprs config)")
     run.add_argument("config", metavar="CONFIG.toml")
     run.add_argument("--seed", type=_nonnegative, help="seed of the swarm (overrides [run] seed)")

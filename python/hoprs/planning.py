@@ -18,6 +18,11 @@ __all__ = ["jacobian", "optimize", "simulate"]
 
 Callback = Callable[[int, float], Any]
 
+#: The swarm of a polished run when none is given: the paper's, for 100 iterations instead of 500. The swarms
+#: only have to land in the best motion's basin for the polish; ``benches/reliability.py`` finds the same
+#: optimum on 30 of 30 seeds from 25 iterations on, and on random targets 100 do as well as 500.
+POLISHED_SWARM = Swarm(iterations=100)
+
 
 def _checked_int(name: str, value: Any, low: int, high: int) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
@@ -36,6 +41,7 @@ def optimize(
     polish: bool = True,
     starts: int | None = None,
     subspace: bool | None = None,
+    search_steps: int | None = None,
     samples: int = 201,
     callback: Callback | None = None,
     callback_every: int = 10,
@@ -43,7 +49,8 @@ def optimize(
 ) -> Result:
     """Plans a minimum-energy motion for ``problem`` with the particle swarm ``swarm``.
 
-    With no arguments this plans the paper's Sec. 5 experiment. ``seed`` fixes the random streams: the same
+    With no arguments this plans the paper's Sec. 5 experiment. Without ``swarm`` a polished run uses
+    :data:`POLISHED_SWARM` (the paper's swarm for 100 iterations) and an unpolished one the paper's ``Swarm()``. ``seed`` fixes the random streams: the same
     seed gives a bit-identical result at any thread count.
 
     By default (``polish=True``) ``starts`` independent swarms (4) search the knot values that meet
@@ -52,13 +59,18 @@ def optimize(
     ``polish=False`` is the paper's pure PSO: one swarm (``starts=1``) over all of ``lambda`` against the full
     penalty of Eq. 6 (``subspace=False``). ``starts`` and ``subspace`` can be set either way.
 
+    ``search_steps`` is the number of fixed RK4 steps per knot interval for the swarms' evaluations. By default
+    a polished run searches at 5 (an error in ``q(T)`` near ``1e-7``: enough to pick the basin) and polishes
+    and reports at the problem's own accuracy; an unpolished run searches at the problem's accuracy.
+
     ``callback(iteration, best_cost)`` is called every ``callback_every`` iterations from the calling thread;
     returning ``False`` stops the swarms early (the polish still runs on what they found).
     The motion is sampled at ``samples`` equally spaced times. The GIL is released while the core runs and
     Ctrl-C raises ``KeyboardInterrupt``.
     """
     problem = Problem() if problem is None else problem
-    swarm = Swarm() if swarm is None else swarm
+    if swarm is None:
+        swarm = POLISHED_SWARM if polish is True else Swarm()
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
     if not isinstance(swarm, Swarm):
@@ -68,6 +80,10 @@ def optimize(
         raise TypeError(f"polish must be a bool, got {type(polish).__name__}")
     starts = (4 if polish else 1) if starts is None else _checked_int("starts", starts, 1, 1024)
     subspace = polish if subspace is None else subspace
+    if search_steps is None:
+        search_steps = 5 if polish else None
+    else:
+        search_steps = _checked_int("search_steps", search_steps, 1, 10_000_000)
     if not isinstance(subspace, bool):
         raise TypeError(f"subspace must be a bool or None, got {type(subspace).__name__}")
     samples = _checked_int("samples", samples, 2, 10_000_000)
@@ -82,12 +98,13 @@ def optimize(
         polish=polish,
         starts=starts,
         subspace=subspace,
+        search_steps=search_steps,
         parallel=bool(parallel),
         callback=callback,
         callback_every=callback_every,
         samples=samples,
     )
-    run = {"seed": seed, "starts": starts, "subspace": subspace}
+    run = {"seed": seed, "starts": starts, "subspace": subspace, "search_steps": search_steps}
     return Result.from_run(problem, swarm, run, raw, time.perf_counter() - started)
 
 

@@ -107,7 +107,8 @@ class Result(Trajectory):
     When the run ``polished`` the swarms' answer into the constrained optimum: whether the polish
     ``polish_converged``, its SQP ``polish_iterations``, the ``kkt_residual`` ``max |grad E + A^T nu|`` and
     the ``multipliers`` ``nu`` of ``q(T) = q_f`` (per component ``psi, l, theta``); see also
-    ``terminal_residual``."""
+    ``terminal_residual``. ``starts``, ``subspace`` and ``search_steps`` (RK4 steps per knot interval of the
+    swarms' evaluations, ``None`` for the problem's own integrator) record how the swarms searched."""
 
     swarm: Swarm = field(default_factory=Swarm)
     seed: int = 0
@@ -117,6 +118,7 @@ class Result(Trajectory):
     wall_time: float = 0.0
     starts: int = 1
     subspace: bool = False
+    search_steps: int | None = None
     polished: bool = False
     polish_converged: bool = False
     polish_iterations: int = 0
@@ -139,6 +141,7 @@ class Result(Trajectory):
             wall_time=wall_time,
             starts=int(run["starts"]),
             subspace=bool(run["subspace"]),
+            search_steps=run["search_steps"],
             polished=polished,
             polish_converged=bool(raw.get("polish_converged", False)),
             polish_iterations=int(raw.get("polish_iterations", 0)),

@@ -53,9 +53,13 @@ fn evaluate(
         objective.cost(&swarms[s].positions[i * dimension..(i + 1) * dimension])
     };
     if parallel {
+        // One task per thread: a particle costs well under a microsecond, less than handing it to another
+        // thread, so the batch is split into as few pieces as keep every thread busy.
+        let piece = costs.len().div_ceil(rayon::current_num_threads());
         costs
             .par_iter_mut()
             .enumerate()
+            .with_min_len(piece)
             .for_each(|(j, c)| *c = cost(j));
     } else {
         costs.iter_mut().enumerate().for_each(|(j, c)| *c = cost(j));

@@ -39,8 +39,8 @@ fn check_swarm(swarm: &Bound<'_, PyAny>, dimension: usize) -> PyResult<()> {
 /// Runs the swarm on `problem` and returns the raw result as a dict of numpy arrays and numbers.
 #[pyfunction]
 #[pyo3(signature = (
-    problem, swarm, *, seed, polish=true, starts=4, subspace=true, parallel=true, callback=None,
-    callback_every=10, samples=201
+    problem, swarm, *, seed, polish=true, starts=4, subspace=true, search_steps=None, parallel=true,
+    callback=None, callback_every=10, samples=201
 ))]
 fn optimize<'py>(
     py: Python<'py>,
@@ -50,6 +50,7 @@ fn optimize<'py>(
     polish: bool,
     starts: usize,
     subspace: bool,
+    search_steps: Option<usize>,
     parallel: bool,
     callback: Option<Bound<'py, PyAny>>,
     callback_every: usize,
@@ -63,6 +64,7 @@ fn optimize<'py>(
         starts,
         subspace,
         polish: polish.then(PolishSettings::default),
+        search_steps,
     };
     let dimension = plan::search_dimension(&planner, &options);
     let swarm = extract_swarm(swarm, dimension)?;
