@@ -46,16 +46,16 @@ fn spline(c: &mut Criterion) {
     let knots: Vec<f64> = (0..=5).map(f64::from).collect();
     let values = [0.0, -0.2, 0.3, 0.1, -0.25, 0.0];
     group.bench_function("fit_natural_n5", |b| {
-        b.iter(|| Spline::natural(black_box(&knots), black_box(&values)))
+        b.iter(|| Spline::natural(black_box(&knots), black_box(&values)));
     });
     let s = Spline::natural(&knots, &values).unwrap();
     group.bench_function("value", |b| b.iter(|| s.value(black_box(2.7))));
     let basis = SplineBasis::uniform(5.0, 5).unwrap();
     group.bench_function("basis_piece", |b| {
-        b.iter(|| basis.piece(black_box(&LAMBDA[..4]), black_box(2)))
+        b.iter(|| basis.piece(black_box(&LAMBDA[..4]), black_box(2)));
     });
     group.bench_function("basis_energy", |b| {
-        b.iter(|| basis.energy(black_box(&LAMBDA[..4])))
+        b.iter(|| basis.energy(black_box(&LAMBDA[..4])));
     });
     group.finish();
 }
@@ -103,13 +103,16 @@ fn paper(c: &mut Criterion) {
     group.sample_size(20);
     let problem = Problem::default();
     group.bench_function("pure_pso_serial", |b| {
-        b.iter(|| paper_run(&problem, 15, 500, false))
+        b.iter(|| paper_run(&problem, 15, 500, false));
     });
     group.bench_function("pure_pso_parallel", |b| {
-        b.iter(|| paper_run(&problem, 15, 500, true))
+        b.iter(|| paper_run(&problem, 15, 500, true));
     });
     // Python's default polished run: four swarms of 15 x 100 over the subspace.
-    let swarm = SwarmConfig { iterations: 100, ..SwarmConfig::paper(6, 0.5, 0.1) };
+    let swarm = SwarmConfig {
+        iterations: 100,
+        ..SwarmConfig::paper(6, 0.5, 0.1)
+    };
     group.bench_function("default_polished_4_starts", |b| {
         b.iter(|| optimize(&problem, &swarm, RunOptions::default(), go).unwrap());
     });

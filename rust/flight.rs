@@ -260,14 +260,14 @@ mod tests {
             let planner = Planner::new(problem.clone()).unwrap();
             let generic = planner.integrate(&lambda, &mut |_, _, _| {}).unwrap();
             let (v1, v2) = planner.split(&lambda);
-            let fast = final_state(&robot, planner.basis(), v1, v2, problem.start, steps);
+            let spline = planner.basis().spline().unwrap();
+            let fast = final_state(&robot, spline, v1, v2, problem.start, steps);
             assert!(
                 (fast - generic).amax() < 1e-15,
                 "steps {steps}: {fast} vs {generic}"
             );
             // The portable build and the dispatched SIMD build agree to the bit.
-            let portable =
-                final_state_portable(&robot, planner.basis(), v1, v2, problem.start, steps);
+            let portable = final_state_portable(&robot, spline, v1, v2, problem.start, steps);
             assert_eq!(fast, portable);
         }
     }

@@ -5,11 +5,14 @@
 //! ([`objective`]) and the optimiser a global-best particle swarm ([`pso`]).
 
 pub mod basis;
+pub mod controls;
 pub mod error;
 pub mod flight;
+pub mod fourier;
 pub mod model;
 pub mod objective;
 pub mod ode;
+pub mod optim;
 pub mod plan;
 pub mod polish;
 pub mod pso;
@@ -21,10 +24,12 @@ pub mod subspace;
 mod python;
 
 pub use basis::SplineBasis;
+pub use controls::{BasisKind, Controls};
 pub use error::{HoprsError, Result};
+pub use fourier::FourierBasis;
 pub use model::Robot;
 pub use objective::{Accuracy, Planner, Problem, Trajectory};
-pub use plan::{optimize, search_dimension, Plan, RunOptions};
+pub use plan::{optimize, search_dimension, Method, Plan, RunOptions};
 pub use polish::{PolishSettings, Polished};
 pub use pso::{Objective, Stream, SwarmConfig, SwarmResult};
 pub use spline::Spline;

@@ -4,8 +4,10 @@
 use nalgebra::{Vector2, Vector3};
 
 use crate::basis::SplineBasis;
+use crate::controls::{BasisKind, Controls};
 use crate::error::{finite_slice, positive, HoprsError, Result};
 use crate::flight;
+use crate::fourier::FourierBasis;
 use crate::model::Robot;
 use crate::ode::{self, Adaptive};
 use crate::pso::Objective;
@@ -36,6 +38,8 @@ pub struct Problem {
     pub penalty: f64,
     /// How the state equation is integrated.
     pub accuracy: Accuracy,
+    /// The control parametrisation: the paper's splines or the traditional Fourier series.
+    pub basis: BasisKind,
 }
 
 impl Default for Problem {
@@ -53,6 +57,7 @@ impl Default for Problem {
             ),
             penalty: 1e6,
             accuracy: Accuracy::Steps(200),
+            basis: BasisKind::Spline,
         }
     }
 }
@@ -92,7 +97,11 @@ impl Problem {
                 HoprsError::invalid("Problem.rk4_tolerance", "in [1e-15, 1]", tol),
             ),
             _ => Ok(()),
+        }?;
+        if let BasisKind::Fourier { harmonics } = self.basis {
+            FourierBasis::new(self.duration, harmonics)?;
         }
+        Ok(())
     }
 }
 
@@ -107,19 +116,29 @@ pub struct Trajectory {
     pub u: Vec<Vector2<f64>>,
 }
 
-/// The planning problem prepared for evaluation: the problem and its spline basis.
+/// The planning problem prepared for evaluation: the problem and its control basis.
 #[derive(Debug, Clone)]
 pub struct Planner {
     problem: Problem,
-    basis: SplineBasis,
+    controls: Controls,
 }
 
 impl Planner {
     /// Validates `problem` and precomputes its basis.
     pub fn new(problem: Problem) -> Result<Self> {
         problem.validate()?;
-        let basis = SplineBasis::uniform(problem.duration, problem.intervals)?;
-        Ok(Self { problem, basis })
+        let controls = match problem.basis {
+            BasisKind::Spline => {
+                Controls::Spline(SplineBasis::uniform(problem.duration, problem.intervals)?)
+            }
+            BasisKind::Fourier { harmonics } => Controls::Fourier {
+                basis: FourierBasis::new(problem.duration, harmonics)?,
+                breakpoints: (0..=problem.intervals)
+                    .map(|i| problem.duration * i as f64 / problem.intervals as f64)
+                    .collect(),
+            },
+        };
+        Ok(Self { problem, controls })
     }
 
     /// The problem.
@@ -128,13 +147,13 @@ impl Planner {
     }
 
     /// The control basis.
-    pub fn basis(&self) -> &SplineBasis {
-        &self.basis
+    pub fn basis(&self) -> &Controls {
+        &self.controls
     }
 
-    /// `D = 2 (N - 1)`.
+    /// `D`: `2 (N - 1)` for splines, `2 (2 K + 1)` for Fourier series.
     pub fn dimension(&self) -> usize {
-        2 * self.basis.len()
+        2 * self.controls.len()
     }
 
     /// Refuses a `lambda` of the wrong length or with a non-finite entry.
@@ -145,43 +164,38 @@ impl Planner {
     /// Splits `lambda` into the knot values of `u1` and `u2`.
     #[inline]
     pub fn split<'a>(&self, lambda: &'a [f64]) -> (&'a [f64], &'a [f64]) {
-        lambda.split_at(self.basis.len())
+        lambda.split_at(self.controls.len())
     }
 
     /// The exact energy `integral_0^T |u|^2 dt` (Eq. 4).
     #[inline]
     pub fn energy(&self, lambda: &[f64]) -> f64 {
         let (u1, u2) = self.split(lambda);
-        self.basis.energy(u1) + self.basis.energy(u2)
+        self.controls.energy(u1) + self.controls.energy(u2)
     }
 
     /// Integrates Eq. 3 from `q_0` and returns `q(T)`, calling `observe(t, q, u)` at `t = 0` and after every
-    /// RK4 step. Each knot interval is integrated with its own two cubic pieces, so no step crosses a knot.
+    /// RK4 step. Each knot interval is integrated with its own two cubic pieces, so no step crosses a knot
+    /// (for a Fourier basis the intervals only split the steps).
     pub fn integrate(
         &self,
         lambda: &[f64],
         observe: &mut impl FnMut(f64, &Vector3<f64>, Vector2<f64>),
     ) -> Result<Vector3<f64>> {
         let (v1, v2) = self.split(lambda);
-        let knots = self.basis.knots();
+        let knots = self.controls.breakpoints();
         let robot = self.problem.robot;
         let n = self.problem.intervals;
         let mut q = self.problem.start;
-        observe(0.0, &q, Vector2::zeros());
+        observe(0.0, &q, self.controls.pair(v1, v2, 0).at(0.0));
         let mut adaptive = match self.problem.accuracy {
             Accuracy::Tolerance(tol) => Some(Adaptive::new(tol, self.problem.duration / n as f64)),
             Accuracy::Steps(_) => None,
         };
         for i in 0..n {
             let (t0, t1) = (knots[i], knots[i + 1]);
-            let (p1, p2) = (self.basis.piece(v1, i), self.basis.piece(v2, i));
-            let control = |t: f64| {
-                let s = t - t0;
-                Vector2::new(
-                    crate::spline::piece_value(&p1, s),
-                    crate::spline::piece_value(&p2, s),
-                )
-            };
+            let pair = self.controls.pair(v1, v2, i);
+            let control = |t: f64| pair.at(t);
             let f = |t: f64, q: &Vector3<f64>| robot.velocity(q, &control(t));
             let mut step_observer = |t: f64, q: &Vector3<f64>| observe(t, q, control(t));
             q = match (&mut adaptive, self.problem.accuracy) {
@@ -202,13 +216,15 @@ impl Planner {
     /// exact integrals of the controls, as RK4 gives them up to rounding.
     #[inline]
     pub fn final_state(&self, lambda: &[f64]) -> Result<Vector3<f64>> {
-        let Accuracy::Steps(steps) = self.problem.accuracy else {
+        let (Accuracy::Steps(steps), Controls::Spline(basis)) =
+            (self.problem.accuracy, &self.controls)
+        else {
             return self.integrate(lambda, &mut |_, _, _| {});
         };
         let (v1, v2) = self.split(lambda);
         Ok(flight::final_state(
             &self.problem.robot,
-            &self.basis,
+            basis,
             v1,
             v2,
             self.problem.start,
@@ -236,7 +252,7 @@ impl Planner {
             grid.push((t, *q, robot.velocity(q, &u)));
         })?;
         let (v1, v2) = self.split(lambda);
-        let (s1, s2) = (self.basis.spline(v1), self.basis.spline(v2));
+        let breakpoints = self.controls.breakpoints();
         let duration = self.problem.duration;
         let mut out = Trajectory::default();
         let mut k = 0;
@@ -260,7 +276,8 @@ impl Planner {
                 + fb * (h * (x3 - x2));
             out.t.push(t);
             out.q.push(q);
-            out.u.push(Vector2::new(s1.value(t), s2.value(t)));
+            let i = breakpoints[1..breakpoints.len() - 1].partition_point(|&b| b <= t);
+            out.u.push(self.controls.pair(v1, v2, i).at(t));
         }
         if let Some(last) = out.q.last_mut() {
             *last = self.final_state(lambda)?;

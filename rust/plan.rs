@@ -2,14 +2,27 @@
 
 use std::ops::ControlFlow;
 
-use nalgebra::Vector3;
+use nalgebra::{DVector, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{HoprsError, Result};
 use crate::objective::{Accuracy, Planner, Problem};
-use crate::polish::{polish, PolishSettings, Polished};
-use crate::pso::{self, Objective, Progress, Stream, SwarmConfig, MAX_SWARMS};
+use crate::optim::{self, BfgsSettings, GaConfig, Gradient};
+use crate::polish::{energy_matrix, polish, PolishSettings, Polished};
+use crate::pso::{self, Objective, Progress, Stream, SwarmConfig, SwarmResult, MAX_SWARMS};
+use crate::sensitivity::linearize;
 use crate::subspace::{ReducedObjective, Subspace};
+
+/// The optimiser of the search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Global-best particle swarm optimisation (paper Sec. 4).
+    Pso,
+    /// Quasi-Newton BFGS from a random start in the swarm's box, with exact gradients from the sensitivities.
+    Bfgs,
+    /// A real-coded genetic algorithm on the swarm's box with about the swarm's evaluation budget.
+    Ga,
+}
 
 /// How a run is carried out, beyond the problem and the swarm.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -18,6 +31,8 @@ pub struct RunOptions {
     pub seed: u64,
     /// Evaluate the swarms' particles in parallel (rayon).
     pub parallel: bool,
+    /// What searches before the polish: the paper's swarm, or an earlier optimiser of its ref. [8].
+    pub method: Method,
     /// Independent swarms, each on its own stream split from the seed; the best is kept.
     pub starts: usize,
     /// Search only the knot values that meet `psi(T)` and `l(T)` exactly ([`Subspace`]); `false` searches
@@ -37,6 +52,7 @@ impl Default for RunOptions {
         Self {
             seed: 0,
             parallel: true,
+            method: Method::Pso,
             starts: 4,
             subspace: true,
             polish: Some(PolishSettings::default()),
@@ -51,6 +67,7 @@ impl RunOptions {
         Self {
             seed,
             parallel: true,
+            method: Method::Pso,
             starts: 1,
             subspace: false,
             polish: None,
@@ -122,13 +139,26 @@ pub fn optimize(
     };
     let mut root = Stream::new(options.seed);
     let streams: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
+    let search = Search {
+        method: options.method,
+        swarm,
+        streams,
+        parallel: options.parallel,
+    };
     let (bests, runs) = if options.subspace {
         let subspace = Subspace::new(&planner)?;
         let reduced = ReducedObjective {
-            planner: &planner,
+            planner: &searcher,
             subspace: &subspace,
         };
-        let runs = pso::run_many(&reduced, swarm, streams, options.parallel, observe)?;
+        let gradient = |y: &[f64], g: &mut [f64]| {
+            let lambda = subspace.lift(y);
+            let mut full = vec![0.0; lambda.len()];
+            let cost = penalised_gradient(&searcher, &lambda, &mut full);
+            subspace.pull_back(&full, g);
+            cost
+        };
+        let runs = search.run(&reduced, &gradient, observe)?;
         (
             runs.iter()
                 .map(|r| subspace.lift(&r.best))
@@ -136,7 +166,8 @@ pub fn optimize(
             runs,
         )
     } else {
-        let runs = pso::run_many(&searcher, swarm, streams, options.parallel, observe)?;
+        let gradient = |x: &[f64], g: &mut [f64]| penalised_gradient(&searcher, x, g);
+        let runs = search.run(&searcher, &gradient, observe)?;
         (runs.iter().map(|r| r.best.clone()).collect(), runs)
     };
     let history = (0..runs[0].history.len())
@@ -195,6 +226,87 @@ pub fn optimize(
         stopped,
         polish: polished,
     })
+}
+
+/// The search before the polish: one run of `method` per stream.
+struct Search<'a> {
+    method: Method,
+    swarm: &'a SwarmConfig,
+    streams: Vec<Stream>,
+    parallel: bool,
+}
+
+impl Search<'_> {
+    fn run(
+        self,
+        objective: &impl Objective,
+        gradient: &Gradient<'_>,
+        mut observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
+    ) -> Result<Vec<SwarmResult>> {
+        let swarm = self.swarm;
+        match self.method {
+            Method::Pso => pso::run_many(objective, swarm, self.streams, self.parallel, observe),
+            Method::Ga => {
+                // The swarm's box, and about its evaluation budget: particles x (iterations + 1).
+                let mut config = GaConfig {
+                    lower: swarm.lower.clone(),
+                    upper: swarm.upper.clone(),
+                    ..GaConfig::new(swarm.dimension(), 1.0)
+                };
+                let budget = swarm.particles * (swarm.iterations + 1);
+                config.generations = (budget.saturating_sub(config.population)
+                    / (config.population - config.elites))
+                    .max(1);
+                self.streams
+                    .iter()
+                    .map(|s| optim::ga(objective, &config, s, self.parallel, &mut observe))
+                    .collect()
+            }
+            Method::Bfgs => self
+                .streams
+                .into_iter()
+                .map(|mut stream| {
+                    // A start drawn uniformly in the swarm's box, as a swarm's particle would be.
+                    let x0: Vec<f64> = swarm
+                        .lower
+                        .iter()
+                        .zip(&swarm.upper)
+                        .map(|(&lo, &hi)| stream.between(lo, hi))
+                        .collect();
+                    let found = optim::bfgs(
+                        objective,
+                        &x0,
+                        Some(gradient),
+                        &BfgsSettings::default(),
+                        self.parallel,
+                    )?;
+                    Ok(SwarmResult {
+                        best_cost: found.cost,
+                        history: vec![found.cost],
+                        evaluations: found.evaluations,
+                        stopped: false,
+                        best: found.x,
+                    })
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Eq. 6 and its gradient `2 H lambda + 2 mu A^T (q(T) - q_f)` from the forward sensitivities `A`; a failed
+/// integration costs `+inf`.
+fn penalised_gradient(planner: &Planner, lambda: &[f64], gradient: &mut [f64]) -> f64 {
+    let Ok((q, a)) = linearize(planner, lambda) else {
+        gradient.fill(0.0);
+        return f64::INFINITY;
+    };
+    let residual = q - planner.problem().target;
+    let mu = planner.problem().penalty;
+    let x = DVector::from_column_slice(lambda);
+    let g = energy_matrix(planner) * &x * 2.0
+        + a.transpose() * DVector::from_column_slice(residual.as_slice()) * (2.0 * mu);
+    gradient.copy_from_slice(g.as_slice());
+    planner.cost_from(planner.energy(lambda), &q)
 }
 
 /// The index of the smallest value, the first on ties; NaN never wins.

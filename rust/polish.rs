@@ -54,7 +54,7 @@ pub struct Polished {
 }
 
 /// The block-diagonal Hessian half `H` of the energy `lambda^T H lambda`.
-fn energy_matrix(planner: &Planner) -> DMatrix<f64> {
+pub(crate) fn energy_matrix(planner: &Planner) -> DMatrix<f64> {
     let g = planner.basis().gram();
     let n = g.nrows();
     let mut h = DMatrix::zeros(2 * n, 2 * n);

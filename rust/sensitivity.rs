@@ -9,11 +9,10 @@ use nalgebra::{DMatrix, Vector3};
 
 use crate::error::Result;
 use crate::objective::{Accuracy, Planner};
-use crate::spline::piece_value;
 
 /// The step boundaries of each knot interval used by `planner` at `lambda`.
 fn grid(planner: &Planner, lambda: &[f64]) -> Result<Vec<Vec<f64>>> {
-    let knots = planner.basis().knots();
+    let knots = planner.basis().breakpoints();
     let n = knots.len() - 1;
     match planner.problem().accuracy {
         Accuracy::Steps(steps) => Ok((0..n)
@@ -60,7 +59,6 @@ pub fn jacobian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> {
     let basis = planner.basis();
     let n = basis.len();
     let dimension = 2 * n;
-    let knots = basis.knots();
     let (v1, v2) = planner.split(lambda);
     // The augmented state: q, then the rows dpsi/dlambda, dl/dlambda, dtheta/dlambda.
     let size = 3 + 3 * dimension;
@@ -70,15 +68,12 @@ pub fn jacobian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> {
     let mut trial = vec![0.0; size];
     let mut phi = vec![0.0; n];
     for (i, times) in grid.iter().enumerate() {
-        let (p1, p2) = (basis.piece(v1, i), basis.piece(v2, i));
-        let t0 = knots[i];
+        let pair = basis.pair(v1, v2, i);
         // z' = F(t, z): Eq. 3 and its variational equations.
         let mut rhs = |t: f64, z: &[f64], out: &mut [f64]| {
-            let s = t - t0;
-            for (j, p) in phi.iter_mut().enumerate() {
-                *p = piece_value(basis.cardinal_piece(j, i), s);
-            }
-            let (u1, u2) = (piece_value(&p1, s), piece_value(&p2, s));
+            basis.values_in(i, t, &mut phi);
+            let u = pair.at(t);
+            let (u1, u2) = (u.x, u.y);
             let r = z[1] + robot.upper_leg;
             let j = robot.leg_mass * r * r;
             let inertia = robot.body_inertia + j;

@@ -71,6 +71,19 @@ impl Subspace {
         lambda
     }
 
+    /// `Z^T g`: a gradient with respect to `lambda` as one with respect to `y` (the chain rule).
+    pub fn pull_back(&self, g: &[f64], out: &mut [f64]) {
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = self
+                .basis
+                .column(k)
+                .iter()
+                .zip(g)
+                .map(|(z, gi)| z * gi)
+                .sum();
+        }
+    }
+
     /// The `y` whose `lambda` is nearest to `lambda` (an orthogonal projection).
     pub fn project(&self, lambda: &[f64]) -> Vec<f64> {
         let offset = DVector::from_column_slice(lambda) - &self.origin;

@@ -1,6 +1,8 @@
 """Independent SciPy reference solutions shared by the tests."""
 
 import itertools
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -9,15 +11,34 @@ from scipy.interpolate import CubicSpline
 import hoprs
 
 
+def controls(problem: hoprs.Problem, params: np.ndarray) -> list[Callable[[Any], Any]]:
+    """The two controls written from their definitions with NumPy and SciPy alone."""
+    if problem.basis == "fourier":
+        size = 2 * problem.harmonics + 1
+        omega = 2 * np.pi / problem.duration
+
+        def series(c: np.ndarray) -> Callable[[Any], Any]:
+            def u(t: Any) -> Any:
+                k = np.arange(1, problem.harmonics + 1)
+                phase = np.multiply.outer(np.asarray(t, dtype=float), k * omega)
+                return c[0] + np.cos(phase) @ c[1::2] + np.sin(phase) @ c[2::2]
+
+            return u
+
+        return [series(params[i * size : (i + 1) * size]) for i in range(2)]
+    knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
+    n = problem.intervals - 1
+    return [
+        CubicSpline(knots, np.concatenate([[0.0], params[c * n : (c + 1) * n], [0.0]]), bc_type="natural")
+        for c in range(2)
+    ]
+
+
 def reference(problem: hoprs.Problem, params: np.ndarray, t_eval: np.ndarray) -> np.ndarray:
     """q(t) by DOP853 at rtol 1e-12 on Eq. 3, integrated knot interval by knot interval."""
     robot = problem.robot
     knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
-    n = problem.intervals - 1
-    u1, u2 = (
-        CubicSpline(knots, np.concatenate([[0.0], params[c * n : (c + 1) * n], [0.0]]), bc_type="natural")
-        for c in range(2)
-    )
+    u1, u2 = controls(problem, params)
 
     def rhs(t: float, q: np.ndarray) -> np.ndarray:
         j = robot.leg_mass * (q[1] + robot.upper_leg) ** 2

@@ -40,7 +40,7 @@ def test_html_table_has_one_row_per_summary_row() -> None:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Extended(hoprs.Result):
-    method: str = "ga"
+    note: str = "later"
     converged: bool = True
     kkt: float = 1.25e-9
     gaps: np.ndarray = dataclasses.field(default_factory=lambda: np.array([1.0, -2.0]))
@@ -51,10 +51,10 @@ def test_fields_added_later_appear_without_code_changes() -> None:
     res = hoprs.optimize(swarm=hoprs.Swarm(iterations=20))
     extended = Extended(**{f.name: getattr(res, f.name) for f in dataclasses.fields(res)})
     rows = dict(summary.rows(extended))
-    assert rows["method"] == "ga" and rows["converged"] == "True" and rows["kkt"] == "1.25e-09"
+    assert rows["note"] == "later" and rows["converged"] == "True" and rows["kkt"] == "1.25e-09"
     assert rows["gaps"] == "+1.0000e+00  -2.0000e+00" and "big" not in rows
     assert summary.rows(extended)[: len(summary.rows(res))] == summary.rows(res)
-    assert "<code>ga</code>" in extended._repr_html_()
+    assert "<code>later</code>" in extended._repr_html_()
 
 
 def test_text_and_html_escape_nothing_lost() -> None:

@@ -17,6 +17,7 @@ def optimize(
     swarm: Any,
     *,
     seed: int,
+    method: str = "pso",
     polish: bool = True,
     starts: int = 4,
     subspace: bool = True,

@@ -59,6 +59,29 @@ def _nonnegative(text: str) -> int:
     return value
 
 
+def _count(text: str) -> int:
+    value = int(text)
+    if not 1 <= value <= 10_000:
+        raise argparse.ArgumentTypeError(f"must be in [1, 10000], got {value}")
+    return value
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from . import compare
+
+    mode = "polished" if args.polish else "raw methods, no polish"
+    print(
+        f"hoprs compare: Sec. 5 problem, spline N = {2 * args.harmonics + 2} against Fourier K = {args.harmonics} "
+        f"(D = {4 * args.harmonics + 2} each), {args.seeds} seeds, {mode}",
+        flush=True,
+    )
+    rows = compare.compare(seeds=args.seeds, harmonics=args.harmonics, polish=args.polish)
+    print(compare.format_table(rows))
+    if args.out is not None:
+        print("wrote         " + str(compare.write_figure(rows, Path(args.out))))
+    return 0
+
+
 def _positive(text: str) -> float:
     value = float(text)
     if not value > 0 or value == float("inf"):
@@ -202,6 +225,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--plot", action="store_true", help="also write the figures and the GIF into the output folder")
     for sub in (paper, run):
         sub.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    compare = command("compare", _compare, "spline against Fourier controls, PSO against BFGS and GA, over seeds")
+    compare.add_argument("--seeds", type=_count, default=30, help="seeds per basis and method (default 30)")
+    compare.add_argument("--harmonics", type=_count, default=2, help="Fourier harmonics K; splines get N = 2K + 2")
+    compare.add_argument("--polish", action="store_true", help="polish every run (default: the raw methods)")
+    compare.add_argument("--out", metavar="DIR", help="write the figure overlaying the best control laws here")
     plot = command("plot", _plot, "write the figures and the GIF of a saved result")
     plot.add_argument("result", metavar="RESULT", help=f"a saved result ({RESULT})")
     plot.add_argument("--out", metavar="DIR", help="folder of the figures (default: the result's folder)")

@@ -70,6 +70,11 @@ class Problem:
     so it has ``intervals - 1`` free values. ``penalty`` is ``mu`` of Eq. 6. The state equation is integrated
     with fixed-step RK4 (``rk4_steps`` over ``[0, T]``, 200 when neither is given) or adaptive RK4 with the
     local error tolerance ``rk4_tolerance``.
+
+    ``basis="fourier"`` replaces the splines by the traditional Fourier series of the paper's ref. [8],
+    ``u(t) = a_0 + sum_{k=1..K} (a_k cos(2 pi k t / T) + b_k sin(2 pi k t / T))`` with ``K = harmonics``
+    (``2 K + 1`` values per control, ends not pinned); ``intervals`` then only splits the RK4 steps.
+    ``harmonics`` is ignored for splines.
     """
 
     robot: Robot = field(default_factory=Robot)
@@ -80,6 +85,8 @@ class Problem:
     penalty: float = 1e6
     rk4_steps: int | None = None
     rk4_tolerance: float | None = None
+    basis: str = "spline"
+    harmonics: int = 2
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, Robot):
@@ -93,12 +100,15 @@ class Problem:
             _set(self, "rk4_steps", _integer("Problem", "rk4_steps", self.rk4_steps))
         if self.rk4_tolerance is not None:
             _set(self, "rk4_tolerance", _real("Problem", "rk4_tolerance", self.rk4_tolerance))
+        if self.basis not in ("spline", "fourier"):
+            raise ValueError(f'Problem.basis must be "spline" or "fourier", got {self.basis!r}')
+        _set(self, "harmonics", _integer("Problem", "harmonics", self.harmonics))
         _hoprs.check_problem(self)
 
     @property
     def dimension(self) -> int:
-        """``D = 2 (N - 1)``, the length of ``lambda``."""
-        return 2 * (self.intervals - 1)
+        """``D``, the length of ``lambda``: ``2 (N - 1)`` for splines, ``2 (2 K + 1)`` for Fourier series."""
+        return 2 * (self.intervals - 1) if self.basis == "spline" else 2 * (2 * self.harmonics + 1)
 
 
 @dataclass(frozen=True)

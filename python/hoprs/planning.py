@@ -38,6 +38,7 @@ def optimize(
     swarm: Swarm | None = None,
     *,
     seed: int = 0,
+    method: str = "pso",
     polish: bool = True,
     starts: int | None = None,
     subspace: bool | None = None,
@@ -50,14 +51,20 @@ def optimize(
     """Plans a minimum-energy motion for ``problem`` with the particle swarm ``swarm``.
 
     With no arguments this plans the paper's Sec. 5 experiment. Without ``swarm`` a polished run uses
-    :data:`POLISHED_SWARM` (the paper's swarm for 100 iterations) and an unpolished one the paper's ``Swarm()``. ``seed`` fixes the random streams: the same
-    seed gives a bit-identical result at any thread count.
+    :data:`POLISHED_SWARM` (the paper's swarm for 100 iterations) and an unpolished one the paper's
+    ``Swarm()``. ``seed`` fixes the random streams: the same seed gives a bit-identical result at any thread
+    count.
 
     By default (``polish=True``) ``starts`` independent swarms (4) search the knot values that meet
     ``psi(T)`` and ``l(T)`` exactly (``subspace``), and each swarm's best is polished by SQP into the exact
     constrained optimum ``min E  s.t.  q(T) = q_f``; the lowest-energy converged one is returned.
     ``polish=False`` is the paper's pure PSO: one swarm (``starts=1``) over all of ``lambda`` against the full
     penalty of Eq. 6 (``subspace=False``). ``starts`` and ``subspace`` can be set either way.
+
+    ``method`` chooses the search before the polish: ``"pso"``, the paper's swarm; ``"bfgs"``, quasi-Newton
+    from a random start in ``swarm.bounds`` per start, with exact gradients from the sensitivities; ``"ga"``, a
+    real-coded genetic algorithm (tournament selection, SBX crossover, Gaussian mutation, elitism; 50
+    individuals) on ``swarm.bounds`` with about the swarm's evaluation budget.
 
     ``search_steps`` is the number of fixed RK4 steps per knot interval for the swarms' evaluations. By default
     a polished run searches at 5 (an error in ``q(T)`` near ``1e-7``: enough to pick the basin) and polishes
@@ -76,6 +83,8 @@ def optimize(
     if not isinstance(swarm, Swarm):
         raise TypeError(f"swarm must be a hoprs.Swarm, got {type(swarm).__name__}")
     seed = _checked_int("seed", seed, 0, 2**64 - 1)
+    if method not in ("pso", "bfgs", "ga"):
+        raise ValueError(f'method must be "pso", "bfgs" or "ga", got {method!r}')
     if not isinstance(polish, bool):
         raise TypeError(f"polish must be a bool, got {type(polish).__name__}")
     starts = (4 if polish else 1) if starts is None else _checked_int("starts", starts, 1, 1024)
@@ -95,6 +104,7 @@ def optimize(
         problem,
         swarm,
         seed=seed,
+        method=method,
         polish=polish,
         starts=starts,
         subspace=subspace,
@@ -104,7 +114,7 @@ def optimize(
         callback_every=callback_every,
         samples=samples,
     )
-    run = {"seed": seed, "starts": starts, "subspace": subspace, "search_steps": search_steps}
+    run = {"seed": seed, "method": method, "starts": starts, "subspace": subspace, "search_steps": search_steps}
     return Result.from_run(problem, swarm, run, raw, time.perf_counter() - started)
 
 

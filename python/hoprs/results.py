@@ -107,7 +107,7 @@ class Result(Trajectory):
     When the run ``polished`` the swarms' answer into the constrained optimum: whether the polish
     ``polish_converged``, its SQP ``polish_iterations``, the ``kkt_residual`` ``max |grad E + A^T nu|`` and
     the ``multipliers`` ``nu`` of ``q(T) = q_f`` (per component ``psi, l, theta``); see also
-    ``terminal_residual``. ``starts``, ``subspace`` and ``search_steps`` (RK4 steps per knot interval of the
+    ``terminal_residual``. ``method``, ``starts``, ``subspace`` and ``search_steps`` (RK4 steps per knot interval of the
     swarms' evaluations, ``None`` for the problem's own integrator) record how the swarms searched."""
 
     swarm: Swarm = field(default_factory=Swarm)
@@ -116,6 +116,7 @@ class Result(Trajectory):
     evaluations: int = 0
     stopped: bool = False
     wall_time: float = 0.0
+    method: str = "pso"
     starts: int = 1
     subspace: bool = False
     search_steps: int | None = None
@@ -139,6 +140,7 @@ class Result(Trajectory):
             evaluations=int(raw["evaluations"]),
             stopped=bool(raw["stopped"]),
             wall_time=wall_time,
+            method=str(run["method"]),
             starts=int(run["starts"]),
             subspace=bool(run["subspace"]),
             search_steps=run["search_steps"],

@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
+use crate::controls::BasisKind;
 use crate::model::Robot;
 use crate::objective::{Accuracy, Problem};
 use crate::pso::SwarmConfig;
@@ -63,6 +64,18 @@ pub fn extract_problem(problem: &Bound<'_, PyAny>) -> PyResult<Problem> {
     let robot = extract_robot(&r)?;
     let steps: Option<usize> = field(problem, "Problem", "rk4_steps", "a positive int or None")?;
     let tolerance: Option<f64> = field(problem, "Problem", "rk4_tolerance", "a float or None")?;
+    let kind: String = field(problem, "Problem", "basis", "a str")?;
+    let basis = match kind.as_str() {
+        "spline" => BasisKind::Spline,
+        "fourier" => BasisKind::Fourier {
+            harmonics: field(problem, "Problem", "harmonics", "a positive int")?,
+        },
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "Problem.basis must be \"spline\" or \"fourier\", got {other:?}"
+            )))
+        }
+    };
     let accuracy = match (steps, tolerance) {
         (Some(_), Some(_)) => {
             return Err(PyValueError::new_err(
@@ -80,6 +93,7 @@ pub fn extract_problem(problem: &Bound<'_, PyAny>) -> PyResult<Problem> {
         target: vector3(problem, "Problem", "target")?,
         penalty: field(problem, "Problem", "penalty", "a float")?,
         accuracy,
+        basis,
     })
 }
 

@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::objective::Planner;
-use crate::plan::{self, RunOptions};
+use crate::plan::{self, Method, RunOptions};
 use crate::polish::PolishSettings;
 use convert::{extract_problem, extract_swarm};
 use watch::Watch;
@@ -39,14 +39,15 @@ fn check_swarm(swarm: &Bound<'_, PyAny>, dimension: usize) -> PyResult<()> {
 /// Runs the swarm on `problem` and returns the raw result as a dict of numpy arrays and numbers.
 #[pyfunction]
 #[pyo3(signature = (
-    problem, swarm, *, seed, polish=true, starts=4, subspace=true, search_steps=None, parallel=true,
-    callback=None, callback_every=10, samples=201
+    problem, swarm, *, seed, method="pso", polish=true, starts=4, subspace=true, search_steps=None,
+    parallel=true, callback=None, callback_every=10, samples=201
 ))]
 fn optimize<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyAny>,
     swarm: &Bound<'py, PyAny>,
     seed: u64,
+    method: &str,
     polish: bool,
     starts: usize,
     subspace: bool,
@@ -58,8 +59,19 @@ fn optimize<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let problem = extract_problem(problem)?;
     let planner = Planner::new(problem.clone())?;
+    let method = match method {
+        "pso" => Method::Pso,
+        "bfgs" => Method::Bfgs,
+        "ga" => Method::Ga,
+        other => {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "method must be \"pso\", \"bfgs\" or \"ga\", got {other:?}"
+            )))
+        }
+    };
     let options = RunOptions {
         seed,
+        method,
         parallel,
         starts,
         subspace,
@@ -171,16 +183,21 @@ fn trajectory_dict<'py>(
     out.set_item("q", shaped(q, n, 3)?.into_pyarray(py))?;
     out.set_item("u", shaped(u, n, 2)?.into_pyarray(py))?;
     let basis = planner.basis();
-    out.set_item("knots", basis.knots().to_vec().into_pyarray(py))?;
+    out.set_item("knots", basis.breakpoints().to_vec().into_pyarray(py))?;
     let (v1, v2) = planner.split(params);
     for (name, values) in [("u1_pieces", v1), ("u2_pieces", v2)] {
+        // Only splines are piecewise cubic; a Fourier basis has no pieces (zero rows).
         let pieces: Vec<f64> = basis
-            .spline(values)
-            .pieces()
-            .iter()
-            .flatten()
-            .copied()
-            .collect();
+            .spline()
+            .map(|b| {
+                b.spline(values)
+                    .pieces()
+                    .iter()
+                    .flatten()
+                    .copied()
+                    .collect()
+            })
+            .unwrap_or_default();
         let rows = pieces.len() / 4;
         out.set_item(name, shaped(pieces, rows, 4)?.into_pyarray(py))?;
     }
