@@ -33,12 +33,18 @@ def test_same_seed_same_result_other_seed_other_result() -> None:
 
 
 def test_serial_and_parallel_evaluation_agree() -> None:
-    a = hoprs.optimize(seed=2, parallel=True)
-    b = hoprs.optimize(seed=2, parallel=False)
+    swarm = hoprs.Swarm(particles=150, iterations=40)
+    a = hoprs.optimize(swarm=swarm, seed=2, parallel=True)
+    b = hoprs.optimize(swarm=swarm, seed=2, parallel=False)
     assert np.array_equal(a.params, b.params) and np.array_equal(a.history, b.history)
 
 
-SCRIPT = "import hoprs; r = hoprs.optimize(seed=11); print(r.params.tobytes().hex(), r.history.tobytes().hex())"
+# 160 particles, so that each batch of evaluations is spread over the threads (hoprs keeps small batches on
+# one thread, where handing them over costs more than it saves).
+SCRIPT = (
+    "import hoprs; r = hoprs.optimize(swarm=hoprs.Swarm(particles=160, iterations=30), seed=11); "
+    "print(r.params.tobytes().hex(), r.history.tobytes().hex())"
+)
 
 
 def test_bit_identical_at_any_thread_count() -> None:

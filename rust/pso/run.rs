@@ -34,6 +34,11 @@ pub struct SwarmResult {
     pub stopped: bool,
 }
 
+/// The smallest batch of evaluations worth spreading over threads. Measured with `cargo bench -- scaling` on
+/// a 2-core machine (200-step RK4, about 0.5 us per evaluation): at 15 and 60 particles rayon's hand-off costs
+/// as much as it saves, from 250 on the threads pay (see benches/README.md).
+pub const MIN_PARALLEL_BATCH: usize = 128;
+
 /// Most swarms one run may carry.
 pub const MAX_SWARMS: usize = 1024;
 
@@ -52,7 +57,7 @@ fn evaluate(
         let (s, i) = (j / particles, j % particles);
         objective.cost(&swarms[s].positions[i * dimension..(i + 1) * dimension])
     };
-    if parallel {
+    if parallel && costs.len() >= MIN_PARALLEL_BATCH {
         // One task per thread: a particle costs well under a microsecond, less than handing it to another
         // thread, so the batch is split into as few pieces as keep every thread busy.
         let piece = costs.len().div_ceil(rayon::current_num_threads());
@@ -220,7 +225,11 @@ mod tests {
 
     #[test]
     fn parallel_and_serial_runs_are_identical() {
-        let c = config(4, 50);
+        // Enough particles that the batch really is spread over threads.
+        let c = SwarmConfig {
+            particles: MIN_PARALLEL_BATCH + 5,
+            ..config(4, 30)
+        };
         let a = run(&Sphere, &c, &Stream::new(9), true, |_| {
             ControlFlow::Continue(())
         })

@@ -64,21 +64,34 @@ impl Swarm {
     /// pulls toward its own and the global best alone.
     pub fn step(&mut self, config: &SwarmConfig, w: f64) {
         let d_len = self.dimension;
-        for (j, x) in self.positions.iter_mut().enumerate() {
-            let d = j % d_len;
-            let (r1, r2) = (self.stream.uniform(), self.stream.uniform());
-            let (vmax, lo, hi) = (config.max_velocity[d], config.lower[d], config.upper[d]);
-            let v = w * self.velocities[j]
-                + config.c1 * r1 * (self.personal[j] - *x)
-                + config.c2 * r2 * (self.best[d] - *x);
-            let v = v.clamp(-vmax, vmax);
-            let moved = *x + v;
-            if moved < lo || moved > hi {
-                *x = moved.clamp(lo, hi);
-                self.velocities[j] = 0.0;
-            } else {
-                *x = moved;
-                self.velocities[j] = v;
+        let bounds = config
+            .lower
+            .iter()
+            .zip(&config.upper)
+            .zip(&config.max_velocity);
+        let particles = self
+            .positions
+            .chunks_exact_mut(d_len)
+            .zip(self.velocities.chunks_exact_mut(d_len));
+        for ((x, v), p) in particles.zip(self.personal.chunks_exact(d_len)) {
+            for ((((x, v), p), g), ((&lo, &hi), &vmax)) in x
+                .iter_mut()
+                .zip(v.iter_mut())
+                .zip(p)
+                .zip(&self.best)
+                .zip(bounds.clone())
+            {
+                let (r1, r2) = (self.stream.uniform(), self.stream.uniform());
+                let speed = (w * *v + config.c1 * r1 * (p - *x) + config.c2 * r2 * (g - *x))
+                    .clamp(-vmax, vmax);
+                let moved = *x + speed;
+                if moved < lo || moved > hi {
+                    *x = moved.clamp(lo, hi);
+                    *v = 0.0;
+                } else {
+                    *x = moved;
+                    *v = speed;
+                }
             }
         }
     }
