@@ -13,15 +13,16 @@ paper: $(PY)
 	$(PY) -m pip install --quiet .
 	$(VENV)/bin/hoprs paper
 
-# Install the package with its test extra and run every check: the Rust core's tests, pytest, types, lints.
+# Install the package with its test extra and run every check: the Rust core's tests, types, lints, and
+# pytest last (its summary line closes the run; it exits 5, failing make, if it collects no test).
 test: $(PY)
 	$(PY) -m pip install --quiet '.[test]'
-	cargo test --quiet
-	$(PY) -m pytest
+	cargo test --quiet --lib --tests
 	$(PY) -m mypy
 	$(PY) -m mypy.stubtest hoprs._hoprs
 	$(PY) -m ruff check python tests benches
 	$(PY) -m ruff format --check python tests benches
+	$(PY) -m pytest
 
 lint:
 	cargo fmt --check
