@@ -205,7 +205,7 @@ fn final_state_with(
     for i in 0..n {
         let (p1, p2) = (basis.piece(v.0, i), basis.piece(v.1, i));
         let width = knots[i + 1] - knots[i];
-        let here = steps / n + usize::from(i < steps % n);
+        let here = crate::objective::steps_in(steps, n, i);
         q.z += kernel(robot, root, &p1, &p2, q.y, width, here);
         q.x += piece_integral(&p1, width);
         q.y += piece_integral(&p2, width);

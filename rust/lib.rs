@@ -1,8 +1,12 @@
 //! hoprs: minimum-energy attitude motions for a one-legged hopping robot in flight.
 //!
-//! The controls are natural cubic splines with zero ends ([`basis`]), the state equation is the
-//! angular-momentum constraint ([`model`], Eq. 3) integrated by RK4 ([`ode`]), the cost is Eq. 6
-//! ([`objective`]) and the optimiser a global-best particle swarm ([`pso`]).
+//! The controls are natural cubic splines with zero ends ([`spline`], [`basis`]) or, for comparison, Fourier
+//! series ([`fourier`]), behind one parametrisation ([`controls`]). The state equation is the
+//! angular-momentum constraint ([`model`], Eq. 3) integrated by RK4 ([`ode`]; its vectorised hot loop in
+//! [`flight`]), the cost is Eq. 6 ([`objective`]). A global-best particle swarm ([`pso`]), or the earlier
+//! BFGS and genetic algorithm ([`optim`]), searches, over the knot values that meet the linear part of the
+//! target exactly ([`subspace`]); SQP with forward sensitivities ([`sensitivity`]) polishes the answer into
+//! the exact constrained optimum ([`polish`]). [`plan`] runs it all.
 
 pub mod basis;
 pub mod controls;

@@ -15,7 +15,8 @@ use crate::pso::Objective;
 /// How `q(T)` is integrated.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Accuracy {
-    /// Fixed-step RK4 with this many steps over `[0, T]`, split evenly over the knot intervals.
+    /// Fixed-step RK4 with this many steps over `[0, T]`, split over the knot intervals as evenly as whole
+    /// numbers allow (see [`steps_in`]).
     Steps(usize),
     /// Adaptive RK4 (step doubling) with this local error tolerance per step.
     Tolerance(f64),
@@ -62,6 +63,16 @@ impl Default for Problem {
     }
 }
 
+/// The RK4 steps of interval `i` of `n` when `steps` are split over them: `steps / n`, one more for the first
+/// `steps % n` intervals, so that no step straddles a knot.
+#[inline]
+pub fn steps_in(steps: usize, n: usize, i: usize) -> usize {
+    steps / n + usize::from(i < steps % n)
+}
+
+/// Most RK4 steps of one integration.
+pub const MAX_STEPS: usize = 10_000_000;
+
 /// Most knot intervals a problem may have; the spline build is `O(N^2)` per evaluation.
 pub const MAX_INTERVALS: usize = 1000;
 
@@ -75,6 +86,14 @@ impl Problem {
             self.robot.momentum,
         )?;
         positive("Problem.duration", self.duration)?;
+        // Far outside these the basis's Gram matrix and weights over- or underflow.
+        if !(1e-6..=1e6).contains(&self.duration) {
+            return Err(HoprsError::invalid(
+                "Problem.duration",
+                "in [1e-6, 1e6] s",
+                self.duration,
+            ));
+        }
         if !(2..=MAX_INTERVALS).contains(&self.intervals) {
             return Err(HoprsError::invalid(
                 "Problem.intervals",
@@ -84,12 +103,27 @@ impl Problem {
         }
         finite_slice("Problem.start", self.start.as_slice(), 3)?;
         finite_slice("Problem.target", self.target.as_slice(), 3)?;
+        for (name, q) in [
+            ("Problem.start", &self.start),
+            ("Problem.target", &self.target),
+        ] {
+            if let Some(i) = q.iter().position(|v| v.abs() > 1e6) {
+                return Err(HoprsError::invalid(
+                    &format!("{name}[{i}]"),
+                    "in [-1e6, 1e6]",
+                    q[i],
+                ));
+            }
+        }
         positive("Problem.penalty", self.penalty)?;
         match self.accuracy {
-            Accuracy::Steps(steps) if steps < self.intervals || steps > 10_000_000 => {
+            Accuracy::Steps(steps) if steps < self.intervals || steps > MAX_STEPS => {
                 Err(HoprsError::invalid(
                     "Problem.rk4_steps",
-                    &format!("an integer in [intervals = {}, 10000000]", self.intervals),
+                    &format!(
+                        "an integer in [intervals = {}, {MAX_STEPS}]",
+                        self.intervals
+                    ),
                     steps,
                 ))
             }
@@ -201,7 +235,7 @@ impl Planner {
             q = match (&mut adaptive, self.problem.accuracy) {
                 (Some(rk), _) => rk.integrate(&f, t0, t1, q, &mut step_observer)?,
                 (None, Accuracy::Steps(steps)) => {
-                    let here = steps / n + usize::from(i < steps % n);
+                    let here = steps_in(steps, n, i);
                     ode::fixed(&f, t0, t1, q, here, &mut step_observer)
                 }
                 (None, Accuracy::Tolerance(_)) => {
@@ -294,16 +328,8 @@ impl Objective for Planner {
     /// Eq. 6; a failed or non-finite integration costs `+inf` so that it never wins a comparison.
     #[inline]
     fn cost(&self, lambda: &[f64]) -> f64 {
-        match self.final_state(lambda) {
-            Ok(q) => {
-                let cost = self.cost_from(self.energy(lambda), &q);
-                if cost.is_nan() {
-                    f64::INFINITY
-                } else {
-                    cost
-                }
-            }
-            Err(_) => f64::INFINITY,
-        }
+        self.final_state(lambda).map_or(f64::INFINITY, |q| {
+            crate::pso::rank(self.cost_from(self.energy(lambda), &q))
+        })
     }
 }

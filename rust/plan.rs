@@ -6,7 +6,7 @@ use nalgebra::{DVector, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{HoprsError, Result};
-use crate::objective::{Accuracy, Planner, Problem};
+use crate::objective::{Accuracy, Planner, Problem, MAX_STEPS};
 use crate::optim::{self, BfgsSettings, GaConfig, Gradient};
 use crate::polish::{energy_matrix, polish, PolishSettings, Polished};
 use crate::pso::{self, Objective, Progress, Stream, SwarmConfig, SwarmResult, MAX_SWARMS};
@@ -122,14 +122,7 @@ pub fn optimize(
             options.starts,
         ));
     }
-    swarm.validate(search_dimension(&planner, &options))?;
-    if options.search_steps == Some(0) {
-        return Err(HoprsError::invalid(
-            "search_steps",
-            "an integer >= 1 (steps per knot interval)",
-            0,
-        ));
-    }
+    validate(&planner, swarm, &options)?;
     let searcher = match options.search_steps {
         Some(per_interval) => Planner::new(Problem {
             accuracy: Accuracy::Steps(per_interval.saturating_mul(problem.intervals)),
@@ -170,15 +163,18 @@ pub fn optimize(
         let runs = search.run(&searcher, &gradient, observe)?;
         (runs.iter().map(|r| r.best.clone()).collect(), runs)
     };
-    let history = (0..runs[0].history.len())
+    // Runs may differ in length (an observer that stops one GA start stops the later ones sooner): a run
+    // that has ended keeps its last value.
+    let longest = runs.iter().map(|r| r.history.len()).max().unwrap_or(0);
+    let history = (0..longest)
         .map(|k| {
             runs.iter()
-                .map(|r| r.history[k])
-                .fold(f64::INFINITY, f64::min)
+                .filter_map(|r| r.history.get(k).or(r.history.last()))
+                .fold(f64::INFINITY, |a, &b| a.min(b))
         })
         .collect();
     let evaluations = runs.iter().map(|r| r.evaluations).sum();
-    let stopped = runs[0].stopped;
+    let stopped = runs.iter().any(|r| r.stopped);
     let (params, polished) = match options.polish {
         None => {
             let costs: Vec<f64> = runs.iter().map(|r| r.best_cost).collect();
@@ -257,6 +253,16 @@ impl Search<'_> {
                 config.generations = (budget.saturating_sub(config.population)
                     / (config.population - config.elites))
                     .max(1);
+                if config.generations > optim::MAX_GENERATIONS {
+                    return Err(HoprsError::invalid(
+                        "Swarm.iterations",
+                        &format!(
+                            "with method \"ga\", such that the budget gives <= {} generations",
+                            optim::MAX_GENERATIONS
+                        ),
+                        swarm.iterations,
+                    ));
+                }
                 self.streams
                     .iter()
                     .map(|s| optim::ga(objective, &config, s, self.parallel, &mut observe))
@@ -265,7 +271,8 @@ impl Search<'_> {
             Method::Bfgs => self
                 .streams
                 .into_iter()
-                .map(|mut stream| {
+                .enumerate()
+                .map(|(k, mut stream)| {
                     // A start drawn uniformly in the swarm's box, as a swarm's particle would be.
                     let x0: Vec<f64> = swarm
                         .lower
@@ -280,18 +287,75 @@ impl Search<'_> {
                         &BfgsSettings::default(),
                         self.parallel,
                     )?;
-                    Ok(SwarmResult {
+                    // The observer sees each finished start as an iteration, so Ctrl-C and a callback
+                    // can stop a long multi-start between starts.
+                    let stop = observe(Progress {
+                        iteration: k + 1,
                         best_cost: found.cost,
-                        history: vec![found.cost],
-                        evaluations: found.evaluations,
-                        stopped: false,
-                        best: found.x,
-                    })
+                        best: &found.x,
+                    });
+                    Ok((
+                        SwarmResult {
+                            best_cost: found.cost,
+                            history: vec![found.cost],
+                            evaluations: found.evaluations,
+                            stopped: stop.is_break(),
+                            best: found.x,
+                        },
+                        stop,
+                    ))
+                })
+                // A start that stopped is the last one run.
+                .scan(false, |done, r| {
+                    if *done {
+                        return None;
+                    }
+                    *done = r.as_ref().map_or(true, |(_, stop)| stop.is_break());
+                    Some(r.map(|(run, _)| run))
                 })
                 .collect(),
         }
     }
 }
+
+/// Settings that only make sense together, checked before any work starts.
+fn validate(planner: &Planner, swarm: &SwarmConfig, options: &RunOptions) -> Result<()> {
+    let dimension = search_dimension(planner, options);
+    if dimension == 0 || (options.polish.is_some() && planner.dimension() < 3) {
+        return Err(HoprsError::invalid(
+            "Problem.intervals",
+            "at least 3 with polish or subspace (the terminal condition has 3 components)",
+            planner.problem().intervals,
+        ));
+    }
+    swarm.validate(dimension)?;
+    // Memory for the positions, velocities and bests of every swarm: refuse what cannot be allocated.
+    let size = options
+        .starts
+        .saturating_mul(swarm.particles)
+        .saturating_mul(dimension);
+    if size > MAX_SWARM_SIZE {
+        return Err(HoprsError::invalid(
+            "Swarm.particles",
+            &format!("such that starts x particles x D <= {MAX_SWARM_SIZE}"),
+            format!("{} x {} x {dimension}", options.starts, swarm.particles),
+        ));
+    }
+    if let Some(per_interval) = options.search_steps {
+        let total = per_interval.saturating_mul(planner.problem().intervals);
+        if per_interval == 0 || total > MAX_STEPS {
+            return Err(HoprsError::invalid(
+                "search_steps",
+                &format!("an integer >= 1 with search_steps x intervals <= {MAX_STEPS}"),
+                per_interval,
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Largest `starts x particles x D` accepted: three such arrays of `f64` take 2.4 GB.
+pub const MAX_SWARM_SIZE: usize = 100_000_000;
 
 /// Eq. 6 and its gradient `2 H lambda + 2 mu A^T (q(T) - q_f)` from the forward sensitivities `A`; a failed
 /// integration costs `+inf`.

@@ -1,4 +1,4 @@
-//! The polish: the exact constrained optimum of the spline problem near a start point,
+//! The polish: the exact constrained optimum of the planning problem near a start point,
 //! `min E(lambda)  s.t.  q(T; lambda) = q_f`, by sequential quadratic programming.
 //!
 //! Each iteration linearises the terminal condition with the forward sensitivities, takes a null-space Newton
@@ -93,9 +93,16 @@ fn theta_curvature(
 /// Polishes `start` into the nearest constrained optimum of `planner`'s problem.
 pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Result<Polished> {
     planner.check_params(start)?;
+    let d = start.len();
+    if d < 3 {
+        return Err(HoprsError::invalid(
+            "Problem.intervals",
+            "at least 3 to polish (the terminal condition has 3 components)",
+            planner.problem().intervals,
+        ));
+    }
     let target = planner.problem().target;
     let h = energy_matrix(planner);
-    let d = start.len();
     let energy = |x: &DVector<f64>| x.dot(&(&h * x));
     let residual = |x: &DVector<f64>| -> Result<Vector3<f64>> {
         Ok(planner.final_state(x.as_slice())? - target)

@@ -8,7 +8,7 @@
 use nalgebra::{DMatrix, Vector3};
 
 use crate::error::Result;
-use crate::objective::{Accuracy, Planner};
+use crate::objective::{steps_in, Accuracy, Planner};
 
 /// The step boundaries of each knot interval used by `planner` at `lambda`.
 fn grid(planner: &Planner, lambda: &[f64]) -> Result<Vec<Vec<f64>>> {
@@ -17,7 +17,7 @@ fn grid(planner: &Planner, lambda: &[f64]) -> Result<Vec<Vec<f64>>> {
     match planner.problem().accuracy {
         Accuracy::Steps(steps) => Ok((0..n)
             .map(|i| {
-                let here = steps / n + usize::from(i < steps % n);
+                let here = steps_in(steps, n, i);
                 let h = (knots[i + 1] - knots[i]) / here as f64;
                 (0..=here)
                     .map(|k| {

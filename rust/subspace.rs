@@ -1,7 +1,8 @@
 //! The exact linear part of the terminal condition (SPEC "Structure worth exploiting").
 //!
-//! `psi(T) - psi_0 = w^T lambda_1` and `l(T) - l_0 = w^T lambda_2` are linear in the knot values, and RK4
-//! reproduces them exactly (on `psi' = u1` it is Simpson's rule, exact for the cubic pieces). The affine set
+//! `psi(T) - psi_0 = w^T lambda_1` and `l(T) - l_0 = w^T lambda_2` are linear in the knot values, and for
+//! spline controls RK4 reproduces them exactly (on `psi' = u1` it is Simpson's rule, exact for the cubic
+//! pieces). For a Fourier basis they hold for the exact integrals, and RK4 meets them to its own accuracy. The affine set
 //! `{lambda : both hold}` is `lambda_p + Z y` with `lambda_p` its point nearest the origin and `Z` an
 //! orthonormal basis of the null space, so a swarm over `y` (`D - 2` dimensions) meets them by construction and
 //! only `theta(T)` is left to the penalty.

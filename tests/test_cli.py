@@ -64,7 +64,8 @@ def test_paper_out_writes_result_config_figures_and_animation(paper_out: Path) -
         data = (paper_out / name).read_bytes()
         assert len(data) > 10_000 and data[:4] in (b"\x89PNG", b"GIF8"), name
     result = hoprs.Result.load(paper_out / cli.RESULT)
-    assert result.seed == 3 and result.problem == hoprs.Problem() and result.swarm == hoprs.Swarm()
+    # The same run as hoprs.optimize(): polished, with its default swarm.
+    assert result.seed == 3 and result.problem == hoprs.Problem() and result.swarm == hoprs.planning.POLISHED_SWARM
     assert configfile.load(paper_out / cli.CONFIG).seed == 3
 
 

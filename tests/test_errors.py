@@ -64,3 +64,52 @@ def test_settings_are_frozen() -> None:
     res = hoprs.optimize(swarm=hoprs.Swarm(iterations=5))
     with pytest.raises(ValueError):
         res.params[0] = 1.0
+
+
+COMBINATIONS = [
+    (lambda: hoprs.optimize(hoprs.Problem(intervals=2)), ValueError, "Problem.intervals"),
+    (
+        lambda: hoprs.optimize(hoprs.Problem(intervals=2), method="bfgs", subspace=False),
+        ValueError,
+        "Problem.intervals",
+    ),
+    (lambda: hoprs.optimize(swarm=hoprs.Swarm(particles=10**6), starts=1024), ValueError, "Swarm.particles"),
+    (lambda: hoprs.optimize(search_steps=10**7), ValueError, "search_steps"),
+    (lambda: hoprs.optimize(search_steps=0), ValueError, "search_steps"),
+    (lambda: hoprs.optimize(starts=0), ValueError, "starts"),
+    (lambda: hoprs.optimize(parallel="no"), TypeError, "parallel"),
+    (lambda: hoprs.optimize(method="ga", swarm=hoprs.Swarm(particles=10**5, iterations=10**8)), ValueError, "Swarm"),
+    (lambda: hoprs.Problem(duration=1e300), ValueError, "Problem.duration"),
+    (lambda: hoprs.Problem(target=(0.0, 0.0, 1e308)), ValueError, "Problem.target[2]"),
+    (lambda: hoprs.Problem(intervals=2**70), ValueError, "Problem.intervals"),
+    (lambda: hoprs.Problem(basis="fourier", harmonics=10**5), ValueError, "Problem.harmonics"),
+]
+
+
+@pytest.mark.parametrize(
+    ("call", "kind", "field"), COMBINATIONS, ids=[f"{i}-{c[2]}" for i, c in enumerate(COMBINATIONS)]
+)
+def test_settings_that_clash_are_refused_by_name(call, kind, field) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(kind) as raised:
+        call()
+    assert field in str(raised.value)
+
+
+def test_many_intervals_get_enough_default_steps() -> None:
+    problem = hoprs.Problem(intervals=300)
+    traj = hoprs.simulate(problem, np.zeros(problem.dimension))
+    assert np.all(traj.q == 0.0)
+
+
+def test_a_callback_that_stops_one_of_several_searches_stops_them_all() -> None:
+    calls = []
+
+    def stop_at_the_second_call(iteration: int, cost: float) -> bool:
+        calls.append(iteration)
+        return len(calls) < 2
+
+    for method in ("ga", "pso", "bfgs"):
+        calls.clear()
+        res = hoprs.optimize(method=method, starts=3, callback=stop_at_the_second_call, callback_every=1)
+        # Stopped, never called again, and the polish still ran on what was found.
+        assert res.stopped and calls == [1, 2] and res.polish_converged

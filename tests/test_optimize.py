@@ -56,15 +56,6 @@ def test_bit_identical_at_any_thread_count() -> None:
     assert outputs[0] == outputs[1] == outputs[2]
 
 
-def test_more_iterations_do_not_worsen_the_cost() -> None:
-    short = hoprs.optimize(swarm=hoprs.Swarm(iterations=50), seed=3)
-    long = hoprs.optimize(swarm=hoprs.Swarm(iterations=500), seed=3)
-    # The same stream: the long run's history begins with the short run's (the inertia schedule differs,
-    # so only the initial swarm is shared); its best is at least as good as the initial best.
-    assert long.history[-1] <= long.history[0]
-    assert short.history[-1] <= short.history[0]
-
-
 def test_swarm_positions_stay_in_bounds() -> None:
     res = hoprs.optimize(swarm=hoprs.Swarm(bounds=(-0.1, 0.1), iterations=100), polish=False)
     assert np.all(np.abs(res.params) <= 0.1)

@@ -87,7 +87,7 @@ CHILD = """
 import sys, time, hoprs
 print("started", flush=True)
 try:
-    hoprs.optimize(swarm=hoprs.Swarm(iterations=10**7), polish={polish})
+    {run}
 except KeyboardInterrupt:
     print("interrupted", time.monotonic(), flush=True)
     if {reraise}:
@@ -97,10 +97,18 @@ print("usable", res.cost, flush=True)
 """
 
 
-def _interrupt(polish: bool, reraise: bool) -> tuple[subprocess.Popen[str], float, float]:
+LONG_RUNS = {
+    "pure-pso": "hoprs.optimize(swarm=hoprs.Swarm(iterations=10**7), polish=False)",
+    "polish": "hoprs.optimize(swarm=hoprs.Swarm(iterations=10**7))",
+    # Many BFGS starts: the run is stopped between two starts.
+    "bfgs": "hoprs.optimize(method='bfgs', starts=1024)",
+}
+
+
+def _interrupt(run: str, reraise: bool) -> tuple[subprocess.Popen[str], float, float]:
     """Starts a long run in a child, waits until it is inside optimize(), sends SIGINT; returns the child, the
     time the signal was sent and the time the child caught KeyboardInterrupt (both CLOCK_MONOTONIC)."""
-    code = CHILD.format(polish=polish, reraise=reraise)
+    code = CHILD.format(run=LONG_RUNS[run], reraise=reraise)
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert child.stdout is not None
     assert child.stdout.readline().strip() == "started"
@@ -114,11 +122,11 @@ def _interrupt(polish: bool, reraise: bool) -> tuple[subprocess.Popen[str], floa
 
 
 @pytest.mark.skipif(os.name != "posix", reason="SIGINT to a child process")
-@pytest.mark.parametrize("polish", [False, True], ids=["pure-pso", "polish"])
-def test_ctrl_c_raises_keyboard_interrupt_quickly_and_leaves_python_usable(polish: bool) -> None:
-    child, sent, caught = _interrupt(polish, reraise=False)
+@pytest.mark.parametrize("run", list(LONG_RUNS))
+def test_ctrl_c_raises_keyboard_interrupt_quickly_and_leaves_python_usable(run: str) -> None:
+    child, sent, caught = _interrupt(run, reraise=False)
     latency = caught - sent
-    print(f"Ctrl-C latency ({'polish' if polish else 'pure PSO'}): {latency * 1e3:.1f} ms")
+    print(f"Ctrl-C latency ({run}): {latency * 1e3:.1f} ms")
     assert latency < 2.0  # the issue asks < 100 ms; generous here for a loaded CI machine
     out, _ = child.communicate(timeout=30)
     assert out.startswith("usable ") and child.returncode == 0
@@ -126,7 +134,7 @@ def test_ctrl_c_raises_keyboard_interrupt_quickly_and_leaves_python_usable(polis
 
 @pytest.mark.skipif(os.name != "posix", reason="SIGINT to a child process")
 def test_an_uncaught_ctrl_c_ends_the_process_with_keyboard_interrupt() -> None:
-    child, sent, _ = _interrupt(polish=False, reraise=True)
+    child, sent, _ = _interrupt("pure-pso", reraise=True)
     _, err = child.communicate(timeout=10)
     assert time.monotonic() - sent < 10
     assert "KeyboardInterrupt" in err and child.returncode == -signal.SIGINT

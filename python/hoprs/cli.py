@@ -17,8 +17,9 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from . import configfile
+from .config import Swarm
 from .configfile import Config
-from .planning import optimize
+from .planning import POLISHED_SWARM, optimize
 from .progress import Progress
 from .results import Result
 
@@ -141,7 +142,9 @@ def _config(args: argparse.Namespace) -> int:
 
 
 def _paper(args: argparse.Namespace) -> int:
-    config = Config(run={"seed": args.seed, "polish": not args.pure})
+    # The same run as hoprs.optimize(): the paper's swarm for the pure PSO, POLISHED_SWARM for the polish.
+    swarm = Swarm() if args.pure else POLISHED_SWARM
+    config = Config(swarm=swarm, run={"seed": args.seed, "polish": not args.pure})
     robot, problem, swarm = config.problem.robot, config.problem, config.swarm
     method = "the paper's pure PSO" if args.pure else "swarms over the exact subspace, polished by SQP"
     print(

@@ -25,9 +25,10 @@ def _real(owner: str, name: str, value: Any) -> float:
 def _integer(owner: str, name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"{owner}.{name} must be an int, got {type(value).__name__}")
-    if value < 0:
-        raise ValueError(f"{owner}.{name} must be a positive int, got {value}")
-    return int(value)
+    number = int(value)
+    if not 0 <= number < 2**63:
+        raise ValueError(f"{owner}.{name} must be an int in [0, 2**63), got {number}")
+    return number
 
 
 def _reals(owner: str, name: str, value: Any, length: int) -> tuple[float, ...]:

@@ -67,8 +67,11 @@ def optimize(
     individuals) on ``swarm.bounds`` with about the swarm's evaluation budget.
 
     ``search_steps`` is the number of fixed RK4 steps per knot interval for the swarms' evaluations. By default
-    a polished run searches at 5 (an error in ``q(T)`` near ``1e-7``: enough to pick the basin) and polishes
-    and reports at the problem's own accuracy; an unpolished run searches at the problem's accuracy.
+    a polished spline run searches at 5 (an error in ``q(T)`` near ``1e-7``: enough to pick the basin) and
+    polishes and reports at the problem's own accuracy; other runs search at the problem's accuracy. The
+    ``history`` of a run is then at the search's accuracy (and over the subspace), so its last value need not
+    equal ``cost``; ``evaluations`` counts the search's evaluations (a BFGS gradient counts as one), not the
+    polish's.
 
     ``callback(iteration, best_cost)`` is called every ``callback_every`` iterations from the calling thread;
     returning ``False`` stops the swarms early (the polish still runs on what they found).
@@ -90,13 +93,16 @@ def optimize(
     starts = (4 if polish else 1) if starts is None else _checked_int("starts", starts, 1, 1024)
     subspace = polish if subspace is None else subspace
     if search_steps is None:
-        search_steps = 5 if polish else None
+        # The coarse search rests on RK4 being exact for cubic pieces in psi and l: splines only.
+        search_steps = 5 if polish and problem.basis == "spline" else None
     else:
         search_steps = _checked_int("search_steps", search_steps, 1, 10_000_000)
     if not isinstance(subspace, bool):
         raise TypeError(f"subspace must be a bool or None, got {type(subspace).__name__}")
     samples = _checked_int("samples", samples, 2, 10_000_000)
     callback_every = _checked_int("callback_every", callback_every, 1, 2**31)
+    if not isinstance(parallel, bool):
+        raise TypeError(f"parallel must be a bool, got {type(parallel).__name__}")
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable, got {type(callback).__name__}")
     started = time.perf_counter()
@@ -119,8 +125,8 @@ def optimize(
 
 
 def simulate(problem: Problem, params: npt.ArrayLike, *, samples: int = 201) -> Trajectory:
-    """Integrates ``problem`` for the knot values ``params`` (length ``D = 2 (N - 1)``) and returns the motion,
-    with ``samples`` equally spaced samples."""
+    """Integrates ``problem`` for the knot values ``params`` (length ``problem.dimension``) and returns the
+    motion, with ``samples`` equally spaced samples."""
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
     samples = _checked_int("samples", samples, 2, 10_000_000)

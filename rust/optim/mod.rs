@@ -7,7 +7,7 @@ mod bfgs;
 mod ga;
 
 pub use bfgs::{bfgs, BfgsSettings, Gradient, Minimum};
-pub use ga::{ga, GaConfig};
+pub use ga::{ga, GaConfig, MAX_GENERATIONS};
 
 use crate::pso::rank;
 

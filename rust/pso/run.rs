@@ -35,8 +35,8 @@ pub struct SwarmResult {
 }
 
 /// The smallest batch of evaluations worth spreading over threads. Measured with `cargo bench -- scaling` on
-/// a 2-core machine (200-step RK4, about 0.5 us per evaluation): at 15 and 60 particles rayon's hand-off costs
-/// as much as it saves, from 250 on the threads pay (see benches/README.md).
+/// a 2-core machine (200-step RK4, about 0.5 us per evaluation): at 15 and 60 particles rayon's hand-off
+/// costs as much as it saves, at 250 and 1000 the threads pay; 128 lies between (benches/README.md).
 pub const MIN_PARALLEL_BATCH: usize = 128;
 
 /// Most swarms one run may carry.

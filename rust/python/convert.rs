@@ -10,7 +10,8 @@ use crate::model::Robot;
 use crate::objective::{Accuracy, Problem};
 use crate::pso::SwarmConfig;
 
-/// The default fixed RK4 steps when neither `rk4_steps` nor `rk4_tolerance` is given.
+/// The default fixed RK4 steps when neither `rk4_steps` nor `rk4_tolerance` is given (at least one per knot
+/// interval).
 pub const DEFAULT_RK4_STEPS: usize = 200;
 
 fn field<'py, T: FromPyObjectOwned<'py>>(
@@ -62,6 +63,7 @@ pub fn extract_problem(problem: &Bound<'_, PyAny>) -> PyResult<Problem> {
         .getattr("robot")
         .map_err(|_| PyTypeError::new_err("problem must be a hoprs.Problem"))?;
     let robot = extract_robot(&r)?;
+    let intervals: usize = field(problem, "Problem", "intervals", "a positive int")?;
     let steps: Option<usize> = field(problem, "Problem", "rk4_steps", "a positive int or None")?;
     let tolerance: Option<f64> = field(problem, "Problem", "rk4_tolerance", "a float or None")?;
     let kind: String = field(problem, "Problem", "basis", "a str")?;
@@ -83,12 +85,12 @@ pub fn extract_problem(problem: &Bound<'_, PyAny>) -> PyResult<Problem> {
             ))
         }
         (_, Some(tol)) => Accuracy::Tolerance(tol),
-        (steps, None) => Accuracy::Steps(steps.unwrap_or(DEFAULT_RK4_STEPS)),
+        (steps, None) => Accuracy::Steps(steps.unwrap_or(DEFAULT_RK4_STEPS.max(intervals))),
     };
     Ok(Problem {
         robot,
         duration: field(problem, "Problem", "duration", "a float")?,
-        intervals: field(problem, "Problem", "intervals", "a positive int")?,
+        intervals,
         start: vector3(problem, "Problem", "start")?,
         target: vector3(problem, "Problem", "target")?,
         penalty: field(problem, "Problem", "penalty", "a float")?,

@@ -90,7 +90,7 @@ fn optimize<'py>(
         let trajectory = planner.trajectory(&plan.params, samples)?;
         Ok::<_, crate::HoprsError>((plan, trajectory))
     });
-    watch.finish()?;
+    watch.finish(py)?;
     let (plan, trajectory) = outcome?;
     let out = trajectory_dict(py, &planner, &plan.params, trajectory)?;
     out.set_item("cost", plan.cost)?;
@@ -127,7 +127,9 @@ fn simulate<'py>(
     let planner = Planner::new(extract_problem(problem)?)?;
     let params = contiguous(&params)?;
     planner.check_params(&params)?;
-    let trajectory = py.detach(|| planner.trajectory(&params, samples))?;
+    let trajectory = py.detach(|| planner.trajectory(&params, samples));
+    py.check_signals()?;
+    let trajectory = trajectory?;
     let final_state = *trajectory
         .q
         .last()
@@ -153,7 +155,9 @@ fn jacobian<'py>(
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
     let planner = Planner::new(extract_problem(problem)?)?;
     let params = contiguous(&params)?;
-    let matrix = py.detach(|| crate::sensitivity::jacobian(&planner, &params))?;
+    let matrix = py.detach(|| crate::sensitivity::jacobian(&planner, &params));
+    py.check_signals()?;
+    let matrix = matrix?;
     let rows: Vec<f64> = matrix.transpose().as_slice().to_vec();
     Ok(shaped(rows, 3, matrix.ncols())?.into_pyarray(py))
 }
@@ -212,6 +216,9 @@ fn shaped(flat: Vec<f64>, rows: usize, columns: usize) -> PyResult<Array2<f64>> 
 /// The compiled core of hoprs.
 #[pymodule]
 fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // Load NumPy's C API now: loaded lazily, its import could meet a pending KeyboardInterrupt later, inside
+    // a conversion, where the numpy crate can only panic.
+    numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
     m.add_function(wrap_pyfunction!(check_robot, m)?)?;
     m.add_function(wrap_pyfunction!(check_problem, m)?)?;
     m.add_function(wrap_pyfunction!(check_swarm, m)?)?;

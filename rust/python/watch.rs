@@ -1,6 +1,6 @@
 //! Watching a long run from Python: Ctrl-C and the progress callback.
 //!
-//! The run holds no GIL; every few iterations (and at least every 50 ms) the driving thread re-attaches to
+//! The run holds no GIL; every few iterations (and at least every 20 ms) the driving thread re-attaches to
 //! check for signals, so Ctrl-C raises `KeyboardInterrupt` promptly, and to call the user's callback. No
 //! SIGINT handler is installed, and Python code only ever runs on the driving thread, never in rayon workers.
 
@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use pyo3::prelude::*;
 
 /// How often signals are checked at the least.
-const SIGNAL_INTERVAL: Duration = Duration::from_millis(50);
+const SIGNAL_INTERVAL: Duration = Duration::from_millis(20);
 
 /// The observer state of one run.
 pub struct Watch {
@@ -18,6 +18,7 @@ pub struct Watch {
     every: usize,
     last_check: Instant,
     error: Option<PyErr>,
+    stopped: bool,
 }
 
 impl Watch {
@@ -28,12 +29,17 @@ impl Watch {
             every,
             last_check: Instant::now(),
             error: None,
+            stopped: false,
         }
     }
 
     /// Called after each iteration on the driving thread; breaks on Ctrl-C, a callback error, or a callback
     /// returning `False`.
     pub fn observe(&mut self, iteration: usize, best_cost: f64) -> ControlFlow<()> {
+        // Once stopped, stay stopped: a run of several searches in turn stops all of them.
+        if self.stopped {
+            return ControlFlow::Break(());
+        }
         let call = self.callback.is_some() && iteration % self.every == 0;
         if !call && self.last_check.elapsed() < SIGNAL_INTERVAL {
             return ControlFlow::Continue(());
@@ -52,16 +58,22 @@ impl Watch {
         });
         match outcome {
             Ok(true) => ControlFlow::Continue(()),
-            Ok(false) => ControlFlow::Break(()),
+            Ok(false) => {
+                self.stopped = true;
+                ControlFlow::Break(())
+            }
             Err(e) => {
                 self.error = Some(e);
+                self.stopped = true;
                 ControlFlow::Break(())
             }
         }
     }
 
-    /// Raises what the callback or a signal raised during the run.
-    pub fn finish(self) -> PyResult<()> {
-        self.error.map_or(Ok(()), Err)
+    /// Raises what the callback or a signal raised during the run, or a signal that arrived after the last
+    /// check (during a polish, say).
+    pub fn finish(self, py: Python<'_>) -> PyResult<()> {
+        self.error.map_or(Ok(()), Err)?;
+        py.check_signals()
     }
 }
