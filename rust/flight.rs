@@ -118,83 +118,15 @@ fn theta_change(
     total[0] * (h / 6.0) - piece_integral(p1, width)
 }
 
-/// The signature of the per-interval kernel [`theta_change`].
-type Kernel = fn(&Robot, f64, &Piece, &Piece, f64, f64, usize) -> f64;
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-#[inline(never)]
-fn theta_change_avx512(
-    robot: &Robot,
-    root: f64,
-    p1: &Piece,
-    p2: &Piece,
-    l0: f64,
-    width: f64,
-    steps: usize,
-) -> f64 {
-    theta_change(robot, root, p1, p2, l0, width, steps)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline(never)]
-fn theta_change_avx2(
-    robot: &Robot,
-    root: f64,
-    p1: &Piece,
-    p2: &Piece,
-    l0: f64,
-    width: f64,
-    steps: usize,
-) -> f64 {
-    theta_change(robot, root, p1, p2, l0, width, steps)
-}
-
-#[inline(never)]
-fn theta_change_portable(
-    robot: &Robot,
-    root: f64,
-    p1: &Piece,
-    p2: &Piece,
-    l0: f64,
-    width: f64,
-    steps: usize,
-) -> f64 {
-    theta_change(robot, root, p1, p2, l0, width, steps)
-}
-
-/// The widest build of the kernel the processor runs, chosen once.
-#[allow(unsafe_code)]
-fn kernel() -> Kernel {
-    static CHOSEN: std::sync::OnceLock<Kernel> = std::sync::OnceLock::new();
-    *CHOSEN.get_or_init(|| {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the processor supports AVX-512F, checked just above.
-                return |r, m, p1, p2, l0, w, n| unsafe {
-                    theta_change_avx512(r, m, p1, p2, l0, w, n)
-                };
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the processor supports AVX2, checked just above.
-                return |r, m, p1, p2, l0, w, n| unsafe {
-                    theta_change_avx2(r, m, p1, p2, l0, w, n)
-                };
-            }
-        }
-        theta_change_portable
-    })
-}
-
-/// `q(T)` by RK4 with `steps` steps over the knot intervals of `basis` (split evenly, so that no step
-/// crosses a knot), for the controls with interior knot values `v1`, `v2`, from `start`.
-fn final_state_with(
-    kernel: Kernel,
+/// `q(T)` by RK4 with `steps` steps over the knot intervals of `basis` (split as evenly as whole numbers
+/// allow, so that no step crosses a knot), for the controls with interior knot values `v1`, `v2`, from
+/// `start`. Inlined whole into each build below, so that building the pieces is compiled for it too.
+#[inline(always)]
+fn final_state_body(
     robot: &Robot,
     basis: &SplineBasis,
-    v: (&[f64], &[f64]),
+    v1: &[f64],
+    v2: &[f64],
     start: Vector3<f64>,
     steps: usize,
 ) -> Vector3<f64> {
@@ -203,14 +135,61 @@ fn final_state_with(
     let root = robot.leg_mass.sqrt();
     let mut q = start;
     for i in 0..n {
-        let (p1, p2) = (basis.piece(v.0, i), basis.piece(v.1, i));
+        let (p1, p2) = (basis.piece(v1, i), basis.piece(v2, i));
         let width = knots[i + 1] - knots[i];
         let here = crate::objective::steps_in(steps, n, i);
-        q.z += kernel(robot, root, &p1, &p2, q.y, width, here);
+        q.z += theta_change(robot, root, &p1, &p2, q.y, width, here);
         q.x += piece_integral(&p1, width);
         q.y += piece_integral(&p2, width);
     }
     q
+}
+
+/// The signature of [`final_state`] and of its builds.
+type Build = fn(&Robot, &SplineBasis, &[f64], &[f64], Vector3<f64>, usize) -> Vector3<f64>;
+
+/// Defines one build of [`final_state_body`], compiled for the target features given.
+macro_rules! build {
+    ($name:ident $(, $feature:literal)?) => {
+        $(#[target_feature(enable = $feature)])?
+        #[inline(never)]
+        fn $name(
+            robot: &Robot,
+            basis: &SplineBasis,
+            v1: &[f64],
+            v2: &[f64],
+            start: Vector3<f64>,
+            steps: usize,
+        ) -> Vector3<f64> {
+            final_state_body(robot, basis, v1, v2, start, steps)
+        }
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+build!(final_state_avx512, "avx512f");
+#[cfg(target_arch = "x86_64")]
+build!(final_state_avx2, "avx2");
+build!(final_state_sse2);
+
+/// The widest build the processor runs, chosen once.
+#[allow(unsafe_code)]
+fn chosen() -> Build {
+    static CHOSEN: std::sync::OnceLock<Build> = std::sync::OnceLock::new();
+    *CHOSEN.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the processor supports AVX-512F, checked just above.
+                return |r, b, v1, v2, q, n| unsafe { final_state_avx512(r, b, v1, v2, q, n) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor supports AVX2, checked just above.
+                return |r, b, v1, v2, q, n| unsafe { final_state_avx2(r, b, v1, v2, q, n) };
+            }
+        }
+        final_state_sse2
+    })
 }
 
 /// `q(T)` by fixed-step RK4 (`steps` over `[0, T]`) for the spline controls with interior knot values `v1`,
@@ -224,7 +203,7 @@ pub fn final_state(
     start: Vector3<f64>,
     steps: usize,
 ) -> Vector3<f64> {
-    final_state_with(kernel(), robot, basis, (v1, v2), start, steps)
+    chosen()(robot, basis, v1, v2, start, steps)
 }
 
 /// The portable build of [`final_state`], for tests that compare it with the SIMD builds.
@@ -236,7 +215,7 @@ pub fn final_state_portable(
     start: Vector3<f64>,
     steps: usize,
 ) -> Vector3<f64> {
-    final_state_with(theta_change_portable, robot, basis, (v1, v2), start, steps)
+    final_state_sse2(robot, basis, v1, v2, start, steps)
 }
 
 #[cfg(test)]
