@@ -150,10 +150,11 @@ type Build = fn(&Robot, &SplineBasis, &[f64], &[f64], Vector3<f64>, usize) -> Ve
 
 /// Defines one build of [`final_state_body`], compiled for the target features given.
 macro_rules! build {
-    ($name:ident $(, $feature:literal)?) => {
+    ($(#[$doc:meta])* $vis:vis $name:ident $(, $feature:literal)?) => {
+        $(#[$doc])*
         $(#[target_feature(enable = $feature)])?
         #[inline(never)]
-        fn $name(
+        $vis fn $name(
             robot: &Robot,
             basis: &SplineBasis,
             v1: &[f64],
@@ -170,7 +171,11 @@ macro_rules! build {
 build!(final_state_avx512, "avx512f");
 #[cfg(target_arch = "x86_64")]
 build!(final_state_avx2, "avx2");
-build!(final_state_sse2);
+build!(
+    /// The portable build of [`final_state`] (SSE2 on x86_64), which every processor runs; tests compare it
+    /// with the SIMD builds.
+    pub final_state_portable
+);
 
 /// The widest build the processor runs, chosen once.
 #[allow(unsafe_code)]
@@ -188,7 +193,7 @@ fn chosen() -> Build {
                 return |r, b, v1, v2, q, n| unsafe { final_state_avx2(r, b, v1, v2, q, n) };
             }
         }
-        final_state_sse2
+        final_state_portable
     })
 }
 
@@ -204,18 +209,6 @@ pub fn final_state(
     steps: usize,
 ) -> Vector3<f64> {
     chosen()(robot, basis, v1, v2, start, steps)
-}
-
-/// The portable build of [`final_state`], for tests that compare it with the SIMD builds.
-pub fn final_state_portable(
-    robot: &Robot,
-    basis: &SplineBasis,
-    v1: &[f64],
-    v2: &[f64],
-    start: Vector3<f64>,
-    steps: usize,
-) -> Vector3<f64> {
-    final_state_sse2(robot, basis, v1, v2, start, steps)
 }
 
 #[cfg(test)]

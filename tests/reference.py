@@ -55,3 +55,15 @@ def reference(problem: hoprs.Problem, params: np.ndarray, t_eval: np.ndarray) ->
         q = sol.y[:, -1]
     out[t_eval >= knots[-1]] = q
     return out
+
+
+def assert_jacobian_matches_differences(problem: hoprs.Problem, lam: np.ndarray, atol: float = 1e-8) -> None:
+    """hoprs.jacobian against central differences of hoprs.simulate's final state."""
+    jac = hoprs.jacobian(problem, lam)
+    assert jac.shape == (3, problem.dimension)
+    h = 1e-6
+    for k in range(problem.dimension):
+        e = np.zeros_like(lam)
+        e[k] = h
+        fd = (hoprs.simulate(problem, lam + e).final_state - hoprs.simulate(problem, lam - e).final_state) / (2 * h)
+        np.testing.assert_allclose(jac[:, k], fd, atol=atol)

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from reference import controls, reference
+from reference import assert_jacobian_matches_differences, controls, reference
 from scipy.integrate import quad
 
 import hoprs
@@ -38,14 +38,7 @@ def test_simulate_matches_dop853(seed: int) -> None:
 
 def test_sensitivities_match_central_differences() -> None:
     p = problem(2)
-    lam = np.random.default_rng(4).uniform(-0.4, 0.4, p.dimension)
-    jac = hoprs.jacobian(p, lam)
-    h = 1e-6
-    for k in range(p.dimension):
-        e = np.zeros_like(lam)
-        e[k] = h
-        fd = (hoprs.simulate(p, lam + e).final_state - hoprs.simulate(p, lam - e).final_state) / (2 * h)
-        np.testing.assert_allclose(jac[:, k], fd, atol=1e-8)
+    assert_jacobian_matches_differences(p, np.random.default_rng(4).uniform(-0.4, 0.4, p.dimension))
 
 
 def test_polished_fourier_motion_reaches_the_target_but_not_from_rest() -> None:

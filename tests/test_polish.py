@@ -3,7 +3,7 @@ the same motion from every seed."""
 
 import numpy as np
 import pytest
-from reference import reference
+from reference import assert_jacobian_matches_differences, reference
 from scipy.integrate import simpson
 from scipy.interpolate import CubicSpline
 from scipy.optimize import minimize
@@ -79,15 +79,7 @@ def test_multipliers_satisfy_stationarity() -> None:
 
 @pytest.mark.parametrize("problem", [hoprs.Problem(), hoprs.Problem(robot=hoprs.Robot(momentum=0.4), intervals=7)])
 def test_sensitivities_match_central_differences(problem: hoprs.Problem) -> None:
-    lam = np.random.default_rng(1).uniform(-0.4, 0.4, problem.dimension)
-    jac = hoprs.jacobian(problem, lam)
-    assert jac.shape == (3, problem.dimension)
-    h = 1e-6
-    for k in range(problem.dimension):
-        e = np.zeros_like(lam)
-        e[k] = h
-        fd = (hoprs.simulate(problem, lam + e).final_state - hoprs.simulate(problem, lam - e).final_state) / (2 * h)
-        np.testing.assert_allclose(jac[:, k], fd, atol=1e-8)
+    assert_jacobian_matches_differences(problem, np.random.default_rng(1).uniform(-0.4, 0.4, problem.dimension))
 
 
 def test_every_seed_returns_the_same_optimum() -> None:
