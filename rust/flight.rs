@@ -137,7 +137,7 @@ fn final_state_body(
     for i in 0..n {
         let (p1, p2) = (basis.piece(v1, i), basis.piece(v2, i));
         let width = knots[i + 1] - knots[i];
-        let here = crate::objective::steps_in(steps, n, i);
+        let here = crate::problem::steps_in(steps, n, i);
         q.z += theta_change(robot, root, &p1, &p2, q.y, width, here);
         q.x += piece_integral(&p1, width);
         q.y += piece_integral(&p2, width);
@@ -214,7 +214,8 @@ pub fn final_state(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::objective::{Accuracy, Planner, Problem};
+    use crate::objective::Planner;
+    use crate::problem::{Accuracy, Problem};
 
     #[test]
     fn equals_classical_rk4_to_rounding() {

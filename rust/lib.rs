@@ -6,7 +6,7 @@
 //! [`flight`]), the cost is Eq. 6 ([`objective`]). A global-best particle swarm ([`pso`]), or the earlier
 //! BFGS and genetic algorithm ([`optim`]), searches, over the knot values that meet the linear part of the
 //! target exactly ([`subspace`]); SQP with forward sensitivities ([`sensitivity`]) polishes the answer into
-//! the exact constrained optimum ([`polish`]). [`plan`] runs it all.
+//! the exact constrained optimum ([`polish`]). [`search`] and [`plan`] run it all.
 
 pub mod basis;
 pub mod controls;
@@ -19,10 +19,13 @@ pub mod ode;
 pub mod optim;
 pub mod plan;
 pub mod polish;
+pub mod problem;
 pub mod pso;
+pub mod search;
 pub mod sensitivity;
 pub mod spline;
 pub mod subspace;
+pub mod trajectory;
 
 #[cfg(feature = "python")]
 mod python;
@@ -32,9 +35,12 @@ pub use controls::{BasisKind, Controls};
 pub use error::{HoprsError, Result};
 pub use fourier::FourierBasis;
 pub use model::Robot;
-pub use objective::{Accuracy, Planner, Problem, Trajectory};
-pub use plan::{optimize, search_dimension, Method, Plan, RunOptions};
+pub use objective::Planner;
+pub use plan::{optimize, search_dimension, Plan, RunOptions};
 pub use polish::{PolishSettings, Polished};
+pub use problem::{Accuracy, Problem};
 pub use pso::{Objective, Stream, SwarmConfig, SwarmResult};
+pub use search::Method;
 pub use spline::Spline;
 pub use subspace::Subspace;
+pub use trajectory::Trajectory;

@@ -2,27 +2,16 @@
 
 use std::ops::ControlFlow;
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::error::{HoprsError, Result};
-use crate::objective::{Accuracy, Planner, Problem, MAX_STEPS};
-use crate::optim::{self, BfgsSettings, GaConfig, Gradient};
-use crate::polish::{energy_matrix, polish, PolishSettings, Polished};
-use crate::pso::{self, Objective, Progress, Stream, SwarmConfig, SwarmResult, MAX_SWARMS};
-use crate::sensitivity::linearize;
+use crate::objective::Planner;
+use crate::polish::{polish, PolishSettings, Polished};
+use crate::problem::{Accuracy, Problem, MAX_STEPS};
+use crate::pso::{Objective, Progress, Stream, SwarmConfig, MAX_SWARMS};
+use crate::search::{penalised_gradient, Method, Search};
 use crate::subspace::{ReducedObjective, Subspace};
-
-/// The optimiser of the search.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
-    /// Global-best particle swarm optimisation (paper Sec. 4).
-    Pso,
-    /// Quasi-Newton BFGS from a random start in the swarm's box, with exact gradients from the sensitivities.
-    Bfgs,
-    /// A real-coded genetic algorithm on the swarm's box with about the swarm's evaluation budget.
-    Ga,
-}
 
 /// How a run is carried out, beyond the problem and the swarm.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -224,100 +213,6 @@ pub fn optimize(
     })
 }
 
-/// The search before the polish: one run of `method` per stream.
-struct Search<'a> {
-    method: Method,
-    swarm: &'a SwarmConfig,
-    streams: Vec<Stream>,
-    parallel: bool,
-}
-
-impl Search<'_> {
-    fn run(
-        self,
-        objective: &impl Objective,
-        gradient: &Gradient<'_>,
-        mut observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
-    ) -> Result<Vec<SwarmResult>> {
-        let swarm = self.swarm;
-        match self.method {
-            Method::Pso => pso::run_many(objective, swarm, self.streams, self.parallel, observe),
-            Method::Ga => {
-                // The swarm's box, and about its evaluation budget: particles x (iterations + 1).
-                let mut config = GaConfig {
-                    lower: swarm.lower.clone(),
-                    upper: swarm.upper.clone(),
-                    ..GaConfig::new(swarm.dimension(), 1.0)
-                };
-                let budget = swarm.particles * (swarm.iterations + 1);
-                config.generations = (budget.saturating_sub(config.population)
-                    / (config.population - config.elites))
-                    .max(1);
-                if config.generations > optim::MAX_GENERATIONS {
-                    return Err(HoprsError::invalid(
-                        "Swarm.iterations",
-                        &format!(
-                            "with method \"ga\", such that the budget gives <= {} generations",
-                            optim::MAX_GENERATIONS
-                        ),
-                        swarm.iterations,
-                    ));
-                }
-                self.streams
-                    .iter()
-                    .map(|s| optim::ga(objective, &config, s, self.parallel, &mut observe))
-                    .collect()
-            }
-            Method::Bfgs => self
-                .streams
-                .into_iter()
-                .enumerate()
-                .map(|(k, mut stream)| {
-                    // A start drawn uniformly in the swarm's box, as a swarm's particle would be.
-                    let x0: Vec<f64> = swarm
-                        .lower
-                        .iter()
-                        .zip(&swarm.upper)
-                        .map(|(&lo, &hi)| stream.between(lo, hi))
-                        .collect();
-                    let found = optim::bfgs(
-                        objective,
-                        &x0,
-                        Some(gradient),
-                        &BfgsSettings::default(),
-                        self.parallel,
-                    )?;
-                    // The observer sees each finished start as an iteration, so Ctrl-C and a callback
-                    // can stop a long multi-start between starts.
-                    let stop = observe(Progress {
-                        iteration: k + 1,
-                        best_cost: found.cost,
-                        best: &found.x,
-                    });
-                    Ok((
-                        SwarmResult {
-                            best_cost: found.cost,
-                            history: vec![found.cost],
-                            evaluations: found.evaluations,
-                            stopped: stop.is_break(),
-                            best: found.x,
-                        },
-                        stop,
-                    ))
-                })
-                // A start that stopped is the last one run.
-                .scan(false, |done, r| {
-                    if *done {
-                        return None;
-                    }
-                    *done = r.as_ref().map_or(true, |(_, stop)| stop.is_break());
-                    Some(r.map(|(run, _)| run))
-                })
-                .collect(),
-        }
-    }
-}
-
 /// Settings that only make sense together, checked before any work starts.
 fn validate(planner: &Planner, swarm: &SwarmConfig, options: &RunOptions) -> Result<()> {
     let dimension = search_dimension(planner, options);
@@ -356,22 +251,6 @@ fn validate(planner: &Planner, swarm: &SwarmConfig, options: &RunOptions) -> Res
 
 /// Largest `starts x particles x D` accepted: three such arrays of `f64` take 2.4 GB.
 pub const MAX_SWARM_SIZE: usize = 100_000_000;
-
-/// Eq. 6 and its gradient `2 H lambda + 2 mu A^T (q(T) - q_f)` from the forward sensitivities `A`; a failed
-/// integration costs `+inf`.
-fn penalised_gradient(planner: &Planner, lambda: &[f64], gradient: &mut [f64]) -> f64 {
-    let Ok((q, a)) = linearize(planner, lambda) else {
-        gradient.fill(0.0);
-        return f64::INFINITY;
-    };
-    let residual = q - planner.problem().target;
-    let mu = planner.problem().penalty;
-    let x = DVector::from_column_slice(lambda);
-    let g = energy_matrix(planner) * &x * 2.0
-        + a.transpose() * DVector::from_column_slice(residual.as_slice()) * (2.0 * mu);
-    gradient.copy_from_slice(g.as_slice());
-    planner.cost_from(planner.energy(lambda), &q)
-}
 
 /// The index of the smallest value, the first on ties; NaN never wins.
 fn first_min(values: &[f64]) -> usize {

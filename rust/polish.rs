@@ -216,7 +216,7 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::objective::Problem;
+    use crate::problem::Problem;
 
     #[test]
     fn reaches_the_target_and_a_kkt_point() {

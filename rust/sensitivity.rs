@@ -8,7 +8,8 @@
 use nalgebra::{DMatrix, Vector3};
 
 use crate::error::Result;
-use crate::objective::{steps_in, Accuracy, Planner};
+use crate::objective::Planner;
+use crate::problem::{steps_in, Accuracy};
 
 /// The step boundaries of each knot interval used by `planner` at `lambda`.
 fn grid(planner: &Planner, lambda: &[f64]) -> Result<Vec<Vec<f64>>> {
@@ -130,7 +131,7 @@ pub fn linearize(planner: &Planner, lambda: &[f64]) -> Result<(Vector3<f64>, DMa
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::objective::Problem;
+    use crate::problem::Problem;
 
     fn check(problem: Problem, tolerance: f64) {
         let planner = Planner::new(problem).unwrap();

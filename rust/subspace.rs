@@ -122,7 +122,7 @@ impl Objective for ReducedObjective<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::objective::Problem;
+    use crate::problem::Problem;
 
     #[test]
     fn every_point_meets_the_linear_conditions() {

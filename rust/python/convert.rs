@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 
 use crate::controls::BasisKind;
 use crate::model::Robot;
-use crate::objective::{Accuracy, Problem};
+use crate::problem::{Accuracy, Problem};
 use crate::pso::SwarmConfig;
 
 /// The default fixed RK4 steps when neither `rk4_steps` nor `rk4_tolerance` is given (at least one per knot

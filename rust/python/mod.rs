@@ -11,8 +11,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::objective::Planner;
-use crate::plan::{self, Method, RunOptions};
+use crate::plan::{self, RunOptions};
 use crate::polish::PolishSettings;
+use crate::search::Method;
 use convert::{extract_problem, extract_swarm};
 use watch::Watch;
 

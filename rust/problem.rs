@@ -1,0 +1,136 @@
+//! The planning problem (paper Secs. 3 and 5): the robot, the horizon, the boundary configurations, the
+//! penalty, the integrator and the control basis, with their validation.
+
+use nalgebra::Vector3;
+
+use crate::controls::BasisKind;
+use crate::error::{finite_slice, positive, HoprsError, Result};
+use crate::fourier::FourierBasis;
+use crate::model::Robot;
+
+/// How `q(T)` is integrated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Accuracy {
+    /// Fixed-step RK4 with this many steps over `[0, T]`, split over the knot intervals as evenly as whole
+    /// numbers allow (see [`steps_in`]).
+    Steps(usize),
+    /// Adaptive RK4 (step doubling) with this local error tolerance per step.
+    Tolerance(f64),
+}
+
+/// A motion to plan: the robot, the horizon, the boundary configurations, the penalty and the integrator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// The robot.
+    pub robot: Robot,
+    /// The horizon `T` in s.
+    pub duration: f64,
+    /// Number of equal knot intervals `N`; each control has `N - 1` free values.
+    pub intervals: usize,
+    /// `q_0 = (psi, l, theta)` at `t = 0`.
+    pub start: Vector3<f64>,
+    /// `q_f`, the configuration to reach at `t = T`.
+    pub target: Vector3<f64>,
+    /// The penalty factor `mu` of Eq. 6.
+    pub penalty: f64,
+    /// How the state equation is integrated.
+    pub accuracy: Accuracy,
+    /// The control parametrisation: the paper's splines or the traditional Fourier series.
+    pub basis: BasisKind,
+}
+
+impl Default for Problem {
+    /// The experiment of the paper's Sec. 5.
+    fn default() -> Self {
+        Self {
+            robot: Robot::default(),
+            duration: 5.0,
+            intervals: 5,
+            start: Vector3::zeros(),
+            target: Vector3::new(
+                -std::f64::consts::FRAC_PI_4,
+                0.25,
+                std::f64::consts::PI / 12.0,
+            ),
+            penalty: 1e6,
+            accuracy: Accuracy::Steps(200),
+            basis: BasisKind::Spline,
+        }
+    }
+}
+
+/// The RK4 steps of interval `i` of `n` when `steps` are split over them: `steps / n`, one more for the first
+/// `steps % n` intervals, so that no step straddles a knot.
+#[inline]
+pub fn steps_in(steps: usize, n: usize, i: usize) -> usize {
+    steps / n + usize::from(i < steps % n)
+}
+
+/// Most RK4 steps of one integration.
+pub const MAX_STEPS: usize = 10_000_000;
+
+/// Most knot intervals a problem may have; the spline build is `O(N^2)` per evaluation.
+pub const MAX_INTERVALS: usize = 1000;
+
+impl Problem {
+    /// Checks every setting; called before any work starts.
+    pub fn validate(&self) -> Result<()> {
+        Robot::new(
+            self.robot.body_inertia,
+            self.robot.leg_mass,
+            self.robot.upper_leg,
+            self.robot.momentum,
+        )?;
+        positive("Problem.duration", self.duration)?;
+        // Far outside these the basis's Gram matrix and weights over- or underflow.
+        if !(1e-6..=1e6).contains(&self.duration) {
+            return Err(HoprsError::invalid(
+                "Problem.duration",
+                "in [1e-6, 1e6] s",
+                self.duration,
+            ));
+        }
+        if !(2..=MAX_INTERVALS).contains(&self.intervals) {
+            return Err(HoprsError::invalid(
+                "Problem.intervals",
+                &format!("an integer in [2, {MAX_INTERVALS}]"),
+                self.intervals,
+            ));
+        }
+        finite_slice("Problem.start", self.start.as_slice(), 3)?;
+        finite_slice("Problem.target", self.target.as_slice(), 3)?;
+        for (name, q) in [
+            ("Problem.start", &self.start),
+            ("Problem.target", &self.target),
+        ] {
+            if let Some(i) = q.iter().position(|v| v.abs() > 1e6) {
+                return Err(HoprsError::invalid(
+                    &format!("{name}[{i}]"),
+                    "in [-1e6, 1e6]",
+                    q[i],
+                ));
+            }
+        }
+        positive("Problem.penalty", self.penalty)?;
+        match self.accuracy {
+            Accuracy::Steps(steps) if steps < self.intervals || steps > MAX_STEPS => {
+                Err(HoprsError::invalid(
+                    "Problem.rk4_steps",
+                    &format!(
+                        "an integer in [intervals = {}, {MAX_STEPS}]",
+                        self.intervals
+                    ),
+                    steps,
+                ))
+            }
+            Accuracy::Tolerance(tol) if !(tol.is_finite() && (1e-15..=1.0).contains(&tol)) => Err(
+                HoprsError::invalid("Problem.rk4_tolerance", "in [1e-15, 1]", tol),
+            ),
+            _ => Ok(()),
+        }?;
+        if let BasisKind::Fourier { harmonics } = self.basis {
+            FourierBasis::new(self.duration, harmonics)?;
+        }
+        Ok(())
+    }
+}
