@@ -224,6 +224,33 @@ mod tests {
     }
 
     #[test]
+    fn finds_the_global_minimum_of_rastrigin() {
+        // 10 D + sum (x^2 - 10 cos(2 pi x)): a local minimum near every integer point, the global one at 0.
+        struct Rastrigin;
+        impl Objective for Rastrigin {
+            fn dimension(&self) -> usize {
+                2
+            }
+            fn cost(&self, x: &[f64]) -> f64 {
+                x.iter()
+                    .map(|v| v * v - 10.0 * (std::f64::consts::TAU * v).cos() + 10.0)
+                    .sum()
+            }
+        }
+        let c = SwarmConfig {
+            particles: 40,
+            iterations: 400,
+            ..SwarmConfig::paper(2, 5.12, 1.0)
+        };
+        let r = run(&Rastrigin, &c, &Stream::new(5), false, |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert!(r.best_cost < 1e-8, "{}", r.best_cost);
+        assert!(r.best.iter().all(|v| v.abs() < 1e-4), "{:?}", r.best);
+    }
+
+    #[test]
     fn parallel_and_serial_runs_are_identical() {
         // Enough particles that the batch really is spread over threads.
         let c = SwarmConfig {
