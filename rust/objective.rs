@@ -84,9 +84,13 @@ impl Planner {
         let n = self.problem.intervals;
         let mut q = self.problem.start;
         observe(0.0, &q, self.controls.pair(v1, v2, 0).at(0.0));
-        let mut adaptive = match self.problem.accuracy {
-            Accuracy::Tolerance(tol) => Some(Adaptive::new(tol, self.problem.duration / n as f64)),
-            Accuracy::Steps(_) => None,
+        // The adaptive integrator carries its step from one interval to the next.
+        let (mut adaptive, steps) = match self.problem.accuracy {
+            Accuracy::Tolerance(tol) => (
+                Some(Adaptive::new(tol, self.problem.duration / n as f64)),
+                0,
+            ),
+            Accuracy::Steps(steps) => (None, steps),
         };
         for i in 0..n {
             let (t0, t1) = (knots[i], knots[i + 1]);
@@ -94,15 +98,9 @@ impl Planner {
             let control = |t: f64| pair.at(t);
             let f = |t: f64, q: &Vector3<f64>| robot.velocity(q, &control(t));
             let mut step_observer = |t: f64, q: &Vector3<f64>| observe(t, q, control(t));
-            q = match (&mut adaptive, self.problem.accuracy) {
-                (Some(rk), _) => rk.integrate(&f, t0, t1, q, &mut step_observer)?,
-                (None, Accuracy::Steps(steps)) => {
-                    let here = steps_in(steps, n, i);
-                    ode::fixed(&f, t0, t1, q, here, &mut step_observer)
-                }
-                (None, Accuracy::Tolerance(_)) => {
-                    unreachable!("the adaptive integrator exists for a tolerance")
-                }
+            q = match &mut adaptive {
+                Some(rk) => rk.integrate(&f, t0, t1, q, &mut step_observer)?,
+                None => ode::fixed(&f, t0, t1, q, steps_in(steps, n, i), &mut step_observer),
             };
         }
         Ok(q)
