@@ -27,6 +27,9 @@ pub mod spline;
 pub mod subspace;
 pub mod trajectory;
 
+#[cfg(test)]
+mod testing;
+
 #[cfg(feature = "python")]
 mod python;
 

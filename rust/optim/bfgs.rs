@@ -406,8 +406,8 @@ pub fn bfgs(
 mod tests {
     use std::sync::atomic::{AtomicUsize, Ordering};
 
-    use super::super::functions::{rosenbrock_gradient, Counted, Rastrigin, Rosenbrock, Sphere};
     use super::*;
+    use crate::testing::{rosenbrock_gradient, Counted, Rastrigin, Rosenbrock, Sphere};
 
     fn settings(gradient_tolerance: f64) -> BfgsSettings {
         BfgsSettings {

@@ -336,8 +336,8 @@ pub fn ga(
 
 #[cfg(test)]
 mod tests {
-    use super::super::functions::{Counted, Rastrigin, Rosenbrock, Sphere};
     use super::*;
+    use crate::testing::{Counted, NanRight, Rastrigin, Rosenbrock, Slope, Sphere};
 
     fn run(
         objective: &impl Objective,
@@ -434,24 +434,21 @@ mod tests {
 
     #[test]
     fn stays_in_the_box_and_observer_stops() {
-        struct Edge;
-        impl Objective for Edge {
-            fn dimension(&self) -> usize {
-                2
-            }
-            fn cost(&self, x: &[f64]) -> f64 {
-                -(x[0] + x[1])
-            }
-        }
         let mut calls = 0;
-        let r = ga(&Edge, &config(2, 2.0, 100), &Stream::new(0), false, |p| {
-            calls += 1;
-            if p.iteration == 10 {
-                ControlFlow::Break(())
-            } else {
-                ControlFlow::Continue(())
-            }
-        })
+        let r = ga(
+            &Slope(2),
+            &config(2, 2.0, 100),
+            &Stream::new(0),
+            false,
+            |p| {
+                calls += 1;
+                if p.iteration == 10 {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            },
+        )
         .unwrap();
         assert!(r.stopped && calls == 10 && r.history.len() == 10);
         assert!(r.best.iter().all(|&v| v <= 2.0));
@@ -460,25 +457,12 @@ mod tests {
 
     #[test]
     fn nan_costs_never_win() {
-        struct Nan;
-        impl Objective for Nan {
-            fn dimension(&self) -> usize {
-                1
-            }
-            fn cost(&self, x: &[f64]) -> f64 {
-                if x[0] > 0.0 {
-                    f64::NAN
-                } else {
-                    -x[0]
-                }
-            }
-        }
         for elites in [0, 2] {
             let c = GaConfig {
                 elites,
                 ..config(1, 2.0, 50)
             };
-            let r = run(&Nan, &c, 2, false);
+            let r = run(&NanRight, &c, 2, false);
             assert!(r.best_cost.is_finite() && r.best[0] <= 0.0, "{r:?}");
             assert!(r.best_cost < 1e-3, "{r:?}");
         }

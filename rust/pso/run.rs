@@ -165,26 +165,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    struct Sphere;
-    impl Objective for Sphere {
-        fn dimension(&self) -> usize {
-            4
-        }
-        fn cost(&self, x: &[f64]) -> f64 {
-            x.iter().map(|v| (v - 0.5) * (v - 0.5)).sum()
-        }
-    }
-
-    struct Rosenbrock;
-    impl Objective for Rosenbrock {
-        fn dimension(&self) -> usize {
-            2
-        }
-        fn cost(&self, x: &[f64]) -> f64 {
-            (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2)
-        }
-    }
+    use crate::testing::{NanRight, Rastrigin, Rosenbrock, Slope, Sphere};
 
     fn config(dimension: usize, iterations: usize) -> SwarmConfig {
         SwarmConfig {
@@ -196,9 +177,16 @@ mod tests {
 
     #[test]
     fn finds_the_minimum_of_the_sphere() {
-        let r = run(&Sphere, &config(4, 300), &Stream::new(1), true, |_| {
-            ControlFlow::Continue(())
-        })
+        let r = run(
+            &Sphere {
+                dimension: 4,
+                shift: 0.5,
+            },
+            &config(4, 300),
+            &Stream::new(1),
+            true,
+            |_| ControlFlow::Continue(()),
+        )
         .unwrap();
         assert!(r.best_cost < 1e-10, "{}", r.best_cost);
         assert!(r.best.iter().all(|v| (v - 0.5).abs() < 1e-5));
@@ -209,7 +197,7 @@ mod tests {
     #[test]
     fn finds_the_minimum_of_rosenbrock() {
         let r = run(
-            &Rosenbrock,
+            &Rosenbrock(2),
             &config(2, 2000),
             &Stream::new(3),
             false,
@@ -225,24 +213,12 @@ mod tests {
 
     #[test]
     fn finds_the_global_minimum_of_rastrigin() {
-        // 10 D + sum (x^2 - 10 cos(2 pi x)): a local minimum near every integer point, the global one at 0.
-        struct Rastrigin;
-        impl Objective for Rastrigin {
-            fn dimension(&self) -> usize {
-                2
-            }
-            fn cost(&self, x: &[f64]) -> f64 {
-                x.iter()
-                    .map(|v| v * v - 10.0 * (std::f64::consts::TAU * v).cos() + 10.0)
-                    .sum()
-            }
-        }
         let c = SwarmConfig {
             particles: 40,
             iterations: 400,
             ..SwarmConfig::paper(2, 5.12, 1.0)
         };
-        let r = run(&Rastrigin, &c, &Stream::new(5), false, |_| {
+        let r = run(&Rastrigin(2), &c, &Stream::new(5), false, |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
@@ -257,30 +233,35 @@ mod tests {
             particles: MIN_PARALLEL_BATCH + 5,
             ..config(4, 30)
         };
-        let a = run(&Sphere, &c, &Stream::new(9), true, |_| {
-            ControlFlow::Continue(())
-        })
+        let a = run(
+            &Sphere {
+                dimension: 4,
+                shift: 0.5,
+            },
+            &c,
+            &Stream::new(9),
+            true,
+            |_| ControlFlow::Continue(()),
+        )
         .unwrap();
-        let b = run(&Sphere, &c, &Stream::new(9), false, |_| {
-            ControlFlow::Continue(())
-        })
+        let b = run(
+            &Sphere {
+                dimension: 4,
+                shift: 0.5,
+            },
+            &c,
+            &Stream::new(9),
+            false,
+            |_| ControlFlow::Continue(()),
+        )
         .unwrap();
         assert_eq!(a, b);
     }
 
     #[test]
     fn positions_stay_in_range_and_observer_stops() {
-        struct Edge;
-        impl Objective for Edge {
-            fn dimension(&self) -> usize {
-                2
-            }
-            fn cost(&self, x: &[f64]) -> f64 {
-                -(x[0] + x[1])
-            }
-        }
         let mut calls = 0;
-        let r = run(&Edge, &config(2, 100), &Stream::new(0), false, |p| {
+        let r = run(&Slope(2), &config(2, 100), &Stream::new(0), false, |p| {
             calls += 1;
             if p.iteration == 10 {
                 ControlFlow::Break(())
@@ -296,20 +277,7 @@ mod tests {
 
     #[test]
     fn nan_costs_never_win() {
-        struct Nan;
-        impl Objective for Nan {
-            fn dimension(&self) -> usize {
-                1
-            }
-            fn cost(&self, x: &[f64]) -> f64 {
-                if x[0] > 0.0 {
-                    f64::NAN
-                } else {
-                    -x[0]
-                }
-            }
-        }
-        let r = run(&Nan, &config(1, 50), &Stream::new(2), false, |_| {
+        let r = run(&NanRight, &config(1, 50), &Stream::new(2), false, |_| {
             ControlFlow::Continue(())
         })
         .unwrap();
@@ -320,13 +288,13 @@ mod tests {
     fn refuses_bad_settings() {
         let mut c = config(2, 10);
         c.particles = 0;
-        assert!(run(&Rosenbrock, &c, &Stream::new(0), false, |_| {
+        assert!(run(&Rosenbrock(2), &c, &Stream::new(0), false, |_| {
             ControlFlow::Continue(())
         })
         .is_err());
         let mut c = config(2, 10);
         c.upper[1] = c.lower[1];
-        let e = run(&Rosenbrock, &c, &Stream::new(0), false, |_| {
+        let e = run(&Rosenbrock(2), &c, &Stream::new(0), false, |_| {
             ControlFlow::Continue(())
         })
         .unwrap_err();
@@ -337,16 +305,7 @@ mod tests {
 #[cfg(test)]
 mod many {
     use super::*;
-
-    struct Shifted;
-    impl Objective for Shifted {
-        fn dimension(&self) -> usize {
-            3
-        }
-        fn cost(&self, x: &[f64]) -> f64 {
-            x.iter().map(|v| (v + 0.25).powi(2)).sum()
-        }
-    }
+    use crate::testing::Sphere;
 
     #[test]
     fn each_swarm_follows_its_own_stream() {
@@ -357,14 +316,28 @@ mod many {
         };
         let mut root = Stream::new(4);
         let streams: Vec<Stream> = (0..3).map(|_| root.split()).collect();
-        let together = run_many(&Shifted, &config, streams.clone(), true, |_| {
-            ControlFlow::Continue(())
-        })
+        let together = run_many(
+            &Sphere {
+                dimension: 3,
+                shift: -0.25,
+            },
+            &config,
+            streams.clone(),
+            true,
+            |_| ControlFlow::Continue(()),
+        )
         .unwrap();
         for (stream, joint) in streams.iter().zip(&together) {
-            let alone = run(&Shifted, &config, stream, false, |_| {
-                ControlFlow::Continue(())
-            })
+            let alone = run(
+                &Sphere {
+                    dimension: 3,
+                    shift: -0.25,
+                },
+                &config,
+                stream,
+                false,
+                |_| ControlFlow::Continue(()),
+            )
             .unwrap();
             assert_eq!(&alone, joint);
         }
