@@ -2,8 +2,8 @@
 //! `min E(lambda)  s.t.  q(T; lambda) = q_f`, by sequential quadratic programming.
 //!
 //! Each iteration linearises the terminal condition with the forward sensitivities, takes a null-space Newton
-//! step on the KKT system (the energy's Hessian is the exact `2 H`; `theta(T)`'s Hessian comes from central
-//! differences of its exact gradient), and globalises it by a backtracking line search on the l1 merit
+//! step on the KKT system (the energy's Hessian is the exact `2 H`; `theta(T)`'s Hessian comes from forward
+//! differences of its exact gradient, recomputed only when convergence slows), and globalises it by a backtracking line search on the l1 merit
 //! function `E + rho ||c||_1`, with a second-order correction against the Maratos effect. It stops when the
 //! terminal residual and the KKT residual `|| grad E + A^T nu ||` are both at the tolerance.
 
@@ -72,22 +72,24 @@ fn least_squares_multipliers(a: &DMatrix<f64>, g: &DVector<f64>) -> DVector<f64>
         .unwrap_or_else(|| DVector::zeros(a.nrows()))
 }
 
-/// `v -> d/de grad theta(T)(lambda + e v)` at `e = 0` by a forward difference of the exact gradient (`base`
-/// is the gradient at `lambda`): the product of `theta(T)`'s Hessian with `v`, one sensitivity integration each.
-fn theta_curvature(
+/// The Hessian of `theta(T)` at `lambda` by forward differences of its exact gradient `base` along each
+/// coordinate: one sensitivity integration per entry of `lambda`.
+fn theta_hessian(
     planner: &Planner,
     lambda: &DVector<f64>,
     base: &DVector<f64>,
-    v: &DVector<f64>,
-) -> Result<DVector<f64>> {
-    let size = v.amax();
-    if size == 0.0 {
-        return Ok(DVector::zeros(v.len()));
+) -> Result<DMatrix<f64>> {
+    let d = lambda.len();
+    let step = 1e-6 * (1.0 + lambda.amax());
+    let mut hessian = DMatrix::zeros(d, d);
+    let mut moved = lambda.clone();
+    for k in 0..d {
+        moved[k] += step;
+        let row = jacobian(planner, moved.as_slice())?.row(2).transpose();
+        hessian.set_column(k, &((row - base) / step));
+        moved[k] = lambda[k];
     }
-    let step = 1e-6 * (1.0 + lambda.amax()) / size;
-    let moved = lambda + v * step;
-    let row = jacobian(planner, moved.as_slice())?.row(2).transpose();
-    Ok((row - base) / step)
+    Ok((&hessian + hessian.transpose()) * 0.5)
 }
 
 /// Polishes `start` into the nearest constrained optimum of `planner`'s problem.
@@ -111,6 +113,10 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
     let mut rho = 1.0;
     let mut iterations = 0;
     let mut stalled = false;
+    // theta(T)'s Hessian changes little near the optimum: it is recomputed only when the KKT residual did not
+    // fall tenfold in the last iteration, which keeps Newton's fast convergence at a fraction of the cost.
+    let mut curvature: Option<DMatrix<f64>> = None;
+    let mut last_kkt = f64::INFINITY;
     loop {
         let (q, a) = linearize(planner, x.as_slice())?;
         let c = DVector::from_column_slice((q - target).as_slice());
@@ -154,24 +160,22 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
             )
         })?;
         let p_range = &y * py;
-        // The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T) (only theta(T) is nonlinear in lambda) is
-        // needed only on the null space and along the range step: one sensitivity integration per direction.
-        let grad_theta = a.row(2).transpose();
-        let w_times = |v: &DVector<f64>| -> Result<DVector<f64>> {
-            Ok(&h * v * 2.0 + theta_curvature(planner, &x, &grad_theta, v)? * nu[2])
-        };
-        let wz = DMatrix::from_columns(
-            &z.column_iter()
-                .map(|c| w_times(&c.into_owned()))
-                .collect::<Result<Vec<_>>>()?,
-        );
-        let zwz = z.transpose() * &wz;
+        // The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T): only theta(T) is nonlinear in lambda.
+        if curvature.is_none() || kkt > 0.1 * last_kkt {
+            curvature = Some(theta_hessian(planner, &x, &a.row(2).transpose())?);
+        }
+        last_kkt = kkt;
+        let w = &h * 2.0
+            + curvature
+                .as_ref()
+                .map_or_else(|| DMatrix::zeros(d, d), |c| c * nu[2]);
+        let zwz = z.transpose() * &w * &z;
         // Modified Newton on the null space: the reduced Hessian's eigenvalues are floored at a small positive
         // value, so the step is a descent direction even away from a minimum.
         let reduced = SymmetricEigen::new((&zwz + zwz.transpose()) * 0.5);
         let floor = 1e-8 * reduced.eigenvalues.amax().max(1.0);
         let clamped = reduced.eigenvalues.map(|e| e.max(floor));
-        let rhs = -(z.transpose() * (&g + w_times(&p_range)?));
+        let rhs = -(z.transpose() * (&g + &w * &p_range));
         let pz = &reduced.eigenvectors
             * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e))
             * reduced.eigenvectors.transpose()
