@@ -2,10 +2,11 @@
 //! `min E(lambda)  s.t.  q(T; lambda) = q_f`, by sequential quadratic programming.
 //!
 //! Each iteration linearises the terminal condition with the forward sensitivities, takes a null-space Newton
-//! step on the KKT system (the energy's Hessian is the exact `2 H`; `theta(T)`'s Hessian comes from forward
-//! differences of its exact gradient, recomputed only when convergence slows), and globalises it by a backtracking line search on the l1 merit
-//! function `E + rho ||c||_1`, with a second-order correction against the Maratos effect. It stops when the
-//! terminal residual and the KKT residual `|| grad E + A^T nu ||` are both at the tolerance.
+//! step on the KKT system (the energy's Hessian is the exact `2 H`; `theta(T)`'s comes from forward
+//! differences of its exact gradient, recomputed only when convergence slows), and globalises it by a
+//! backtracking line search on the l1 merit function `E + rho ||c||_1`, with a second-order correction
+//! against the Maratos effect. It stops when the terminal residual and the KKT residual
+//! `|| grad E + A^T nu ||` are both at the tolerance.
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 
