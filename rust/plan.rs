@@ -9,7 +9,7 @@ use crate::error::{HoprsError, Result};
 use crate::objective::Planner;
 use crate::polish::{polish, PolishSettings, Polished};
 use crate::problem::{Accuracy, Problem, MAX_STEPS};
-use crate::pso::{Objective, Progress, Stream, SwarmConfig, MAX_SWARMS};
+use crate::pso::{first_min, Objective, Progress, Stream, SwarmConfig, MAX_SWARMS};
 use crate::search::{penalised_gradient, Method, Search};
 use crate::subspace::{ReducedObjective, Subspace};
 
@@ -165,10 +165,10 @@ pub fn optimize(
     let evaluations = runs.iter().map(|r| r.evaluations).sum();
     let stopped = runs.iter().any(|r| r.stopped);
     let (params, polished) = match options.polish {
-        None => {
-            let costs: Vec<f64> = runs.iter().map(|r| r.best_cost).collect();
-            (bests[first_min(&costs)].clone(), None)
-        }
+        None => (
+            bests[first_min(runs.iter().map(|r| r.best_cost))].clone(),
+            None,
+        ),
         Some(settings) => {
             let polished: Vec<Polished> = if options.parallel {
                 bests
@@ -181,20 +181,16 @@ pub fn optimize(
                     .map(|b| polish(&planner, b, &settings))
                     .collect::<Result<_>>()?
             };
-            // Converged polishes first, then the lowest energy; the first start wins a tie.
-            let rank: Vec<f64> = polished
-                .iter()
-                .map(|p| if p.converged { p.energy } else { f64::INFINITY })
-                .collect();
-            let k = if rank.iter().all(|r| r.is_infinite()) {
+            // Converged polishes first, by energy; if none converged, the lowest Eq. 6. The first start wins
+            // a tie.
+            let k = if polished.iter().any(|p| p.converged) {
                 first_min(
-                    &polished
+                    polished
                         .iter()
-                        .map(|p| planner.cost(&p.params))
-                        .collect::<Vec<_>>(),
+                        .map(|p| if p.converged { p.energy } else { f64::INFINITY }),
                 )
             } else {
-                first_min(&rank)
+                first_min(polished.iter().map(|p| planner.cost(&p.params)))
             };
             (polished[k].params.clone(), Some(polished[k].clone()))
         }
@@ -251,14 +247,3 @@ fn validate(planner: &Planner, swarm: &SwarmConfig, options: &RunOptions) -> Res
 
 /// Largest `starts x particles x D` accepted: three such arrays of `f64` take 2.4 GB.
 pub const MAX_SWARM_SIZE: usize = 100_000_000;
-
-/// The index of the smallest value, the first on ties; NaN never wins.
-fn first_min(values: &[f64]) -> usize {
-    let mut best = 0;
-    for (i, &v) in values.iter().enumerate() {
-        if v < values[best] || values[best].is_nan() {
-            best = i;
-        }
-    }
-    best
-}

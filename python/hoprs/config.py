@@ -22,13 +22,20 @@ def _real(owner: str, name: str, value: Any) -> float:
     return float(value)
 
 
-def _integer(owner: str, name: str, value: Any) -> int:
+def checked_int(name: str, value: Any, low: int, high: int) -> int:
+    """``value`` as an int in ``[low, high]``; ``TypeError`` for a non-integer (``bool`` included),
+    ``ValueError`` outside the range, both naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{owner}.{name} must be an int, got {type(value).__name__}")
+        raise TypeError(f"{name} must be an int, got {type(value).__name__}")
     number = int(value)
-    if not 0 <= number < 2**63:
-        raise ValueError(f"{owner}.{name} must be an int in [0, 2**63), got {number}")
+    if not low <= number <= high:
+        raise ValueError(f"{name} must be an int in [{low}, {high}], got {number}")
     return number
+
+
+def _integer(owner: str, name: str, value: Any) -> int:
+    # The core checks the field's own range; this bound only keeps the value within a machine integer.
+    return checked_int(f"{owner}.{name}", value, 0, 2**63 - 1)
 
 
 def _reals(owner: str, name: str, value: Any, length: int) -> tuple[float, ...]:

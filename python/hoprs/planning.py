@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numbers
 import time
 from collections.abc import Callable
 from typing import Any
@@ -11,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _hoprs
-from .config import Problem, Swarm
+from .config import Problem, Swarm, checked_int
 from .results import Result, Trajectory
 
 __all__ = ["jacobian", "optimize", "simulate"]
@@ -22,15 +21,6 @@ Callback = Callable[[int, float], Any]
 #: only have to land in the best motion's basin for the polish; ``benches/reliability.py`` finds the same
 #: optimum on 30 of 30 seeds from 25 iterations on, and on random targets 100 do as well as 500.
 POLISHED_SWARM = Swarm(iterations=100)
-
-
-def _checked_int(name: str, value: Any, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an int, got {type(value).__name__}")
-    number = int(value)
-    if not low <= number <= high:
-        raise ValueError(f"{name} must be in [{low}, {high}], got {number}")
-    return number
 
 
 def optimize(
@@ -85,22 +75,22 @@ def optimize(
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
     if not isinstance(swarm, Swarm):
         raise TypeError(f"swarm must be a hoprs.Swarm, got {type(swarm).__name__}")
-    seed = _checked_int("seed", seed, 0, 2**64 - 1)
+    seed = checked_int("seed", seed, 0, 2**64 - 1)
     if method not in ("pso", "bfgs", "ga"):
         raise ValueError(f'method must be "pso", "bfgs" or "ga", got {method!r}')
     if not isinstance(polish, bool):
         raise TypeError(f"polish must be a bool, got {type(polish).__name__}")
-    starts = (4 if polish else 1) if starts is None else _checked_int("starts", starts, 1, 1024)
+    starts = (4 if polish else 1) if starts is None else checked_int("starts", starts, 1, 1024)
     subspace = polish if subspace is None else subspace
     if search_steps is None:
         # The coarse search rests on RK4 being exact for cubic pieces in psi and l: splines only.
         search_steps = 5 if polish and problem.basis == "spline" else None
     else:
-        search_steps = _checked_int("search_steps", search_steps, 1, 10_000_000)
+        search_steps = checked_int("search_steps", search_steps, 1, 10_000_000)
     if not isinstance(subspace, bool):
         raise TypeError(f"subspace must be a bool or None, got {type(subspace).__name__}")
-    samples = _checked_int("samples", samples, 2, 10_000_000)
-    callback_every = _checked_int("callback_every", callback_every, 1, 2**31)
+    samples = checked_int("samples", samples, 2, 10_000_000)
+    callback_every = checked_int("callback_every", callback_every, 1, 2**31)
     if not isinstance(parallel, bool):
         raise TypeError(f"parallel must be a bool, got {type(parallel).__name__}")
     if callback is not None and not callable(callback):
@@ -129,7 +119,7 @@ def simulate(problem: Problem, params: npt.ArrayLike, *, samples: int = 201) -> 
     motion, with ``samples`` equally spaced samples."""
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
-    samples = _checked_int("samples", samples, 2, 10_000_000)
+    samples = checked_int("samples", samples, 2, 10_000_000)
     return Trajectory.from_raw(problem, _hoprs.simulate(problem, _params(problem, params), samples=samples))
 
 

@@ -260,13 +260,7 @@ fn breed(
 
 /// The individual with the lowest cost (the first on ties).
 fn fittest(costs: &[f64]) -> usize {
-    let mut g = 0;
-    for (i, &c) in costs.iter().enumerate() {
-        if rank(c) < rank(costs[g]) {
-            g = i;
-        }
-    }
-    g
+    crate::pso::first_min(costs.iter().copied())
 }
 
 /// Runs the genetic algorithm from `stream`: a uniform initial population in the box (individual by

@@ -8,7 +8,7 @@ mod swarm;
 pub use config::SwarmConfig;
 pub use random::Stream;
 pub use run::{run, run_many, Progress, SwarmResult, MAX_SWARMS};
-pub(crate) use swarm::rank;
+pub(crate) use swarm::{first_min, rank};
 
 /// A cost to minimise over `R^D`; it must be pure, since the swarm evaluates it from several threads at once.
 pub trait Objective: Sync {

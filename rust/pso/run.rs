@@ -141,13 +141,7 @@ pub fn run_many(
 
 /// The swarm with the lowest best cost (the first on ties).
 fn leader(swarms: &[Swarm]) -> usize {
-    let mut g = 0;
-    for (i, s) in swarms.iter().enumerate() {
-        if s.best_cost < swarms[g].best_cost {
-            g = i;
-        }
-    }
-    g
+    super::first_min(swarms.iter().map(|s| s.best_cost))
 }
 
 /// Runs a single swarm from `stream`; see [`run_many`].

@@ -15,6 +15,17 @@ pub(crate) fn rank(cost: f64) -> f64 {
     }
 }
 
+/// The index of the smallest value, ranked by [`rank`] (NaN as `+inf`); the first wins a tie.
+pub(crate) fn first_min(values: impl IntoIterator<Item = f64>) -> usize {
+    let mut best = (0, f64::INFINITY);
+    for (i, v) in values.into_iter().enumerate() {
+        if i == 0 || rank(v) < best.1 {
+            best = (i, rank(v));
+        }
+    }
+    best.0
+}
+
 /// Positions, velocities and bests of one swarm, particle-major (`x[i * D + d]`).
 #[derive(Debug, Clone)]
 pub struct Swarm {
@@ -108,12 +119,7 @@ impl Swarm {
                     .copy_from_slice(&self.positions[i * d_len..(i + 1) * d_len]);
             }
         }
-        let mut g = 0;
-        for (i, &c) in self.personal_cost.iter().enumerate() {
-            if c < self.personal_cost[g] {
-                g = i;
-            }
-        }
+        let g = first_min(self.personal_cost.iter().copied());
         if self.personal_cost[g] < self.best_cost || self.best[0].is_nan() {
             self.best_cost = self.personal_cost[g];
             self.best
