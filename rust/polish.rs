@@ -187,12 +187,15 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         let merit = |x: &DVector<f64>, c: &DVector<f64>| energy(x) + rho * c.lp_norm(1);
         let here = merit(&x, &c);
         let slope = g.dot(&p) - rho * c.lp_norm(1);
+        // Where the predicted decrease is below the merit's rounding, the line search cannot tell a good step
+        // from a bad one: take the Newton step as it is (it is then tiny, and Newton converges there).
+        let below_rounding = slope.abs() <= 1e-13 * here.abs().max(1.0);
         let mut alpha = 1.0;
         let mut accepted = None;
         for attempt in 0..40 {
             let trial = &x + &p * alpha;
             let ct = DVector::from_column_slice(residual(&trial)?.as_slice());
-            if merit(&trial, &ct) <= here + 1e-4 * alpha * slope {
+            if below_rounding || merit(&trial, &ct) <= here + 1e-4 * alpha * slope {
                 accepted = Some(trial);
                 break;
             }

@@ -113,3 +113,17 @@ def test_multistart_is_thread_count_independent_and_uses_distinct_streams() -> N
     three = hoprs.optimize(seed=3, starts=3, polish=False, subspace=True)
     # The first stream is shared, so three swarms do at least as well as the first alone.
     assert np.all(three.history <= one.history)
+
+
+def test_polish_converges_on_an_ill_conditioned_problem() -> None:
+    # Three intervals leave 4 values for 3 conditions: the reachable motions form a curve, the multipliers
+    # are large (about 780) and the merit function's decrease falls below its rounding before the KKT
+    # residual meets its tolerance.
+    problem = hoprs.Problem(
+        target=(-0.475010574499797, 0.1684755256915821, -0.3152630106341405),
+        intervals=3,
+        robot=hoprs.Robot(momentum=0.13315994603655779),
+    )
+    res = hoprs.optimize(problem, seed=0)
+    assert res.polish_converged and np.max(np.abs(res.terminal_residual)) <= 1e-10
+    assert np.max(np.abs(res.multipliers)) > 100
