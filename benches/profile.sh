@@ -185,7 +185,8 @@ bin=$CARGO_TARGET_DIR/release/prof
 
 if [ "$what" = all ] || [ "$what" = count ]; then
     # Instructions: N = 1000 and 2000 evaluations; the difference / 1000 removes start-up. Under valgrind
-    # (no AVX-512) the dispatched kernel is theta_change_avx2.
+    # (no AVX-512) the dispatched build is final_state_avx2, with the theta kernel, the pieces and the interval
+    # loop inlined into it (since the one-build change; the README's split table is from before it).
     for call in cost dispatch portable energy; do
         for n in 1000 2000; do
             valgrind --tool=callgrind --callgrind-out-file="$work/cg.$call.$n" "$bin" count "$call" "$n" \
@@ -204,12 +205,10 @@ def split(path):
         if not m or "PROGRAM TOTALS" in line:
             continue
         count, source, function = int(m.group(1).replace(",", "")), m.group(2), m.group(3)
-        if "theta_change" in function:
-            part = "theta kernel (" + function.split("::")[-1] + ")"
-        elif "final_state_with" in function and re.search(r"/(basis|zip|arith)\.rs$", source):
+        if re.search(r"final_state_(avx2|avx512|portable)", function) and re.search(r"/(basis|zip|arith)\.rs$", source):
             part = "cubic pieces (SplineBasis::piece, inlined)"
-        elif "final_state_with" in function:
-            part = "interval loop, piece_integral, kernel calls"
+        elif re.search(r"final_state_(avx2|avx512|portable)", function):
+            part = "theta kernel and interval loop (" + function.split("::")[-1] + ")"
         elif "energy" in function:
             part = "energy (Gram quadratic form)"
         else:

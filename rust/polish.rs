@@ -12,6 +12,7 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 
 use crate::error::{HoprsError, Result};
 use crate::objective::Planner;
+use crate::problem::Accuracy;
 use crate::sensitivity::{jacobian, linearize};
 
 /// Stopping rule of the polish.
@@ -19,7 +20,9 @@ use crate::sensitivity::{jacobian, linearize};
 pub struct PolishSettings {
     /// Largest terminal residual `max |q(T) - q_f|` accepted.
     pub constraint_tolerance: f64,
-    /// Largest KKT residual `max |grad E + A^T nu|` accepted, relative to `max(1, |grad E|)`.
+    /// Largest KKT residual `max |grad E + A^T nu|` accepted, relative to `max(1, |grad E|)`. With adaptive
+    /// RK4 the sensitivities are those of a frozen step grid, accurate to the integrator's tolerance, so no
+    /// residual below `100 x rk4_tolerance` can be certified and that is used where it is larger.
     pub kkt_tolerance: f64,
     /// Most SQP iterations.
     pub max_iterations: usize,
@@ -115,17 +118,23 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
     let mut iterations = 0;
     let mut stalled = false;
     // theta(T)'s Hessian changes little near the optimum: it is recomputed only when the KKT residual did not
-    // fall tenfold in the last iteration, which keeps Newton's fast convergence at a fraction of the cost.
+    // fall tenfold in the last iteration or the line search had to backtrack or failed: convergence then
+    // goes from quadratic to fast linear, at a fraction of the cost per iteration.
     let mut curvature: Option<DMatrix<f64>> = None;
     let mut last_kkt = f64::INFINITY;
+    let mut refresh = false;
+    let kkt_tolerance = match planner.problem().accuracy {
+        Accuracy::Tolerance(tol) => settings.kkt_tolerance.max(100.0 * tol),
+        Accuracy::Steps(_) => settings.kkt_tolerance,
+    };
     loop {
         let (q, a) = linearize(planner, x.as_slice())?;
         let c = DVector::from_column_slice((q - target).as_slice());
         let g = &h * &x * 2.0;
         let nu = least_squares_multipliers(&a, &g);
         let kkt = (&g + a.transpose() * &nu).amax();
-        let converged = c.amax() <= settings.constraint_tolerance
-            && kkt <= settings.kkt_tolerance * g.amax().max(1.0);
+        let converged =
+            c.amax() <= settings.constraint_tolerance && kkt <= kkt_tolerance * g.amax().max(1.0);
         if converged || stalled || iterations >= settings.max_iterations {
             return Ok(Polished {
                 energy: energy(&x),
@@ -162,7 +171,8 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         })?;
         let p_range = &y * py;
         // The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T): only theta(T) is nonlinear in lambda.
-        if curvature.is_none() || kkt > 0.1 * last_kkt {
+        let fresh = curvature.is_none() || refresh || kkt > 0.1 * last_kkt;
+        if fresh {
             curvature = Some(theta_hessian(planner, &x, &a.row(2).transpose())?);
         }
         last_kkt = kkt;
@@ -215,9 +225,18 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
             }
             alpha *= 0.5;
         }
-        // Without a decrease along the step the point is as good as the linearisation can tell: stop there.
-        stalled = accepted.is_none();
-        x = accepted.unwrap_or(x);
+        // A step that does not move `x` (halved into rounding) is no step. Without one, a stale Hessian is
+        // recomputed and the step retried; with a fresh one the point is as good as the linearisation can
+        // tell: stop there. A step that needed backtracking also asks for a fresh Hessian.
+        let floor = f64::EPSILON * (1.0 + x.amax());
+        match accepted.filter(|t| (t - &x).amax() > floor) {
+            Some(next) => {
+                x = next;
+                refresh = alpha < 1.0;
+            }
+            None if !fresh => refresh = true,
+            None => stalled = true,
+        }
     }
 }
 
@@ -236,5 +255,37 @@ mod tests {
         // The best motion as found by SciPy's SLSQP from 30 random starts on the same model.
         assert!((p.energy - 0.317_827_972_2).abs() < 1e-9, "{}", p.energy);
         assert!(p.kkt_residual < 1e-10);
+    }
+
+    #[test]
+    fn converges_where_the_line_search_meets_rounding() {
+        // Adaptive RK4 puts the terminal residual at its noise floor while the KKT residual is still large:
+        // a stale Hessian used to end in steps halved into rounding, never moving x.
+        let problem = Problem {
+            robot: crate::Robot {
+                momentum: -0.7,
+                ..crate::Robot::default()
+            },
+            accuracy: crate::Accuracy::Tolerance(1e-8),
+            target: nalgebra::Vector3::new(
+                0.249_561_546_190_983_7,
+                0.374_425_416_777_567_24,
+                0.533_246_667_574_028_9,
+            ),
+            ..Problem::default()
+        };
+        let planner = Planner::new(problem).unwrap();
+        let start = [
+            0.039_241_2,
+            -0.015_877_9,
+            -0.079_618,
+            0.032_046_7,
+            0.029_174,
+            -0.092_679_6,
+            0.090_956_6,
+            0.096_109_5,
+        ];
+        let p = polish(&planner, &start, &PolishSettings::default()).unwrap();
+        assert!(p.converged && p.iterations < 30, "{p:?}");
     }
 }

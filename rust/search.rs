@@ -90,7 +90,16 @@ impl Search<'_> {
                         Some(gradient),
                         &BfgsSettings::default(),
                         self.parallel,
-                    )?;
+                    )
+                    .map_err(|e| match e {
+                        // The start is drawn in the swarm's box: that is what the user can change.
+                        HoprsError::Numerical(_) => HoprsError::invalid(
+                            "Swarm.bounds",
+                            "a box where the cost of a random start is finite (method \"bfgs\")",
+                            format!("({:e}, {:e})", swarm.lower[0], swarm.upper[0]),
+                        ),
+                        other => other,
+                    })?;
                     // The observer sees each finished start as an iteration, so Ctrl-C and a callback
                     // can stop a long multi-start between starts.
                     let stop = observe(Progress {
