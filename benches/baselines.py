@@ -124,6 +124,30 @@ def gram_matrix(cardinal: Array, widths: Array) -> Array:
 # ---------------------------------------------------------------------------------------------------- numba
 
 
+def theta_stages(
+    ell: Any, ua1: Any, um1: Any, ub1: Any, ua2: Any, um2: Any, h: float, d: float, mass: float, big_i: float
+) -> Any:
+    """RK4's k1 + 2 k2 + 2 k3 + k4 for theta' = -m (l+d)^2 u1 / (I + m (l+d)^2), from the step's leg extension
+    and the controls at its start, middle and end; scalars (numba) or arrays over particles (numpy) alike."""
+    half = 0.5 * h
+    r = ell + d
+    jl = mass * r * r
+    k1 = -(jl * ua1) / (big_i + jl)
+    r = (ell + half * ua2) + d
+    jl = mass * r * r
+    k2 = -(jl * um1) / (big_i + jl)
+    r = (ell + half * um2) + d
+    jl = mass * r * r
+    k3 = -(jl * um1) / (big_i + jl)
+    r = (ell + h * um2) + d
+    jl = mass * r * r
+    k4 = -(jl * ub1) / (big_i + jl)
+    return k1 + (k2 + k3) * 2.0 + k4
+
+
+_theta_stages = jit(theta_stages)
+
+
 @jit
 def _evaluate(
     lam: Array,
@@ -175,22 +199,11 @@ def _evaluate(
             ub1 = ((p1[3] * sb + p1[2]) * sb + p1[1]) * sb + p1[0]
             ub2 = ((p2[3] * sb + p2[2]) * sb + p2[1]) * sb + p2[0]
             # f(q, u) = (u1, u2, -m (l+d)^2 u1 / (I + m (l+d)^2)); psi and theta do not enter f.
-            r = ell + d
-            jl = mass * r * r
-            k1 = -(jl * ua1) / (big_i + jl)
-            r = (ell + half * ua2) + d
-            jl = mass * r * r
-            k2 = -(jl * um1) / (big_i + jl)
-            r = (ell + half * um2) + d
-            jl = mass * r * r
-            k3 = -(jl * um1) / (big_i + jl)
-            r = (ell + h * um2) + d
-            jl = mass * r * r
-            k4 = -(jl * ub1) / (big_i + jl)
+            stages = _theta_stages(ell, ua1, um1, ub1, ua2, um2, h, d, mass, big_i)
             w = h / 6.0
             psi += (ua1 + (um1 + um1) * 2.0 + ub1) * w
             ell += (ua2 + (um2 + um2) * 2.0 + ub2) * w
-            th += (k1 + (k2 + k3) * 2.0 + k4) * w
+            th += stages * w
     out_q[0] = psi
     out_q[1] = ell
     out_q[2] = th
@@ -322,21 +335,10 @@ def cost_numpy(s: Setup, lam: Array) -> tuple[Array, Array]:
         for k in range(per):
             ua1, um1, ub1 = u1[0, k], u1[1, k], u1[2, k]
             ua2, um2, ub2 = u2[0, k], u2[1, k], u2[2, k]
-            r = ell + d
-            jl = mass * r * r
-            k1 = -(jl * ua1) / (big_i + jl)
-            r = (ell + half * ua2) + d
-            jl = mass * r * r
-            k2 = -(jl * um1) / (big_i + jl)
-            r = (ell + half * um2) + d
-            jl = mass * r * r
-            k3 = -(jl * um1) / (big_i + jl)
-            r = (ell + h * um2) + d
-            jl = mass * r * r
-            k4 = -(jl * ub1) / (big_i + jl)
+            stages = theta_stages(ell, ua1, um1, ub1, ua2, um2, h, d, mass, big_i)
             psi = psi + (ua1 + (um1 + um1) * 2.0 + ub1) * w
             ell = ell + (ua2 + (um2 + um2) * 2.0 + ub2) * w
-            th = th + (k1 + (k2 + k3) * 2.0 + k4) * w
+            th = th + stages * w
     q = np.stack([psi, ell, th], axis=1)
     cost = energy + s.penalty * ((q - np.asarray(s.target)) ** 2).sum(axis=1)
     return np.where(np.isnan(cost), np.inf, cost), q
