@@ -109,3 +109,18 @@ impl Objective for NanRight {
         }
     }
 }
+
+/// An observer that counts its calls in `calls` and stops the run at iteration `at`.
+pub fn stop_at(
+    at: usize,
+    calls: &mut usize,
+) -> impl FnMut(crate::pso::Progress<'_>) -> std::ops::ControlFlow<()> + '_ {
+    move |p| {
+        *calls += 1;
+        if p.iteration == at {
+            std::ops::ControlFlow::Break(())
+        } else {
+            std::ops::ControlFlow::Continue(())
+        }
+    }
+}

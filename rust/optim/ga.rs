@@ -331,7 +331,7 @@ pub fn ga(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testing::{Counted, NanRight, Rastrigin, Rosenbrock, Slope, Sphere};
+    use crate::testing::{stop_at, Counted, NanRight, Rastrigin, Rosenbrock, Slope, Sphere};
 
     fn run(
         objective: &impl Objective,
@@ -434,14 +434,7 @@ mod tests {
             &config(2, 2.0, 100),
             &Stream::new(0),
             false,
-            |p| {
-                calls += 1;
-                if p.iteration == 10 {
-                    ControlFlow::Break(())
-                } else {
-                    ControlFlow::Continue(())
-                }
-            },
+            stop_at(10, &mut calls),
         )
         .unwrap();
         assert!(r.stopped && calls == 10 && r.history.len() == 10);

@@ -159,7 +159,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testing::{NanRight, Rastrigin, Rosenbrock, Slope, Sphere};
+    use crate::testing::{stop_at, NanRight, Rastrigin, Rosenbrock, Slope, Sphere};
 
     fn config(dimension: usize, iterations: usize) -> SwarmConfig {
         SwarmConfig {
@@ -255,14 +255,13 @@ mod tests {
     #[test]
     fn positions_stay_in_range_and_observer_stops() {
         let mut calls = 0;
-        let r = run(&Slope(2), &config(2, 100), &Stream::new(0), false, |p| {
-            calls += 1;
-            if p.iteration == 10 {
-                ControlFlow::Break(())
-            } else {
-                ControlFlow::Continue(())
-            }
-        })
+        let r = run(
+            &Slope(2),
+            &config(2, 100),
+            &Stream::new(0),
+            false,
+            stop_at(10, &mut calls),
+        )
         .unwrap();
         assert!(r.stopped && calls == 10 && r.history.len() == 10);
         assert!(r.best.iter().all(|&v| v <= 2.0));
