@@ -25,6 +25,7 @@ test: $(PY)
 	$(PY) -m pytest
 
 lint:
+	$(PYTHON) .ci/layers.py
 	cargo fmt --check
 	cargo clippy --all-targets --features python -- -D warnings
 	cargo clippy --all-targets -- -D warnings

@@ -13,7 +13,7 @@ use hoprs::{
 /// A typical decision vector of the Sec. 5 problem (near its optimum).
 const LAMBDA: [f64; 8] = [-0.05, -0.23, -0.26, -0.22, 0.30, 0.12, 0.03, -0.21];
 
-fn go(_: hoprs::pso::Progress<'_>) -> ControlFlow<()> {
+fn go(_: hoprs::Progress<'_>) -> ControlFlow<()> {
     ControlFlow::Continue(())
 }
 
@@ -77,7 +77,7 @@ fn objective(c: &mut Criterion) {
     }
     let planner = Planner::new(Problem::default()).unwrap();
     group.bench_function("jacobian_200_steps", |b| {
-        b.iter(|| hoprs::sensitivity::jacobian(&planner, black_box(&LAMBDA)).unwrap());
+        b.iter(|| hoprs::jacobian(&planner, black_box(&LAMBDA)).unwrap());
     });
     group.finish();
 }

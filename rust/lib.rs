@@ -1,49 +1,39 @@
 //! hoprs: minimum-energy attitude motions for a one-legged hopping robot in flight.
 //!
-//! The controls are natural cubic splines with zero ends ([`spline`], [`basis`]) or, for comparison, Fourier
-//! series ([`fourier`]), behind one parametrisation ([`controls`]). The state equation is the
-//! angular-momentum constraint ([`model`], Eq. 3) integrated by RK4 ([`ode`]; its vectorised hot loop in
-//! [`flight`]), the cost is Eq. 6 ([`objective`]). A global-best particle swarm ([`pso`]), or the earlier
-//! BFGS and genetic algorithm ([`optim`]), searches, over the knot values that meet the linear part of the
-//! target exactly ([`subspace`]); SQP with forward sensitivities ([`sensitivity`]) polishes the answer into
-//! the exact constrained optimum ([`polish`]). [`search`] and [`plan`] run it all.
+//! The core is four layers, each using only those listed before it (and [`error`]):
+//! - [`controls`]: the controls as natural cubic splines with zero ends or, for comparison, Fourier series;
+//! - [`dynamics`]: the robot and the angular-momentum constraint (Eq. 3), integrated by RK4 in a vectorised
+//!   hot loop;
+//! - [`optim`]: the optimisers over a generic [`Objective`]: the paper's particle swarm, BFGS and a genetic
+//!   algorithm, which know nothing of robots;
+//! - [`planning`]: the problem and its cost (Eq. 6), the search over the knot values that meet the linear
+//!   part of the target exactly, and the SQP polish into the exact constrained optimum.
+//!
+//! The Python binding (`python/`, behind the `python` feature) sits on top and is not part of the Rust API.
 
-pub mod basis;
 pub mod controls;
+pub mod dynamics;
 pub mod error;
-pub mod flight;
-pub mod fourier;
-pub mod model;
-pub mod objective;
-pub mod ode;
 pub mod optim;
-pub mod plan;
-pub mod polish;
-pub mod problem;
-pub mod pso;
-pub mod search;
-pub mod sensitivity;
-pub mod spline;
-pub mod subspace;
-pub mod trajectory;
-
-#[cfg(test)]
-mod testing;
+pub mod planning;
 
 #[cfg(feature = "python")]
 mod python;
 
-pub use basis::SplineBasis;
+pub use controls::basis::SplineBasis;
+pub use controls::fourier::FourierBasis;
+pub use controls::spline::Spline;
 pub use controls::{BasisKind, Controls};
+pub use dynamics::model::Robot;
+pub use dynamics::ode::Accuracy;
 pub use error::{HoprsError, Result};
-pub use fourier::FourierBasis;
-pub use model::Robot;
-pub use objective::Planner;
-pub use plan::{optimize, search_dimension, Plan, RunOptions};
-pub use polish::{PolishSettings, Polished};
-pub use problem::{Accuracy, Problem};
-pub use pso::{Objective, Stream, SwarmConfig, SwarmResult};
-pub use search::Method;
-pub use spline::Spline;
-pub use subspace::Subspace;
-pub use trajectory::Trajectory;
+pub use optim::pso::{Progress, Stream, SwarmConfig, SwarmResult};
+pub use optim::Objective;
+pub use planning::objective::Planner;
+pub use planning::plan::{optimize, search_dimension, Plan, RunOptions};
+pub use planning::polish::{PolishSettings, Polished};
+pub use planning::problem::Problem;
+pub use planning::search::Method;
+pub use planning::sensitivity::jacobian;
+pub use planning::subspace::Subspace;
+pub use planning::trajectory::Trajectory;

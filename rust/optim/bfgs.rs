@@ -9,7 +9,7 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 use crate::error::{finite_slice, HoprsError, Result};
-use crate::pso::Objective;
+use crate::optim::Objective;
 
 /// A gradient supplied by the caller: writes `grad f(x)` into its second argument and returns `f(x)`. Both
 /// come from one call because sensitivities yield them together from one integration.
@@ -407,7 +407,7 @@ mod tests {
     use std::sync::atomic::{AtomicUsize, Ordering};
 
     use super::*;
-    use crate::testing::{rosenbrock_gradient, Counted, Rastrigin, Rosenbrock, Sphere};
+    use crate::optim::testing::{rosenbrock_gradient, Counted, Rastrigin, Rosenbrock, Sphere};
 
     fn settings(gradient_tolerance: f64) -> BfgsSettings {
         BfgsSettings {

@@ -17,7 +17,8 @@ use rayon::prelude::*;
 
 use super::rank;
 use crate::error::{finite_slice, positive, HoprsError, Result};
-use crate::pso::{Objective, Progress, Stream, SwarmResult};
+use crate::optim::pso::{Progress, Stream, SwarmResult};
+use crate::optim::Objective;
 
 /// Settings of the genetic algorithm.
 #[derive(Debug, Clone, PartialEq)]
@@ -260,7 +261,7 @@ fn breed(
 
 /// The individual with the lowest cost (the first on ties).
 fn fittest(costs: &[f64]) -> usize {
-    crate::pso::first_min(costs.iter().copied())
+    crate::optim::pso::first_min(costs.iter().copied())
 }
 
 /// Runs the genetic algorithm from `stream`: a uniform initial population in the box (individual by
@@ -331,7 +332,7 @@ pub fn ga(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testing::{stop_at, Counted, NanRight, Rastrigin, Rosenbrock, Slope, Sphere};
+    use crate::optim::testing::{stop_at, Counted, NanRight, Rastrigin, Rosenbrock, Slope, Sphere};
 
     fn run(
         objective: &impl Objective,

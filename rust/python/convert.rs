@@ -6,9 +6,10 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 use crate::controls::BasisKind;
-use crate::model::Robot;
-use crate::problem::{Accuracy, Problem};
-use crate::pso::SwarmConfig;
+use crate::dynamics::model::Robot;
+use crate::dynamics::ode::Accuracy;
+use crate::optim::pso::SwarmConfig;
+use crate::planning::problem::Problem;
 
 /// The default fixed RK4 steps when neither `rk4_steps` nor `rk4_tolerance` is given (at least one per knot
 /// interval).

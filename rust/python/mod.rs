@@ -10,10 +10,10 @@ use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::objective::Planner;
-use crate::plan::{self, RunOptions};
-use crate::polish::PolishSettings;
-use crate::search::Method;
+use crate::planning::objective::Planner;
+use crate::planning::plan::{self, RunOptions};
+use crate::planning::polish::PolishSettings;
+use crate::planning::search::Method;
 use convert::{extract_problem, extract_swarm};
 use watch::Watch;
 
@@ -156,7 +156,7 @@ fn jacobian<'py>(
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
     let planner = Planner::new(extract_problem(problem)?)?;
     let params = contiguous(&params)?;
-    let matrix = py.detach(|| crate::sensitivity::jacobian(&planner, &params));
+    let matrix = py.detach(|| crate::planning::sensitivity::jacobian(&planner, &params));
     py.check_signals()?;
     let matrix = matrix?;
     let rows: Vec<f64> = matrix.transpose().as_slice().to_vec();

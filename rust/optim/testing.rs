@@ -4,7 +4,7 @@
 use std::f64::consts::TAU;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use crate::pso::Objective;
+use crate::optim::Objective;
 
 /// `sum (x_i - shift)^2`: minimum 0 at `(shift, ...)`.
 pub struct Sphere {
@@ -114,7 +114,7 @@ impl Objective for NanRight {
 pub fn stop_at(
     at: usize,
     calls: &mut usize,
-) -> impl FnMut(crate::pso::Progress<'_>) -> std::ops::ControlFlow<()> + '_ {
+) -> impl FnMut(crate::optim::pso::Progress<'_>) -> std::ops::ControlFlow<()> + '_ {
     move |p| {
         *calls += 1;
         if p.iteration == at {

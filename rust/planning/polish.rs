@@ -10,10 +10,10 @@
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 
+use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
-use crate::objective::Planner;
-use crate::problem::Accuracy;
-use crate::sensitivity::{jacobian, linearize};
+use crate::planning::objective::Planner;
+use crate::planning::sensitivity::{jacobian, linearize};
 
 /// Stopping rule of the polish.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -243,7 +243,7 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::problem::Problem;
+    use crate::planning::problem::Problem;
 
     #[test]
     fn reaches_the_target_and_a_kkt_point() {

@@ -8,6 +8,23 @@ use std::ops::{Add, Mul};
 
 use crate::error::{HoprsError, Result};
 
+/// How `q(T)` is integrated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Accuracy {
+    /// Fixed-step RK4 with this many steps over `[0, T]`, split over the knot intervals as evenly as whole
+    /// numbers allow (see [`steps_in`]).
+    Steps(usize),
+    /// Adaptive RK4 (step doubling) with this local error tolerance per step.
+    Tolerance(f64),
+}
+
+/// The RK4 steps of interval `i` of `n` when `steps` are split over them: `steps / n`, one more for the first
+/// `steps % n` intervals, so that no step straddles a knot.
+#[inline]
+pub fn steps_in(steps: usize, n: usize, i: usize) -> usize {
+    steps / n + usize::from(i < steps % n)
+}
+
 /// A state RK4 can advance: a vector space over `f64`.
 pub trait State: Copy + Add<Output = Self> + Mul<f64, Output = Self> {
     /// The max-norm, for the adaptive error estimate.

@@ -1,4 +1,4 @@
-//! The search before the polish: the paper's swarm, or an earlier optimiser of its ref. [8], one run per
+//! The search before the polish: the paper's swarm, or an earlier optimiser of its ref. \[8\], one run per
 //! random stream.
 
 use std::ops::ControlFlow;
@@ -6,11 +6,12 @@ use std::ops::ControlFlow;
 use nalgebra::DVector;
 
 use crate::error::{HoprsError, Result};
-use crate::objective::Planner;
+use crate::optim::pso::{self, Progress, Stream, SwarmConfig, SwarmResult};
+use crate::optim::Objective;
 use crate::optim::{self, BfgsSettings, GaConfig, Gradient};
-use crate::polish::energy_matrix;
-use crate::pso::{self, Objective, Progress, Stream, SwarmConfig, SwarmResult};
-use crate::sensitivity::linearize;
+use crate::planning::objective::Planner;
+use crate::planning::polish::energy_matrix;
+use crate::planning::sensitivity::linearize;
 
 /// The optimiser of the search.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -7,9 +7,9 @@
 
 use nalgebra::{DMatrix, Vector3};
 
+use crate::dynamics::ode::{steps_in, Accuracy};
 use crate::error::Result;
-use crate::objective::Planner;
-use crate::problem::{steps_in, Accuracy};
+use crate::planning::objective::Planner;
 
 /// The step boundaries of each knot interval used by `planner` at `lambda`.
 fn grid(planner: &Planner, lambda: &[f64]) -> Result<Vec<Vec<f64>>> {
@@ -131,7 +131,7 @@ pub fn linearize(planner: &Planner, lambda: &[f64]) -> Result<(Vector3<f64>, DMa
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::problem::Problem;
+    use crate::planning::problem::Problem;
 
     fn check(problem: Problem, tolerance: f64) {
         let planner = Planner::new(problem).unwrap();

@@ -3,20 +3,11 @@
 
 use nalgebra::Vector3;
 
+use crate::controls::fourier::FourierBasis;
 use crate::controls::BasisKind;
+use crate::dynamics::model::Robot;
+use crate::dynamics::ode::Accuracy;
 use crate::error::{finite_slice, positive, HoprsError, Result};
-use crate::fourier::FourierBasis;
-use crate::model::Robot;
-
-/// How `q(T)` is integrated.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Accuracy {
-    /// Fixed-step RK4 with this many steps over `[0, T]`, split over the knot intervals as evenly as whole
-    /// numbers allow (see [`steps_in`]).
-    Steps(usize),
-    /// Adaptive RK4 (step doubling) with this local error tolerance per step.
-    Tolerance(f64),
-}
 
 /// A motion to plan: the robot, the horizon, the boundary configurations, the penalty and the integrator.
 #[derive(Debug, Clone, PartialEq)]
@@ -57,13 +48,6 @@ impl Default for Problem {
             basis: BasisKind::Spline,
         }
     }
-}
-
-/// The RK4 steps of interval `i` of `n` when `steps` are split over them: `steps / n`, one more for the first
-/// `steps % n` intervals, so that no step straddles a knot.
-#[inline]
-pub fn steps_in(steps: usize, n: usize, i: usize) -> usize {
-    steps / n + usize::from(i < steps % n)
 }
 
 /// Most RK4 steps of one integration.

@@ -5,8 +5,9 @@ use std::ops::ControlFlow;
 use rayon::prelude::*;
 
 use super::swarm::Swarm;
-use super::{Objective, Stream, SwarmConfig};
+use super::{Stream, SwarmConfig};
 use crate::error::{HoprsError, Result};
+use crate::optim::Objective;
 
 /// What the observer sees after each iteration.
 #[derive(Debug, Clone, Copy)]
@@ -159,7 +160,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testing::{stop_at, NanRight, Rastrigin, Rosenbrock, Slope, Sphere};
+    use crate::optim::testing::{stop_at, NanRight, Rastrigin, Rosenbrock, Slope, Sphere};
 
     fn config(dimension: usize, iterations: usize) -> SwarmConfig {
         SwarmConfig {
@@ -298,7 +299,7 @@ mod tests {
 #[cfg(test)]
 mod many {
     use super::*;
-    use crate::testing::Sphere;
+    use crate::optim::testing::Sphere;
 
     #[test]
     fn each_swarm_follows_its_own_stream() {

@@ -15,9 +15,9 @@
 
 use nalgebra::Vector3;
 
-use crate::basis::SplineBasis;
-use crate::model::Robot;
-use crate::spline::{piece_integral, Piece};
+use crate::controls::basis::SplineBasis;
+use crate::controls::spline::{piece_integral, Piece};
+use crate::dynamics::model::Robot;
 
 /// Steps evaluated together: one plain loop over a chunk's steps, with no dependence between them, that the
 /// compiler's loop vectoriser turns into SIMD.
@@ -137,7 +137,7 @@ fn final_state_body(
     for i in 0..n {
         let (p1, p2) = (basis.piece(v1, i), basis.piece(v2, i));
         let width = knots[i + 1] - knots[i];
-        let here = crate::problem::steps_in(steps, n, i);
+        let here = crate::dynamics::ode::steps_in(steps, n, i);
         q.z += theta_change(robot, root, &p1, &p2, q.y, width, here);
         q.x += piece_integral(&p1, width);
         q.y += piece_integral(&p2, width);
@@ -209,39 +209,4 @@ pub fn final_state(
     steps: usize,
 ) -> Vector3<f64> {
     chosen()(robot, basis, v1, v2, start, steps)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::objective::Planner;
-    use crate::problem::{Accuracy, Problem};
-
-    #[test]
-    fn equals_classical_rk4_to_rounding() {
-        let robot = Robot {
-            momentum: 0.3,
-            ..Robot::default()
-        };
-        let lambda = [0.1, -0.4, 0.3, -0.05, -0.05, 0.2, -0.1, 0.02];
-        for steps in [5, 7, 40, 41, 200, 203] {
-            let problem = Problem {
-                robot,
-                accuracy: Accuracy::Steps(steps),
-                ..Problem::default()
-            };
-            let planner = Planner::new(problem.clone()).unwrap();
-            let generic = planner.integrate(&lambda, &mut |_, _, _| {}).unwrap();
-            let (v1, v2) = planner.split(&lambda);
-            let spline = planner.basis().spline().unwrap();
-            let fast = final_state(&robot, spline, v1, v2, problem.start, steps);
-            assert!(
-                (fast - generic).amax() < 1e-15,
-                "steps {steps}: {fast} vs {generic}"
-            );
-            // The portable build and the dispatched SIMD build agree to the bit.
-            let portable = final_state_portable(&robot, spline, v1, v2, problem.start, steps);
-            assert_eq!(fast, portable);
-        }
-    }
 }

@@ -4,16 +4,16 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::basis::SplineBasis;
-use crate::fourier::FourierBasis;
-use crate::spline::{piece_value, Piece};
+use crate::controls::basis::SplineBasis;
+use crate::controls::fourier::FourierBasis;
+use crate::controls::spline::{piece_value, Piece};
 
 /// Which functions the controls are built from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BasisKind {
     /// Natural cubic splines through the knots, zero at both ends (paper Sec. 3).
     Spline,
-    /// `K` harmonics of a Fourier series over the horizon (the paper's ref. [8]).
+    /// `K` harmonics of a Fourier series over the horizon (the paper's ref. \[8\]).
     Fourier {
         /// `K`.
         harmonics: usize,

@@ -8,10 +8,10 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::error::{HoprsError, Result};
-use crate::spline::{
+use crate::controls::spline::{
     piece_integral, piece_product_integral, piece_value, validate_knots, Piece, Spline,
 };
+use crate::error::{HoprsError, Result};
 
 /// The cardinal natural splines on a set of knots, with their Gram matrix and integrals.
 #[derive(Debug, Clone)]

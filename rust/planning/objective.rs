@@ -3,14 +3,15 @@
 
 use nalgebra::{Vector2, Vector3};
 
-use crate::basis::SplineBasis;
+use crate::controls::basis::SplineBasis;
+use crate::controls::fourier::FourierBasis;
 use crate::controls::{BasisKind, Controls};
+use crate::dynamics::flight;
+use crate::dynamics::ode::{self, Adaptive};
+use crate::dynamics::ode::{steps_in, Accuracy};
 use crate::error::{finite_slice, Result};
-use crate::flight;
-use crate::fourier::FourierBasis;
-use crate::ode::{self, Adaptive};
-use crate::problem::{steps_in, Accuracy, Problem};
-use crate::pso::Objective;
+use crate::optim::Objective;
+use crate::planning::problem::Problem;
 
 /// The planning problem prepared for evaluation: the problem and its control basis.
 #[derive(Debug, Clone)]
@@ -106,7 +107,7 @@ impl Planner {
         Ok(q)
     }
 
-    /// `q(T; lambda)`. Fixed-step RK4 takes the hot loop of [`crate::flight`]; `psi` and `l` are then the
+    /// `q(T; lambda)`. Fixed-step RK4 takes the hot loop of [`crate::dynamics::flight`]; `psi` and `l` are then the
     /// exact integrals of the controls, as RK4 gives them up to rounding.
     #[inline]
     pub fn final_state(&self, lambda: &[f64]) -> Result<Vector3<f64>> {
@@ -142,7 +143,7 @@ impl Objective for Planner {
     #[inline]
     fn cost(&self, lambda: &[f64]) -> f64 {
         self.final_state(lambda).map_or(f64::INFINITY, |q| {
-            crate::pso::rank(self.cost_from(self.energy(lambda), &q))
+            crate::optim::pso::rank(self.cost_from(self.energy(lambda), &q))
         })
     }
 }

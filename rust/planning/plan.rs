@@ -5,13 +5,15 @@ use std::ops::ControlFlow;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
+use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
-use crate::objective::Planner;
-use crate::polish::{polish, PolishSettings, Polished};
-use crate::problem::{Accuracy, Problem, MAX_STEPS};
-use crate::pso::{first_min, Objective, Progress, Stream, SwarmConfig, MAX_SWARMS};
-use crate::search::{penalised_gradient, Method, Search};
-use crate::subspace::{ReducedObjective, Subspace};
+use crate::optim::pso::{first_min, Progress, Stream, SwarmConfig, MAX_SWARMS};
+use crate::optim::Objective;
+use crate::planning::objective::Planner;
+use crate::planning::polish::{polish, PolishSettings, Polished};
+use crate::planning::problem::{Problem, MAX_STEPS};
+use crate::planning::search::{penalised_gradient, Method, Search};
+use crate::planning::subspace::{ReducedObjective, Subspace};
 
 /// How a run is carried out, beyond the problem and the swarm.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,7 +22,7 @@ pub struct RunOptions {
     pub seed: u64,
     /// Evaluate the swarms' particles in parallel (rayon).
     pub parallel: bool,
-    /// What searches before the polish: the paper's swarm, or an earlier optimiser of its ref. [8].
+    /// What searches before the polish: the paper's swarm, or an earlier optimiser of its ref. \[8\].
     pub method: Method,
     /// Independent swarms, each on its own stream split from the seed; the best is kept.
     pub starts: usize,

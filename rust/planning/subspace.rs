@@ -12,8 +12,8 @@ use std::cell::RefCell;
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::Result;
-use crate::objective::Planner;
-use crate::pso::Objective;
+use crate::optim::Objective;
+use crate::planning::objective::Planner;
 
 /// `lambda = origin + basis * y`, meeting the linear terminal conditions for every `y`.
 #[derive(Debug, Clone)]
@@ -122,7 +122,7 @@ impl Objective for ReducedObjective<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::problem::Problem;
+    use crate::planning::problem::Problem;
 
     #[test]
     fn every_point_meets_the_linear_conditions() {

@@ -1,4 +1,4 @@
-//! The traditional Fourier control basis (the paper's ref. [8]), for comparison with the spline:
+//! The traditional Fourier control basis (the paper's ref. \[8\]), for comparison with the spline:
 //! `u(t) = a_0 + sum_{k=1..K} (a_k cos(2 pi k t / T) + b_k sin(2 pi k t / T))`, `2 K + 1` values per control.
 //!
 //! Nothing pins its ends: `u(0) = a_0 + sum a_k` and `u(T)` is the same, in general not zero, which is the
