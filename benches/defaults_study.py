@@ -24,7 +24,7 @@ def main() -> None:
     print(f"Sec. 5 problem, pure PSO (15 x 500), 200-step RK4, {args.seeds} seeds per row")
     print(
         f"{'mu':>7} {'box':>5} {'v_max':>5} | {'error med':>9} {'error max':>9} | "
-        f"{'E min':>7} {'E med':>7} {'E max':>7} | {'in stroke':>9}"
+        f"{'E min':>7} {'E med':>7} {'E max':>7} | {'in limits':>9}"
     )
     for penalty in (1e3, 1e4, 1e5, 1e6):
         for box in (0.5, 1.0, 2.0):
@@ -33,7 +33,7 @@ def main() -> None:
             runs = [hoprs.optimize(problem, swarm, seed=s, **pure) for s in range(args.seeds)]
             errors = np.array([r.final_error for r in runs])
             energies = np.array([r.energy for r in runs])
-            inside = np.mean([r.within_stroke for r in runs])
+            inside = np.mean([r.within_limits for r in runs])
             print(
                 f"{penalty:7.0e} {box:5.1f} {0.2 * box:5.2f} | {np.median(errors):9.2e} {errors.max():9.2e} | "
                 f"{energies.min():7.4f} {np.median(energies):7.4f} {energies.max():7.4f} | {inside:9.0%}"

@@ -26,6 +26,10 @@ pub enum HoprsError {
         /// The length given.
         got: usize,
     },
+    /// The request is valid but no motion within the robot's limits meets it; the message names the limits
+    /// in the way.
+    #[error("{0}")]
+    Infeasible(String),
     /// A computation could not produce a finite result (e.g. the adaptive integrator's step underflowed).
     #[error("{0}")]
     Numerical(String),

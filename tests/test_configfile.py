@@ -21,9 +21,9 @@ def test_the_paper_configuration_round_trips() -> None:
 
 def test_every_field_and_optimize_keyword_is_a_key() -> None:
     text = dumps()
-    for cls in (hoprs.Robot, hoprs.Problem, hoprs.Swarm):
+    for cls in (hoprs.Limits, hoprs.Robot, hoprs.Problem, hoprs.Swarm):
         for f in dataclasses.fields(cls):
-            if not dataclasses.is_dataclass(f.type) and f.name != "robot":
+            if f.name not in ("robot", "limits"):
                 assert f"\n{f.name} = " in text or f"\n# {f.name} is unset" in text, f.name
     for name in inspect.signature(hoprs.optimize).parameters:
         if name not in ("problem", "swarm", "callback"):

@@ -12,7 +12,7 @@ BAD = [
     (lambda: hoprs.Robot(leg_mass=-1.0), ValueError, "Robot.leg_mass"),
     (lambda: hoprs.Robot(upper_leg=math.nan), ValueError, "Robot.upper_leg"),
     (lambda: hoprs.Robot(momentum=math.inf), ValueError, "Robot.momentum"),
-    (lambda: hoprs.Robot(stroke=0.0), ValueError, "Robot.stroke"),
+    (lambda: hoprs.Robot(limits=hoprs.Limits(leg=(0.5, 0.0))), ValueError, "Robot.limits.leg"),
     (lambda: hoprs.Robot(leg_mass="10"), TypeError, "Robot.leg_mass"),
     (lambda: hoprs.Problem(robot="robot"), TypeError, "Problem.robot"),
     (lambda: hoprs.Problem(duration=-5.0), ValueError, "Problem.duration"),

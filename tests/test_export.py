@@ -48,9 +48,11 @@ def test_json_carries_units_convention_and_configuration(result: hoprs.Result) -
     configuration = document["configuration"]
     assert configuration["problem"]["intervals"] == 7 and configuration["problem"]["robot"]["leg_mass"] == 10.0
     assert configuration["swarm"]["particles"] == 10 and configuration["seed"] == 4
-    assert hoprs.Problem(**{**configuration["problem"], "robot": hoprs.Robot(**configuration["problem"]["robot"])}) == (
-        result.problem
-    )
+    robot = configuration["problem"]["robot"]
+    limits = hoprs.Limits(**robot["limits"])
+    assert limits == result.problem.robot.limits
+    rebuilt = hoprs.Robot(**{**robot, "limits": limits})
+    assert hoprs.Problem(**{**configuration["problem"], "robot": rebuilt}) == result.problem
     assert "samples" not in document
 
 

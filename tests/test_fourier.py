@@ -9,6 +9,8 @@ import hoprs
 
 
 def problem(harmonics: int = 2, **kw: object) -> hoprs.Problem:
+    # Limits are enforced on spline controls only; these Fourier problems have none.
+    kw.setdefault("robot", hoprs.Robot(limits=hoprs.Limits.none()))
     return hoprs.Problem(basis="fourier", harmonics=harmonics, intervals=6, **kw)  # type: ignore[arg-type]
 
 
@@ -55,3 +57,14 @@ def test_bad_basis_is_refused() -> None:
         hoprs.Problem(basis="chebyshev")
     with pytest.raises(ValueError, match=r"Problem\.harmonics"):
         problem(0)
+
+
+def test_limits_on_a_polished_fourier_basis_are_refused_not_ignored() -> None:
+    limited = problem(2, robot=hoprs.Robot())
+    with pytest.raises(ValueError, match=r"Robot\.limits.*basis='fourier'"):
+        hoprs.optimize(limited)
+    # The raw method runs and reports each limit from the samples of its motion.
+    raw = hoprs.optimize(limited, polish=False, seed=1)
+    (leg,) = raw.limits
+    assert leg.name == "leg" and not leg.exact
+    assert leg.highest == pytest.approx(raw.q[:, 1].max()) and leg.lowest == pytest.approx(raw.q[:, 1].min())

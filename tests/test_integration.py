@@ -10,7 +10,10 @@ import hoprs
 @pytest.mark.parametrize("seed", range(5))
 def test_simulate_matches_dop853(seed: int) -> None:
     rng = np.random.default_rng(100 + seed)
-    problem = hoprs.Problem(start=tuple(rng.uniform(-0.3, 0.3, 3)), robot=hoprs.Robot(momentum=rng.uniform(-1, 1)))
+    problem = hoprs.Problem(
+        start=tuple(rng.uniform(-0.3, 0.3, 3)),
+        robot=hoprs.Robot(momentum=rng.uniform(-1, 1), limits=hoprs.Limits.none()),
+    )
     params = rng.uniform(-0.6, 0.6, problem.dimension)
     traj = hoprs.simulate(problem, params)
     ref = reference(problem, params, traj.t)

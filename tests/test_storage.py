@@ -80,7 +80,7 @@ def test_new_fields_round_trip_without_code_changes(tmp_path: Path, result: hopr
         residual=1e-300,
         limits=(-0.25, 0.5),
         multipliers=multipliers,
-        reference=hoprs.Problem(intervals=9, robot=hoprs.Robot(stroke=0.75)),
+        reference=hoprs.Problem(intervals=9, robot=hoprs.Robot(limits=hoprs.Limits(leg=(0.0, 0.75)))),
     )
     extended = Extended(**fields)
     assert_identical(extended, storage.read(storage.write(extended, tmp_path / "e.npz"), Extended))

@@ -4,9 +4,22 @@ Spline-parametrised controls, zero at both ends, optimised by particle swarm opt
 of angular momentum; the hot loop is compiled Rust.
 """
 
-from ._hoprs import __version__
-from .config import Problem, Robot, Swarm
+from ._hoprs import InfeasibleError, __version__
+from .config import Limits, Problem, Robot, Swarm
 from .planning import jacobian, optimize, simulate
-from .results import Result, Trajectory
+from .results import LimitReport, Result, Trajectory
 
-__all__ = ["Problem", "Result", "Robot", "Swarm", "Trajectory", "__version__", "jacobian", "optimize", "simulate"]
+__all__ = [
+    "InfeasibleError",
+    "LimitReport",
+    "Limits",
+    "Problem",
+    "Result",
+    "Robot",
+    "Swarm",
+    "Trajectory",
+    "__version__",
+    "jacobian",
+    "optimize",
+    "simulate",
+]

@@ -6,8 +6,20 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["__version__", "check_problem", "check_robot", "check_swarm", "jacobian", "optimize", "simulate"]
+__all__ = [
+    "InfeasibleError",
+    "__version__",
+    "check_problem",
+    "check_robot",
+    "check_swarm",
+    "jacobian",
+    "optimize",
+    "simulate",
+]
 __version__: str
+
+class InfeasibleError(ValueError):
+    """No motion within the robot's limits meets the request; the message names the limits in the way."""
 
 def check_robot(robot: Any) -> None: ...
 def check_problem(problem: Any) -> None: ...

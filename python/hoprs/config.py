@@ -13,7 +13,7 @@ from typing import Any
 
 from . import _hoprs
 
-__all__ = ["Problem", "Robot", "Swarm"]
+__all__ = ["Limits", "Problem", "Robot", "Swarm"]
 
 
 def _real(owner: str, name: str, value: Any) -> float:
@@ -50,23 +50,59 @@ def _set(obj: object, name: str, value: Any) -> None:
     object.__setattr__(obj, name, value)
 
 
+def _pair(name: str, value: Any) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    pair = _reals("Robot.limits", name, value, 2)
+    return (pair[0], pair[1])
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The robot's limits, each held at every instant of a planned motion; ``None`` is no limit.
+
+    ``leg=(low, high)``: the leg extension ``low <= l(t) <= high`` [m] (the paper's ``l = 0.5 m`` read as the
+    stroke); ``hip=(low, high)``: the leg angle ``low <= psi(t) <= high`` [rad]; ``speed=(s1, s2)``: the motors'
+    speeds ``|u1(t)| <= s1`` [rad/s], ``|u2(t)| <= s2`` [m/s]; ``acceleration=(a1, a2)``: ``|du1/dt| <= a1``
+    [rad/s^2], ``|du2/dt| <= a2`` [m/s^2], the torque proxy."""
+
+    leg: tuple[float, float] | None = (0.0, 0.5)
+    hip: tuple[float, float] | None = None
+    speed: tuple[float, float] | None = None
+    acceleration: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("leg", "hip", "speed", "acceleration"):
+            _set(self, name, _pair(name, getattr(self, name)))
+
+    @classmethod
+    def none(cls) -> Limits:
+        """No limit at all, the paper's Eq. 6 as it stands."""
+        return cls(leg=None)
+
+    @property
+    def is_empty(self) -> bool:
+        """True when no limit is set."""
+        return all(getattr(self, name) is None for name in ("leg", "hip", "speed", "acceleration"))
+
+
 @dataclass(frozen=True)
 class Robot:
     """The robot in flight (Sec. 2): body inertia ``I`` [kg m^2], leg mass ``m`` at the foot [kg], upper-leg
-    length ``d`` [m], the leg's maximum extension ``stroke`` [m] (Sec. 5's ``l = 0.5 m``), and the conserved
-    angular momentum ``momentum`` [kg m^2/s] (Eq. 2 takes it as zero)."""
+    length ``d`` [m], the conserved angular momentum ``momentum`` [kg m^2/s] (Eq. 2 takes it as zero), and the
+    ``limits`` of its leg and motors (by default the leg within its 0.5 m stroke, Sec. 5's ``l = 0.5 m``)."""
 
     body_inertia: float = 16.66
     leg_mass: float = 10.0
     upper_leg: float = 0.5
-    stroke: float = 0.5
     momentum: float = 0.0
+    limits: Limits = field(default_factory=Limits)
 
     def __post_init__(self) -> None:
-        for name in ("body_inertia", "leg_mass", "upper_leg", "stroke", "momentum"):
+        for name in ("body_inertia", "leg_mass", "upper_leg", "momentum"):
             _set(self, name, _real("Robot", name, getattr(self, name)))
-        if not (math.isfinite(self.stroke) and self.stroke > 0):
-            raise ValueError(f"Robot.stroke must be finite and > 0, got {self.stroke}")
+        if not isinstance(self.limits, Limits):
+            raise TypeError(f"Robot.limits must be a hoprs.Limits, got {type(self.limits).__name__}")
         _hoprs.check_robot(self)
 
 

@@ -2,16 +2,19 @@
 
 A file has one table per settings dataclass and one for the run::
 
-    [robot]      the fields of hoprs.Robot
+    [limits]     the fields of hoprs.Limits (the robot's limits; ``leg = []`` is no leg limit)
+    [robot]      the fields of hoprs.Robot (its Limits is the [limits] table)
     [problem]    the fields of hoprs.Problem (its Robot is the [robot] table)
     [swarm]      the fields of hoprs.Swarm
     [run]        seed, out, and the keyword arguments of hoprs.optimize() that a file can hold
 
 The mapping is read off ``dataclasses.fields`` and ``inspect.signature(optimize)``, so a field or keyword
 added to the package is a key of the file without this module changing. A missing table or key keeps the
-default; ``None`` (unset) is a missing key, since TOML has no null. Unknown tables or keys, wrong types and
-out-of-range values raise :class:`ConfigError` naming the file, the table and the key. Files are written by
-hand (:func:`dumps`): the tables are flat, and reading needs only the standard library's ``tomllib``.
+default; ``None`` (unset) is a missing key, since TOML has no null, except where the default is not
+``None`` (a limit that is on unless switched off): there ``None`` is the empty array ``[]``. Unknown tables
+or keys, wrong types and out-of-range values raise :class:`ConfigError` naming the file, the table and the
+key. Files are written by hand (:func:`dumps`): the tables are flat (an inner settings class is a table of its own), and reading
+needs only the standard library's ``tomllib``.
 """
 
 from __future__ import annotations
@@ -81,16 +84,19 @@ def run_options() -> dict[str, tuple[Any, Any]]:
 
 
 def _tables(config_type: type[Config] = Config) -> dict[str, tuple[Any, str | None]]:
-    """Every dataclass table of a file, in file order: name -> (class, the table that holds it or None)."""
+    """Every dataclass table of a file, inner tables first: name -> (class, the table that holds it or None)."""
     tables: dict[str, tuple[Any, str | None]] = {}
+
+    def visit(name: str, cls: Any, parent: str | None) -> None:
+        for inner, hint in typing.get_type_hints(cls).items():
+            if dataclasses.is_dataclass(hint):
+                visit(inner, hint, name)
+        tables[name] = (cls, parent)
+
     for top in dataclasses.fields(config_type):
         cls = typing.get_type_hints(config_type)[top.name]
-        if not dataclasses.is_dataclass(cls):
-            continue
-        for name, hint in typing.get_type_hints(cls).items():
-            if dataclasses.is_dataclass(hint):
-                tables[name] = (hint, top.name)
-        tables[top.name] = (cls, None)
+        if dataclasses.is_dataclass(cls):
+            visit(top.name, cls, None)
     return tables
 
 
@@ -109,6 +115,8 @@ def _coerce(value: Any, hint: Any) -> Any:
     if hint is Any:
         return value
     if origin is typing.Union or origin is types.UnionType:
+        if value == [] and type(None) in typing.get_args(hint):
+            return None
         for arm in typing.get_args(hint):
             if arm is not type(None):
                 try:
@@ -245,10 +253,14 @@ def _toml(value: Any) -> str:
     raise TypeError(f"cannot write {type(value).__name__} to TOML")
 
 
-def _table(name: str, pairs: Mapping[str, Any]) -> list[str]:
+def _table(name: str, pairs: Mapping[str, Any], defaults: Mapping[str, Any] | None = None) -> list[str]:
     lines = [f"[{name}]"]
     for key, value in pairs.items():
-        lines.append(f"# {key} is unset" if value is None else f"{key} = {_toml(value)}")
+        if value is None:
+            switched_off = defaults is not None and defaults.get(key) is not None
+            lines.append(f"{key} = []" if switched_off else f"# {key} is unset")
+        else:
+            lines.append(f"{key} = {_toml(value)}")
     return [*lines, ""]
 
 
@@ -259,15 +271,20 @@ def dumps(config: Config | None = None, *, header: str | None = None) -> str:
     header = header or f"hoprs {__version__} configuration (see hoprs.Robot, hoprs.Problem, hoprs.Swarm)"
     lines = [f"# {line}" for line in header.splitlines()] + [""]
     values: dict[str, Any] = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
-    for name, (_, parent) in _tables().items():
-        obj = values[name] if parent is None else getattr(values[parent], name)
-        values[name] = obj
+    tables = _tables()
+
+    def resolve(name: str) -> Any:
+        parent = tables[name][1]
+        return values[name] if parent is None else getattr(resolve(parent), name)
+
+    for name in tables:
+        obj = resolve(name)
         own = {
             f.name: getattr(obj, f.name)
             for f in dataclasses.fields(obj)
             if not dataclasses.is_dataclass(getattr(obj, f.name))
         }
-        lines += _table(name, own)
+        lines += _table(name, own, {f.name: getattr(type(obj)(), f.name) for f in dataclasses.fields(obj)})
     # Every option, in the order of optimize()'s signature: a file pins the defaults of its time.
     run = {
         name: config.run.get(name, default)

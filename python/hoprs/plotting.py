@@ -57,9 +57,15 @@ def _knots(axes: Axes, knots: np.ndarray[Any, Any]) -> None:
         axes.axvline(t, color="0.85", linewidth=0.8, zorder=0)
 
 
+def _limit_lines(axes: Axes, bounds: tuple[float, float] | None, label: str) -> None:
+    if bounds is not None:
+        for k, bound in enumerate(bounds):
+            axes.axhline(bound, color="0.4", linestyle=":", linewidth=1.0, label=label if k == 0 else None)
+
+
 def configuration_figure(traj: Trajectory) -> Figure:
-    """Fig. 2: ``psi``, ``l`` and ``theta`` against time, with the start and the target marked (and the leg's
-    stroke on ``l``)."""
+    """Fig. 2: ``psi``, ``l`` and ``theta`` against time, with the start and the target marked, and the hip and
+    leg limits that are set drawn as lines."""
     problem = traj.problem
     figure = new_figure(6.4, 6.0)
     axes = figure.subplots(3, 1, sharex=True)
@@ -72,7 +78,8 @@ def configuration_figure(traj: Trajectory) -> Figure:
         ax.plot([0.0], [problem.start[i]], "o", color="k", markersize=5, clip_on=False, zorder=5, label="start")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[1].axhline(problem.robot.stroke, color="0.4", linestyle=":", linewidth=1.0, label="stroke")
+    for i, name in ((0, "hip"), (1, "leg")):
+        _limit_lines(axes[i], getattr(problem.robot.limits, name), f"{name} limit")
     axes[0].legend(loc="best", fontsize=8)
     axes[1].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("t [s]")
@@ -92,7 +99,7 @@ def _knot_values(traj: Trajectory) -> np.ndarray[Any, Any]:
 
 def controls_figure(traj: Trajectory) -> Figure:
     """Fig. 3: the controls ``u1 = dpsi/dt`` and ``u2 = dl/dt`` against time, the knot values marked, and the
-    pinned zero ends shown as open squares on the zero line."""
+    pinned zero ends shown as open squares on the zero line, and the speed limits that are set as lines."""
     figure = new_figure(6.4, 4.6)
     axes = figure.subplots(2, 1, sharex=True)
     at_knots = _knot_values(traj)
@@ -104,6 +111,8 @@ def controls_figure(traj: Trajectory) -> Figure:
         ax.plot(traj.knots[1:-1], at_knots[c, 1:-1], "o", color="C1", markersize=6, label="free knot values")
         ends = traj.knots[[0, -1]]
         ax.plot(ends, at_knots[c, [0, -1]], "s", mfc="none", color="C3", ms=9, clip_on=False, zorder=5, label="u = 0")
+        speed = traj.problem.robot.limits.speed
+        _limit_lines(ax, None if speed is None else (-speed[c], speed[c]), "speed limit")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)

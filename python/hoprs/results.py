@@ -13,7 +13,7 @@ from . import storage
 from .config import Problem, Swarm
 from .summary import html_table
 
-__all__ = ["Result", "Trajectory"]
+__all__ = ["LimitReport", "Result", "Trajectory"]
 
 Array = npt.NDArray[np.float64]
 _T = TypeVar("_T", bound="Trajectory")
@@ -23,6 +23,101 @@ def _frozen(a: Any) -> Array:
     out = np.array(a, dtype=np.float64)
     out.setflags(write=False)
     return out
+
+
+# A limit counts as active, and as held, to this margin: the polish reaches a bound to rounding.
+ACTIVE = 1e-9
+
+
+@dataclass(frozen=True)
+class LimitReport:
+    """One limit over a motion: its bounds ``low <= f(t) <= high``, the ``lowest`` and ``highest`` value of ``f``
+    over ``[0, T]`` and when (exact extremes for spline controls, ``exact=False`` where they come from the
+    samples), and the ``multiplier`` the polish found for it (the sum over its active instants; 0 where it is
+    not active or the run did not polish)."""
+
+    name: str
+    low: float
+    high: float
+    lowest: float
+    lowest_time: float
+    highest: float
+    highest_time: float
+    multiplier: float = 0.0
+    exact: bool = True
+
+    @property
+    def margin(self) -> float:
+        """The worst margin ``min(lowest - low, high - highest)``: negative where the limit is broken."""
+        return min(self.lowest - self.low, self.high - self.highest)
+
+    @property
+    def held(self) -> bool:
+        """True when the limit holds over the whole motion (to ``1e-9``)."""
+        return self.margin >= -ACTIVE
+
+    @property
+    def active(self) -> bool:
+        """True when the motion is at one of the bounds."""
+        return self.margin <= ACTIVE
+
+    @property
+    def broken(self) -> str | None:
+        """Which bound the motion breaks, ``"low"`` or ``"high"``, and ``None`` where it holds."""
+        if self.held:
+            return None
+        return "low" if self.lowest - self.low < self.high - self.highest else "high"
+
+    @property
+    def unit(self) -> str:
+        """The unit of the limited quantity."""
+        control = 0 if self.name in ("hip", "speed[0]", "acceleration[0]") else 1
+        base = ("rad", "m")[control]
+        return base + {"hip": "", "leg": "", "speed": "/s", "acceleration": "/s^2"}[self.name.split("[")[0]]
+
+    def describe(self) -> str:
+        """One line: the bounds, the extremes and when, and the state: broken (which bound, by how much),
+        active (with its multiplier), or inactive (with its margin)."""
+        unit = self.unit
+        if self.broken == "low":
+            state = f"BROKEN: below the low bound by {self.low - self.lowest:.3g} {unit}"
+        elif self.broken == "high":
+            state = f"BROKEN: above the high bound by {self.highest - self.high:.3g} {unit}"
+        elif self.active:
+            bound = "low" if self.lowest - self.low <= self.high - self.highest else "high"
+            state = f"at the {bound} bound, multiplier {self.multiplier:.4g}"
+        else:
+            state = f"inactive, margin {self.margin:.4g} {unit}"
+        sampled = " (from samples)" if not self.exact else ""
+        return (
+            f"{self.name} in [{self.low:g}, {self.high:g}] {unit}: min {self.lowest:+.4f} at t = "
+            f"{self.lowest_time:.3f}, max {self.highest:+.4f} at t = {self.highest_time:.3f}{sampled}; {state}"
+        )
+
+
+def _limit_names(problem: Problem) -> list[tuple[str, float, float, int, int]]:
+    """``(name, low, high, control, order)`` of each limit that is set; order 0 position, 1 speed, 2 slope."""
+    limits = problem.robot.limits
+    out: list[tuple[str, float, float, int, int]] = []
+    if limits.hip is not None:
+        out.append(("hip", *limits.hip, 0, 0))
+    if limits.leg is not None:
+        out.append(("leg", *limits.leg, 1, 0))
+    if limits.speed is not None:
+        out += [(f"speed[{k}]", -s, s, k, 1) for k, s in enumerate(limits.speed)]
+    if limits.acceleration is not None:
+        out += [(f"acceleration[{k}]", -a, a, k, 2) for k, a in enumerate(limits.acceleration)]
+    return out
+
+
+def _sampled_extents(problem: Problem, t: Array, q: Array, u: Array) -> tuple[tuple[Any, ...], ...]:
+    """The limits' extremes from the samples of a motion (a Fourier basis, whose extremes are not exact)."""
+    out = []
+    for name, low, high, control, order in _limit_names(problem):
+        f = [q[:, control], u[:, control], np.gradient(u[:, control], t)][order]
+        i, j = int(np.argmin(f)), int(np.argmax(f))
+        out.append((name, low, high, float(f[i]), float(t[i]), float(f[j]), float(t[j]), 0.0, False))
+    return tuple(out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,6 +136,7 @@ class Trajectory:
     final_state: Array
     knots: Array
     u_pieces: Array
+    limit_extents: tuple[tuple[Any, ...], ...] = ()
 
     @property
     def final_error(self) -> float:
@@ -59,13 +155,27 @@ class Trajectory:
         return float(self.q[:, 1].max())
 
     @property
-    def within_stroke(self) -> bool:
-        """True when the sampled leg extension stays in ``[0, Robot.stroke]``."""
-        stroke = self.problem.robot.stroke
-        return bool(self.q[:, 1].min() >= -1e-12 and self.q[:, 1].max() <= stroke + 1e-12)
+    def limits(self) -> tuple[LimitReport, ...]:
+        """Each limit of the robot that is set, over the whole motion."""
+        return tuple(LimitReport(*e) for e in self.limit_extents)
+
+    @property
+    def within_limits(self) -> bool:
+        """True when every limit of the robot holds over the whole motion (to ``1e-9``)."""
+        return all(r.held for r in self.limits)
 
     @classmethod
     def _from_raw(cls, problem: Problem, raw: dict[str, Any]) -> dict[str, Any]:
+        t, q, u = raw["t"], raw["q"], raw["u"]
+        if "limits" in raw:
+            multipliers: dict[str, float] = {}
+            for name, _upper, _time, value in raw.get("active_limits", []):
+                multipliers[name] = multipliers.get(name, 0.0) + float(value)
+            extents = tuple(
+                (str(e[0]), *(float(v) for v in e[1:]), multipliers.get(str(e[0]), 0.0), True) for e in raw["limits"]
+            )
+        else:
+            extents = _sampled_extents(problem, np.asarray(t), np.asarray(q), np.asarray(u))
         return {
             "problem": problem,
             "params": _frozen(raw["params"]),
@@ -77,6 +187,7 @@ class Trajectory:
             "final_state": _frozen(raw["final_state"]),
             "knots": _frozen(raw["knots"]),
             "u_pieces": _frozen(np.stack([raw["u1_pieces"], raw["u2_pieces"]])),
+            "limit_extents": extents,
         }
 
     @classmethod
@@ -162,8 +273,7 @@ class Result(Trajectory):
             f"final error   {self.final_error:.3e}",
             f"u(0)          ({self.u[0, 0]:+.1e}, {self.u[0, 1]:+.1e})",
             f"u(T)          ({self.u[-1, 0]:+.1e}, {self.u[-1, 1]:+.1e})",
-            f"leg extension max {self.max_extension:.4f} m of stroke {self.problem.robot.stroke:g} m"
-            + ("" if self.within_stroke else "  (OUTSIDE the stroke)"),
+            *(f"limit {r.describe()}" for r in self.limits),
             f"evaluations   {self.evaluations}"
             + ("  (stopped early)" if self.stopped else "")
             + f"  ({self.starts} swarm{'s' if self.starts > 1 else ''} of {self.swarm.particles} x "

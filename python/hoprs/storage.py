@@ -63,7 +63,11 @@ def _decode(value: Any) -> Any:
     name = value["dataclass"]
     if name not in _SETTINGS:
         raise ValueError(f"unknown settings class {name!r}")
-    return _SETTINGS[name](**{k: _decode(v) for k, v in value["fields"].items()})
+    fields = {k: _decode(v) for k, v in value["fields"].items()}
+    if name == "Robot" and "stroke" in fields:
+        # Format 1 before limits: the stroke was the leg's only limit, reported, not enforced.
+        fields["limits"] = config.Limits(leg=(0.0, fields.pop("stroke")))
+    return _SETTINGS[name](**fields)
 
 
 def write(obj: Any, path: str | Path) -> Path:

@@ -61,11 +61,7 @@ def rows(result: Any) -> list[tuple[str, str]]:
         ("final error", f"{result.final_error:.3e}"),
         ("u(0)", f"({result.u[0, 0]:+.1e}, {result.u[0, 1]:+.1e})"),
         ("u(T)", f"({result.u[-1, 0]:+.1e}, {result.u[-1, 1]:+.1e})"),
-        (
-            "leg extension",
-            f"max {result.max_extension:.4f} m of stroke {result.problem.robot.stroke:g} m"
-            + ("" if result.within_stroke else "  (OUTSIDE the stroke)"),
-        ),
+        *(("limit", r.describe()) for r in result.limits),
     ]
     names = {f.name for f in dataclasses.fields(result)}
     if "evaluations" in names:

@@ -1,9 +1,10 @@
-//! The robot in flight and its motion: the robot and Eq. 3 ([`model`]), RK4 with the integrator's settings
+//! The robot in flight and its motion: the robot and Eq. 3 ([`model`]), its limits ([`limits`]), RK4 with the integrator's settings
 //! ([`ode`]), and the vectorised hot loop that integrates Eq. 3 under spline controls ([`flight`]).
 //!
 //! Uses [`crate::controls`] (the controls it integrates) and [`crate::error`]; knows nothing of targets,
 //! costs or optimisers.
 
 pub mod flight;
+pub mod limits;
 pub mod model;
 pub mod ode;

@@ -3,6 +3,7 @@
 
 use nalgebra::{Matrix3x2, Vector2, Vector3};
 
+use crate::dynamics::limits::Limits;
 use crate::error::{finite, positive, Result};
 
 /// Mass and geometry of the robot, and its (conserved) angular momentum.
@@ -18,6 +19,8 @@ pub struct Robot {
     pub upper_leg: f64,
     /// Angular momentum `L0` in kg m^2/s, conserved in flight; the paper's Eq. 2 takes it as zero.
     pub momentum: f64,
+    /// The limits of the leg and its motors, held at every instant of a planned motion.
+    pub limits: Limits,
 }
 
 impl Default for Robot {
@@ -28,18 +31,21 @@ impl Default for Robot {
             leg_mass: 10.0,
             upper_leg: 0.5,
             momentum: 0.0,
+            limits: Limits::default(),
         }
     }
 }
 
 impl Robot {
-    /// A robot with validated parameters: `I`, `m`, `d` finite and positive, `L0` finite.
+    /// A robot with validated parameters (`I`, `m`, `d` finite and positive, `L0` finite) and the default
+    /// [`Limits`].
     pub fn new(body_inertia: f64, leg_mass: f64, upper_leg: f64, momentum: f64) -> Result<Self> {
         Ok(Self {
             body_inertia: positive("Robot.body_inertia", body_inertia)?,
             leg_mass: positive("Robot.leg_mass", leg_mass)?,
             upper_leg: positive("Robot.upper_leg", upper_leg)?,
             momentum: finite("Robot.momentum", momentum)?,
+            limits: Limits::default(),
         })
     }
 

@@ -1,11 +1,13 @@
 //! The optimisers, generic over an [`Objective`] and knowing nothing of robots: the paper's global-best
 //! particle swarm ([`pso`]), and the earlier methods of its ref. \[8\] for comparison on equal terms, a
-//! quasi-Newton method ([`bfgs`]) and a real-coded genetic algorithm ([`ga`]).
+//! quasi-Newton method ([`bfgs`]) and a real-coded genetic algorithm ([`ga`]); and the
+//! exact least distance programs that solve the polish's quadratic subproblems ([`nnls`]).
 //!
 //! Uses only [`crate::error`]; the planning layer above implements [`Objective`] for its problems.
 
 mod bfgs;
 mod ga;
+pub mod nnls;
 pub mod pso;
 #[cfg(test)]
 pub(crate) mod testing;

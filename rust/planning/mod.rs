@@ -6,6 +6,8 @@
 //! The top layer of the core: uses [`crate::controls`], [`crate::dynamics`], [`crate::optim`] and
 //! [`crate::error`]; nothing below uses it.
 
+pub mod feasibility;
+pub mod limits;
 pub mod objective;
 pub mod plan;
 pub mod polish;

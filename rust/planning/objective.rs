@@ -11,6 +11,7 @@ use crate::dynamics::ode::{self, Adaptive};
 use crate::dynamics::ode::{steps_in, Accuracy};
 use crate::error::{finite_slice, Result};
 use crate::optim::Objective;
+use crate::planning::limits::{LimitSet, SampledLimits};
 use crate::planning::problem::Problem;
 
 /// The planning problem prepared for evaluation: the problem and its control basis.
@@ -18,6 +19,9 @@ use crate::planning::problem::Problem;
 pub struct Planner {
     problem: Problem,
     controls: Controls,
+    /// The limits at sample times, added to Eq. 6 as a penalty for a search that should prefer motions
+    /// within them; `None` for Eq. 6 itself.
+    limit_penalty: Option<SampledLimits>,
 }
 
 impl Planner {
@@ -35,7 +39,28 @@ impl Planner {
                     .collect(),
             },
         };
-        Ok(Self { problem, controls })
+        Ok(Self {
+            problem,
+            controls,
+            limit_penalty: None,
+        })
+    }
+
+    /// This planner with the robot's limits, sampled at `per_interval` times of every knot interval, added to
+    /// its cost as `mu sum max(0, violation)^2`, the same weight as the terminal condition's. Only a search
+    /// uses it: the polish enforces the limits exactly, and the paper's pure PSO keeps Eq. 6 as it is.
+    #[must_use]
+    pub fn with_limit_penalty(mut self, per_interval: usize) -> Self {
+        self.limit_penalty = LimitSet::new(&self).map(|l| l.sampled(per_interval));
+        self
+    }
+
+    /// The search's penalty on the sampled limits at `lambda` (0 without one), its gradient added into
+    /// `gradient` when given.
+    pub fn limit_penalty(&self, lambda: &[f64], gradient: Option<&mut [f64]>) -> f64 {
+        self.limit_penalty
+            .as_ref()
+            .map_or(0.0, |p| p.penalty(lambda, self.problem.penalty, gradient))
     }
 
     /// The problem.
@@ -143,7 +168,9 @@ impl Objective for Planner {
     #[inline]
     fn cost(&self, lambda: &[f64]) -> f64 {
         self.final_state(lambda).map_or(f64::INFINITY, |q| {
-            crate::optim::pso::rank(self.cost_from(self.energy(lambda), &q))
+            crate::optim::pso::rank(
+                self.cost_from(self.energy(lambda), &q) + self.limit_penalty(lambda, None),
+            )
         })
     }
 }

@@ -2,15 +2,18 @@
 
 use std::ops::ControlFlow;
 
-use nalgebra::Vector3;
+use nalgebra::{DVector, Vector3};
 use rayon::prelude::*;
 
+use crate::dynamics::limits::Limits;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
 use crate::optim::pso::{first_min, Progress, Stream, SwarmConfig, MAX_SWARMS};
 use crate::optim::Objective;
+use crate::planning::feasibility::{continuation, out_of_reach, tighten, within_limits};
+use crate::planning::limits::LimitSet;
 use crate::planning::objective::Planner;
-use crate::planning::polish::{polish, PolishSettings, Polished};
+use crate::planning::polish::{limit_set, polish, PolishSettings, Polished};
 use crate::planning::problem::{Problem, MAX_STEPS};
 use crate::planning::search::{penalised_gradient, Method, Search};
 use crate::planning::subspace::{ReducedObjective, Subspace};
@@ -114,13 +117,26 @@ pub fn optimize(
         ));
     }
     validate(&planner, swarm, &options)?;
-    let searcher = match options.search_steps {
+    // With the polish the limits are enforced: a request no motion within them meets (but for theta(T)) is
+    // refused before the search, and the search prefers motions within them.
+    let limits = match options.polish {
+        Some(_) => limit_set(&planner)?,
+        None => None,
+    };
+    let within = limits
+        .as_ref()
+        .map(|l| within_limits(&planner, l))
+        .transpose()?;
+    let mut searcher = match options.search_steps {
         Some(per_interval) => Planner::new(Problem {
             accuracy: Accuracy::Steps(per_interval.saturating_mul(problem.intervals)),
             ..problem.clone()
         })?,
         None => planner.clone(),
     };
+    if limits.is_some() {
+        searcher = searcher.with_limit_penalty(PENALTY_SAMPLES);
+    }
     let mut root = Stream::new(options.seed);
     let streams: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
     let search = Search {
@@ -194,7 +210,11 @@ pub fn optimize(
             } else {
                 first_min(polished.iter().map(|p| planner.cost(&p.params)))
             };
-            (polished[k].params.clone(), Some(polished[k].clone()))
+            let mut kept = polished[k].clone();
+            if let (false, Some(limits), Some(within)) = (kept.converged, &limits, &within) {
+                kept = fallback(&planner, swarm, options, limits, within, &settings)?;
+            }
+            (kept.params.clone(), Some(kept))
         }
     };
     let final_state = planner.final_state(&params)?;
@@ -209,6 +229,48 @@ pub fn optimize(
         stopped,
         polish: polished,
     })
+}
+
+/// Sample times per knot interval of the search's limit penalty: enough for the search to pick a basin
+/// within the limits; the polish then holds them at every instant.
+const PENALTY_SAMPLES: usize = 4;
+
+/// Where no polish from the search converged: the continuation in the limits from the optimum without them
+/// (planned with the same swarms), then the continuation in `theta_f` from the motion `within` the limits;
+/// where both stall, [`HoprsError::Infeasible`] with the range of `theta(T)` found (the other end by a
+/// continuation the other way).
+fn fallback(
+    planner: &Planner,
+    swarm: &SwarmConfig,
+    options: RunOptions,
+    limits: &LimitSet,
+    within: &DVector<f64>,
+    settings: &PolishSettings,
+) -> Result<Polished> {
+    let mut free = planner.problem().clone();
+    free.robot.limits = Limits::NONE;
+    let unlimited = optimize(&free, swarm, options, |_| ControlFlow::Continue(()))?;
+    if unlimited.polish.as_ref().is_some_and(|p| p.converged) {
+        if let Some(polished) = tighten(planner, limits, &unlimited.params, settings)? {
+            return Ok(polished);
+        }
+    }
+    let goal = planner.problem().target.z;
+    let stalled = match continuation(planner, within.as_slice(), goal, settings)? {
+        Ok(polished) => return Ok(polished),
+        Err(theta) => theta,
+    };
+    let start = planner.final_state(within.as_slice())?.z;
+    let away = start - (goal - start).signum() * (10.0 + (goal - start).abs());
+    let other = match continuation(planner, within.as_slice(), away, settings)? {
+        Ok(p) => p.final_state.z,
+        Err(theta) => theta,
+    };
+    Err(out_of_reach(
+        planner,
+        limits,
+        (stalled.min(other), stalled.max(other)),
+    ))
 }
 
 /// Settings that only make sense together, checked before any work starts.

@@ -1,17 +1,24 @@
 //! The polish: the exact constrained optimum of the planning problem near a start point,
-//! `min E(lambda)  s.t.  q(T; lambda) = q_f`, by sequential quadratic programming.
+//! `min E(lambda)  s.t.  q(T; lambda) = q_f` and every limit of the robot at every instant, by sequential
+//! quadratic programming.
 //!
-//! Each iteration linearises the terminal condition with the forward sensitivities, takes a null-space Newton
+//! Each iteration linearises the terminal condition with the forward sensitivities and takes the limits as
+//! the exact linear inequalities at the current extremes ([`LimitSet`]). The step is a null-space Newton
 //! step on the KKT system (the energy's Hessian is the exact `2 H`; `theta(T)`'s comes from forward
-//! differences of its exact gradient, recomputed only when convergence slows), and globalises it by a
-//! backtracking line search on the l1 merit function `E + rho ||c||_1`, with a second-order correction
-//! against the Maratos effect. It stops when the terminal residual and the KKT residual
-//! `|| grad E + A^T nu ||` are both at the tolerance.
+//! differences of its exact gradient, recomputed only when convergence slows; an active extreme adds the
+//! curvature of its envelope); where it breaks a linearised limit, the quadratic program with the
+//! inequalities is solved exactly as a least distance program ([`least_distance`]). A backtracking line
+//! search on the l1 merit function `E + rho (||c||_1 + violation)`, with a second-order correction against
+//! the Maratos effect, globalises it. It stops when the terminal residual, the limits' violation and the KKT
+//! residual `|| grad E + A^T nu + G^T mu ||` (`mu >= 0` on the active limits) are all at the tolerance.
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 
+use crate::controls::Controls;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
+use crate::optim::nnls::{least_distance, nnls};
+use crate::planning::limits::{Constraint, Limit, LimitSet};
 use crate::planning::objective::Planner;
 use crate::planning::sensitivity::{jacobian, linearize};
 
@@ -47,15 +54,35 @@ pub struct Polished {
     pub energy: f64,
     /// `q(T)`.
     pub final_state: Vector3<f64>,
-    /// The multipliers `nu` of `q(T) = q_f`, with `grad E + A^T nu = 0` at the optimum.
+    /// The multipliers `nu` of `q(T) = q_f`, with `grad E + A^T nu + G^T mu = 0` at the optimum.
     pub multipliers: Vector3<f64>,
-    /// `max |grad E + A^T nu|` at the returned point.
+    /// The limits active at the returned point, with their multipliers `mu >= 0`.
+    pub active: Vec<ActiveLimit>,
+    /// `max |grad E + A^T nu + G^T mu|` at the returned point.
     pub kkt_residual: f64,
+    /// The largest amount by which a limit is broken at the returned point (0 where all hold).
+    pub violation: f64,
     /// SQP iterations taken.
     pub iterations: usize,
     /// True when both residuals met their tolerances.
     pub converged: bool,
 }
+
+/// A limit at its bound at one instant of the polished motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveLimit {
+    /// Which limit.
+    pub limit: Limit,
+    /// True at the upper bound, false at the lower.
+    pub upper: bool,
+    /// When.
+    pub time: f64,
+    /// Its multiplier `mu >= 0`: the energy saved per unit the bound is relaxed.
+    pub multiplier: f64,
+}
+
+/// A limit counts as active at a margin this small; the iterates reach the bound to rounding.
+const ACTIVE: f64 = 1e-9;
 
 /// The block-diagonal Hessian half `H` of the energy `lambda^T H lambda`.
 pub(crate) fn energy_matrix(planner: &Planner) -> DMatrix<f64> {
@@ -65,6 +92,36 @@ pub(crate) fn energy_matrix(planner: &Planner) -> DMatrix<f64> {
     h.view_mut((0, 0), (n, n)).copy_from(g);
     h.view_mut((n, n), (n, n)).copy_from(g);
     h
+}
+
+/// The multipliers at a point: `nu` free and `mu >= 0` on the active limits `rows`, minimising
+/// `|g + A^T nu + G^T mu|`: non-negative least squares on the null space of `A`, then `nu` by least squares.
+fn multipliers(
+    a: &DMatrix<f64>,
+    g: &DVector<f64>,
+    rows: &[&Constraint],
+) -> (DVector<f64>, DVector<f64>) {
+    if rows.is_empty() {
+        return (least_squares_multipliers(a, g), DVector::zeros(0));
+    }
+    let d = g.len();
+    let normal = (a * a.transpose()).lu();
+    let project = |v: &DVector<f64>| -> DVector<f64> {
+        v - a.transpose()
+            * normal
+                .solve(&(a * v))
+                .unwrap_or_else(|| DVector::zeros(a.nrows()))
+    };
+    let mut m = DMatrix::zeros(d, rows.len());
+    for (k, r) in rows.iter().enumerate() {
+        m.set_column(k, &project(&r.row));
+    }
+    let mu = nnls(&m, &(-project(g)));
+    let mut pulled = g.clone();
+    for (k, r) in rows.iter().enumerate() {
+        pulled += &r.row * mu[k];
+    }
+    (least_squares_multipliers(a, &pulled), mu)
 }
 
 /// `nu` minimising `|g + A^T nu|`.
@@ -108,11 +165,13 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         ));
     }
     let target = planner.problem().target;
+    let limits = limit_set(planner)?;
     let h = energy_matrix(planner);
     let energy = |x: &DVector<f64>| x.dot(&(&h * x));
     let residual = |x: &DVector<f64>| -> Result<Vector3<f64>> {
         Ok(planner.final_state(x.as_slice())? - target)
     };
+    let violation = |x: &DVector<f64>| limits.as_ref().map_or(0.0, |l| l.violation(x.as_slice()));
     let mut x = DVector::from_column_slice(start);
     let mut rho = 1.0;
     let mut iterations = 0;
@@ -131,72 +190,148 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         let (q, a) = linearize(planner, x.as_slice())?;
         let c = DVector::from_column_slice((q - target).as_slice());
         let g = &h * &x * 2.0;
-        let nu = least_squares_multipliers(&a, &g);
-        let kkt = (&g + a.transpose() * &nu).amax();
-        let converged =
-            c.amax() <= settings.constraint_tolerance && kkt <= kkt_tolerance * g.amax().max(1.0);
+        let constraints = limits
+            .as_ref()
+            .map_or_else(Vec::new, |l| l.constraints(x.as_slice()));
+        let worst = constraints.iter().fold(0.0_f64, |w, r| w.max(-r.margin));
+        let active: Vec<&Constraint> = constraints.iter().filter(|r| r.margin <= ACTIVE).collect();
+        let (nu, mu) = multipliers(&a, &g, &active);
+        let mut stationarity = &g + a.transpose() * &nu;
+        for (k, r) in active.iter().enumerate() {
+            stationarity += &r.row * mu[k];
+        }
+        let kkt = stationarity.amax();
+        let converged = c.amax() <= settings.constraint_tolerance
+            && worst <= settings.constraint_tolerance
+            && kkt <= kkt_tolerance * g.amax().max(1.0);
         if converged || stalled || iterations >= settings.max_iterations {
+            let bounds = limits.as_ref().map_or(&[][..], |l| l.bounds.as_slice());
             return Ok(Polished {
                 energy: energy(&x),
                 final_state: q,
                 multipliers: Vector3::new(nu[0], nu[1], nu[2]),
+                active: active
+                    .iter()
+                    .zip(mu.iter())
+                    .filter(|(_, &m)| m > 0.0)
+                    .map(|(r, &m)| ActiveLimit {
+                        limit: bounds[r.limit].limit,
+                        upper: r.upper,
+                        time: r.time,
+                        multiplier: m,
+                    })
+                    .collect(),
                 kkt_residual: kkt,
+                violation: worst,
                 iterations,
                 converged,
                 params: x.as_slice().to_vec(),
             });
         }
         iterations += 1;
-        // Range and null space of A from the eigenvectors of A^T A (3 nonzero eigenvalues).
-        let eigen = SymmetricEigen::new(a.transpose() * &a);
-        let mut order: Vec<usize> = (0..d).collect();
-        order.sort_by(|&i, &j| eigen.eigenvalues[j].total_cmp(&eigen.eigenvalues[i]));
-        let y = DMatrix::from_columns(
-            &order[..3]
-                .iter()
-                .map(|&i| eigen.eigenvectors.column(i))
-                .collect::<Vec<_>>(),
-        );
-        let z = DMatrix::from_columns(
-            &order[3..]
-                .iter()
-                .map(|&i| eigen.eigenvectors.column(i))
-                .collect::<Vec<_>>(),
-        );
-        let ay = &a * &y;
-        let py = ay.clone().lu().solve(&(-&c)).ok_or_else(|| {
-            HoprsError::Numerical(
-                "polish: the terminal condition's Jacobian is rank deficient".into(),
-            )
-        })?;
-        let p_range = &y * py;
-        // The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T): only theta(T) is nonlinear in lambda.
+        let (y, z) = range_and_null_space(&a);
+        let ay = (&a * &y).lu();
+        let range_step = |c: &DVector<f64>| -> Result<DVector<f64>> {
+            let py = ay.solve(&(-c)).ok_or_else(|| {
+                HoprsError::Numerical(
+                    "polish: the terminal condition's Jacobian is rank deficient".into(),
+                )
+            })?;
+            Ok(&y * py)
+        };
+        let p_range = range_step(&c)?;
+        // The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T) + the active extremes' envelopes: only
+        // theta(T) is nonlinear in lambda, and an extreme's time moves with lambda.
         let fresh = curvature.is_none() || refresh || kkt > 0.1 * last_kkt;
         if fresh {
             curvature = Some(theta_hessian(planner, &x, &a.row(2).transpose())?);
         }
         last_kkt = kkt;
-        let w = &h * 2.0
+        let mut w = &h * 2.0
             + curvature
                 .as_ref()
                 .map_or_else(|| DMatrix::zeros(d, d), |c| c * nu[2]);
+        for (k, r) in active.iter().enumerate() {
+            if let Some((slope, scale)) = &r.turn {
+                w += slope * slope.transpose() * (mu[k] * scale);
+            }
+        }
         let zwz = z.transpose() * &w * &z;
         // Modified Newton on the null space: the reduced Hessian's eigenvalues are floored at a small positive
         // value, so the step is a descent direction even away from a minimum.
         let reduced = SymmetricEigen::new((&zwz + zwz.transpose()) * 0.5);
         let floor = 1e-8 * reduced.eigenvalues.amax().max(1.0);
-        let clamped = reduced.eigenvalues.map(|e| e.max(floor));
-        let rhs = -(z.transpose() * (&g + &w * &p_range));
-        let pz = &reduced.eigenvectors
-            * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e))
-            * reduced.eigenvectors.transpose()
-            * rhs;
-        let p = p_range + &z * pz;
+        let clamped = reduced.eigenvalues.map(|e| e.abs().max(floor));
+        let newton = |p_range: &DVector<f64>| -> DVector<f64> {
+            let rhs = -(z.transpose() * (&g + &w * p_range));
+            let pz = &reduced.eigenvectors
+                * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e))
+                * reduced.eigenvectors.transpose()
+                * rhs;
+            p_range + &z * pz
+        };
+        let mut p = newton(&p_range);
+        let mut step_mu = 0.0_f64;
+        if !constraints.is_empty() {
+            // The quadratic program with the linearised limits, exactly: with p = p_eq + Z R^-1 z, where
+            // Z^T W Z = R^T R, it is the least distance program min |z| s.t. G Z R^-1 z <= margin - G p_eq.
+            // Where even that has no solution the theta part of the terminal step is shortened until it does.
+            let inverse_root =
+                &reduced.eigenvectors * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e.sqrt()));
+            let lift = &z * &inverse_root;
+            let rows = DMatrix::from_rows(
+                &constraints
+                    .iter()
+                    .map(|r| r.row.transpose())
+                    .collect::<Vec<_>>(),
+            );
+            let margins =
+                DVector::from_iterator(constraints.len(), constraints.iter().map(|r| r.margin));
+            let e = &rows * &lift;
+            let mut shortened = c.clone();
+            let mut solved = None;
+            for _ in 0..30 {
+                let p_eq = newton(&range_step(&shortened)?);
+                if let Some(ld) = least_distance(&e, &(&margins - &rows * &p_eq)) {
+                    solved = Some((p_eq + &lift * ld.z, ld.multipliers.amax()));
+                    break;
+                }
+                shortened[2] *= 0.5;
+            }
+            let Some((step, m)) = solved else {
+                stalled = true;
+                continue;
+            };
+            p = step;
+            step_mu = m;
+        }
+        // Near the solution the limits with positive multipliers are the active set: the Newton step with them
+        // as equalities, on the true Hessian over their common null space, converges quadratically where the
+        // least distance program's step, on a Hessian made convex over the larger null space of A alone, only
+        // converges linearly. It is taken where that Hessian is positive definite and the step keeps every
+        // other linearised limit.
+        let working: Vec<&Constraint> = active
+            .iter()
+            .zip(mu.iter())
+            .filter(|(_, &m)| m > 0.0)
+            .map(|(r, _)| *r)
+            .collect();
+        if !working.is_empty() {
+            if let Some(step) = working_set_step(&a, &c, &w, &g, &working) {
+                if constraints
+                    .iter()
+                    .all(|r| r.row.dot(&step) <= r.margin + ACTIVE)
+                {
+                    p = step;
+                }
+            }
+        }
         // The l1 merit function needs a penalty above the multipliers' size.
-        rho = f64::max(rho, 2.0 * nu.amax() + 1e-3);
-        let merit = |x: &DVector<f64>, c: &DVector<f64>| energy(x) + rho * c.lp_norm(1);
+        rho = f64::max(rho, 2.0 * nu.amax().max(mu.amax().max(step_mu)) + 1e-3);
+        let merit =
+            |x: &DVector<f64>, c: &DVector<f64>| energy(x) + rho * (c.lp_norm(1) + violation(x));
         let here = merit(&x, &c);
-        let slope = g.dot(&p) - rho * c.lp_norm(1);
+        let slope = g.dot(&p) - rho * (c.lp_norm(1) + violation(&x));
         // Where the predicted decrease is below the merit's rounding, the line search cannot tell a good step
         // from a bad one: take the Newton step as it is (it is then tiny, and Newton converges there).
         let below_rounding = slope.abs() <= 1e-13 * here.abs().max(1.0);
@@ -238,6 +373,75 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
             None => stalled = true,
         }
     }
+}
+
+/// Orthonormal bases of the row space and the null space of `rows` (full row rank), from the eigenvectors of
+/// `rows^T rows`: the first `rows.nrows()` by eigenvalue span the row space, the rest the null space.
+fn range_and_null_space(rows: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+    let eigen = SymmetricEigen::new(rows.transpose() * rows);
+    let d = rows.ncols();
+    let mut order: Vec<usize> = (0..d).collect();
+    order.sort_by(|&i, &j| eigen.eigenvalues[j].total_cmp(&eigen.eigenvalues[i]));
+    let columns = |range: &[usize]| {
+        DMatrix::from_columns(
+            &range
+                .iter()
+                .map(|&i| eigen.eigenvectors.column(i))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let m = rows.nrows();
+    (columns(&order[..m]), columns(&order[m..]))
+}
+
+/// The Newton step of `min g^T p + p^T W p / 2` subject to `A p = -c` and `row . p = margin` for every
+/// constraint in `working`, or `None` where those rows are dependent or `W` is not positive definite on
+/// their null space.
+fn working_set_step(
+    a: &DMatrix<f64>,
+    c: &DVector<f64>,
+    w: &DMatrix<f64>,
+    g: &DVector<f64>,
+    working: &[&Constraint],
+) -> Option<DVector<f64>> {
+    let d = g.len();
+    let m = a.nrows() + working.len();
+    if m >= d {
+        return None;
+    }
+    let mut rows = DMatrix::zeros(m, d);
+    let mut rhs = DVector::zeros(m);
+    rows.view_mut((0, 0), (a.nrows(), d)).copy_from(a);
+    rhs.rows_mut(0, a.nrows()).copy_from(&(-c));
+    for (k, r) in working.iter().enumerate() {
+        rows.set_row(a.nrows() + k, &r.row.transpose());
+        rhs[a.nrows() + k] = r.margin;
+    }
+    let (y, z) = range_and_null_space(&rows);
+    let ry = &rows * &y;
+    let singular = ry.clone().svd(false, false).singular_values;
+    if singular.min() <= 1e-10 * singular.max() {
+        return None;
+    }
+    let p_range = &y * ry.lu().solve(&rhs)?;
+    let reduced = z.transpose() * w * &z;
+    let cholesky = ((&reduced + reduced.transpose()) * 0.5).cholesky()?;
+    let pz = cholesky.solve(&(-(z.transpose() * (g + w * &p_range))));
+    Some(p_range + z * pz)
+}
+
+/// The limits the polish enforces; limits on a Fourier basis are refused rather than ignored.
+pub(crate) fn limit_set(planner: &Planner) -> Result<Option<LimitSet>> {
+    let limits = &planner.problem().robot.limits;
+    if !limits.is_empty() && matches!(planner.basis(), Controls::Fourier { .. }) {
+        return Err(HoprsError::invalid(
+            "Robot.limits",
+            "no limits (Limits.none()) with basis='fourier' and polish: the limits are enforced on spline \
+             controls, whose extremes are exact; use basis='spline' or polish=False (limits then reported)",
+            "limits set",
+        ));
+    }
+    Ok(LimitSet::new(planner))
 }
 
 #[cfg(test)]

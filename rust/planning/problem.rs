@@ -57,6 +57,31 @@ pub const MAX_STEPS: usize = 10_000_000;
 pub const MAX_INTERVALS: usize = 1000;
 
 impl Problem {
+    /// Refuses a start or target whose leg angle or extension is outside the robot's limits: no motion
+    /// within them begins or ends there.
+    fn check_within_limits(&self) -> Result<()> {
+        let limits = &self.robot.limits;
+        for (name, q) in [
+            ("Problem.start", &self.start),
+            ("Problem.target", &self.target),
+        ] {
+            for (i, limit, range, unit) in
+                [(0, "hip", limits.hip, "rad"), (1, "leg", limits.leg, "m")]
+            {
+                if let Some((low, high)) = range {
+                    if !(low..=high).contains(&q[i]) {
+                        return Err(HoprsError::invalid(
+                            &format!("{name}[{i}]"),
+                            &format!("within Robot.limits.{limit} = [{low}, {high}] {unit}"),
+                            q[i],
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Checks every setting; called before any work starts.
     pub fn validate(&self) -> Result<()> {
         Robot::new(
@@ -95,6 +120,8 @@ impl Problem {
                 ));
             }
         }
+        self.robot.limits.validate()?;
+        self.check_within_limits()?;
         positive("Problem.penalty", self.penalty)?;
         match self.accuracy {
             Accuracy::Steps(steps) if steps < self.intervals || steps > MAX_STEPS => {

@@ -132,8 +132,8 @@ impl Search<'_> {
     }
 }
 
-/// Eq. 6 and its gradient `2 H lambda + 2 mu A^T (q(T) - q_f)` from the forward sensitivities `A`; a failed
-/// integration costs `+inf`.
+/// Eq. 6 and its gradient `2 H lambda + 2 mu A^T (q(T) - q_f)` from the forward sensitivities `A`, plus the
+/// planner's limit penalty and its gradient; a failed integration costs `+inf`.
 pub fn penalised_gradient(planner: &Planner, lambda: &[f64], gradient: &mut [f64]) -> f64 {
     let Ok((q, a)) = linearize(planner, lambda) else {
         gradient.fill(0.0);
@@ -145,5 +145,5 @@ pub fn penalised_gradient(planner: &Planner, lambda: &[f64], gradient: &mut [f64
     let g = energy_matrix(planner) * &x * 2.0
         + a.transpose() * DVector::from_column_slice(residual.as_slice()) * (2.0 * mu);
     gradient.copy_from_slice(g.as_slice());
-    planner.cost_from(planner.energy(lambda), &q)
+    planner.cost_from(planner.energy(lambda), &q) + planner.limit_penalty(lambda, Some(gradient))
 }

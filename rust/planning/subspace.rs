@@ -49,6 +49,16 @@ impl Subspace {
         Ok(Self { origin, basis })
     }
 
+    /// `lambda_p`, the point of the affine set nearest the origin.
+    pub fn origin(&self) -> &DVector<f64> {
+        &self.origin
+    }
+
+    /// `Z`, the orthonormal basis of its directions (`D x (D - 2)`).
+    pub fn basis(&self) -> &DMatrix<f64> {
+        &self.basis
+    }
+
     /// `D - 2`, the length of `y`.
     pub fn dimension(&self) -> usize {
         self.basis.ncols()

@@ -6,6 +6,7 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 use crate::controls::BasisKind;
+use crate::dynamics::limits::Limits;
 use crate::dynamics::model::Robot;
 use crate::dynamics::ode::Accuracy;
 use crate::optim::pso::SwarmConfig;
@@ -55,6 +56,23 @@ pub fn extract_robot(r: &Bound<'_, PyAny>) -> PyResult<Robot> {
         leg_mass: field(r, "Robot", "leg_mass", "a float")?,
         upper_leg: field(r, "Robot", "upper_leg", "a float")?,
         momentum: field(r, "Robot", "momentum", "a float")?,
+        limits: extract_limits(
+            &r.getattr("limits")
+                .map_err(|_| PyTypeError::new_err("Robot.limits must be a hoprs.Limits"))?,
+        )?,
+    })
+}
+
+/// A `hoprs.Limits` as core [`Limits`] (unvalidated).
+fn extract_limits(l: &Bound<'_, PyAny>) -> PyResult<Limits> {
+    let range = |name: &str| -> PyResult<Option<(f64, f64)>> {
+        field(l, "Robot.limits", name, "a pair of floats or None")
+    };
+    Ok(Limits {
+        leg: range("leg")?,
+        hip: range("hip")?,
+        speed: range("speed")?,
+        acceleration: range("acceleration")?,
     })
 }
 

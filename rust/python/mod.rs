@@ -10,6 +10,7 @@ use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::planning::limits::LimitSet;
 use crate::planning::objective::Planner;
 use crate::planning::plan::{self, RunOptions};
 use crate::planning::polish::PolishSettings;
@@ -22,7 +23,7 @@ use watch::Watch;
 fn check_robot(robot: &Bound<'_, PyAny>) -> PyResult<()> {
     let r = convert::extract_robot(robot)?;
     crate::Robot::new(r.body_inertia, r.leg_mass, r.upper_leg, r.momentum)?;
-    Ok(())
+    Ok(r.limits.validate()?)
 }
 
 /// Validates a `hoprs.Problem` (with its robot); raises `ValueError` naming the field.
@@ -111,6 +112,13 @@ fn optimize<'py>(
             "multipliers",
             p.multipliers.as_slice().to_vec().into_pyarray(py),
         )?;
+        out.set_item("violation", p.violation)?;
+        let active: Vec<(String, bool, f64, f64)> = p
+            .active
+            .iter()
+            .map(|a| (a.limit.name(), a.upper, a.time, a.multiplier))
+            .collect();
+        out.set_item("active_limits", active)?;
     }
     Ok(out)
 }
@@ -187,6 +195,26 @@ fn trajectory_dict<'py>(
     out.set_item("t", t.into_pyarray(py))?;
     out.set_item("q", shaped(q, n, 3)?.into_pyarray(py))?;
     out.set_item("u", shaped(u, n, 2)?.into_pyarray(py))?;
+    // The exact extremes of every limited quantity (spline controls only; Python samples a Fourier basis).
+    if let Some(limits) = LimitSet::new(planner) {
+        let extents: Vec<(String, f64, f64, f64, f64, f64, f64)> = limits
+            .extents(params)
+            .iter()
+            .map(|e| {
+                let b = e.bounded;
+                (
+                    b.limit.name(),
+                    b.low,
+                    b.high,
+                    e.lowest.0,
+                    e.lowest.1,
+                    e.highest.0,
+                    e.highest.1,
+                )
+            })
+            .collect();
+        out.set_item("limits", extents)?;
+    }
     let basis = planner.basis();
     out.set_item("knots", basis.breakpoints().to_vec().into_pyarray(py))?;
     let (v1, v2) = planner.split(params);
@@ -226,6 +254,10 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(jacobian, m)?)?;
+    m.add(
+        "InfeasibleError",
+        m.py().get_type::<errors::InfeasibleError>(),
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

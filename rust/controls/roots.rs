@@ -1,0 +1,94 @@
+//! Where a polynomial piece of degree at most 3 changes sign on an interval: the critical points of the
+//! controls and of their integrals, so that a limit can be checked at every instant and not at samples.
+
+/// `c[0] + c[1] s + c[2] s^2 + c[3] s^3` by Horner's rule.
+#[inline]
+fn value(c: &[f64; 4], s: f64) -> f64 {
+    ((c[3] * s + c[2]) * s + c[1]) * s + c[0]
+}
+
+/// The real roots of `a s^2 + b s + c` (any of them zero), by the formula that avoids cancellation.
+fn quadratic_roots(a: f64, b: f64, c: f64) -> ([f64; 2], usize) {
+    if a == 0.0 {
+        return if b == 0.0 {
+            ([0.0; 2], 0)
+        } else {
+            ([-c / b, 0.0], 1)
+        };
+    }
+    let discriminant = b * b - 4.0 * a * c;
+    if discriminant < 0.0 {
+        return ([0.0; 2], 0);
+    }
+    let q = -0.5 * (b + discriminant.sqrt().copysign(b));
+    if q == 0.0 {
+        return ([0.0, 0.0], 1);
+    }
+    ([q / a, c / q], 2)
+}
+
+/// The points of `(low, high)` where `c[0] + c[1] s + c[2] s^2 + c[3] s^3` changes sign, in increasing order,
+/// each to the last bit by bisection on a segment where the polynomial is monotone. A root where the sign
+/// does not change (a tangency) is not one: an extreme of the integral needs a sign change of its derivative.
+pub fn sign_changes(c: &[f64; 4], low: f64, high: f64) -> ([f64; 3], usize) {
+    let (turns, count) = quadratic_roots(3.0 * c[3], 2.0 * c[2], c[1]);
+    let mut ends = [low; 4];
+    let mut n = 1;
+    let mut sorted = turns;
+    sorted[..count].sort_by(f64::total_cmp);
+    for &t in &sorted[..count] {
+        if t > low && t < high && t > ends[n - 1] {
+            ends[n] = t;
+            n += 1;
+        }
+    }
+    ends[n] = high;
+    let mut roots = [0.0; 3];
+    let mut found = 0;
+    for w in ends[..=n].windows(2) {
+        let (mut a, mut b) = (w[0], w[1]);
+        let (fa, fb) = (value(c, a), value(c, b));
+        let straddles = fa * fb < 0.0;
+        if !straddles {
+            continue;
+        }
+        let rising = fb > fa;
+        loop {
+            let mid = 0.5 * (a + b);
+            if mid <= a || mid >= b {
+                break;
+            }
+            if (value(c, mid) < 0.0) == rising {
+                a = mid;
+            } else {
+                b = mid;
+            }
+        }
+        roots[found] = 0.5 * (a + b);
+        found += 1;
+    }
+    (roots, found)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_each_sign_change_of_a_cubic() {
+        // (s - 0.2)(s - 0.5)(s - 0.9), expanded.
+        let c = [-0.09, 0.73, -1.6, 1.0];
+        let (roots, n) = sign_changes(&c, 0.0, 1.0);
+        assert_eq!(n, 3);
+        for (r, want) in roots.iter().zip([0.2, 0.5, 0.9]) {
+            assert!((r - want).abs() < 1e-15, "{r}");
+        }
+        // Only those inside the interval, and none for a tangency: (s - 0.5)^2.
+        assert_eq!(sign_changes(&c, 0.3, 0.8).1, 1);
+        assert_eq!(sign_changes(&[0.25, -1.0, 1.0, 0.0], 0.0, 1.0).1, 0);
+        // Lower degrees: a line and a constant.
+        let (r, n) = sign_changes(&[-1.0, 4.0, 0.0, 0.0], 0.0, 1.0);
+        assert!(n == 1 && (r[0] - 0.25).abs() < 1e-16);
+        assert_eq!(sign_changes(&[1.0, 0.0, 0.0, 0.0], 0.0, 1.0).1, 0);
+    }
+}

@@ -1,0 +1,527 @@
+//! The robot's limits as linear inequalities in the knot values (SPEC "Structure worth exploiting").
+//!
+//! `u(t)` and `du/dt` are linear in `lambda`, and `psi(t) - psi_0`, `l(t) - l_0` are integrals of `u`. On a
+//! knot interval `u` is a cubic, so each limited quantity is a polynomial of degree at most 4 whose extremes
+//! lie at the interval's ends or where its derivative (degree at most 3) changes sign. At a given `lambda`
+//! the limits are therefore exactly the finite set of inequalities `row . lambda <= rhs` at those points:
+//! the polish enforces them at every instant, and the set is found anew at every iterate.
+
+use nalgebra::DVector;
+
+use crate::controls::basis::SplineBasis;
+use crate::controls::roots::sign_changes;
+use crate::controls::spline::{piece_derivative, piece_integral, piece_value, Piece};
+use crate::dynamics::limits::Limits;
+use crate::planning::objective::Planner;
+
+/// One limit of the robot on one control.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Limit {
+    /// `psi(t)` within `Limits.hip`.
+    Hip,
+    /// `l(t)` within `Limits.leg`.
+    Leg,
+    /// `|u_k(t)| <= Limits.speed[k]`.
+    Speed(usize),
+    /// `|du_k/dt| <= Limits.acceleration[k]`.
+    Acceleration(usize),
+}
+
+/// What of a control a limit bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Order {
+    /// Its integral, the joint's position.
+    Integral,
+    /// Its value, the motor's speed.
+    Value,
+    /// Its slope, the motor's acceleration.
+    Slope,
+}
+
+impl Order {
+    /// The quantity and its second time derivative at `s` on a piece whose control is `p`, from `position`
+    /// (the integral at the interval's start).
+    fn value(self, p: &Piece, position: f64, s: f64) -> (f64, f64) {
+        match self {
+            Self::Integral => (position + piece_integral(p, s), piece_derivative(p, s)),
+            Self::Value => (piece_value(p, s), 2.0 * p[2] + 6.0 * p[3] * s),
+            Self::Slope => (piece_derivative(p, s), 6.0 * p[3]),
+        }
+    }
+
+    /// The quantity's time derivative as a polynomial of degree at most 3, whose sign changes are the
+    /// quantity's interior extremes.
+    fn slope(self, p: &Piece) -> [f64; 4] {
+        match self {
+            Self::Integral => *p,
+            Self::Value => [p[1], 2.0 * p[2], 3.0 * p[3], 0.0],
+            Self::Slope => [2.0 * p[2], 6.0 * p[3], 0.0, 0.0],
+        }
+    }
+}
+
+impl Limit {
+    /// The name of the limit in [`Limits`], with the control's index for the motors' bounds.
+    pub fn name(self) -> String {
+        match self {
+            Self::Hip => "hip".into(),
+            Self::Leg => "leg".into(),
+            Self::Speed(k) => format!("speed[{k}]"),
+            Self::Acceleration(k) => format!("acceleration[{k}]"),
+        }
+    }
+
+    /// The control it bounds: 0 for `u1` and `psi`, 1 for `u2` and `l`.
+    pub fn control(self) -> usize {
+        match self {
+            Self::Hip => 0,
+            Self::Leg => 1,
+            Self::Speed(k) | Self::Acceleration(k) => k,
+        }
+    }
+
+    fn order(self) -> Order {
+        match self {
+            Self::Hip | Self::Leg => Order::Integral,
+            Self::Speed(_) => Order::Value,
+            Self::Acceleration(_) => Order::Slope,
+        }
+    }
+}
+
+/// A limit with its bounds `low <= f(t) <= high`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounded {
+    /// Which limit.
+    pub limit: Limit,
+    /// The lower bound.
+    pub low: f64,
+    /// The upper bound.
+    pub high: f64,
+}
+
+impl Bounded {
+    /// The limit in words, e.g. `leg in [0, 0.5] m` or `speed |u1| <= 0.2 rad/s`.
+    pub fn describe(&self) -> String {
+        let unit = ["rad", "m"][self.limit.control()];
+        match self.limit {
+            Limit::Hip | Limit::Leg => {
+                format!(
+                    "{} in [{}, {}] {unit}",
+                    self.limit.name(),
+                    self.low,
+                    self.high
+                )
+            }
+            Limit::Speed(k) => format!("speed |u{}| <= {} {unit}/s", k + 1, self.high),
+            Limit::Acceleration(k) => {
+                format!("acceleration |du{}/dt| <= {} {unit}/s^2", k + 1, self.high)
+            }
+        }
+    }
+}
+
+/// Every limit that is set, in a fixed order: hip, leg, speeds, accelerations.
+pub fn bounded(limits: &Limits) -> Vec<Bounded> {
+    let mut out = Vec::new();
+    let mut push = |limit, (low, high)| out.push(Bounded { limit, low, high });
+    if let Some(r) = limits.hip {
+        push(Limit::Hip, r);
+    }
+    if let Some(r) = limits.leg {
+        push(Limit::Leg, r);
+    }
+    if let Some((s1, s2)) = limits.speed {
+        push(Limit::Speed(0), (-s1, s1));
+        push(Limit::Speed(1), (-s2, s2));
+    }
+    if let Some((a1, a2)) = limits.acceleration {
+        push(Limit::Acceleration(0), (-a1, a1));
+        push(Limit::Acceleration(1), (-a2, a2));
+    }
+    out
+}
+
+/// One inequality `row . lambda <= rhs` at a point where a limit may be at its worst.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Constraint {
+    /// Index of the limit in [`LimitSet::bounds`].
+    pub limit: usize,
+    /// True for the upper bound, false for the lower.
+    pub upper: bool,
+    /// The time of the point.
+    pub time: f64,
+    /// The coefficients over `lambda` (`D` entries).
+    pub row: DVector<f64>,
+    /// The right side.
+    pub rhs: f64,
+    /// `rhs - row . lambda` at the `lambda` the point was found for: `>= 0` where the limit holds.
+    pub margin: f64,
+    /// At an interior extreme: the Hessian of the constraint `max_t f(t; lambda) <= bound` in `lambda` as the
+    /// point moves with `lambda`, `-a a^T / f''` with `a = d f'(t*) / d lambda` (the envelope theorem);
+    /// `(a, -1 / f'')` signed for the side.
+    pub turn: Option<(DVector<f64>, f64)>,
+}
+
+/// The lowest and highest value of a limited quantity over the motion, and when.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extent {
+    /// The limit and its bounds.
+    pub bounded: Bounded,
+    /// `min_t f(t)` and its time.
+    pub lowest: (f64, f64),
+    /// `max_t f(t)` and its time.
+    pub highest: (f64, f64),
+    /// `f(t_N)`.
+    pub end: f64,
+}
+
+impl Extent {
+    /// The worst margin, `min(lowest - low, high - highest)`: negative where the limit is broken.
+    pub fn margin(&self) -> f64 {
+        (self.lowest.0 - self.bounded.low).min(self.bounded.high - self.highest.0)
+    }
+}
+
+/// The limits of a spline problem, ready to be evaluated at any `lambda`.
+#[derive(Debug, Clone)]
+pub struct LimitSet {
+    /// The limits that are set.
+    pub bounds: Vec<Bounded>,
+    basis: SplineBasis,
+    widths: Vec<f64>,
+    /// `cumulative[i * n + j] = integral_0^{t_i} phi_j`.
+    cumulative: Vec<f64>,
+    start: [f64; 2],
+}
+
+impl LimitSet {
+    /// The limits of `planner`'s robot; `None` where none is set or the controls are not splines.
+    pub fn new(planner: &Planner) -> Option<Self> {
+        let problem = planner.problem();
+        let bounds = bounded(&problem.robot.limits);
+        let basis = planner.basis().spline()?.clone();
+        if bounds.is_empty() {
+            return None;
+        }
+        let knots = basis.knots();
+        let widths: Vec<f64> = knots.windows(2).map(|w| w[1] - w[0]).collect();
+        let n = basis.len();
+        let mut cumulative = vec![0.0; (widths.len() + 1) * n];
+        for (i, h) in widths.iter().enumerate() {
+            for j in 0..n {
+                cumulative[(i + 1) * n + j] =
+                    cumulative[i * n + j] + piece_integral(basis.cardinal_piece(j, i), *h);
+            }
+        }
+        Some(Self {
+            bounds,
+            basis,
+            widths,
+            cumulative,
+            start: [problem.start.x, problem.start.y],
+        })
+    }
+
+    /// Calls `visit(bound, interval, s, f, f'')` at every point of the motion where a limited quantity `f`
+    /// may be at its extreme: the knots (not `t_0`, and not `t_N` for a speed, where they are pinned) and
+    /// the interior points where `f'` changes sign; `s` is the time within the interval.
+    fn for_each_extreme(&self, lambda: &[f64], mut visit: impl FnMut(usize, usize, f64, f64, f64)) {
+        let n = self.basis.len();
+        let last = self.widths.len() - 1;
+        for (b, bound) in self.bounds.iter().enumerate() {
+            let k = bound.limit.control();
+            let values = &lambda[k * n..(k + 1) * n];
+            let order = bound.limit.order();
+            let mut position = self.start[k];
+            for (i, &h) in self.widths.iter().enumerate() {
+                let p = self.basis.piece(values, i);
+                let f = |s: f64| order.value(&p, position, s);
+                let slope = order.slope(&p);
+                if i > 0 || order == Order::Slope {
+                    let (v, c) = f(0.0);
+                    visit(b, i, 0.0, v, c);
+                }
+                let (roots, count) = sign_changes(&slope, 0.0, h);
+                for &s in &roots[..count] {
+                    let (v, c) = f(s);
+                    visit(b, i, s, v, c);
+                }
+                if i == last && order != Order::Value {
+                    let (v, c) = f(h);
+                    visit(b, i, h, v, c);
+                }
+                position += piece_integral(&p, h);
+            }
+        }
+    }
+
+    /// The coefficients over `lambda` of the limit `bound`'s quantity at time `s` of `interval`, and of its
+    /// time derivative.
+    fn rows(&self, bound: usize, interval: usize, s: f64) -> (DVector<f64>, DVector<f64>) {
+        let n = self.basis.len();
+        let limit = self.bounds[bound].limit;
+        let offset = limit.control() * n;
+        let mut row = DVector::zeros(2 * n);
+        let mut turn = DVector::zeros(2 * n);
+        for j in 0..n {
+            let c: &Piece = self.basis.cardinal_piece(j, interval);
+            let (value, slope) = match limit.order() {
+                Order::Integral => (
+                    self.cumulative[interval * n + j] + piece_integral(c, s),
+                    piece_value(c, s),
+                ),
+                Order::Value => (piece_value(c, s), piece_derivative(c, s)),
+                Order::Slope => (piece_derivative(c, s), 2.0 * c[2] + 6.0 * c[3] * s),
+            };
+            row[offset + j] = value;
+            turn[offset + j] = slope;
+        }
+        (row, turn)
+    }
+
+    /// The inequalities at `lambda`: at every candidate extreme, one for each bound it may break (a knot
+    /// both, an interior maximum the upper, an interior minimum the lower).
+    pub fn constraints(&self, lambda: &[f64]) -> Vec<Constraint> {
+        let mut out = Vec::new();
+        let knots = self.basis.knots().to_vec();
+        let mut points = Vec::new();
+        self.for_each_extreme(lambda, |b, i, s, f, curve| points.push((b, i, s, f, curve)));
+        for (b, i, s, f, curve) in points {
+            let bound = self.bounds[b];
+            let interior = s > 0.0 && s < self.widths[i];
+            let (row, turn) = self.rows(b, i, s);
+            if row.amax() == 0.0 {
+                continue;
+            }
+            let offset = if bound.limit.order() == Order::Integral {
+                self.start[bound.limit.control()]
+            } else {
+                0.0
+            };
+            for upper in [true, false] {
+                if interior && ((upper && curve > 0.0) || (!upper && curve < 0.0)) {
+                    continue;
+                }
+                let sign = if upper { 1.0 } else { -1.0 };
+                let (rhs, margin) = if upper {
+                    (bound.high - offset, bound.high - f)
+                } else {
+                    (offset - bound.low, f - bound.low)
+                };
+                // The envelope's curvature -a a^T / f'' for the signed quantity, where it is a strict extreme.
+                let signed_curve = sign * curve;
+                let turn =
+                    (interior && signed_curve < 0.0).then(|| (&turn * sign, -1.0 / signed_curve));
+                out.push(Constraint {
+                    limit: b,
+                    upper,
+                    time: knots[i] + s,
+                    row: &row * sign,
+                    rhs,
+                    margin,
+                    turn,
+                });
+            }
+        }
+        self.pinned_slopes(lambda, &mut out);
+        out
+    }
+
+    /// Where the start or the target sits on a bound of the hip or the leg, the control's slope there must
+    /// point inside: near `t_0` the position is `q_0 + u'(t_0) t^2 / 2` (the control starts at zero), and near
+    /// `t_N` it is `q_f + u'(t_N) (t - t_N)^2 / 2`. Without these rows the extreme next to the end shrinks into
+    /// it as the motion approaches the bound, and its row vanishes with it.
+    fn pinned_slopes(&self, lambda: &[f64], out: &mut Vec<Constraint>) {
+        let n = self.basis.len();
+        let last = self.widths.len() - 1;
+        let extents = self.extents(lambda);
+        for (b, bound) in self.bounds.iter().enumerate() {
+            if bound.limit.order() != Order::Integral {
+                continue;
+            }
+            let k = bound.limit.control();
+            let end = extents[b].end;
+            for (interval, s, at) in [(0, 0.0, self.start[k]), (last, self.widths[last], end)] {
+                for upper in [true, false] {
+                    let on_bound = if upper {
+                        at >= bound.high
+                    } else {
+                        at <= bound.low
+                    };
+                    if !on_bound {
+                        continue;
+                    }
+                    let mut row = DVector::zeros(2 * n);
+                    for j in 0..n {
+                        row[k * n + j] =
+                            piece_derivative(self.basis.cardinal_piece(j, interval), s);
+                    }
+                    // Upper bound: u' <= 0; lower bound: u' >= 0, as -u' <= 0.
+                    let row = if upper { row } else { -row };
+                    let margin = -row.dot(&DVector::from_column_slice(lambda));
+                    out.push(Constraint {
+                        limit: b,
+                        upper,
+                        time: self.basis.knots()[interval] + s,
+                        row,
+                        rhs: 0.0,
+                        margin,
+                        turn: None,
+                    });
+                }
+            }
+        }
+    }
+
+    /// The total violation `sum max(0, f - high) + max(0, low - f)` over every candidate extreme at `lambda`:
+    /// zero exactly where every limit holds at every instant.
+    pub fn violation(&self, lambda: &[f64]) -> f64 {
+        let mut total = 0.0;
+        self.for_each_extreme(lambda, |b, _, _, f, _| {
+            let bound = self.bounds[b];
+            total += (f - bound.high).max(0.0) + (bound.low - f).max(0.0);
+        });
+        total
+    }
+
+    /// The lowest and highest value of each limited quantity over the whole motion at `lambda`.
+    pub fn extents(&self, lambda: &[f64]) -> Vec<Extent> {
+        let mut out: Vec<Extent> = self
+            .bounds
+            .iter()
+            .map(|&bounded| {
+                let at_start = match bounded.limit.order() {
+                    Order::Integral => self.start[bounded.limit.control()],
+                    Order::Value | Order::Slope => 0.0,
+                };
+                Extent {
+                    bounded,
+                    lowest: (at_start, 0.0),
+                    highest: (at_start, 0.0),
+                    end: 0.0,
+                }
+            })
+            .collect();
+        let knots = self.basis.knots().to_vec();
+        let last = self.widths.len() - 1;
+        self.for_each_extreme(lambda, |b, i, s, f, _| {
+            let e = &mut out[b];
+            // The last point visited on the last interval is t_N, but for a speed: zero there, never visited.
+            if i == last && self.bounds[b].limit.order() != Order::Value {
+                e.end = f;
+            }
+            if f < e.lowest.0 {
+                e.lowest = (f, knots[i] + s);
+            }
+            if f > e.highest.0 {
+                e.highest = (f, knots[i] + s);
+            }
+        });
+        out
+    }
+
+    /// The inequalities `row . lambda <= rhs` of both bounds of every limit but `skip` at `per_interval`
+    /// equally spaced times of every knot interval and at `t_N`: a relaxation of the exact set, as each of
+    /// them must hold.
+    pub fn sample_rows(
+        &self,
+        per_interval: usize,
+        skip: Option<usize>,
+    ) -> Vec<(DVector<f64>, f64)> {
+        let mut out = Vec::new();
+        for (b, bound) in self.bounds.iter().enumerate() {
+            if Some(b) == skip {
+                continue;
+            }
+            let offset = if bound.limit.order() == Order::Integral {
+                self.start[bound.limit.control()]
+            } else {
+                0.0
+            };
+            for (i, &h) in self.widths.iter().enumerate() {
+                let ends = per_interval + usize::from(i == self.widths.len() - 1);
+                for m in 0..ends {
+                    let (row, _) = self.rows(b, i, h * m as f64 / per_interval as f64);
+                    if row.amax() > 0.0 {
+                        out.push((row.clone(), bound.high - offset));
+                        out.push((-row, offset - bound.low));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Fixed inequalities at `per_interval` equally spaced times of every knot interval and at `t_N`, for the
+    /// search's penalty: a cheap relaxation of the exact set, which the polish then enforces.
+    pub fn sampled(&self, per_interval: usize) -> SampledLimits {
+        let n = self.basis.len();
+        let mut rows = Vec::new();
+        for (b, bound) in self.bounds.iter().enumerate() {
+            let k = bound.limit.control();
+            let offset = if bound.limit.order() == Order::Integral {
+                self.start[k]
+            } else {
+                0.0
+            };
+            for (i, &h) in self.widths.iter().enumerate() {
+                let ends = if i == self.widths.len() - 1 {
+                    per_interval + 1
+                } else {
+                    per_interval
+                };
+                for m in 0..ends {
+                    let (row, _) = self.rows(b, i, h * m as f64 / per_interval as f64);
+                    let coefficients = row.as_slice()[k * n..(k + 1) * n].to_vec();
+                    if coefficients.iter().any(|&c| c != 0.0) {
+                        rows.push(SampledRow {
+                            control: k,
+                            coefficients,
+                            low: bound.low - offset,
+                            high: bound.high - offset,
+                        });
+                    }
+                }
+            }
+        }
+        SampledLimits { n, rows }
+    }
+}
+
+/// One sampled limit: `low <= coefficients . lambda_k <= high`.
+#[derive(Debug, Clone, PartialEq)]
+struct SampledRow {
+    control: usize,
+    coefficients: Vec<f64>,
+    low: f64,
+    high: f64,
+}
+
+/// The limits at fixed sample times: the search's penalty `sum max(0, violation)^2`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledLimits {
+    n: usize,
+    rows: Vec<SampledRow>,
+}
+
+impl SampledLimits {
+    /// `weight sum max(0, violation)^2` at `lambda`, and its gradient added into `gradient` when one is given.
+    pub fn penalty(&self, lambda: &[f64], weight: f64, mut gradient: Option<&mut [f64]>) -> f64 {
+        let mut total = 0.0;
+        for r in &self.rows {
+            let values = &lambda[r.control * self.n..(r.control + 1) * self.n];
+            let v: f64 = r.coefficients.iter().zip(values).map(|(c, x)| c * x).sum();
+            let excess = (v - r.high).max(0.0) - (r.low - v).max(0.0);
+            if excess != 0.0 {
+                total += excess * excess;
+                if let Some(g) = gradient.as_deref_mut() {
+                    for (j, c) in r.coefficients.iter().enumerate() {
+                        g[r.control * self.n + j] += 2.0 * weight * excess * c;
+                    }
+                }
+            }
+        }
+        weight * total
+    }
+}
