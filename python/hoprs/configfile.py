@@ -13,8 +13,8 @@ added to the package is a key of the file without this module changing. A missin
 default; ``None`` (unset) is a missing key, since TOML has no null, except where the default is not
 ``None`` (a limit that is on unless switched off): there ``None`` is the empty array ``[]``. Unknown tables
 or keys, wrong types and out-of-range values raise :class:`ConfigError` naming the file, the table and the
-key. Files are written by hand (:func:`dumps`): the tables are flat (an inner settings class is a table of its own), and reading
-needs only the standard library's ``tomllib``.
+key. Files are written by hand (:func:`dumps`): the tables are flat (an inner settings class is a table
+of its own), and reading needs only the standard library's ``tomllib``.
 """
 
 from __future__ import annotations
