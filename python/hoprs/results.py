@@ -33,8 +33,9 @@ ACTIVE = 1e-9
 class LimitReport:
     """One limit over a motion: its bounds ``low <= f(t) <= high``, the ``lowest`` and ``highest`` value of ``f``
     over ``[0, T]`` and when (exact extremes for spline controls, ``exact=False`` where they come from the
-    samples), and the ``multiplier`` the polish found for it (the sum over its active instants; 0 where it is
-    not active or the run did not polish)."""
+    samples), and the multipliers the polish found for its lower and its upper bound (each the sum over the
+    instants where the motion is at that bound; 0 where it is not, or the run did not polish): relaxing the
+    bound by ``delta`` saves about ``multiplier * delta`` of energy."""
 
     name: str
     low: float
@@ -43,8 +44,14 @@ class LimitReport:
     lowest_time: float
     highest: float
     highest_time: float
-    multiplier: float = 0.0
+    multiplier_low: float = 0.0
+    multiplier_high: float = 0.0
     exact: bool = True
+
+    @property
+    def multiplier(self) -> float:
+        """Both bounds' multipliers together."""
+        return self.multiplier_low + self.multiplier_high
 
     @property
     def margin(self) -> float:
@@ -84,8 +91,15 @@ class LimitReport:
         elif self.broken == "high":
             state = f"BROKEN: above the high bound by {self.highest - self.high:.3g} {unit}"
         elif self.active:
-            bound = "low" if self.lowest - self.low <= self.high - self.highest else "high"
-            state = f"at the {bound} bound, multiplier {self.multiplier:.4g}"
+            at = [
+                f"at the {name} bound, multiplier {value:.4g}"
+                for name, value, margin in (
+                    ("low", self.multiplier_low, self.lowest - self.low),
+                    ("high", self.multiplier_high, self.high - self.highest),
+                )
+                if margin <= ACTIVE
+            ]
+            state = "; ".join(at)
         else:
             state = f"inactive, margin {self.margin:.4g} {unit}"
         sampled = " (from samples)" if not self.exact else ""
@@ -116,7 +130,7 @@ def _sampled_extents(problem: Problem, t: Array, q: Array, u: Array) -> tuple[tu
     for name, low, high, control, order in _limit_names(problem):
         f = [q[:, control], u[:, control], np.gradient(u[:, control], t)][order]
         i, j = int(np.argmin(f)), int(np.argmax(f))
-        out.append((name, low, high, float(f[i]), float(t[i]), float(f[j]), float(t[j]), 0.0, False))
+        out.append((name, low, high, float(f[i]), float(t[i]), float(f[j]), float(t[j]), 0.0, 0.0, False))
     return tuple(out)
 
 
@@ -168,11 +182,18 @@ class Trajectory:
     def _from_raw(cls, problem: Problem, raw: dict[str, Any]) -> dict[str, Any]:
         t, q, u = raw["t"], raw["q"], raw["u"]
         if "limits" in raw:
-            multipliers: dict[str, float] = {}
-            for name, _upper, _time, value in raw.get("active_limits", []):
-                multipliers[name] = multipliers.get(name, 0.0) + float(value)
+            multipliers: dict[tuple[str, bool], float] = {}
+            for name, upper, _time, value in raw.get("active_limits", []):
+                multipliers[name, bool(upper)] = multipliers.get((name, bool(upper)), 0.0) + float(value)
             extents = tuple(
-                (str(e[0]), *(float(v) for v in e[1:]), multipliers.get(str(e[0]), 0.0), True) for e in raw["limits"]
+                (
+                    str(e[0]),
+                    *(float(v) for v in e[1:]),
+                    multipliers.get((str(e[0]), False), 0.0),
+                    multipliers.get((str(e[0]), True), 0.0),
+                    True,
+                )
+                for e in raw["limits"]
             )
         else:
             extents = _sampled_extents(problem, np.asarray(t), np.asarray(q), np.asarray(u))

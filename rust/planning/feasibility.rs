@@ -85,11 +85,11 @@ pub fn within_limits(planner: &Planner, limits: &LimitSet) -> Result<DVector<f64
     Err(HoprsError::Infeasible(format!(
         "no motion within the robot's limits moves psi from {} to {} rad and l from {} to {} m in {} s: \
          {reason} {} in the way",
-        p.start.x,
-        p.target.x,
-        p.start.y,
-        p.target.y,
-        p.duration,
+        short(p.start.x),
+        short(p.target.x),
+        short(p.start.y),
+        short(p.target.y),
+        short(p.duration),
         if in_way.len() == 1 { "is" } else { "are" }
     )))
 }
@@ -222,18 +222,29 @@ pub fn tighten(
     Ok(None)
 }
 
+/// `x` to four decimals without trailing zeros, for messages: `-0.7854`, `0.25`, `5`.
+fn short(x: f64) -> String {
+    let text = format!("{x:.4}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    if text == "-0" {
+        "0".into()
+    } else {
+        text.into()
+    }
+}
+
 /// [`HoprsError::Infeasible`] for a `theta` target outside the `range` of `theta(T)` found within the limits.
 pub fn out_of_reach(planner: &Planner, limits: &LimitSet, range: (f64, f64)) -> HoprsError {
     let p = planner.problem();
     HoprsError::Infeasible(format!(
-        "theta target {} rad is out of reach: with {}, theta(T) spans about [{:.4}, {:.4}] rad for psi(T) = {} \
-         rad and l(T) = {} m in {} s (the range found by continuation from motions within the limits)",
-        p.target.z,
+        "theta target {} rad is out of reach: with {}, theta(T) spans about [{:.4}, {:.4}] rad for psi(T) = \
+         {} rad and l(T) = {} m in {} s (the range found by continuation from motions within the limits)",
+        short(p.target.z),
         limits.bounds.iter().map(Bounded::describe).collect::<Vec<_>>().join(" and "),
         range.0,
         range.1,
-        p.target.x,
-        p.target.y,
-        p.duration
+        short(p.target.x),
+        short(p.target.y),
+        short(p.duration)
     ))
 }

@@ -6,6 +6,7 @@
 //! The top layer of the core: uses [`crate::controls`], [`crate::dynamics`], [`crate::optim`] and
 //! [`crate::error`]; nothing below uses it.
 
+pub mod curvature;
 pub mod feasibility;
 pub mod limits;
 pub mod objective;

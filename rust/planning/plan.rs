@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::dynamics::limits::Limits;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
-use crate::optim::pso::{first_min, Progress, Stream, SwarmConfig, MAX_SWARMS};
+use crate::optim::pso::{first_min, Progress, Stream, SwarmConfig, SwarmResult, MAX_SWARMS};
 use crate::optim::Objective;
 use crate::planning::feasibility::{continuation, out_of_reach, tighten, within_limits};
 use crate::planning::limits::LimitSet;
@@ -137,39 +137,74 @@ pub fn optimize(
     if limits.is_some() {
         searcher = searcher.with_limit_penalty(PENALTY_SAMPLES);
     }
+    let mut observe = observe;
+    let round = |streams: Vec<Stream>,
+                 observe: &mut dyn FnMut(Progress<'_>) -> ControlFlow<()>|
+     -> Result<(Vec<Vec<f64>>, Vec<SwarmResult>)> {
+        let search = Search {
+            method: options.method,
+            swarm,
+            streams,
+            parallel: options.parallel,
+        };
+        if options.subspace {
+            let subspace = Subspace::new(&planner)?;
+            let reduced = ReducedObjective {
+                planner: &searcher,
+                subspace: &subspace,
+            };
+            let gradient = |y: &[f64], g: &mut [f64]| {
+                let lambda = subspace.lift(y);
+                let mut full = vec![0.0; lambda.len()];
+                let cost = penalised_gradient(&searcher, &lambda, &mut full);
+                subspace.pull_back(&full, g);
+                cost
+            };
+            let runs = search.run(&reduced, &gradient, observe)?;
+            Ok((runs.iter().map(|r| subspace.lift(&r.best)).collect(), runs))
+        } else {
+            let gradient = |x: &[f64], g: &mut [f64]| penalised_gradient(&searcher, x, g);
+            let runs = search.run(&searcher, &gradient, observe)?;
+            Ok((runs.iter().map(|r| r.best.clone()).collect(), runs))
+        }
+    };
+    let polish_all = |bests: &[Vec<f64>], settings: &PolishSettings| -> Result<Vec<Polished>> {
+        if options.parallel {
+            bests
+                .par_iter()
+                .map(|b| polish(&planner, b, settings))
+                .collect()
+        } else {
+            bests
+                .iter()
+                .map(|b| polish(&planner, b, settings))
+                .collect()
+        }
+    };
     let mut root = Stream::new(options.seed);
-    let streams: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
-    let search = Search {
-        method: options.method,
-        swarm,
-        streams,
-        parallel: options.parallel,
+    let first: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
+    let (mut bests, mut runs) = round(first, &mut observe)?;
+    let mut polished = match options.polish {
+        Some(settings) => polish_all(&bests, &settings)?,
+        None => Vec::new(),
     };
-    let (bests, runs) = if options.subspace {
-        let subspace = Subspace::new(&planner)?;
-        let reduced = ReducedObjective {
-            planner: &searcher,
-            subspace: &subspace,
-        };
-        let gradient = |y: &[f64], g: &mut [f64]| {
-            let lambda = subspace.lift(y);
-            let mut full = vec![0.0; lambda.len()];
-            let cost = penalised_gradient(&searcher, &lambda, &mut full);
-            subspace.pull_back(&full, g);
-            cost
-        };
-        let runs = search.run(&reduced, &gradient, observe)?;
-        (
-            runs.iter()
-                .map(|r| subspace.lift(&r.best))
-                .collect::<Vec<_>>(),
-            runs,
-        )
-    } else {
-        let gradient = |x: &[f64], g: &mut [f64]| penalised_gradient(&searcher, x, g);
-        let runs = search.run(&searcher, &gradient, observe)?;
-        (runs.iter().map(|r| r.best.clone()).collect(), runs)
-    };
+    // A limit that shapes the optimum makes the landscape rougher (several local optima, far apart in
+    // energy): where the first round's best motion presses on a limit, a second round of as many swarms, on
+    // the next streams of the seed, searches again.
+    if let (Some(settings), Some(_)) = (options.polish, &limits) {
+        let pressed = polished
+            .iter()
+            .filter(|p| p.converged)
+            .min_by(|a, b| a.energy.total_cmp(&b.energy))
+            .is_none_or(|p| !p.active.is_empty());
+        if pressed && !runs.iter().any(|r| r.stopped) {
+            let more: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
+            let (b, r) = round(more, &mut observe)?;
+            polished.extend(polish_all(&b, &settings)?);
+            bests.extend(b);
+            runs.extend(r);
+        }
+    }
     // Runs may differ in length (an observer that stops one GA start stops the later ones sooner): a run
     // that has ended keeps its last value.
     let longest = runs.iter().map(|r| r.history.len()).max().unwrap_or(0);
@@ -188,17 +223,6 @@ pub fn optimize(
             None,
         ),
         Some(settings) => {
-            let polished: Vec<Polished> = if options.parallel {
-                bests
-                    .par_iter()
-                    .map(|b| polish(&planner, b, &settings))
-                    .collect::<Result<_>>()?
-            } else {
-                bests
-                    .iter()
-                    .map(|b| polish(&planner, b, &settings))
-                    .collect::<Result<_>>()?
-            };
             // Converged polishes first, by energy; if none converged, the lowest Eq. 6. The first start wins
             // a tie.
             let k = if polished.iter().any(|p| p.converged) {

@@ -4,10 +4,10 @@
 //!
 //! Each iteration linearises the terminal condition with the forward sensitivities and takes the limits as
 //! the exact linear inequalities at the current extremes ([`LimitSet`]). The step is a null-space Newton
-//! step on the KKT system (the energy's Hessian is the exact `2 H`; `theta(T)`'s comes from forward
-//! differences of its exact gradient, recomputed only when convergence slows; an active extreme adds the
-//! curvature of its envelope); where it breaks a linearised limit, the quadratic program with the
-//! inequalities is solved exactly as a least distance program ([`least_distance`]). A backtracking line
+//! step on the KKT system (the energy's Hessian is the exact `2 H`, `theta(T)`'s the exact one of
+//! [`theta_hessian`], and an active extreme adds the curvature of its envelope); where it breaks a
+//! linearised limit, the quadratic program with the inequalities is solved exactly as a least distance
+//! program ([`least_distance`]), and near the solution the active limits are kept as equalities. A backtracking line
 //! search on the l1 merit function `E + rho (||c||_1 + violation)`, with a second-order correction against
 //! the Maratos effect, globalises it. It stops when the terminal residual, the limits' violation and the KKT
 //! residual `|| grad E + A^T nu + G^T mu ||` (`mu >= 0` on the active limits) are all at the tolerance.
@@ -18,9 +18,10 @@ use crate::controls::Controls;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::{least_distance, nnls};
+use crate::planning::curvature::theta_hessian;
 use crate::planning::limits::{Constraint, Limit, LimitSet};
 use crate::planning::objective::Planner;
-use crate::planning::sensitivity::{jacobian, linearize};
+use crate::planning::sensitivity::linearize;
 
 /// Stopping rule of the polish.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -133,26 +134,6 @@ fn least_squares_multipliers(a: &DMatrix<f64>, g: &DVector<f64>) -> DVector<f64>
         .unwrap_or_else(|| DVector::zeros(a.nrows()))
 }
 
-/// The Hessian of `theta(T)` at `lambda` by forward differences of its exact gradient `base` along each
-/// coordinate: one sensitivity integration per entry of `lambda`.
-fn theta_hessian(
-    planner: &Planner,
-    lambda: &DVector<f64>,
-    base: &DVector<f64>,
-) -> Result<DMatrix<f64>> {
-    let d = lambda.len();
-    let step = 1e-6 * (1.0 + lambda.amax());
-    let mut hessian = DMatrix::zeros(d, d);
-    let mut moved = lambda.clone();
-    for k in 0..d {
-        moved[k] += step;
-        let row = jacobian(planner, moved.as_slice())?.row(2).transpose();
-        hessian.set_column(k, &((row - base) / step));
-        moved[k] = lambda[k];
-    }
-    Ok((&hessian + hessian.transpose()) * 0.5)
-}
-
 /// Polishes `start` into the nearest constrained optimum of `planner`'s problem.
 pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Result<Polished> {
     planner.check_params(start)?;
@@ -176,12 +157,6 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
     let mut rho = 1.0;
     let mut iterations = 0;
     let mut stalled = false;
-    // theta(T)'s Hessian changes little near the optimum: it is recomputed only when the KKT residual did not
-    // fall tenfold in the last iteration or the line search had to backtrack or failed: convergence then
-    // goes from quadratic to fast linear, at a fraction of the cost per iteration.
-    let mut curvature: Option<DMatrix<f64>> = None;
-    let mut last_kkt = f64::INFINITY;
-    let mut refresh = false;
     let kkt_tolerance = match planner.problem().accuracy {
         Accuracy::Tolerance(tol) => settings.kkt_tolerance.max(100.0 * tol),
         Accuracy::Steps(_) => settings.kkt_tolerance,
@@ -242,15 +217,7 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         let p_range = range_step(&c)?;
         // The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T) + the active extremes' envelopes: only
         // theta(T) is nonlinear in lambda, and an extreme's time moves with lambda.
-        let fresh = curvature.is_none() || refresh || kkt > 0.1 * last_kkt;
-        if fresh {
-            curvature = Some(theta_hessian(planner, &x, &a.row(2).transpose())?);
-        }
-        last_kkt = kkt;
-        let mut w = &h * 2.0
-            + curvature
-                .as_ref()
-                .map_or_else(|| DMatrix::zeros(d, d), |c| c * nu[2]);
+        let mut w = &h * 2.0 + theta_hessian(planner, x.as_slice())? * nu[2];
         for (k, r) in active.iter().enumerate() {
             if let Some((slope, scale)) = &r.turn {
                 w += slope * slope.transpose() * (mu[k] * scale);
@@ -360,16 +327,11 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
             }
             alpha *= 0.5;
         }
-        // A step that does not move `x` (halved into rounding) is no step. Without one, a stale Hessian is
-        // recomputed and the step retried; with a fresh one the point is as good as the linearisation can
-        // tell: stop there. A step that needed backtracking also asks for a fresh Hessian.
+        // A step that does not move `x` (halved into rounding) is no step: the point is then as good as the
+        // linearisation can tell, so the polish stops there.
         let floor = f64::EPSILON * (1.0 + x.amax());
         match accepted.filter(|t| (t - &x).amax() > floor) {
-            Some(next) => {
-                x = next;
-                refresh = alpha < 1.0;
-            }
-            None if !fresh => refresh = true,
+            Some(next) => x = next,
             None => stalled = true,
         }
     }

@@ -12,7 +12,7 @@ use crate::error::Result;
 use crate::planning::objective::Planner;
 
 /// The step boundaries of each knot interval used by `planner` at `lambda`.
-fn grid(planner: &Planner, lambda: &[f64]) -> Result<Vec<Vec<f64>>> {
+pub(crate) fn grid(planner: &Planner, lambda: &[f64]) -> Result<Vec<Vec<f64>>> {
     let knots = planner.basis().breakpoints();
     let n = knots.len() - 1;
     match planner.problem().accuracy {

@@ -1,0 +1,160 @@
+//! The exact Hessian of `theta(T)` in the knot values, in one pass over the RK4 steps (SPEC "Structure worth
+//! exploiting").
+//!
+//! `theta` never feeds back into Eq. 3: its rate `g(l, u1) = (L0 - J u1) / (I + J)`, `J = m (l + d)^2`, depends
+//! on `l` and `u1` alone, and RK4's stage values of both are linear in `lambda` (`l` follows Simpson's rule on
+//! `u2`, whatever the basis). So RK4's `theta(T)` is the fixed weighted sum `sum_s w_s g(l_s, u1_s)` over the
+//! stages, and its Hessian is `sum_s w_s (g_ll a_s a_s^T + g_lu (a_s b_s^T + b_s a_s^T))` with
+//! `a_s = dl_s / dlambda` (the `u2` half) and `b_s = du1_s / dlambda` (the `u1` half); `g_uu = 0`. One pass
+//! costs about one sensitivity integration, against one per entry of `lambda` for differences of gradients.
+
+use nalgebra::DMatrix;
+
+use crate::error::Result;
+use crate::planning::objective::Planner;
+use crate::planning::sensitivity::grid;
+
+/// One RK4 stage of `theta`: `(phi(t_s), u1(t_s), l_s - l_n, the basis of that offset, its factor, weight)`.
+type Stage<'a> = (&'a [f64], f64, f64, Option<&'a [f64]>, f64, f64);
+
+/// `d^2 theta(T) / dlambda^2` at `lambda`, exactly for RK4 on the step grid the planner uses there (for the
+/// adaptive integrator, the grid of its accepted steps, frozen).
+pub fn theta_hessian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> {
+    planner.check_params(lambda)?;
+    let grid = grid(planner, lambda)?;
+    let robot = planner.problem().robot;
+    let basis = planner.basis();
+    let n = basis.len();
+    let (v1, v2) = planner.split(lambda);
+    let (m, d, inertia, momentum) = (
+        robot.leg_mass,
+        robot.upper_leg,
+        robot.body_inertia,
+        robot.momentum,
+    );
+    // The u2-u2 block (g_ll) and the u1-u2 block (g_lu) of the Hessian.
+    let mut hll = DMatrix::zeros(n, n);
+    let mut hul = DMatrix::zeros(n, n);
+    // l and its gradient at the current step's start.
+    let mut l = planner.problem().start.y;
+    let mut a = vec![0.0; n];
+    let (mut phi0, mut phi_half, mut phi1) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut a_s, mut b_s) = (vec![0.0; n], vec![0.0; n]);
+    for (i, times) in grid.iter().enumerate() {
+        let pair = basis.pair(v1, v2, i);
+        for w in times.windows(2) {
+            let (t, h) = (w[0], w[1] - w[0]);
+            basis.values_in(i, t, &mut phi0);
+            basis.values_in(i, t + 0.5 * h, &mut phi_half);
+            basis.values_in(i, t + h, &mut phi1);
+            let (u0, uh, u1) = (pair.at(t), pair.at(t + 0.5 * h), pair.at(t + h));
+            // RK4's four stages for theta: the basis at the stage time and u1 there; the stage's l offset,
+            // the basis its gradient adds and that basis's factor; the stage's weight.
+            let stages: [Stage<'_>; 4] = [
+                (&phi0, u0.x, 0.0, None, 0.0, 1.0),
+                (&phi_half, uh.x, 0.5 * h * u0.y, Some(&phi0), 0.5 * h, 2.0),
+                (
+                    &phi_half,
+                    uh.x,
+                    0.5 * h * uh.y,
+                    Some(&phi_half),
+                    0.5 * h,
+                    2.0,
+                ),
+                (&phi1, u1.x, h * uh.y, Some(&phi_half), h, 1.0),
+            ];
+            for (phi_u1, speed, offset, phi_l, scale, weight) in stages {
+                let ls = l + offset;
+                for j in 0..n {
+                    a_s[j] = a[j] + phi_l.map_or(0.0, |p| scale * p[j]);
+                    b_s[j] = phi_u1[j];
+                }
+                let r = ls + d;
+                let jl = m * r * r;
+                let (dj, ddj) = (2.0 * m * r, 2.0 * m);
+                let total = inertia + jl;
+                let push = speed * inertia + momentum;
+                // g = (L0 - J u1) / (I + J): g_l = -(u1 I + L0) J' / (I + J)^2, g_lu = -I J' / (I + J)^2.
+                let g_ll =
+                    -push * (ddj / (total * total) - 2.0 * dj * dj / (total * total * total));
+                let g_lu = -inertia * dj / (total * total);
+                let w = h / 6.0 * weight;
+                for p in 0..n {
+                    for q in 0..n {
+                        hll[(p, q)] += w * g_ll * a_s[p] * a_s[q];
+                        hul[(p, q)] += w * g_lu * b_s[p] * a_s[q];
+                    }
+                }
+            }
+            // Simpson's rule on u2: RK4's l at the next step's start, and its gradient.
+            l += h / 6.0 * (u0.y + 4.0 * uh.y + u1.y);
+            for j in 0..n {
+                a[j] += h / 6.0 * (phi0[j] + 4.0 * phi_half[j] + phi1[j]);
+            }
+        }
+    }
+    let mut hessian = DMatrix::zeros(2 * n, 2 * n);
+    hessian.view_mut((n, n), (n, n)).copy_from(&hll);
+    hessian.view_mut((0, n), (n, n)).copy_from(&hul);
+    hessian.view_mut((n, 0), (n, n)).copy_from(&hul.transpose());
+    Ok(hessian)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::ode::Accuracy;
+    use crate::planning::problem::Problem;
+    use crate::planning::sensitivity::jacobian;
+
+    fn check(problem: Problem, tolerance: f64) {
+        let planner = Planner::new(problem).unwrap();
+        let pattern = [0.1, -0.3, 0.25, -0.2, 0.05, 0.2, -0.1, 0.15];
+        let lambda: Vec<f64> = (0..planner.dimension()).map(|k| pattern[k % 8]).collect();
+        let exact = theta_hessian(&planner, &lambda).unwrap();
+        let h = 1e-5;
+        for k in 0..lambda.len() {
+            let (mut up, mut down) = (lambda.clone(), lambda.clone());
+            up[k] += h;
+            down[k] -= h;
+            let fd = (jacobian(&planner, &up).unwrap().row(2)
+                - jacobian(&planner, &down).unwrap().row(2))
+                / (2.0 * h);
+            for c in 0..lambda.len() {
+                assert!(
+                    (fd[c] - exact[(k, c)]).abs() < tolerance,
+                    "({k}, {c}): differences {} vs exact {}",
+                    fd[c],
+                    exact[(k, c)]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn matches_differences_of_the_exact_gradient() {
+        check(Problem::default(), 1e-8);
+        check(
+            Problem {
+                robot: crate::Robot {
+                    momentum: -0.6,
+                    ..crate::Robot::default()
+                },
+                accuracy: Accuracy::Steps(37),
+                ..Problem::default()
+            },
+            1e-8,
+        );
+        check(
+            Problem {
+                basis: crate::BasisKind::Fourier { harmonics: 1 },
+                robot: crate::Robot {
+                    limits: crate::dynamics::limits::Limits::NONE,
+                    ..crate::Robot::default()
+                },
+                ..Problem::default()
+            },
+            1e-8,
+        );
+    }
+}
