@@ -1,5 +1,6 @@
 //! Criterion benches of the core: the spline, one evaluation of Eq. 6, one swarm iteration, the paper's
-//! full Sec. 5 run, and how they scale with particles, knot intervals and threads.
+//! full Sec. 5 run, the plan with the robot's limits beside the one without, and how they scale with
+//! particles, knot intervals and threads.
 #![allow(missing_docs)] // criterion_group! generates undocumented items
 
 use std::hint::black_box;
@@ -119,6 +120,54 @@ fn paper(c: &mut Criterion) {
     group.finish();
 }
 
+/// The default polished plan with the robot's limits next to the same plan without them, on targets where
+/// the limits shape the optimum (the leg's stroke, the hip, the motors) and on the paper's, where they do not.
+fn limits(c: &mut Criterion) {
+    use hoprs::dynamics::limits::Limits;
+    let mut group = c.benchmark_group("limits");
+    group.sample_size(20);
+    let swarm = SwarmConfig {
+        iterations: 100,
+        ..SwarmConfig::paper(6, 0.5, 0.1)
+    };
+    let cases = [
+        ("paper_leg", Problem::default()),
+        (
+            "stroke_active",
+            Problem {
+                target: nalgebra::Vector3::new(0.27, 0.12, -0.46),
+                ..Problem::default()
+            },
+        ),
+        (
+            "all_limits",
+            Problem {
+                target: nalgebra::Vector3::new(-0.6, 0.2, 0.2),
+                robot: hoprs::Robot {
+                    limits: Limits {
+                        leg: Some((0.0, 0.45)),
+                        hip: Some((-0.7, 0.2)),
+                        speed: Some((0.3, 0.25)),
+                        acceleration: Some((0.3, 0.3)),
+                    },
+                    ..hoprs::Robot::default()
+                },
+                ..Problem::default()
+            },
+        ),
+    ];
+    for (name, limited) in cases {
+        let mut free = limited.clone();
+        free.robot.limits = Limits::NONE;
+        for (kind, problem) in [("limited", &limited), ("free", &free)] {
+            group.bench_function(format!("{name}/{kind}"), |b| {
+                b.iter(|| optimize(problem, &swarm, RunOptions::default(), go).unwrap());
+            });
+        }
+    }
+    group.finish();
+}
+
 fn scaling(c: &mut Criterion) {
     let mut group = c.benchmark_group("scaling");
     group.sample_size(10);
@@ -168,5 +217,5 @@ fn scaling(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, spline, objective, iteration, paper, scaling);
+criterion_group!(benches, spline, objective, iteration, paper, limits, scaling);
 criterion_main!(benches);

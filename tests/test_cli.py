@@ -179,3 +179,26 @@ def test_main_returns_codes_in_process(capsys: pytest.CaptureFixture[str]) -> No
     with pytest.raises(SystemExit) as raised:
         cli.main(["--help"])
     assert raised.value.code == 0
+
+
+def test_an_infeasible_request_exits_1_with_one_line(tmp_path: Path) -> None:
+    study = tmp_path / "study.toml"
+    config = configfile.Config(hoprs.Problem(robot=hoprs.Robot(limits=hoprs.Limits(leg=None, speed=(0.1, 0.25)))))
+    study.write_text(configfile.dumps(config))
+    done = hoprs_cli("run", str(study))
+    assert done.returncode == 1
+    assert done.stderr.count("\n") == 1 and "speed |u1| <= 0.1 rad/s is in the way" in done.stderr
+
+
+def test_limits_round_trip_through_the_file_and_print_in_the_report(tmp_path: Path) -> None:
+    limits = hoprs.Limits(leg=None, hip=(-1.0, 0.5), speed=(0.5, 0.4), acceleration=(1.0, 2.0))
+    config = configfile.Config(hoprs.Problem(robot=hoprs.Robot(limits=limits)))
+    text = configfile.dumps(config)
+    assert "[limits]\nleg = []\nhip = [-1.0, 0.5]" in text
+    assert configfile.loads(text).problem == config.problem
+    study = tmp_path / "study.toml"
+    study.write_text(text)
+    done = hoprs_cli("run", str(study))
+    assert done.returncode == 0, done.stderr
+    for name in ("hip", "speed[0]", "speed[1]", "acceleration[0]", "acceleration[1]"):
+        assert f"limit {name} in [" in done.stdout

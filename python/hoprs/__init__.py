@@ -6,6 +6,7 @@ of angular momentum; the hot loop is compiled Rust.
 
 from ._hoprs import InfeasibleError, __version__
 from .config import Limits, Problem, Robot, Swarm
+from .flight import flight_time, shortest_duration
 from .planning import jacobian, optimize, simulate
 from .results import LimitReport, Result, Trajectory
 
@@ -19,7 +20,9 @@ __all__ = [
     "Swarm",
     "Trajectory",
     "__version__",
+    "flight_time",
     "jacobian",
     "optimize",
+    "shortest_duration",
     "simulate",
 ]

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from . import configfile
+from ._hoprs import InfeasibleError
 from .config import Swarm
 from .configfile import Config
 from .planning import POLISHED_SWARM, optimize
@@ -97,6 +98,9 @@ def _solve(config: Config, progress: bool, source: str) -> Result:
     with Progress(config.swarm.iterations, enabled=None if progress else False) as bar:
         try:
             result = optimize(config.problem, config.swarm, callback=bar, **kwargs)
+        except InfeasibleError:
+            # A valid request that no motion within the robot's limits meets: a failure of the plan (exit 1).
+            raise
         except (ValueError, TypeError) as e:
             raise UsageError(f"{source}: [run] {e}") from e
         bar.close(len(result.history), float(result.history[-1]) if len(result.history) else None)
@@ -257,7 +261,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = 2 if isinstance(e, (UsageError, configfile.ConfigError)) else 1
         if args.debug:
             traceback.print_exc()
-        plain = (UsageError, configfile.ConfigError, ImportError, OSError)
+        plain = (UsageError, configfile.ConfigError, ImportError, OSError, InfeasibleError)
         message = str(e) if isinstance(e, plain) else f"{type(e).__name__}: {e}"
         print(f"hoprs: error: {message}", file=sys.stderr)
         return code

@@ -1,6 +1,7 @@
 //! Planning a motion end to end: validate, search with one or several swarms, polish, report.
 
 use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{DVector, Vector3};
 use rayon::prelude::*;
@@ -183,23 +184,56 @@ pub fn optimize(
     };
     let mut root = Stream::new(options.seed);
     let first: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
-    let (mut bests, mut runs) = round(first, &mut observe)?;
+    // A limit that shapes the optimum makes the landscape rougher (several local optima, far apart in
+    // energy): where the first round's best motion presses on a limit, a second round of as many swarms, on
+    // the next streams of the seed, searches again. With `parallel` it runs beside the first on a thread of
+    // its own (the swarms of the paper's size keep one core busy, not two) and is dropped where it is not
+    // needed; it stops when the observer stops the first.
+    let second: Option<Vec<Stream>> = (options.polish.is_some() && limits.is_some())
+        .then(|| (0..options.starts).map(|_| root.split()).collect());
+    let stop = AtomicBool::new(false);
+    let mut watched = |p: Progress<'_>| {
+        let flow = observe(p);
+        if flow.is_break() {
+            stop.store(true, Ordering::Relaxed);
+        }
+        flow
+    };
+    let mut quiet = |_: Progress<'_>| {
+        if stop.load(Ordering::Relaxed) {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    };
+    let (first, mut spare) = match second {
+        Some(streams) if options.parallel => std::thread::scope(|scope| {
+            let spare = scope.spawn(|| round(streams, &mut quiet));
+            let first = round(first, &mut watched);
+            let spare = spare
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            (first, Some(Ok(spare)))
+        }),
+        Some(streams) => (round(first, &mut watched), Some(Err(streams))),
+        None => (round(first, &mut watched), None),
+    };
+    let (mut bests, mut runs) = first?;
     let mut polished = match options.polish {
         Some(settings) => polish_all(&bests, &settings)?,
         None => Vec::new(),
     };
-    // A limit that shapes the optimum makes the landscape rougher (several local optima, far apart in
-    // energy): where the first round's best motion presses on a limit, a second round of as many swarms, on
-    // the next streams of the seed, searches again.
-    if let (Some(settings), Some(_)) = (options.polish, &limits) {
+    if let (Some(settings), Some(second)) = (options.polish, spare.take()) {
         let pressed = polished
             .iter()
             .filter(|p| p.converged)
             .min_by(|a, b| a.energy.total_cmp(&b.energy))
             .is_none_or(|p| !p.active.is_empty());
         if pressed && !runs.iter().any(|r| r.stopped) {
-            let more: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
-            let (b, r) = round(more, &mut observe)?;
+            let (b, r) = match second {
+                Ok(done) => done?,
+                Err(streams) => round(streams, &mut watched)?,
+            };
             polished.extend(polish_all(&b, &settings)?);
             bests.extend(b);
             runs.extend(r);
