@@ -24,7 +24,7 @@ def main() -> None:
     print(f"Sec. 5 problem, pure PSO (15 x 500), 200-step RK4, {args.seeds} seeds per row")
     print(
         f"{'mu':>7} {'box':>5} {'v_max':>5} | {'error med':>9} {'error max':>9} | "
-        f"{'E min':>7} {'E med':>7} {'E max':>7} | {'in limits':>9}"
+        f"{'E min':>7} {'E med':>7} {'E max':>7} | {'in stroke':>9}"
     )
     for penalty in (1e3, 1e4, 1e5, 1e6):
         for box in (0.5, 1.0, 2.0):

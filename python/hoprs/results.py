@@ -104,9 +104,14 @@ class LimitReport:
             state = f"inactive, margin {self.margin:.4g} {unit}"
         sampled = " (from samples)" if not self.exact else ""
         return (
-            f"{self.name} in [{self.low:g}, {self.high:g}] {unit}: min {self.lowest:+.4f} at t = "
-            f"{self.lowest_time:.3f}, max {self.highest:+.4f} at t = {self.highest_time:.3f}{sampled}; {state}"
+            f"{self.name} in [{self.low:g}, {self.high:g}] {unit}: min {_shown(self.lowest)} at t = "
+            f"{self.lowest_time:.3f}, max {_shown(self.highest)} at t = {self.highest_time:.3f}{sampled}; {state}"
         )
+
+
+def _shown(value: float) -> str:
+    """``value`` to four decimals, a rounding residue at a bound of zero shown as ``+0.0000``, not ``-0.0000``."""
+    return f"{value + 0.0 if abs(value) >= 5e-5 else 0.0:+.4f}"
 
 
 def _limit_names(problem: Problem) -> list[tuple[str, float, float, int, int]]:
@@ -237,10 +242,13 @@ class Result(Trajectory):
     ``stopped`` the run early, the ``seed`` and settings, and the ``wall_time`` in seconds.
 
     When the run ``polished`` the swarms' answer into the constrained optimum: whether the polish
-    ``polish_converged``, its SQP ``polish_iterations``, the ``kkt_residual`` ``max |grad E + A^T nu|`` and
-    the ``multipliers`` ``nu`` of ``q(T) = q_f`` (per component ``psi, l, theta``); see also
-    ``terminal_residual``. ``method``, ``starts``, ``subspace`` and ``search_steps`` (RK4 steps per knot interval of the
-    swarms' evaluations, ``None`` for the problem's own integrator) record how the swarms searched."""
+    ``polish_converged``, its SQP ``polish_iterations``, the ``kkt_residual`` ``max |grad E + A^T nu + G^T mu|``
+    (with the multipliers ``mu >= 0`` of the active limits, reported per limit in ``limits``), the ``violation``
+    of the limits (0 where all hold) and the ``multipliers`` ``nu`` of ``q(T) = q_f`` (per component
+    ``psi, l, theta``); see also ``terminal_residual``. ``swarms`` counts the swarms searched: ``starts``, or
+    twice as many where a limit shapes the optimum and a second round ran. ``method``, ``starts``,
+    ``subspace`` and ``search_steps`` (RK4 steps per knot interval of the swarms' evaluations, ``None`` for the
+    problem's own integrator) record how the swarms searched."""
 
     swarm: Swarm = field(default_factory=Swarm)
     seed: int = 0
@@ -250,12 +258,14 @@ class Result(Trajectory):
     wall_time: float = 0.0
     method: str = "pso"
     starts: int = 1
+    swarms: int = 1
     subspace: bool = False
     search_steps: int | None = None
     polished: bool = False
     polish_converged: bool = False
     polish_iterations: int = 0
     kkt_residual: float = float("nan")
+    violation: float = float("nan")
     multipliers: Array = field(default_factory=lambda: _frozen([np.nan] * 3))
 
     @classmethod
@@ -274,12 +284,14 @@ class Result(Trajectory):
             wall_time=wall_time,
             method=str(run["method"]),
             starts=int(run["starts"]),
+            swarms=int(raw.get("swarms", run["starts"])),
             subspace=bool(run["subspace"]),
             search_steps=run["search_steps"],
             polished=polished,
             polish_converged=bool(raw.get("polish_converged", False)),
             polish_iterations=int(raw.get("polish_iterations", 0)),
             kkt_residual=float(raw.get("kkt_residual", np.nan)),
+            violation=float(raw.get("violation", np.nan)),
             multipliers=_frozen(raw.get("multipliers", [np.nan] * 3)),
         )
 
@@ -297,7 +309,7 @@ class Result(Trajectory):
             *(f"limit {r.describe()}" for r in self.limits),
             f"evaluations   {self.evaluations}"
             + ("  (stopped early)" if self.stopped else "")
-            + f"  ({self.starts} swarm{'s' if self.starts > 1 else ''} of {self.swarm.particles} x "
+            + f"  ({self.swarms} swarm{'s' if self.swarms > 1 else ''} of {self.swarm.particles} x "
             + f"{self.swarm.iterations}{', over the exact subspace' if self.subspace else ''})",
             (
                 f"polish        {'converged' if self.polish_converged else 'NOT converged'} in "

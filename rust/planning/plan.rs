@@ -92,6 +92,8 @@ pub struct Plan {
     pub evaluations: usize,
     /// True when the observer stopped the swarms early.
     pub stopped: bool,
+    /// Swarms whose bests were polished or compared: `starts`, or twice that where a second round ran.
+    pub swarms: usize,
     /// The polish of the kept motion, when the run polished.
     pub polish: Option<Polished>,
 }
@@ -285,6 +287,7 @@ pub fn optimize(
         history,
         evaluations,
         stopped,
+        swarms: runs.len(),
         polish: polished,
     })
 }

@@ -104,6 +104,7 @@ fn optimize<'py>(
     out.set_item("history", plan.history.into_pyarray(py))?;
     out.set_item("evaluations", plan.evaluations)?;
     out.set_item("stopped", plan.stopped)?;
+    out.set_item("swarms", plan.swarms)?;
     if let Some(p) = &plan.polish {
         out.set_item("polish_converged", p.converged)?;
         out.set_item("polish_iterations", p.iterations)?;
