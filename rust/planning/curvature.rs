@@ -6,7 +6,8 @@
 //! `u2`, whatever the basis). So RK4's `theta(T)` is the fixed weighted sum `sum_s w_s g(l_s, u1_s)` over the
 //! stages, and its Hessian is `sum_s w_s (g_ll a_s a_s^T + g_lu (a_s b_s^T + b_s a_s^T))` with
 //! `a_s = dl_s / dlambda` (the `u2` half) and `b_s = du1_s / dlambda` (the `u1` half); `g_uu = 0`. One pass
-//! costs about one sensitivity integration, against one per entry of `lambda` for differences of gradients.
+//! costs about one sensitivity integration, against one per entry of `lambda` for differences of gradients,
+//! and yields the gradient (the forward sensitivities) along the way.
 
 use nalgebra::DMatrix;
 
@@ -17,9 +18,21 @@ use crate::planning::sensitivity::grid;
 /// One RK4 stage of `theta`: `(phi(t_s), u1(t_s), l_s - l_n, the basis of that offset, its factor, weight)`.
 type Stage<'a> = (&'a [f64], f64, f64, Option<&'a [f64]>, f64, f64);
 
-/// `d^2 theta(T) / dlambda^2` at `lambda`, exactly for RK4 on the step grid the planner uses there (for the
-/// adaptive integrator, the grid of its accepted steps, frozen).
-pub fn theta_hessian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> {
+/// The exact derivatives of RK4's `q(T)` at `lambda`, from one pass over the steps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Derivatives {
+    /// `dq(T) / dlambda`, `3 x D`, rows `(psi, l, theta)`: the forward sensitivities of [`jacobian`].
+    ///
+    /// [`jacobian`]: crate::planning::sensitivity::jacobian
+    pub jacobian: DMatrix<f64>,
+    /// `d^2 theta(T) / dlambda^2`, `D x D`.
+    pub theta_hessian: DMatrix<f64>,
+}
+
+/// `dq(T) / dlambda` and `d^2 theta(T) / dlambda^2` at `lambda` in one pass, exactly for RK4 on the step grid
+/// the planner uses there (for the adaptive integrator, the grid of its accepted steps, frozen): `psi` and `l`
+/// follow Simpson's rule on the controls (linear rows), `theta`'s gradient is `sum_s w_s (g_l a_s + g_u b_s)`.
+pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
     planner.check_params(lambda)?;
     let grid = grid(planner, lambda)?;
     let robot = planner.problem().robot;
@@ -35,9 +48,11 @@ pub fn theta_hessian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> 
     // The u2-u2 block (g_ll) and the u1-u2 block (g_lu) of the Hessian.
     let mut hll = DMatrix::zeros(n, n);
     let mut hul = DMatrix::zeros(n, n);
-    // l and its gradient at the current step's start.
+    // l and its gradient at the current step's start; psi's gradient; theta's gradient in u1 and u2.
     let mut l = planner.problem().start.y;
     let mut a = vec![0.0; n];
+    let mut psi = vec![0.0; n];
+    let (mut theta_u1, mut theta_u2) = (vec![0.0; n], vec![0.0; n]);
     let (mut phi0, mut phi_half, mut phi1) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let (mut a_s, mut b_s) = (vec![0.0; n], vec![0.0; n]);
     for (i, times) in grid.iter().enumerate() {
@@ -78,7 +93,13 @@ pub fn theta_hessian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> 
                 let g_ll =
                     -push * (ddj / (total * total) - 2.0 * dj * dj / (total * total * total));
                 let g_lu = -inertia * dj / (total * total);
+                let g_l = -push * dj / (total * total);
+                let g_u = -jl / total;
                 let w = h / 6.0 * weight;
+                for j in 0..n {
+                    theta_u2[j] += w * g_l * a_s[j];
+                    theta_u1[j] += w * g_u * b_s[j];
+                }
                 for p in 0..n {
                     for q in 0..n {
                         hll[(p, q)] += w * g_ll * a_s[p] * a_s[q];
@@ -89,7 +110,9 @@ pub fn theta_hessian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> 
             // Simpson's rule on u2: RK4's l at the next step's start, and its gradient.
             l += h / 6.0 * (u0.y + 4.0 * uh.y + u1.y);
             for j in 0..n {
-                a[j] += h / 6.0 * (phi0[j] + 4.0 * phi_half[j] + phi1[j]);
+                let simpson = h / 6.0 * (phi0[j] + 4.0 * phi_half[j] + phi1[j]);
+                a[j] += simpson;
+                psi[j] += simpson;
             }
         }
     }
@@ -97,7 +120,17 @@ pub fn theta_hessian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> 
     hessian.view_mut((n, n), (n, n)).copy_from(&hll);
     hessian.view_mut((0, n), (n, n)).copy_from(&hul);
     hessian.view_mut((n, 0), (n, n)).copy_from(&hul.transpose());
-    Ok(hessian)
+    let mut jacobian = DMatrix::zeros(3, 2 * n);
+    for j in 0..n {
+        jacobian[(0, j)] = psi[j];
+        jacobian[(1, n + j)] = a[j];
+        jacobian[(2, j)] = theta_u1[j];
+        jacobian[(2, n + j)] = theta_u2[j];
+    }
+    Ok(Derivatives {
+        jacobian,
+        theta_hessian: hessian,
+    })
 }
 
 #[cfg(test)]
@@ -111,7 +144,7 @@ mod tests {
         let planner = Planner::new(problem).unwrap();
         let pattern = [0.1, -0.3, 0.25, -0.2, 0.05, 0.2, -0.1, 0.15];
         let lambda: Vec<f64> = (0..planner.dimension()).map(|k| pattern[k % 8]).collect();
-        let exact = theta_hessian(&planner, &lambda).unwrap();
+        let exact = derivatives(&planner, &lambda).unwrap().theta_hessian;
         let h = 1e-5;
         for k in 0..lambda.len() {
             let (mut up, mut down) = (lambda.clone(), lambda.clone());
@@ -128,6 +161,30 @@ mod tests {
                     exact[(k, c)]
                 );
             }
+        }
+    }
+
+    #[test]
+    fn its_jacobian_is_the_forward_sensitivities() {
+        for problem in [
+            Problem::default(),
+            Problem {
+                robot: crate::Robot {
+                    momentum: 0.4,
+                    ..crate::Robot::default()
+                },
+                accuracy: Accuracy::Tolerance(1e-9),
+                ..Problem::default()
+            },
+        ] {
+            let planner = Planner::new(problem).unwrap();
+            let lambda = [0.1, -0.3, 0.25, -0.2, 0.05, 0.2, -0.1, 0.15];
+            let one_pass = derivatives(&planner, &lambda).unwrap().jacobian;
+            let forward = jacobian(&planner, &lambda).unwrap();
+            assert!(
+                (one_pass - &forward).amax() < 1e-13 * forward.amax(),
+                "{forward}"
+            );
         }
     }
 

@@ -2,10 +2,10 @@
 //! `min E(lambda)  s.t.  q(T; lambda) = q_f` and every limit of the robot at every instant, by sequential
 //! quadratic programming.
 //!
-//! Each iteration linearises the terminal condition with the forward sensitivities and takes the limits as
+//! Each iteration linearises the terminal condition with the exact derivatives of the RK4 map and takes the limits as
 //! the exact linear inequalities at the current extremes ([`LimitSet`]). The step is a null-space Newton
 //! step on the KKT system (the energy's Hessian is the exact `2 H`, `theta(T)`'s the exact one of
-//! [`theta_hessian`], and an active extreme adds the curvature of its envelope); where it breaks a
+//! [`derivatives`], and an active extreme adds the curvature of its envelope); where it breaks a
 //! linearised limit, the quadratic program with the inequalities is solved exactly as a least distance
 //! program ([`least_distance`]), and near the solution the active limits are kept as equalities. A backtracking line
 //! search on the l1 merit function `E + rho (||c||_1 + violation)`, with a second-order correction against
@@ -18,10 +18,9 @@ use crate::controls::Controls;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::{least_distance, nnls};
-use crate::planning::curvature::theta_hessian;
+use crate::planning::curvature::{derivatives, Derivatives};
 use crate::planning::limits::{Constraint, Limit, LimitSet};
 use crate::planning::objective::Planner;
-use crate::planning::sensitivity::linearize;
 
 /// Stopping rule of the polish.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -162,7 +161,11 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         Accuracy::Steps(_) => settings.kkt_tolerance,
     };
     loop {
-        let (q, a) = linearize(planner, x.as_slice())?;
+        let q = planner.final_state(x.as_slice())?;
+        let Derivatives {
+            jacobian: a,
+            theta_hessian,
+        } = derivatives(planner, x.as_slice())?;
         let c = DVector::from_column_slice((q - target).as_slice());
         let g = &h * &x * 2.0;
         let constraints = limits
@@ -217,7 +220,7 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         let p_range = range_step(&c)?;
         // The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T) + the active extremes' envelopes: only
         // theta(T) is nonlinear in lambda, and an extreme's time moves with lambda.
-        let mut w = &h * 2.0 + theta_hessian(planner, x.as_slice())? * nu[2];
+        let mut w = &h * 2.0 + theta_hessian * nu[2];
         for (k, r) in active.iter().enumerate() {
             if let Some((slope, scale)) = &r.turn {
                 w += slope * slope.transpose() * (mu[k] * scale);
