@@ -91,3 +91,25 @@ def test_missing_matplotlib_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, re
     monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
     with pytest.raises(plotting.MissingDependency, match=r"pip install 'hoprs\[plot\]'"):
         plotting.controls_figure(result)
+
+
+def horizontal_lines(axes) -> set[float]:  # type: ignore[no-untyped-def]
+    """The heights of the dotted horizontal lines (the limits) drawn on ``axes``."""
+    return {
+        float(line.get_ydata()[0])
+        for line in axes.get_lines()
+        if line.get_linestyle() == ":" and len(set(line.get_ydata())) == 1
+    }
+
+
+def test_every_limit_that_is_set_is_drawn_as_a_line() -> None:
+    limits = hoprs.Limits(leg=(0.0, 0.5), hip=(-0.9, 0.2), speed=(0.4, 0.35), acceleration=(0.5, 0.6))
+    res = hoprs.optimize(hoprs.Problem(robot=hoprs.Robot(limits=limits)), swarm=hoprs.Swarm(iterations=30))
+    psi, leg, _ = plotting.configuration_figure(res).axes
+    assert horizontal_lines(psi) == {-0.9, 0.2} and horizontal_lines(leg) == {0.0, 0.5}
+    u1, u2, a1, a2 = plotting.controls_figure(res).axes
+    assert horizontal_lines(u1) == {-0.4, 0.4} and horizontal_lines(u2) == {-0.35, 0.35}
+    assert horizontal_lines(a1) == {-0.5, 0.5} and horizontal_lines(a2) == {-0.6, 0.6}
+    # The exact slopes of the pieces agree with differences of the sampled controls.
+    slopes = plotting._slopes(res)
+    np.testing.assert_allclose(slopes[1:-1], np.gradient(res.u, res.t, axis=0)[1:-1], atol=5e-3)

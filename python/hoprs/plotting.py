@@ -97,24 +97,49 @@ def _knot_values(traj: Trajectory) -> np.ndarray[Any, Any]:
     return np.concatenate([pieces[:, :, 0], end[:, None]], axis=1)
 
 
+def _slopes(traj: Trajectory) -> np.ndarray[Any, Any]:
+    """``du/dt`` of both controls at the samples, (n, 2), exactly from the cubic pieces."""
+    knots = traj.knots
+    i = np.clip(np.searchsorted(knots, traj.t, side="right") - 1, 0, len(knots) - 2)
+    s = traj.t - knots[i]
+    p = traj.u_pieces[:, i]  # (2, n, 4)
+    return (p[..., 1] + 2.0 * p[..., 2] * s + 3.0 * p[..., 3] * s * s).T
+
+
 def controls_figure(traj: Trajectory) -> Figure:
     """Fig. 3: the controls ``u1 = dpsi/dt`` and ``u2 = dl/dt`` against time, the knot values marked, and the
-    pinned zero ends shown as open squares on the zero line, and the speed limits that are set as lines."""
-    figure = new_figure(6.4, 4.6)
-    axes = figure.subplots(2, 1, sharex=True)
+    pinned zero ends shown as open squares on the zero line, and the speed limits that are set as lines; with
+    an acceleration limit, ``du/dt`` and its limits below."""
+    limits = traj.problem.robot.limits
+    accelerations = limits.acceleration is not None and traj.u_pieces.shape[1] > 0
+    figure = new_figure(6.4, 8.4 if accelerations else 4.6)
+    axes = figure.subplots(4 if accelerations else 2, 1, sharex=True)
     at_knots = _knot_values(traj)
     labels = (r"$u_1 = \dot\psi$ [rad/s]", r"$u_2 = \dot l$ [m/s]")
-    for c, (ax, label) in enumerate(zip(axes, labels, strict=True)):
+    for c, (ax, label) in enumerate(zip(axes[:2], labels, strict=True)):
         _knots(ax, traj.knots)
         ax.axhline(0.0, color="0.3", linewidth=0.8)
         ax.plot(traj.t, traj.u[:, c], **_LINE, label="natural cubic spline")
         ax.plot(traj.knots[1:-1], at_knots[c, 1:-1], "o", color="C1", markersize=6, label="free knot values")
         ends = traj.knots[[0, -1]]
         ax.plot(ends, at_knots[c, [0, -1]], "s", mfc="none", color="C3", ms=9, clip_on=False, zorder=5, label="u = 0")
-        speed = traj.problem.robot.limits.speed
+        speed = limits.speed
         _limit_lines(ax, None if speed is None else (-speed[c], speed[c]), "speed limit")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+    if accelerations:
+        slopes = _slopes(traj)
+        bounds = limits.acceleration
+        assert bounds is not None
+        for c, label in enumerate((r"$\dot u_1$ [rad/s$^2$]", r"$\dot u_2$ [m/s$^2$]")):
+            ax = axes[2 + c]
+            _knots(ax, traj.knots)
+            ax.axhline(0.0, color="0.3", linewidth=0.8)
+            ax.plot(traj.t, slopes[:, c], **_LINE, label="du/dt")
+            _limit_lines(ax, (-bounds[c], bounds[c]), "acceleration limit")
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+        axes[2].legend(loc="best", fontsize=8)
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("t [s]")
     axes[-1].set_xlim(traj.knots[0], traj.knots[-1])

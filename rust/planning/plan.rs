@@ -209,14 +209,16 @@ pub fn optimize(
         }
     };
     let (first, mut spare) = match second {
-        Some(streams) if options.parallel => std::thread::scope(|scope| {
-            let spare = scope.spawn(|| round(streams, &mut quiet));
-            let first = round(first, &mut watched);
-            let spare = spare
-                .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            (first, Some(Ok(spare)))
-        }),
+        // The first round stays on this thread, where the observer may call back into Python; the second is
+        // handed to the thread pool.
+        Some(streams) if options.parallel => {
+            let mut spare = None;
+            let first = rayon::in_place_scope(|scope| {
+                scope.spawn(|_| spare = Some(round(streams, &mut quiet)));
+                round(first, &mut watched)
+            });
+            (first, spare.map(Ok))
+        }
         Some(streams) => (round(first, &mut watched), Some(Err(streams))),
         None => (round(first, &mut watched), None),
     };
