@@ -17,6 +17,15 @@ def test_flight_time_is_twice_the_rise_time() -> None:
         hoprs.flight_time(1.0, gravity="9.81")  # type: ignore[arg-type]
 
 
+def test_a_problem_from_the_hop_flies_for_its_flight_time() -> None:
+    problem = hoprs.Problem.from_hop(12.0, gravity=9.81, target=(-0.5, 0.1, 0.2))
+    assert problem.duration == hoprs.flight_time(12.0) and problem.target == (-0.5, 0.1, 0.2)
+    with pytest.raises(TypeError, match="takes the duration from the hop"):
+        hoprs.Problem.from_hop(2.0, duration=1.0)
+    with pytest.raises(ValueError, match=r"Problem\.duration"):
+        hoprs.Problem.from_hop(1.0, gravity=1e-9)  # a flight of 2e9 s: outside the allowed range
+
+
 def fits(problem: hoprs.Problem, duration: float) -> bool:
     try:
         res = hoprs.optimize(dataclasses.replace(problem, duration=duration))

@@ -149,6 +149,17 @@ class Problem:
         _set(self, "harmonics", _integer("Problem", "harmonics", self.harmonics))
         _hoprs.check_problem(self)
 
+    @classmethod
+    def from_hop(cls, takeoff_speed: float, gravity: float = 9.81, **fields: Any) -> Problem:
+        """The problem of a hop that leaves the ground at vertical speed ``takeoff_speed`` [m/s] under
+        ``gravity`` [m/s^2]: its flight lasts ``duration = 2 v / g`` (:func:`hoprs.flight_time`); ``fields`` are
+        the other fields of :class:`Problem`."""
+        from .flight import flight_time
+
+        if "duration" in fields:
+            raise TypeError("Problem.from_hop takes the duration from the hop: give takeoff_speed, not duration")
+        return cls(duration=flight_time(takeoff_speed, gravity), **fields)
+
     @property
     def dimension(self) -> int:
         """``D``, the length of ``lambda``: ``2 (N - 1)`` for splines, ``2 (2 K + 1)`` for Fourier series."""

@@ -188,8 +188,8 @@ pub fn optimize(
     let first: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
     // A limit that shapes the optimum makes the landscape rougher (several local optima, far apart in
     // energy): where the first round's best motion presses on a limit, a second round of as many swarms, on
-    // the next streams of the seed, searches again. With `parallel` it runs beside the first on a thread of
-    // its own (the swarms of the paper's size keep one core busy, not two) and is dropped where it is not
+    // the next streams of the seed, searches again. With `parallel` it runs beside the first on the thread
+    // pool (the swarms of the paper's size keep one core busy, not two) and is dropped where it is not
     // needed; it stops when the observer stops the first.
     let second: Option<Vec<Stream>> = (options.polish.is_some() && limits.is_some())
         .then(|| (0..options.starts).map(|_| root.split()).collect());
