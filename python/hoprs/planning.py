@@ -37,6 +37,7 @@ def optimize(
     callback: Callback | None = None,
     callback_every: int = 10,
     parallel: bool = True,
+    initial: npt.ArrayLike | None = None,
 ) -> Result:
     """Plans a minimum-energy motion for ``problem`` with the particle swarm ``swarm``.
 
@@ -62,6 +63,11 @@ def optimize(
     ``history`` of a run is then at the search's accuracy (and over the subspace), so its last value need not
     equal ``cost``; ``evaluations`` counts the search's evaluations (a BFGS gradient counts as one), not the
     polish's.
+
+    ``initial`` (knot values of shape ``(D,)``, e.g. the ``params`` of a nearby target's plan) is a warm start:
+    the polish alone runs from there, with no search, and returns the exact optimum near it
+    (``result.warm_start == "polished"``); where that polish does not converge, the search runs as without
+    it (``"fell back to the search"``). It needs ``polish=True``.
 
     ``callback(iteration, best_cost)`` is called every ``callback_every`` iterations from the calling thread;
     returning ``False`` stops the swarms early (the polish still runs on what they found).
@@ -95,6 +101,7 @@ def optimize(
         raise TypeError(f"parallel must be a bool, got {type(parallel).__name__}")
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable, got {type(callback).__name__}")
+    start = None if initial is None else _initial(problem, initial, polish)
     started = time.perf_counter()
     raw = _hoprs.optimize(
         problem,
@@ -109,6 +116,7 @@ def optimize(
         callback=callback,
         callback_every=callback_every,
         samples=samples,
+        initial=start,
     )
     run = {"seed": seed, "method": method, "starts": starts, "subspace": subspace, "search_steps": search_steps}
     return Result.from_run(problem, swarm, run, raw, time.perf_counter() - started)
@@ -129,6 +137,21 @@ def jacobian(problem: Problem, params: npt.ArrayLike) -> npt.NDArray[np.float64]
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
     return _hoprs.jacobian(problem, _params(problem, params))
+
+
+def _initial(problem: Problem, initial: npt.ArrayLike, polish: bool) -> npt.NDArray[np.float64]:
+    """``initial`` as a contiguous float64 vector of length ``D``, for a warm start."""
+    if not polish:
+        raise ValueError("initial needs polish=True: a warm start polishes from the knot values given")
+    try:
+        start = np.ascontiguousarray(initial, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"initial must be an array of {problem.dimension} floats, got {type(initial).__name__}"
+        ) from None
+    if start.shape != (problem.dimension,):
+        raise ValueError(f"initial must have shape ({problem.dimension},), got {start.shape}")
+    return start
 
 
 def _params(problem: Problem, params: npt.ArrayLike) -> npt.NDArray[np.float64]:

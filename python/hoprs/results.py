@@ -248,7 +248,8 @@ class Result(Trajectory):
     ``psi, l, theta``); see also ``terminal_residual``. ``swarms`` counts the swarms searched: ``starts``, or
     twice as many where a limit shapes the optimum and a second round ran. ``method``, ``starts``,
     ``subspace`` and ``search_steps`` (RK4 steps per knot interval of the swarms' evaluations, ``None`` for the
-    problem's own integrator) record how the swarms searched."""
+    problem's own integrator) record how the swarms searched; ``warm_start`` says how a run given ``initial``
+    went (``"polished"``, or ``"fell back to the search"``; ``None`` without one)."""
 
     swarm: Swarm = field(default_factory=Swarm)
     seed: int = 0
@@ -261,6 +262,7 @@ class Result(Trajectory):
     swarms: int = 1
     subspace: bool = False
     search_steps: int | None = None
+    warm_start: str | None = None
     polished: bool = False
     polish_converged: bool = False
     polish_iterations: int = 0
@@ -287,6 +289,7 @@ class Result(Trajectory):
             swarms=int(raw.get("swarms", run["starts"])),
             subspace=bool(run["subspace"]),
             search_steps=run["search_steps"],
+            warm_start=raw.get("warm_start"),
             polished=polished,
             polish_converged=bool(raw.get("polish_converged", False)),
             polish_iterations=int(raw.get("polish_iterations", 0)),

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 
 use crate::dynamics::limits::Limits;
 use crate::dynamics::ode::Accuracy;
-use crate::error::{HoprsError, Result};
+use crate::error::{finite_slice, HoprsError, Result};
 use crate::optim::pso::{first_min, Progress, Stream, SwarmConfig, SwarmResult, MAX_SWARMS};
 use crate::optim::Objective;
 use crate::planning::feasibility::{continuation, out_of_reach, tighten, within_limits};
@@ -334,6 +334,39 @@ fn fallback(
         limits,
         (stalled.min(other), stalled.max(other)),
     ))
+}
+
+/// Plans `problem` from the knot values `initial` (a warm start, e.g. the plan of a nearby target): the
+/// polish alone, with no search. `None` where the polish from there does not converge (within the limits),
+/// and the caller should search instead; a request no motion within the limits meets is refused as by
+/// [`optimize`].
+pub fn warm_start(
+    problem: &Problem,
+    initial: &[f64],
+    settings: &PolishSettings,
+) -> Result<Option<Plan>> {
+    let planner = Planner::new(problem.clone())?;
+    finite_slice("initial", initial, planner.dimension())?;
+    if let Some(limits) = limit_set(&planner)? {
+        within_limits(&planner, &limits)?;
+    }
+    let polished = polish(&planner, initial, settings)?;
+    if !polished.converged {
+        return Ok(None);
+    }
+    let final_state = planner.final_state(&polished.params)?;
+    let energy = planner.energy(&polished.params);
+    Ok(Some(Plan {
+        cost: planner.cost_from(energy, &final_state),
+        energy,
+        final_state,
+        params: polished.params.clone(),
+        history: Vec::new(),
+        evaluations: 0,
+        stopped: false,
+        swarms: 0,
+        polish: Some(polished),
+    }))
 }
 
 /// Settings that only make sense together, checked before any work starts.

@@ -42,7 +42,7 @@ fn check_swarm(swarm: &Bound<'_, PyAny>, dimension: usize) -> PyResult<()> {
 #[pyfunction]
 #[pyo3(signature = (
     problem, swarm, *, seed, method="pso", polish=true, starts=4, subspace=true, search_steps=None,
-    parallel=true, callback=None, callback_every=10, samples=201
+    parallel=true, callback=None, callback_every=10, samples=201, initial=None
 ))]
 fn optimize<'py>(
     py: Python<'py>,
@@ -58,8 +58,10 @@ fn optimize<'py>(
     callback: Option<Bound<'py, PyAny>>,
     callback_every: usize,
     samples: usize,
+    initial: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let problem = extract_problem(problem)?;
+    let initial = initial.map(|a| contiguous(&a)).transpose()?;
     let planner = Planner::new(problem.clone())?;
     let method = match method {
         "pso" => Method::Pso,
@@ -86,14 +88,23 @@ fn optimize<'py>(
     let callback = callback.map(Bound::unbind);
     let mut watch = Watch::new(callback, callback_every.max(1));
     let outcome = py.detach(|| {
-        let plan = plan::optimize(&problem, &swarm, options, |p| {
-            watch.observe(p.iteration, p.best_cost)
-        })?;
+        // A warm start polishes `initial`; where that does not converge, the search runs as without one.
+        let warm = match (&initial, options.polish) {
+            (Some(start), Some(settings)) => plan::warm_start(&problem, start, &settings)?,
+            _ => None,
+        };
+        let warmed = warm.is_some();
+        let plan = match warm {
+            Some(plan) => plan,
+            None => plan::optimize(&problem, &swarm, options, |p| {
+                watch.observe(p.iteration, p.best_cost)
+            })?,
+        };
         let trajectory = planner.trajectory(&plan.params, samples)?;
-        Ok::<_, crate::HoprsError>((plan, trajectory))
+        Ok::<_, crate::HoprsError>((plan, trajectory, warmed))
     });
     watch.finish(py)?;
-    let (plan, trajectory) = outcome?;
+    let (plan, trajectory, warmed) = outcome?;
     let out = trajectory_dict(py, &planner, &plan.params, trajectory)?;
     out.set_item("cost", plan.cost)?;
     out.set_item("energy", plan.energy)?;
@@ -105,6 +116,9 @@ fn optimize<'py>(
     out.set_item("evaluations", plan.evaluations)?;
     out.set_item("stopped", plan.stopped)?;
     out.set_item("swarms", plan.swarms)?;
+    if initial.is_some() {
+        out.set_item("warm_start", if warmed { "polished" } else { "fell back to the search" })?;
+    }
     if let Some(p) = &plan.polish {
         out.set_item("polish_converged", p.converged)?;
         out.set_item("polish_iterations", p.iterations)?;
