@@ -117,7 +117,14 @@ fn optimize<'py>(
     out.set_item("stopped", plan.stopped)?;
     out.set_item("swarms", plan.swarms)?;
     if initial.is_some() {
-        out.set_item("warm_start", if warmed { "polished" } else { "fell back to the search" })?;
+        out.set_item(
+            "warm_start",
+            if warmed {
+                "polished"
+            } else {
+                "fell back to the search"
+            },
+        )?;
     }
     if let Some(p) = &plan.polish {
         out.set_item("polish_converged", p.converged)?;
