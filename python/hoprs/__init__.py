@@ -5,12 +5,14 @@ of angular momentum; the hot loop is compiled Rust.
 """
 
 from ._hoprs import InfeasibleError, __version__
+from .batch import Batch, plan_many, row_seed
 from .config import Limits, Problem, Robot, Swarm
 from .flight import flight_time, shortest_duration
 from .planning import jacobian, optimize, simulate
 from .results import LimitReport, Result, Trajectory
 
 __all__ = [
+    "Batch",
     "InfeasibleError",
     "LimitReport",
     "Limits",
@@ -23,6 +25,8 @@ __all__ = [
     "flight_time",
     "jacobian",
     "optimize",
+    "plan_many",
+    "row_seed",
     "shortest_duration",
     "simulate",
 ]

@@ -14,6 +14,8 @@ __all__ = [
     "check_swarm",
     "jacobian",
     "optimize",
+    "plan_many",
+    "row_seed",
     "simulate",
 ]
 __version__: str
@@ -42,3 +44,20 @@ def optimize(
 ) -> dict[str, Any]: ...
 def simulate(problem: Any, params: npt.NDArray[np.float64], *, samples: int = 201) -> dict[str, Any]: ...
 def jacobian(problem: Any, params: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]: ...
+def plan_many(
+    problem: Any,
+    swarm: Any,
+    targets: npt.NDArray[np.float64],
+    *,
+    start_states: npt.NDArray[np.float64] | None = None,
+    momenta: npt.NDArray[np.float64] | None = None,
+    seed: int,
+    method: str = "pso",
+    polish: bool = True,
+    starts: int = 4,
+    subspace: bool = True,
+    search_steps: int | None = None,
+    parallel: bool = True,
+    callback: Callable[[int, int], Any] | None = None,
+) -> dict[str, Any]: ...
+def row_seed(seed: int, index: int) -> int: ...

@@ -1,6 +1,7 @@
 //! The Python binding `hoprs._hoprs`: extract and copy the settings, release the GIL, run the core, convert
 //! the result to numpy arrays. Nothing here computes; see `python/hoprs/` for the public face.
 
+mod batch;
 mod convert;
 mod errors;
 mod watch;
@@ -63,25 +64,15 @@ fn optimize<'py>(
     let problem = extract_problem(problem)?;
     let initial = initial.map(|a| contiguous(&a)).transpose()?;
     let planner = Planner::new(problem.clone())?;
-    let method = match method {
-        "pso" => Method::Pso,
-        "bfgs" => Method::Bfgs,
-        "ga" => Method::Ga,
-        other => {
-            return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                "method must be \"pso\", \"bfgs\" or \"ga\", got {other:?}"
-            )))
-        }
-    };
-    let options = RunOptions {
+    let options = run_options(
         seed,
         method,
-        parallel,
+        polish,
         starts,
         subspace,
-        polish: polish.then(PolishSettings::default),
         search_steps,
-    };
+        parallel,
+    )?;
     let dimension = plan::search_dimension(&planner, &options);
     let swarm = extract_swarm(swarm, dimension)?;
     swarm.validate(dimension)?;
@@ -143,6 +134,37 @@ fn optimize<'py>(
         out.set_item("active_limits", active)?;
     }
     Ok(out)
+}
+
+/// The core's options of a run from the keywords of `optimize`.
+fn run_options(
+    seed: u64,
+    method: &str,
+    polish: bool,
+    starts: usize,
+    subspace: bool,
+    search_steps: Option<usize>,
+    parallel: bool,
+) -> PyResult<RunOptions> {
+    let method = match method {
+        "pso" => Method::Pso,
+        "bfgs" => Method::Bfgs,
+        "ga" => Method::Ga,
+        other => {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "method must be \"pso\", \"bfgs\" or \"ga\", got {other:?}"
+            )))
+        }
+    };
+    Ok(RunOptions {
+        seed,
+        method,
+        parallel,
+        starts,
+        subspace,
+        polish: polish.then(PolishSettings::default),
+        search_steps,
+    })
 }
 
 /// Integrates `problem` for the knot values `params` and returns the sampled motion and its energy.
@@ -276,6 +298,8 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(jacobian, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::plan_many, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::row_seed, m)?)?;
     m.add(
         "InfeasibleError",
         m.py().get_type::<errors::InfeasibleError>(),

@@ -1,0 +1,214 @@
+"""Plans by the thousand: one problem for many rows of targets, in parallel in the compiled core."""
+
+from __future__ import annotations
+
+import importlib
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _hoprs, storage
+from .config import Problem, Swarm, checked_int
+from .planning import POLISHED_SWARM
+
+__all__ = ["Batch", "plan_many", "row_seed"]
+
+Array = npt.NDArray[Any]
+_B = TypeVar("_B", bound="Batch")
+
+#: A row counts as a good plan when its polish converged, every limit held and the target was met to this.
+TARGET_TOLERANCE = 1e-9
+
+
+def _frozen(a: Any, dtype: Any = np.float64) -> Array:
+    out = np.array(a, dtype=dtype)
+    out.setflags(write=False)
+    return out
+
+
+def row_seed(seed: int, index: int) -> int:
+    """The seed row ``index`` of a batch planned with ``seed`` uses: ``hoprs.optimize(row_problem,
+    seed=row_seed(seed, index), parallel=False)`` plans that row alone, bit for bit."""
+    return int(_hoprs.row_seed(checked_int("seed", seed, 0, 2**64 - 1), checked_int("index", index, 0, 2**64 - 1)))
+
+
+@dataclass(frozen=True, eq=False)
+class Batch:
+    """The plans of :func:`plan_many`, one row per target: ``params`` (K, D), ``energy``, ``cost``,
+    ``final_state`` (K, 3), whether each row's polish converged, its SQP iterations and KKT residual, the swarms
+    it searched, the worst margin of each limit (``limit_margin``, (K, L), columns named by ``limit_names``),
+    and ``error``: ``None`` for a planned row, else the message of what its plan raised (the row's numbers are
+    then ``NaN``). ``targets``, ``start_states`` and ``momenta`` are the rows' inputs."""
+
+    problem: Problem
+    swarm: Swarm
+    seed: int
+    targets: Array
+    start_states: Array
+    momenta: Array
+    params: Array
+    energy: Array
+    cost: Array
+    final_state: Array
+    polish_converged: Array
+    polish_iterations: Array
+    kkt_residual: Array
+    swarms: Array
+    limit_names: tuple[str, ...] = ()
+    limit_margin: Array = field(default_factory=lambda: _frozen(np.zeros((0, 0))))
+    error: tuple[str | None, ...] = ()
+    wall_time: float = 0.0
+
+    def __len__(self) -> int:
+        return int(self.targets.shape[0])
+
+    @property
+    def final_error(self) -> Array:
+        """``|| q(T) - q_f ||`` per row."""
+        error: Array = np.linalg.norm(self.final_state - self.targets, axis=1)
+        return error
+
+    @property
+    def ok(self) -> Array:
+        """Per row: planned without error, polish converged, every limit held (to 1e-9) and the target met."""
+        held = np.all(self.limit_margin >= -1e-9, axis=1) if self.limit_margin.shape[1] else True
+        planned = np.array([e is None for e in self.error], dtype=bool)
+        converged = self.polish_converged & (self.final_error <= TARGET_TOLERANCE)
+        ok: Array = planned & converged & held
+        return ok
+
+    def to_pandas(self) -> Any:
+        """The batch as a pandas DataFrame, one row per target (needs pandas: ``pip install pandas``)."""
+        try:
+            pd = importlib.import_module("pandas")
+        except ModuleNotFoundError:
+            raise ImportError("Batch.to_pandas needs pandas: pip install 'hoprs[pandas]'") from None
+        columns: dict[str, Any] = {}
+        for j, name in enumerate(("psi", "l", "theta")):
+            columns[f"target_{name}"] = self.targets[:, j]
+        columns |= {"energy": self.energy, "cost": self.cost, "final_error": self.final_error}
+        columns |= {"ok": self.ok, "polish_converged": self.polish_converged, "error": list(self.error)}
+        for j, name in enumerate(self.limit_names):
+            columns[f"margin_{name}"] = self.limit_margin[:, j]
+        for j in range(self.params.shape[1]):
+            columns[f"lambda_{j}"] = self.params[:, j]
+        return pd.DataFrame(columns)
+
+    def save(self, path: str | Path) -> Path:
+        """Writes every field to ``path`` (an ``.npz`` archive); :meth:`load` reads it back equal."""
+        return storage.write(self, path)
+
+    @classmethod
+    def load(cls: type[_B], path: str | Path) -> _B:
+        """Reads a file written by :meth:`save`."""
+        return storage.read(path, cls)
+
+    def __repr__(self) -> str:
+        return f"Batch({len(self)} rows, {int(self.ok.sum())} ok, seed={self.seed})"
+
+
+def _rows(name: str, value: npt.ArrayLike | None, shape: tuple[int, ...]) -> Array | None:
+    if value is None:
+        return None
+    try:
+        array = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be an array of floats, got {type(value).__name__}") from None
+    if array.shape != shape:
+        expected = "(K, 3)" if len(shape) == 2 else "(K,)"
+        raise ValueError(f"{name} must have shape {expected} with K = {shape[0]}, got {array.shape}")
+    return array
+
+
+def plan_many(
+    problem: Problem | None,
+    targets: npt.ArrayLike,
+    *,
+    start_states: npt.ArrayLike | None = None,
+    momenta: npt.ArrayLike | None = None,
+    swarm: Swarm | None = None,
+    seed: int = 0,
+    method: str = "pso",
+    polish: bool = True,
+    starts: int | None = None,
+    subspace: bool | None = None,
+    search_steps: int | None = None,
+    parallel: bool = True,
+    callback: Callable[[int, int], Any] | None = None,
+) -> Batch:
+    """Plans ``problem`` for every row of ``targets`` (K, 3), optionally with per-row ``start_states`` (K, 3)
+    and ``momenta`` (K,), in parallel over the rows in the compiled core (the GIL released; Ctrl-C raises
+    ``KeyboardInterrupt``). Row ``k`` is planned with seed :func:`row_seed` ``(seed, k)`` on one thread, so
+    it is bit-identical whatever the thread count, batch size or row order. The keywords are those of
+    :func:`hoprs.optimize`; ``callback(rows_done, rows)`` is called from the calling thread about every
+    20 ms. A row that fails (a target outside the limits, an infeasible request, a ``NaN``) is a failed row
+    of the returned :class:`Batch`, never an exception for the whole batch."""
+    problem = Problem() if problem is None else problem
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+    swarm = (POLISHED_SWARM if polish is True else Swarm()) if swarm is None else swarm
+    if not isinstance(swarm, Swarm):
+        raise TypeError(f"swarm must be a hoprs.Swarm, got {type(swarm).__name__}")
+    try:
+        goals = np.ascontiguousarray(targets, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"targets must be an array of floats, got {type(targets).__name__}") from None
+    if goals.ndim != 2 or goals.shape[1] != 3 or goals.shape[0] == 0:
+        raise ValueError(f"targets must have shape (K, 3) with K >= 1, got {goals.shape}")
+    k = goals.shape[0]
+    starts_given = _rows("start_states", start_states, (k, 3))
+    momenta_given = _rows("momenta", momenta, (k,))
+    seed = checked_int("seed", seed, 0, 2**64 - 1)
+    if method not in ("pso", "bfgs", "ga"):
+        raise ValueError(f'method must be "pso", "bfgs" or "ga", got {method!r}')
+    if not isinstance(polish, bool) or not isinstance(parallel, bool):
+        raise TypeError("polish and parallel must be bools")
+    n_starts = (4 if polish else 1) if starts is None else checked_int("starts", starts, 1, 1024)
+    subspace = polish if subspace is None else subspace
+    if search_steps is None:
+        search_steps = 5 if polish and problem.basis == "spline" else None
+    else:
+        search_steps = checked_int("search_steps", search_steps, 1, 10_000_000)
+    if callback is not None and not callable(callback):
+        raise TypeError(f"callback must be callable, got {type(callback).__name__}")
+    started = time.perf_counter()
+    raw = _hoprs.plan_many(
+        problem,
+        swarm,
+        goals,
+        start_states=starts_given,
+        momenta=momenta_given,
+        seed=seed,
+        method=method,
+        polish=polish,
+        starts=n_starts,
+        subspace=bool(subspace),
+        search_steps=search_steps,
+        parallel=parallel,
+        callback=callback,
+    )
+    return Batch(
+        problem=problem,
+        swarm=swarm,
+        seed=seed,
+        targets=_frozen(goals),
+        start_states=_frozen(np.tile(problem.start, (k, 1)) if starts_given is None else starts_given),
+        momenta=_frozen(np.full(k, problem.robot.momentum) if momenta_given is None else momenta_given),
+        params=_frozen(raw["params"]),
+        energy=_frozen(raw["energy"]),
+        cost=_frozen(raw["cost"]),
+        final_state=_frozen(raw["final_state"]),
+        polish_converged=_frozen(raw["polish_converged"], bool),
+        polish_iterations=_frozen(raw["polish_iterations"], np.int64),
+        kkt_residual=_frozen(raw["kkt_residual"]),
+        swarms=_frozen(raw["swarms"], np.int64),
+        limit_names=tuple(raw["limit_names"]),
+        limit_margin=_frozen(raw["limit_margin"]),
+        error=tuple(raw["error"]),
+        wall_time=time.perf_counter() - started,
+    )
