@@ -8,12 +8,14 @@ from ._hoprs import InfeasibleError, __version__
 from .batch import Batch, plan_many, row_seed
 from .config import Limits, Problem, Robot, Swarm
 from .flight import flight_time, shortest_duration
+from .library import Library
 from .planning import jacobian, optimize, simulate
 from .results import LimitReport, Result, Trajectory
 
 __all__ = [
     "Batch",
     "InfeasibleError",
+    "Library",
     "LimitReport",
     "Limits",
     "Problem",

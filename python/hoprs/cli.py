@@ -206,6 +206,60 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+_AXES = ("psi", "l", "theta")
+
+
+def _grid(specs: list[str], target: tuple[float, float, float]) -> Any:
+    """The targets of ``--grid AXIS=LOW:HIGH:COUNT`` options (the axes not named stay at the study's target),
+    as an ``(M, 3)`` array of every combination."""
+    import numpy as np
+
+    axes: list[Any] = [np.array([v]) for v in target]
+    for spec in specs:
+        name, _, values = spec.partition("=")
+        parts = values.split(":")
+        if name not in _AXES or len(parts) != 3:
+            raise UsageError(f"--grid {spec}: expected AXIS=LOW:HIGH:COUNT with AXIS one of psi, l, theta")
+        try:
+            low, high, count = float(parts[0]), float(parts[1]), int(parts[2])
+        except ValueError:
+            raise UsageError(f"--grid {spec}: LOW and HIGH must be numbers and COUNT an integer") from None
+        if count < 1 or count > 1_000_000 or not (np.isfinite(low) and np.isfinite(high)):
+            raise UsageError(f"--grid {spec}: COUNT must be in [1, 1000000] and the bounds finite")
+        axes[_AXES.index(name)] = np.linspace(low, high, count)
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return np.column_stack([m.ravel() for m in mesh])
+
+
+def _library_build(args: argparse.Namespace) -> int:
+    from .library import Library
+
+    config: Config = _inputs(lambda: configfile.load(args.config))
+    targets = _grid(args.grid, config.problem.target)
+    print(f"hoprs library build: {args.config}, {len(targets)} cells", flush=True)
+    with Progress(len(targets), enabled=None if not args.no_progress else False) as bar:
+        library = Library.build(
+            config.problem, targets, swarm=config.swarm, seed=config.seed, callback=lambda done, _: bar(done, 0.0)
+        )
+        bar.close(len(targets), None)
+    out = library.save(Path(args.out))
+    print(f"{library!r} in {library.build_time:.2f} s; wrote {out}")
+    return 0 if library.ok.all() else 1
+
+
+def _library_plan(args: argparse.Namespace) -> int:
+    from .library import Library
+
+    library: Library = _inputs(lambda: Library.load(args.library))
+    result = library.plan(args.target)
+    how = {"polished": "warm-started from the library", None: "a cold plan"}.get(result.warm_start, "a cold plan")
+    print(f"hoprs library plan: {args.library} ({library!r}), {how}")
+    print(result.summary())
+    if args.out is not None:
+        print(f"wrote         {result.save(Path(args.out))}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hoprs", description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
@@ -237,6 +291,23 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--harmonics", type=_count, default=2, help="Fourier harmonics K; splines get N = 2K + 2")
     compare.add_argument("--polish", action="store_true", help="polish every run (default: the raw methods)")
     compare.add_argument("--out", metavar="DIR", help="write the figure overlaying the best control laws here")
+    library = commands.add_parser(
+        "library", help="motion libraries: build one over a grid of targets, plan from one", parents=[common]
+    )
+    actions = library.add_subparsers(dest="action", required=True, metavar="ACTION")
+    build = actions.add_parser("build", help="solve a study over a grid of targets by continuation", parents=[common])
+    build.set_defaults(run=_library_build)
+    build.add_argument("config", metavar="CONFIG.toml")
+    build.add_argument(
+        "--grid", action="append", default=[], metavar="AXIS=LOW:HIGH:COUNT", help="an axis of targets (repeat)"
+    )
+    build.add_argument("--out", metavar="LIB.npz", required=True, help="the library file to write")
+    build.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    plan = actions.add_parser("plan", help="plan one target from a library", parents=[common])
+    plan.set_defaults(run=_library_plan)
+    plan.add_argument("library", metavar="LIB.npz")
+    plan.add_argument("--target", type=float, nargs=3, required=True, metavar=("PSI", "L", "THETA"))
+    plan.add_argument("--out", metavar="RESULT.npz", help="save the result")
     plot = command("plot", _plot, "write the figures and the GIF of a saved result")
     plot.add_argument("result", metavar="RESULT", help=f"a saved result ({RESULT})")
     plot.add_argument("--out", metavar="DIR", help="folder of the figures (default: the result's folder)")

@@ -74,6 +74,43 @@ def optimize(
     The motion is sampled at ``samples`` equally spaced times. The GIL is released while the core runs and
     Ctrl-C raises ``KeyboardInterrupt``.
     """
+    return _plan(
+        problem,
+        swarm,
+        seed=seed,
+        method=method,
+        polish=polish,
+        starts=starts,
+        subspace=subspace,
+        search_steps=search_steps,
+        samples=samples,
+        callback=callback,
+        callback_every=callback_every,
+        parallel=parallel,
+        initial=initial,
+        fallback=True,
+    )
+
+
+def _plan(
+    problem: Problem | None,
+    swarm: Swarm | None,
+    *,
+    seed: int,
+    method: str,
+    polish: bool,
+    starts: int | None,
+    subspace: bool | None,
+    search_steps: int | None,
+    samples: int,
+    callback: Callback | None,
+    callback_every: int,
+    parallel: bool,
+    initial: npt.ArrayLike | None,
+    fallback: bool,
+) -> Result:
+    """:func:`optimize`; without the ``fallback``, a warm start whose polish fails raises
+    :class:`_WarmStartFailed` instead of searching."""
     problem = Problem() if problem is None else problem
     if swarm is None:
         swarm = POLISHED_SWARM if polish is True else Swarm()
@@ -117,7 +154,10 @@ def optimize(
         callback_every=callback_every,
         samples=samples,
         initial=start,
+        fallback=fallback,
     )
+    if raw.get("warm_start") == "not converged":
+        raise _WarmStartFailed
     run = {"seed": seed, "method": method, "starts": starts, "subspace": subspace, "search_steps": search_steps}
     return Result.from_run(problem, swarm, run, raw, time.perf_counter() - started)
 
@@ -137,6 +177,33 @@ def jacobian(problem: Problem, params: npt.ArrayLike) -> npt.NDArray[np.float64]
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
     return _hoprs.jacobian(problem, _params(problem, params))
+
+
+class _WarmStartFailed(Exception):
+    """A warm start without the fallback whose polish did not converge."""
+
+
+def warm_only(problem: Problem, swarm: Swarm, initial: npt.ArrayLike, *, seed: int, samples: int) -> Result | None:
+    """The plan polished from ``initial`` with no search, or ``None`` where that polish does not converge."""
+    try:
+        return _plan(
+            problem,
+            swarm,
+            seed=seed,
+            method="pso",
+            polish=True,
+            starts=None,
+            subspace=None,
+            search_steps=None,
+            samples=samples,
+            callback=None,
+            callback_every=10,
+            parallel=False,
+            initial=initial,
+            fallback=False,
+        )
+    except _WarmStartFailed:
+        return None
 
 
 def _initial(problem: Problem, initial: npt.ArrayLike, polish: bool) -> npt.NDArray[np.float64]:

@@ -40,10 +40,12 @@ fn check_swarm(swarm: &Bound<'_, PyAny>, dimension: usize) -> PyResult<()> {
 }
 
 /// Runs the swarm on `problem` and returns the raw result as a dict of numpy arrays and numbers.
+// The keywords of Python's `optimize`, one to one: their flags are independent switches, not a state.
+#[allow(clippy::fn_params_excessive_bools)]
 #[pyfunction]
 #[pyo3(signature = (
     problem, swarm, *, seed, method="pso", polish=true, starts=4, subspace=true, search_steps=None,
-    parallel=true, callback=None, callback_every=10, samples=201, initial=None
+    parallel=true, callback=None, callback_every=10, samples=201, initial=None, fallback=true
 ))]
 fn optimize<'py>(
     py: Python<'py>,
@@ -60,6 +62,7 @@ fn optimize<'py>(
     callback_every: usize,
     samples: usize,
     initial: Option<PyReadonlyArray1<'py, f64>>,
+    fallback: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let problem = extract_problem(problem)?;
     let initial = initial.map(|a| contiguous(&a)).transpose()?;
@@ -87,15 +90,21 @@ fn optimize<'py>(
         let warmed = warm.is_some();
         let plan = match warm {
             Some(plan) => plan,
+            // Without the fallback (a motion library's cells) a warm start that fails is no plan.
+            None if initial.is_some() && !fallback => return Ok(None),
             None => plan::optimize(&problem, &swarm, options, |p| {
                 watch.observe(p.iteration, p.best_cost)
             })?,
         };
         let trajectory = planner.trajectory(&plan.params, samples)?;
-        Ok::<_, crate::HoprsError>((plan, trajectory, warmed))
+        Ok::<_, crate::HoprsError>(Some((plan, trajectory, warmed)))
     });
     watch.finish(py)?;
-    let (plan, trajectory, warmed) = outcome?;
+    let Some((plan, trajectory, warmed)) = outcome? else {
+        let out = PyDict::new(py);
+        out.set_item("warm_start", "not converged")?;
+        return Ok(out);
+    };
     let out = trajectory_dict(py, &planner, &plan.params, trajectory)?;
     out.set_item("cost", plan.cost)?;
     out.set_item("energy", plan.energy)?;

@@ -1,0 +1,169 @@
+"""Motion libraries: the exact optima over a grid of targets, solved by continuation and kept in one file, so
+that a plan for any target inside the grid is a warm-started polish away."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import numpy.typing as npt
+
+from . import storage
+from ._hoprs import InfeasibleError
+from .config import Problem, Swarm, checked_int
+from .planning import POLISHED_SWARM, optimize, warm_only
+from .results import Result
+
+__all__ = ["Library"]
+
+Array = npt.NDArray[Any]
+_L = TypeVar("_L", bound="Library")
+
+#: Cells warm-started from, per cell: the nearest solved ones.
+NEIGHBOURS = 2
+
+
+def _frozen(a: Any, dtype: Any = np.float64) -> Array:
+    out = np.array(a, dtype=dtype)
+    out.setflags(write=False)
+    return out
+
+
+def _best(results: list[Result]) -> Result | None:
+    """The lowest-energy result that converged within the limits, or ``None``."""
+    good = [r for r in results if r.polish_converged and r.within_limits]
+    return min(good, key=lambda r: r.energy) if good else None
+
+
+@dataclass(frozen=True, eq=False)
+class Library:
+    """The exact optima of ``problem`` over the grid ``targets`` (M, 3): ``params`` (M, D) and ``energy`` (M,)
+    per cell (``NaN`` where no plan converged within the limits, ``ok`` False), and ``cold`` (M,): True where
+    the cell needed a cold search rather than a warm start from its neighbours. Build with :meth:`build`, plan
+    with :meth:`plan`, keep with :meth:`save` and :meth:`load`."""
+
+    problem: Problem
+    swarm: Swarm
+    seed: int
+    targets: Array
+    params: Array
+    energy: Array
+    ok: Array
+    cold: Array
+    build_time: float = 0.0
+
+    def __len__(self) -> int:
+        return int(self.targets.shape[0])
+
+    @classmethod
+    def build(
+        cls,
+        problem: Problem | None,
+        targets: npt.ArrayLike,
+        *,
+        swarm: Swarm | None = None,
+        seed: int = 0,
+        callback: Callable[[int, int], Any] | None = None,
+    ) -> Library:
+        """Solves ``problem`` at every row of ``targets`` (an ``(M, 3)`` array, e.g. the points of an
+        ``np.meshgrid`` over 1-3 axes) by continuation: cells are visited outward from the first, each polished
+        from its :data:`NEIGHBOURS` nearest solved cells (the lowest energy kept), with the default cold plan
+        (seed ``seed``) where none of those polishes converges within the limits. ``callback(cells_done, M)``
+        follows the build."""
+        problem = Problem() if problem is None else problem
+        if not isinstance(problem, Problem):
+            raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+        swarm = POLISHED_SWARM if swarm is None else swarm
+        seed = checked_int("seed", seed, 0, 2**64 - 1)
+        grid = np.ascontiguousarray(targets, dtype=np.float64)
+        if grid.ndim != 2 or grid.shape[1] != 3 or grid.shape[0] == 0:
+            raise ValueError(f"targets must have shape (M, 3) with M >= 1, got {grid.shape}")
+        if not np.all(np.isfinite(grid)):
+            raise ValueError(f"targets must be finite; row {int(np.argmax(~np.isfinite(grid).all(axis=1)))} is not")
+        started = time.perf_counter()
+        m, d = grid.shape[0], problem.dimension
+        params = np.full((m, d), np.nan)
+        energy = np.full(m, np.nan)
+        cold = np.zeros(m, dtype=bool)
+        # Outward from the first cell, so that every cell after it has a solved neighbour close by.
+        order = np.argsort(np.linalg.norm(grid - grid[0], axis=1), kind="stable")
+        solved: list[int] = []
+        for done, i in enumerate(order):
+            cell = dataclasses.replace(problem, target=(float(grid[i, 0]), float(grid[i, 1]), float(grid[i, 2])))
+            tries: list[Result | None] = []
+            if solved:
+                distances = np.linalg.norm(grid[solved] - grid[i], axis=1)
+                for j in np.argsort(distances, kind="stable")[:NEIGHBOURS]:
+                    tries.append(warm_only(cell, swarm, params[solved[j]], seed=seed, samples=2))
+            best = _best([r for r in tries if r is not None])
+            if best is None:
+                cold[i] = True
+                try:
+                    best = _best([optimize(cell, swarm, seed=seed, samples=2)])
+                except InfeasibleError:
+                    best = None  # an unsolved cell; a plan for its target says why
+            if best is not None:
+                params[i], energy[i] = best.params, best.energy
+                solved.append(int(i))
+            if callback is not None:
+                callback(done + 1, m)
+        return cls(
+            problem=problem,
+            swarm=swarm,
+            seed=seed,
+            targets=_frozen(grid),
+            params=_frozen(params),
+            energy=_frozen(energy),
+            ok=_frozen(np.isfinite(energy), bool),
+            cold=_frozen(cold, bool),
+            build_time=time.perf_counter() - started,
+        )
+
+    def plan(self, target: npt.ArrayLike) -> Result:
+        """The exact optimum for ``target``: polished from the :data:`NEIGHBOURS` nearest cells of the library
+        (the lowest energy kept), or the default cold plan where ``target`` lies outside the grid's bounding box
+        or none of those polishes converges. ``result.warm_start`` says which."""
+        goal = np.asarray(target, dtype=np.float64)
+        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+            raise ValueError(f"target must be 3 finite floats (psi, l, theta), got {target!r}")
+        cell = dataclasses.replace(self.problem, target=(float(goal[0]), float(goal[1]), float(goal[2])))
+        inside = self.ok.any() and np.all(
+            (goal >= self.targets[self.ok].min(axis=0) - 1e-12) & (goal <= self.targets[self.ok].max(axis=0) + 1e-12)
+        )
+        if inside:
+            solved = np.flatnonzero(self.ok)
+            distances = np.linalg.norm(self.targets[solved] - goal, axis=1)
+            tries = [
+                warm_only(cell, self.swarm, self.params[solved[j]], seed=self.seed, samples=201)
+                for j in np.argsort(distances, kind="stable")[:NEIGHBOURS]
+            ]
+            best = _best([r for r in tries if r is not None])
+            if best is not None:
+                return best
+        return optimize(cell, self.swarm, seed=self.seed)
+
+    def save(self, path: str | Path) -> Path:
+        """Writes the library to ``path`` (an ``.npz`` archive); :meth:`load` reads it back equal."""
+        return storage.write(self, path)
+
+    @classmethod
+    def load(cls: type[_L], path: str | Path, problem: Problem | None = None) -> _L:
+        """Reads a library written by :meth:`save`. With ``problem``, refuses a library built for another one
+        (the target aside, every setting must match)."""
+        library = storage.read(path, cls)
+        if problem is not None:
+            mine = dataclasses.replace(library.problem, target=problem.target)
+            if mine != problem:
+                differ = [
+                    f.name for f in dataclasses.fields(problem) if getattr(mine, f.name) != getattr(problem, f.name)
+                ]
+                raise ValueError(f"{path}: a library of another problem (it differs in {', '.join(differ)})")
+        return library
+
+    def __repr__(self) -> str:
+        return f"Library({len(self)} cells, {int(self.ok.sum())} solved, {int(self.cold.sum())} cold)"
