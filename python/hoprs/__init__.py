@@ -11,6 +11,7 @@ from .flight import flight_time, shortest_duration
 from .library import Library
 from .planning import jacobian, optimize, simulate
 from .results import LimitReport, Result, Trajectory
+from .sweeps import sweep
 
 __all__ = [
     "Batch",
@@ -31,4 +32,5 @@ __all__ = [
     "row_seed",
     "shortest_duration",
     "simulate",
+    "sweep",
 ]

@@ -60,5 +60,6 @@ def plan_many(
     search_steps: int | None = None,
     parallel: bool = True,
     callback: Callable[[int, int], Any] | None = None,
+    first_index: int = 0,
 ) -> dict[str, Any]: ...
 def row_seed(seed: int, index: int) -> int: ...

@@ -43,7 +43,8 @@ class Batch:
     ``final_state`` (K, 3), whether each row's polish converged, its SQP iterations and KKT residual, the swarms
     it searched, the worst margin of each limit (``limit_margin``, (K, L), columns named by ``limit_names``),
     and ``error``: ``None`` for a planned row, else the message of what its plan raised (the row's numbers are
-    then ``NaN``). ``targets``, ``start_states`` and ``momenta`` are the rows' inputs."""
+    then ``NaN``). ``targets``, ``start_states`` and ``momenta`` are the rows' inputs; row ``k`` was planned
+    with seed :func:`row_seed` ``(seed, first_index + k)``."""
 
     problem: Problem
     swarm: Swarm
@@ -62,6 +63,7 @@ class Batch:
     limit_names: tuple[str, ...] = ()
     limit_margin: Array = field(default_factory=lambda: _frozen(np.zeros((0, 0))))
     error: tuple[str | None, ...] = ()
+    first_index: int = 0
     wall_time: float = 0.0
 
     def __len__(self) -> int:
@@ -140,6 +142,7 @@ def plan_many(
     search_steps: int | None = None,
     parallel: bool = True,
     callback: Callable[[int, int], Any] | None = None,
+    first_index: int = 0,
 ) -> Batch:
     """Plans ``problem`` for every row of ``targets`` (K, 3), optionally with per-row ``start_states`` (K, 3)
     and ``momenta`` (K,), in parallel over the rows in the compiled core (the GIL released; Ctrl-C raises
@@ -147,7 +150,9 @@ def plan_many(
     it is bit-identical whatever the thread count, batch size or row order. The keywords are those of
     :func:`hoprs.optimize`; ``callback(rows_done, rows)`` is called from the calling thread about every
     20 ms. A row that fails (a target outside the limits, an infeasible request, a ``NaN``) is a failed row
-    of the returned :class:`Batch`, never an exception for the whole batch."""
+    of the returned :class:`Batch`, never an exception for the whole batch. ``first_index`` numbers the rows
+    from there: a chunk of a larger batch (rows ``a:b`` with ``first_index=a``) gives the rows the whole batch
+    gives, which is how :func:`hoprs.sweep` spreads one over Dask workers."""
     problem = Problem() if problem is None else problem
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
@@ -176,6 +181,7 @@ def plan_many(
         search_steps = checked_int("search_steps", search_steps, 1, 10_000_000)
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable, got {type(callback).__name__}")
+    first_index = checked_int("first_index", first_index, 0, 2**63 - 1)
     started = time.perf_counter()
     raw = _hoprs.plan_many(
         problem,
@@ -191,6 +197,7 @@ def plan_many(
         search_steps=search_steps,
         parallel=parallel,
         callback=callback,
+        first_index=first_index,
     )
     return Batch(
         problem=problem,
@@ -210,5 +217,6 @@ def plan_many(
         limit_names=tuple(raw["limit_names"]),
         limit_margin=_frozen(raw["limit_margin"]),
         error=tuple(raw["error"]),
+        first_index=first_index,
         wall_time=time.perf_counter() - started,
     )

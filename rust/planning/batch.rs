@@ -57,14 +57,16 @@ pub fn row_seed(seed: u64, index: u64) -> u64 {
     mix(seed ^ mix(index))
 }
 
-/// Plans every row of `rows` on `problem` with `swarm` and `options` (its `seed` is the batch's; each row
-/// uses [`row_seed`] and runs serially). `done` counts the rows finished; once `stop` is set, rows not yet
+/// Plans every row of `rows` on `problem` with `swarm` and `options` (its `seed` is the batch's; row `i` is
+/// row `first + i` of the whole batch, uses its [`row_seed`] and runs serially, so a batch cut into chunks
+/// gives the rows the whole batch gives). `done` counts the rows finished; once `stop` is set, rows not yet
 /// started fail as stopped and running ones stop their swarms.
 pub fn plan_many(
     problem: &Problem,
     swarm: &SwarmConfig,
     options: RunOptions,
     rows: &[Row],
+    first: u64,
     parallel: bool,
     done: &AtomicUsize,
     stop: &AtomicBool,
@@ -76,7 +78,7 @@ pub fn plan_many(
             ));
         }
         let row_options = RunOptions {
-            seed: row_seed(options.seed, index as u64),
+            seed: row_seed(options.seed, first + index as u64),
             parallel: false,
             ..options
         };
@@ -123,6 +125,7 @@ mod tests {
                 &swarm,
                 RunOptions::default(),
                 rows,
+                0,
                 parallel,
                 &done,
                 &stop,

@@ -56,7 +56,7 @@ fn triples(
 #[pyfunction]
 #[pyo3(signature = (
     problem, swarm, targets, *, start_states=None, momenta=None, seed, method="pso", polish=true, starts=4,
-    subspace=true, search_steps=None, parallel=true, callback=None
+    subspace=true, search_steps=None, parallel=true, callback=None, first_index=0
 ))]
 pub fn plan_many<'py>(
     py: Python<'py>,
@@ -73,6 +73,7 @@ pub fn plan_many<'py>(
     search_steps: Option<usize>,
     parallel: bool,
     callback: Option<Bound<'py, PyAny>>,
+    first_index: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let problem = extract_problem(problem)?;
     let planner = Planner::new(problem.clone())?;
@@ -117,7 +118,16 @@ pub fn plan_many<'py>(
     let results = py.detach(|| {
         std::thread::scope(|scope| {
             let worker = scope.spawn(|| {
-                batch::plan_many(&problem, &swarm, options, &rows, parallel, &done, &stop)
+                batch::plan_many(
+                    &problem,
+                    &swarm,
+                    options,
+                    &rows,
+                    first_index,
+                    parallel,
+                    &done,
+                    &stop,
+                )
             });
             let mut last = Instant::now();
             while !worker.is_finished() {

@@ -1,0 +1,117 @@
+"""Design studies beyond one machine: robot variants x targets planned as Dask tasks, gathered into one table.
+
+Each task is a chunk of rows through :func:`hoprs.plan_many` (numbered as rows of the whole study, so every
+row is the plan the local batch gives, bit for bit), on a ``dask.distributed`` cluster: a ``LocalCluster`` of
+this machine's cores by default, or the scheduler at an address. Needs the ``dask`` extra:
+``pip install 'hoprs[dask]'`` (dask.distributed, pandas, pyarrow).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .batch import plan_many
+from .config import Problem, Robot, Swarm, checked_int
+
+__all__ = ["sweep"]
+
+#: The robot's parameters that a study's table records per row.
+ROBOT_COLUMNS = ("body_inertia", "leg_mass", "upper_leg", "momentum")
+
+
+def _needs(module: str) -> Any:
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError:
+        raise ImportError(f"hoprs.sweep needs {module.split('.')[0]}: pip install 'hoprs[dask]'") from None
+
+
+def _task(
+    problem: Problem, swarm: Swarm | None, targets: Any, first: int, variant: int, options: dict[str, Any]
+) -> Any:
+    """One chunk of one robot variant: the table of its rows."""
+    batch = plan_many(problem, targets, swarm=swarm, first_index=first, **options)
+    table = batch.to_pandas()
+    table.insert(0, "row", np.arange(first, first + len(batch)))
+    table.insert(0, "variant", variant)
+    for name in ROBOT_COLUMNS:
+        table.insert(2, name, getattr(problem.robot, name))
+    return table
+
+
+def sweep(
+    problem: Problem | None,
+    targets: npt.ArrayLike,
+    *,
+    robots: Sequence[Robot] | None = None,
+    swarm: Swarm | None = None,
+    chunk: int = 250,
+    scheduler: Any = None,
+    out: str | Path | None = None,
+    **options: Any,
+) -> Any:
+    """Plans ``problem`` for every robot of ``robots`` (default: the problem's own) and every row of
+    ``targets`` (K, 3) as Dask tasks of ``chunk`` rows each, and returns one pandas DataFrame: the columns of
+    :meth:`Batch.to_pandas` with the robot ``variant`` (its index in ``robots``), its parameters and the
+    ``row``. Rows are numbered per robot, so variant ``v`` row ``k`` is row ``k`` of
+    ``plan_many(problem with robots[v], targets)`` bit for bit. ``scheduler``: ``None`` starts a
+    ``LocalCluster`` with a worker per core (closed afterwards), a string is a scheduler's address, a
+    ``distributed.Client`` is used as it is. ``out`` writes the table as Parquet. ``options`` are the
+    keywords of :func:`hoprs.plan_many` (``seed``, ``starts``, ...)."""
+    distributed = _needs("dask.distributed")
+    pandas = _needs("pandas")
+    problem = Problem() if problem is None else problem
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+    variants = [problem.robot] if robots is None else list(robots)
+    if not variants or not all(isinstance(r, Robot) for r in variants):
+        raise TypeError("robots must be a non-empty sequence of hoprs.Robot")
+    goals = np.ascontiguousarray(targets, dtype=np.float64)
+    if goals.ndim != 2 or goals.shape[1] != 3 or goals.shape[0] == 0:
+        raise ValueError(f"targets must have shape (K, 3) with K >= 1, got {goals.shape}")
+    chunk = checked_int("chunk", chunk, 1, 10**9)
+    if out is not None:
+        _needs("pyarrow")
+    for forbidden in ("first_index", "callback", "start_states", "momenta"):
+        if forbidden in options:
+            raise TypeError(f"sweep does not take {forbidden}: it numbers and runs the rows itself")
+    owned = None
+    if scheduler is None:
+        owned = distributed.LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, dashboard_address=None)
+        client = distributed.Client(owned)
+    elif isinstance(scheduler, str):
+        client = distributed.Client(scheduler)
+    else:
+        client = scheduler
+    try:
+        futures = [
+            client.submit(
+                _task,
+                dataclasses.replace(problem, robot=robot),
+                swarm,
+                goals[a : a + chunk],
+                a,
+                v,
+                options,
+                pure=False,
+            )
+            for v, robot in enumerate(variants)
+            for a in range(0, goals.shape[0], chunk)
+        ]
+        table = pandas.concat(client.gather(futures), ignore_index=True)
+    finally:
+        if scheduler is None or isinstance(scheduler, str):
+            client.close()
+        if owned is not None:
+            owned.close()
+    if out is not None:
+        table.to_parquet(Path(out))
+    return table

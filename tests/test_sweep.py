@@ -1,0 +1,61 @@
+"""Design studies on Dask: robot variants x targets as tasks on a LocalCluster, equal to the local batches."""
+
+from pathlib import Path
+
+import distributed  # the test extra installs the dask extra: these tests must run, not skip
+import numpy as np
+import pandas
+import pytest
+
+import hoprs
+from hoprs import sweeps
+
+RNG = np.random.default_rng(8)
+TARGETS = np.column_stack([RNG.uniform(-1, 1, 10), RNG.uniform(0, 0.45, 10), RNG.uniform(-0.5, 0.5, 10)])
+ROBOTS = [hoprs.Robot(), hoprs.Robot(leg_mass=8.0, body_inertia=14.0)]
+SWARM = hoprs.Swarm(iterations=30)
+
+
+@pytest.fixture(scope="module")
+def client():  # type: ignore[no-untyped-def]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as c:
+            yield c
+
+
+def test_a_sweep_on_two_workers_equals_the_local_batches(client, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    table = hoprs.sweep(
+        None, TARGETS, robots=ROBOTS, swarm=SWARM, chunk=3, scheduler=client, seed=4, out=tmp_path / "s.parquet"
+    )
+    assert len(table) == 20 and table["variant"].tolist() == [0] * 10 + [1] * 10
+    for v, robot in enumerate(ROBOTS):
+        local = hoprs.plan_many(hoprs.Problem(robot=robot), TARGETS, swarm=SWARM, seed=4)
+        mine = table[table["variant"] == v].sort_values("row")
+        assert mine["row"].tolist() == list(range(10)) and (mine["leg_mass"] == robot.leg_mass).all()
+        lam = mine[[f"lambda_{j}" for j in range(8)]].to_numpy()
+        assert np.array_equal(lam, local.params) and np.array_equal(mine["energy"].to_numpy(), local.energy)
+        assert mine["ok"].tolist() == local.ok.tolist()
+    again = pandas.read_parquet(tmp_path / "s.parquet")
+    pandas.testing.assert_frame_equal(again, table)
+
+
+def test_bad_studies_are_refused_before_any_task(client) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ValueError, match=r"targets must have shape \(K, 3\)"):
+        hoprs.sweep(None, np.zeros((2, 2)), scheduler=client)
+    with pytest.raises(TypeError, match=r"robots must be a non-empty sequence of hoprs\.Robot"):
+        hoprs.sweep(None, TARGETS, robots=[], scheduler=client)
+    with pytest.raises(TypeError, match="sweep does not take first_index"):
+        hoprs.sweep(None, TARGETS, scheduler=client, first_index=3)
+
+
+def test_without_the_extra_the_message_says_what_to_install(monkeypatch: pytest.MonkeyPatch) -> None:
+    real = sweeps.importlib.import_module
+
+    def missing(name: str) -> object:
+        if name.startswith("dask"):
+            raise ModuleNotFoundError(name)
+        return real(name)
+
+    monkeypatch.setattr(sweeps.importlib, "import_module", missing)
+    with pytest.raises(ImportError, match=r"hoprs.sweep needs dask: pip install 'hoprs\[dask\]'"):
+        hoprs.sweep(None, TARGETS)
