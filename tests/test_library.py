@@ -21,7 +21,8 @@ def library() -> hoprs.Library:
 
 def test_every_cell_is_solved_and_most_by_continuation(library: hoprs.Library) -> None:
     assert len(library) == 144 and library.ok.all()
-    assert library.cold.sum() <= 3 and library.cold[0]  # the first cell is always cold
+    # Each region's first cell is cold, the rest are warm-started from their neighbours.
+    assert hoprs.library.REGIONS <= library.cold.sum() <= hoprs.library.REGIONS + 2
     for i in (0, 50, 143):
         cold = hoprs.optimize(hoprs.Problem(target=tuple(GRID[i])), starts=8)
         assert library.energy[i] == pytest.approx(cold.energy, rel=1e-6)
@@ -81,3 +82,11 @@ def test_the_command_line_builds_and_plans(tmp_path: Path, capsys: pytest.Captur
     assert code == 0 and "warm-started from the library" in out and "final state   -0.7000000000" in out
     assert cli.main(["library", "build", str(study), "--grid", "phi=0:1:3", "--out", str(lib)]) == 2
     assert "expected AXIS=LOW:HIGH:COUNT" in capsys.readouterr().err
+
+
+def test_the_library_does_not_depend_on_the_thread_count(
+    library: hoprs.Library, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(hoprs.library.os, "cpu_count", lambda: 1)
+    serial = hoprs.Library.build(None, GRID)
+    assert np.array_equal(serial.params, library.params) and np.array_equal(serial.cold, library.cold)

@@ -4,8 +4,11 @@ that a plan for any target inside the grid is a warm-started polish away."""
 from __future__ import annotations
 
 import dataclasses
+import os
+import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
@@ -26,6 +29,9 @@ _L = TypeVar("_L", bound="Library")
 
 #: Cells warm-started from, per cell: the nearest solved ones.
 NEIGHBOURS = 2
+
+#: Slices of the grid solved by continuations of their own, in parallel.
+REGIONS = 8
 
 
 def _frozen(a: Any, dtype: Any = np.float64) -> Array:
@@ -71,10 +77,11 @@ class Library:
         callback: Callable[[int, int], Any] | None = None,
     ) -> Library:
         """Solves ``problem`` at every row of ``targets`` (an ``(M, 3)`` array, e.g. the points of an
-        ``np.meshgrid`` over 1-3 axes) by continuation: cells are visited outward from the first, each polished
-        from its :data:`NEIGHBOURS` nearest solved cells (the lowest energy kept), with the default cold plan
-        (seed ``seed``) where none of those polishes converges within the limits. ``callback(cells_done, M)``
-        follows the build."""
+        ``np.meshgrid`` over 1-3 axes) by continuation: the grid is cut into :data:`REGIONS` slices of its
+        lexicographic order, solved in parallel; within a slice the cells are visited outward from its first,
+        each polished from its :data:`NEIGHBOURS` nearest solved cells (the lowest energy kept), with the
+        default cold plan (seed ``seed``) where none of those polishes converges within the limits.
+        ``callback(cells_done, M)`` follows the build, from the calling thread's pool threads."""
         problem = Problem() if problem is None else problem
         if not isinstance(problem, Problem):
             raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
@@ -90,28 +97,25 @@ class Library:
         params = np.full((m, d), np.nan)
         energy = np.full(m, np.nan)
         cold = np.zeros(m, dtype=bool)
-        # Outward from the first cell, so that every cell after it has a solved neighbour close by.
-        order = np.argsort(np.linalg.norm(grid - grid[0], axis=1), kind="stable")
-        solved: list[int] = []
-        for done, i in enumerate(order):
-            cell = dataclasses.replace(problem, target=(float(grid[i, 0]), float(grid[i, 1]), float(grid[i, 2])))
-            tries: list[Result | None] = []
-            if solved:
-                distances = np.linalg.norm(grid[solved] - grid[i], axis=1)
-                for j in np.argsort(distances, kind="stable")[:NEIGHBOURS]:
-                    tries.append(warm_only(cell, swarm, params[solved[j]], seed=seed, samples=2))
-            best = _best([r for r in tries if r is not None])
-            if best is None:
-                cold[i] = True
-                try:
-                    best = _best([optimize(cell, swarm, seed=seed, samples=2)])
-                except InfeasibleError:
-                    best = None  # an unsolved cell; a plan for its target says why
-            if best is not None:
-                params[i], energy[i] = best.params, best.energy
-                solved.append(int(i))
-            if callback is not None:
-                callback(done + 1, m)
+        # The grid in REGIONS contiguous slices of its lexicographic order, each solved by its own continuation:
+        # the regions run on as many threads as there are cores (the core releases the GIL), and the result
+        # does not depend on how many, since the slices do not.
+        order = np.lexsort(grid.T[::-1])
+        regions = [r for r in np.array_split(order, min(REGIONS, m)) if r.size]
+        progress = _Counter(m, callback)
+
+        def solve(region: Array) -> None:
+            _continue(problem, swarm, seed, grid, region, params, energy, cold, progress)
+
+        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            futures = [pool.submit(solve, region) for region in regions]
+            try:
+                for future in futures:
+                    future.result()
+            except BaseException:
+                # Ctrl-C, or a region that failed: the others stop after their current cell.
+                progress.cancel.set()
+                raise
         return cls(
             problem=problem,
             swarm=swarm,
@@ -167,3 +171,54 @@ class Library:
 
     def __repr__(self) -> str:
         return f"Library({len(self)} cells, {int(self.ok.sum())} solved, {int(self.cold.sum())} cold)"
+
+
+class _Counter:
+    """Cells done over all regions, reported to ``callback`` under a lock, and the flag that stops them."""
+
+    def __init__(self, total: int, callback: Callable[[int, int], Any] | None) -> None:
+        self.total, self.callback, self.done, self.lock = total, callback, 0, threading.Lock()
+        self.cancel = threading.Event()
+
+    def tick(self) -> None:
+        with self.lock:
+            self.done += 1
+            if self.callback is not None:
+                self.callback(self.done, self.total)
+
+
+def _continue(
+    problem: Problem,
+    swarm: Swarm,
+    seed: int,
+    grid: Array,
+    region: Array,
+    params: Array,
+    energy: Array,
+    cold: Array,
+    progress: _Counter,
+) -> None:
+    """Solves the cells ``region`` of ``grid`` by continuation outward from its first cell, writing their rows
+    of ``params``, ``energy`` and ``cold`` (no other region writes them)."""
+    order = region[np.argsort(np.linalg.norm(grid[region] - grid[region[0]], axis=1), kind="stable")]
+    solved: list[int] = []
+    for i in order:
+        if progress.cancel.is_set():
+            return
+        cell = dataclasses.replace(problem, target=(float(grid[i, 0]), float(grid[i, 1]), float(grid[i, 2])))
+        tries: list[Result | None] = []
+        if solved:
+            distances = np.linalg.norm(grid[solved] - grid[i], axis=1)
+            for j in np.argsort(distances, kind="stable")[:NEIGHBOURS]:
+                tries.append(warm_only(cell, swarm, params[solved[j]], seed=seed, samples=2))
+        best = _best([r for r in tries if r is not None])
+        if best is None:
+            cold[i] = True
+            try:
+                best = _best([optimize(cell, swarm, seed=seed, samples=2, parallel=False)])
+            except InfeasibleError:
+                best = None  # an unsolved cell; a plan for its target says why
+        if best is not None:
+            params[i], energy[i] = best.params, best.energy
+            solved.append(int(i))
+        progress.tick()
