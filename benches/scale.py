@@ -61,10 +61,8 @@ def main() -> None:
     psi, theta = np.meshgrid(np.linspace(-1.0, -0.5, side), np.linspace(0.0, 0.4, side))
     grid = np.column_stack([psi.ravel(), np.full(psi.size, 0.25), theta.ravel()])
     library = hoprs.Library.build(None, grid)
-    print(
-        f"library of {len(library)} targets            {library.build_time:8.2f} s   "
-        f"({int(library.ok.sum())} solved, {int(library.cold.sum())} cold)"
-    )
+    label = f"library of {len(library)} targets"
+    print(f"{label:<34} {library.build_time:8.2f} s   ({int(library.ok.sum())} solved, {int(library.cold.sum())} cold)")
     seconds = {}
     for threads in (1, 2):
         env = {**os.environ, "RAYON_NUM_THREADS": str(threads)}
@@ -76,10 +74,9 @@ def main() -> None:
             check=True,
         )
         seconds[threads] = json.loads(done.stdout)
-        print(
-            f"plan_many, {args.rows} targets, {threads} thread{'s' if threads > 1 else ' '}     {seconds[threads]:8.2f} s"
-        )
-    print(f"plan_many scaling 1 -> 2 threads      {seconds[1] / seconds[2]:8.2f}x")
+        label = f"plan_many, {args.rows} targets, {threads} thread{'s' if threads > 1 else ''}"
+        print(f"{label:<34} {seconds[threads]:8.2f} s")
+    print(f"{'plan_many scaling 1 -> 2 threads':<34} {seconds[1] / seconds[2]:8.2f}x")
 
 
 if __name__ == "__main__":
