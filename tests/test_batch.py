@@ -96,3 +96,9 @@ def test_the_table_and_the_file(batch: hoprs.Batch, tmp_path: Path) -> None:
     assert again.error == batch.error and again.problem == batch.problem and again.seed == batch.seed
     with pytest.raises(ValueError, match="holds a Batch, not a Result"):
         hoprs.Result.load(tmp_path / "batch.npz")
+
+
+def test_the_progress_bar_ends_at_every_row(capsys: pytest.CaptureFixture[str]) -> None:
+    hoprs.plan_many(None, TARGETS[:3], swarm=SWARM, progress=True)
+    err = capsys.readouterr().err
+    assert "rows" in err and "3/3" in err

@@ -15,6 +15,7 @@ import numpy.typing as npt
 from . import _hoprs, storage
 from .config import Problem, Swarm, checked_int
 from .planning import POLISHED_SWARM
+from .progress import Progress
 
 __all__ = ["Batch", "plan_many", "row_seed"]
 
@@ -142,17 +143,19 @@ def plan_many(
     search_steps: int | None = None,
     parallel: bool = True,
     callback: Callable[[int, int], Any] | None = None,
+    progress: bool = False,
     first_index: int = 0,
 ) -> Batch:
     """Plans ``problem`` for every row of ``targets`` (K, 3), optionally with per-row ``start_states`` (K, 3)
     and ``momenta`` (K,), in parallel over the rows in the compiled core (the GIL released; Ctrl-C raises
-    ``KeyboardInterrupt``). Row ``k`` is planned with seed :func:`row_seed` ``(seed, k)`` on one thread, so
-    it is bit-identical whatever the thread count, batch size or row order. The keywords are those of
-    :func:`hoprs.optimize`; ``callback(rows_done, rows)`` is called from the calling thread about every
-    20 ms. A row that fails (a target outside the limits, an infeasible request, a ``NaN``) is a failed row
-    of the returned :class:`Batch`, never an exception for the whole batch. ``first_index`` numbers the rows
-    from there: a chunk of a larger batch (rows ``a:b`` with ``first_index=a``) gives the rows the whole batch
-    gives, which is how :func:`hoprs.sweep` spreads one over Dask workers."""
+    ``KeyboardInterrupt``). Row ``k`` is planned on one thread with seed :func:`row_seed` ``(seed,
+    first_index + k)``, a seed of its index alone, so it is the single plan of that seed whatever the thread
+    count or the batch size, and a chunk of a larger batch (rows ``a:b`` with ``first_index=a``) gives the rows
+    the whole batch gives: that is how :func:`hoprs.sweep` spreads one over Dask workers. The keywords are
+    those of :func:`hoprs.optimize`; ``callback(rows_done, rows)`` is called from the calling thread about
+    every 20 ms, and ``progress=True`` shows a bar of the rows on stderr (tqdm's where installed). A row that
+    fails (a target outside the limits, an infeasible request, a ``NaN``) is a failed row of the returned
+    :class:`Batch`, never an exception for the whole batch."""
     problem = Problem() if problem is None else problem
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
@@ -182,23 +185,40 @@ def plan_many(
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable, got {type(callback).__name__}")
     first_index = checked_int("first_index", first_index, 0, 2**63 - 1)
+    if not isinstance(progress, bool):
+        raise TypeError(f"progress must be a bool, got {type(progress).__name__}")
+    bar = Progress(k, enabled=True, description="rows") if progress else None
+    if bar is not None:
+        user = callback
+
+        def callback(done: int, rows: int) -> None:
+            bar(done)
+            if user is not None:
+                user(done, rows)
+
     started = time.perf_counter()
-    raw = _hoprs.plan_many(
-        problem,
-        swarm,
-        goals,
-        start_states=starts_given,
-        momenta=momenta_given,
-        seed=seed,
-        method=method,
-        polish=polish,
-        starts=n_starts,
-        subspace=bool(subspace),
-        search_steps=search_steps,
-        parallel=parallel,
-        callback=callback,
-        first_index=first_index,
-    )
+    try:
+        raw = _hoprs.plan_many(
+            problem,
+            swarm,
+            goals,
+            start_states=starts_given,
+            momenta=momenta_given,
+            seed=seed,
+            method=method,
+            polish=polish,
+            starts=n_starts,
+            subspace=bool(subspace),
+            search_steps=search_steps,
+            parallel=parallel,
+            callback=callback,
+            first_index=first_index,
+        )
+        if bar is not None:
+            bar(k)
+    finally:
+        if bar is not None:
+            bar.close()
     return Batch(
         problem=problem,
         swarm=swarm,

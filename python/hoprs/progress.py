@@ -51,10 +51,11 @@ class Progress:
                 total=total, desc=description, unit="it", file=self.stream, disable=not self.enabled, leave=True
             )
 
-    def __call__(self, iteration: int, best_cost: float) -> None:
+    def __call__(self, iteration: int, best_cost: float = float("nan")) -> None:
         step, self.iteration, self.best_cost = iteration - self.iteration, iteration, best_cost
         if self._bar is not None:
-            self._bar.set_postfix_str(f"best {best_cost:.6g}", refresh=False)
+            if best_cost == best_cost:  # a batch's rows have no best cost to show
+                self._bar.set_postfix_str(f"best {best_cost:.6g}", refresh=False)
             self._bar.update(step)
         elif self.enabled:
             self._draw()
@@ -62,9 +63,9 @@ class Progress:
     def _draw(self) -> None:
         width = 30
         done = width * self.iteration // max(self.total, 1)
+        best = f"  best {self.best_cost:.6g}" if self.best_cost == self.best_cost else ""
         self.stream.write(
-            f"\r{self._description} [{'#' * done}{'.' * (width - done)}] "
-            f"{self.iteration}/{self.total}  best {self.best_cost:.6g}"
+            f"\r{self._description} [{'#' * done}{'.' * (width - done)}] {self.iteration}/{self.total}{best}"
         )
         self.stream.flush()
 
