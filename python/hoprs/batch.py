@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from . import _hoprs, storage
 from .config import Problem, Swarm, checked_int
-from .planning import POLISHED_SWARM
+from .planning import POLISHED_SWARM, search_options
 from .progress import Progress
 
 __all__ = ["Batch", "plan_many", "row_seed"]
@@ -171,17 +171,11 @@ def plan_many(
     k = goals.shape[0]
     starts_given = _rows("start_states", start_states, (k, 3))
     momenta_given = _rows("momenta", momenta, (k,))
-    seed = checked_int("seed", seed, 0, 2**64 - 1)
-    if method not in ("pso", "bfgs", "ga"):
-        raise ValueError(f'method must be "pso", "bfgs" or "ga", got {method!r}')
-    if not isinstance(polish, bool) or not isinstance(parallel, bool):
-        raise TypeError("polish and parallel must be bools")
-    n_starts = (4 if polish else 1) if starts is None else checked_int("starts", starts, 1, 1024)
-    subspace = polish if subspace is None else subspace
-    if search_steps is None:
-        search_steps = 5 if polish and problem.basis == "spline" else None
-    else:
-        search_steps = checked_int("search_steps", search_steps, 1, 10_000_000)
+    seed, n_starts, subspace, search_steps = search_options(
+        problem, seed, method, polish, starts, subspace, search_steps
+    )
+    if not isinstance(parallel, bool):
+        raise TypeError(f"parallel must be a bool, got {type(parallel).__name__}")
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable, got {type(callback).__name__}")
     first_index = checked_int("first_index", first_index, 0, 2**63 - 1)
@@ -208,7 +202,7 @@ def plan_many(
             method=method,
             polish=polish,
             starts=n_starts,
-            subspace=bool(subspace),
+            subspace=subspace,
             search_steps=search_steps,
             parallel=parallel,
             callback=callback,

@@ -118,20 +118,7 @@ def _plan(
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
     if not isinstance(swarm, Swarm):
         raise TypeError(f"swarm must be a hoprs.Swarm, got {type(swarm).__name__}")
-    seed = checked_int("seed", seed, 0, 2**64 - 1)
-    if method not in ("pso", "bfgs", "ga"):
-        raise ValueError(f'method must be "pso", "bfgs" or "ga", got {method!r}')
-    if not isinstance(polish, bool):
-        raise TypeError(f"polish must be a bool, got {type(polish).__name__}")
-    starts = (4 if polish else 1) if starts is None else checked_int("starts", starts, 1, 1024)
-    subspace = polish if subspace is None else subspace
-    if search_steps is None:
-        # The coarse search rests on RK4 being exact for cubic pieces in psi and l: splines only.
-        search_steps = 5 if polish and problem.basis == "spline" else None
-    else:
-        search_steps = checked_int("search_steps", search_steps, 1, 10_000_000)
-    if not isinstance(subspace, bool):
-        raise TypeError(f"subspace must be a bool or None, got {type(subspace).__name__}")
+    seed, starts, subspace, search_steps = search_options(problem, seed, method, polish, starts, subspace, search_steps)
     samples = checked_int("samples", samples, 2, 10_000_000)
     callback_every = checked_int("callback_every", callback_every, 1, 2**31)
     if not isinstance(parallel, bool):
@@ -177,6 +164,34 @@ def jacobian(problem: Problem, params: npt.ArrayLike) -> npt.NDArray[np.float64]
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
     return _hoprs.jacobian(problem, _params(problem, params))
+
+
+def search_options(
+    problem: Problem,
+    seed: Any,
+    method: Any,
+    polish: Any,
+    starts: Any,
+    subspace: Any,
+    search_steps: Any,
+) -> tuple[int, int, bool, int | None]:
+    """The checked ``seed`` and the search's ``starts``, ``subspace`` and ``search_steps`` with their
+    defaults, for :func:`optimize` and :func:`hoprs.plan_many`; ``method`` and ``polish`` are checked."""
+    seed = checked_int("seed", seed, 0, 2**64 - 1)
+    if method not in ("pso", "bfgs", "ga"):
+        raise ValueError(f'method must be "pso", "bfgs" or "ga", got {method!r}')
+    if not isinstance(polish, bool):
+        raise TypeError(f"polish must be a bool, got {type(polish).__name__}")
+    starts = (4 if polish else 1) if starts is None else checked_int("starts", starts, 1, 1024)
+    subspace = polish if subspace is None else subspace
+    if not isinstance(subspace, bool):
+        raise TypeError(f"subspace must be a bool or None, got {type(subspace).__name__}")
+    if search_steps is None:
+        # The coarse search rests on RK4 being exact for cubic pieces in psi and l: splines only.
+        search_steps = 5 if polish and problem.basis == "spline" else None
+    else:
+        search_steps = checked_int("search_steps", search_steps, 1, 10_000_000)
+    return seed, starts, subspace, search_steps
 
 
 class _WarmStartFailed(Exception):

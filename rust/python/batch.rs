@@ -11,12 +11,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::convert::{extract_problem, extract_swarm};
-use super::run_options;
+use super::{prepare, run_options};
 use crate::planning::batch::{self, Row};
 use crate::planning::limits::{bounded, LimitSet};
 use crate::planning::objective::Planner;
-use crate::planning::plan;
 
 /// How often the driving thread checks signals and calls the progress callback.
 const POLL: Duration = Duration::from_millis(20);
@@ -75,20 +73,19 @@ pub fn plan_many<'py>(
     callback: Option<Bound<'py, PyAny>>,
     first_index: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let problem = extract_problem(problem)?;
-    let planner = Planner::new(problem.clone())?;
-    let options = run_options(
-        seed,
-        method,
-        polish,
-        starts,
-        subspace,
-        search_steps,
-        parallel,
+    let (problem, planner, options, swarm) = prepare(
+        problem,
+        swarm,
+        run_options(
+            seed,
+            method,
+            polish,
+            starts,
+            subspace,
+            search_steps,
+            parallel,
+        )?,
     )?;
-    let dimension = plan::search_dimension(&planner, &options);
-    let swarm = extract_swarm(swarm, dimension)?;
-    swarm.validate(dimension)?;
     let k = targets.as_array().nrows();
     let goals = triples(Some(&targets), "targets", k)?.unwrap_or_default();
     let starts_given = triples(start_states.as_ref(), "start_states", k)?;

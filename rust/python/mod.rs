@@ -64,21 +64,20 @@ fn optimize<'py>(
     initial: Option<PyReadonlyArray1<'py, f64>>,
     fallback: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let problem = extract_problem(problem)?;
     let initial = initial.map(|a| contiguous(&a)).transpose()?;
-    let planner = Planner::new(problem.clone())?;
-    let options = run_options(
-        seed,
-        method,
-        polish,
-        starts,
-        subspace,
-        search_steps,
-        parallel,
+    let (problem, planner, options, swarm) = prepare(
+        problem,
+        swarm,
+        run_options(
+            seed,
+            method,
+            polish,
+            starts,
+            subspace,
+            search_steps,
+            parallel,
+        )?,
     )?;
-    let dimension = plan::search_dimension(&planner, &options);
-    let swarm = extract_swarm(swarm, dimension)?;
-    swarm.validate(dimension)?;
     let callback = callback.map(Bound::unbind);
     let mut watch = Watch::new(callback, callback_every.max(1));
     let outcome = py.detach(|| {
@@ -143,6 +142,21 @@ fn optimize<'py>(
         out.set_item("active_limits", active)?;
     }
     Ok(out)
+}
+
+/// The problem, its planner, the options and the swarm of a run, extracted and checked together (the
+/// swarm's dimension depends on the options).
+fn prepare(
+    problem: &Bound<'_, PyAny>,
+    swarm: &Bound<'_, PyAny>,
+    options: RunOptions,
+) -> PyResult<(crate::Problem, Planner, RunOptions, crate::SwarmConfig)> {
+    let problem = extract_problem(problem)?;
+    let planner = Planner::new(problem.clone())?;
+    let dimension = plan::search_dimension(&planner, &options);
+    let swarm = extract_swarm(swarm, dimension)?;
+    swarm.validate(dimension)?;
+    Ok((problem, planner, options, swarm))
 }
 
 /// The core's options of a run from the keywords of `optimize`.
