@@ -60,6 +60,10 @@ def test_a_bad_row_is_a_failed_row_not_a_crash() -> None:
     infeasible = hoprs.Problem(robot=hoprs.Robot(limits=hoprs.Limits(leg=None, speed=(0.1, 0.25))))
     refused = hoprs.plan_many(infeasible, TARGETS[:1] * 0 + np.array([-0.785, 0.25, 0.26]), swarm=SWARM)
     assert refused.error[0] is not None and refused.error[0].startswith("InfeasibleError: ")
+    assert refused.status == (hoprs.Status.INFEASIBLE,)
+    assert b.status == (hoprs.Status.CONVERGED, hoprs.Status.NOT_CONVERGED, hoprs.Status.NOT_CONVERGED) + (
+        hoprs.Status.CONVERGED,
+    )
 
 
 def test_bad_input_is_refused_by_name() -> None:

@@ -80,11 +80,15 @@ def test_the_saved_configuration_reruns_bit_for_bit(paper_out: Path, tmp_path: P
 def test_run_seed_and_out_from_file_and_flags(tmp_path: Path) -> None:
     config = tmp_path / "study.toml"
     config.write_text('[swarm]\niterations = 30\n[run]\nseed = 4\nout = "results"\npolish = false\n')
-    assert hoprs_cli("run", str(config), "--plot").returncode == 0
+    # 30 iterations of the pure PSO miss the target: the run exits 1 with one line, and writes what it made.
+    done = hoprs_cli("run", str(config), "--plot")
+    assert done.returncode == 1 and done.stderr.count("\n") == 1
+    assert done.stderr.startswith("hoprs: plan failed: not converged: the target is missed by")
+    assert "status        not converged: the target is missed by" in done.stdout.splitlines()[1]
     saved = hoprs.Result.load(tmp_path / "results" / cli.RESULT)
     assert saved.seed == 4 and len(saved.history) == 30 and not saved.polished
     assert (tmp_path / "results" / cli.FIGURES["animation"]).exists()
-    assert hoprs_cli("run", str(config), "--seed", "9", "--out", str(tmp_path / "other")).returncode == 0
+    assert hoprs_cli("run", str(config), "--seed", "9", "--out", str(tmp_path / "other")).returncode == 1
     other = hoprs.Result.load(tmp_path / "other" / cli.RESULT)
     assert other.seed == 9 and not np.array_equal(other.params, saved.params)
     direct = hoprs.optimize(swarm=hoprs.Swarm(iterations=30), seed=9, polish=False)

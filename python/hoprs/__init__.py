@@ -9,8 +9,8 @@ from .batch import Batch, plan_many, row_seed
 from .config import Limits, Problem, Robot, Swarm
 from .flight import flight_time, shortest_duration
 from .library import Library
-from .planning import jacobian, optimize, simulate
-from .results import LimitReport, Result, Trajectory
+from .planning import PlanningError, jacobian, optimize, simulate
+from .results import LimitReport, Result, Status, Trajectory
 from .sweeps import sweep
 
 __all__ = [
@@ -19,9 +19,11 @@ __all__ = [
     "Library",
     "LimitReport",
     "Limits",
+    "PlanningError",
     "Problem",
     "Result",
     "Robot",
+    "Status",
     "Swarm",
     "Trajectory",
     "__version__",

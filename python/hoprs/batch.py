@@ -16,6 +16,7 @@ from . import _hoprs, storage
 from .config import Problem, Swarm, checked_int
 from .planning import POLISHED_SWARM, search_options
 from .progress import Progress
+from .results import Status
 
 __all__ = ["Batch", "plan_many", "row_seed"]
 
@@ -85,6 +86,19 @@ class Batch:
         ok: Array = planned & converged & held
         return ok
 
+    @property
+    def status(self) -> tuple[Status, ...]:
+        """Per row, how its plan ended (see :class:`hoprs.Status`): ``infeasible`` where no motion within the
+        limits meets the row, ``not converged`` for any other failure."""
+        return tuple(
+            Status.CONVERGED
+            if ok
+            else Status.INFEASIBLE
+            if (error or "").startswith("InfeasibleError")
+            else Status.NOT_CONVERGED
+            for ok, error in zip(self.ok.tolist(), self.error, strict=True)
+        )
+
     def to_pandas(self) -> Any:
         """The batch as a pandas DataFrame, one row per target (needs pandas: ``pip install pandas``)."""
         try:
@@ -95,7 +109,8 @@ class Batch:
         for j, name in enumerate(("psi", "l", "theta")):
             columns[f"target_{name}"] = self.targets[:, j]
         columns |= {"energy": self.energy, "cost": self.cost, "final_error": self.final_error}
-        columns |= {"ok": self.ok, "polish_converged": self.polish_converged, "error": list(self.error)}
+        columns |= {"ok": self.ok, "status": [s.value for s in self.status]}
+        columns |= {"polish_converged": self.polish_converged, "error": list(self.error)}
         for j, name in enumerate(self.limit_names):
             columns[f"margin_{name}"] = self.limit_margin[:, j]
         for j in range(self.params.shape[1]):

@@ -121,10 +121,19 @@ def write_figures(result: Result, out: Path) -> list[Path]:
     ]
 
 
-def _report(config: Config, result: Result, out: Path | None, figures: bool) -> None:
+def _report(config: Config, result: Result, out: Path | None, figures: bool) -> int:
+    """Prints and saves the result; returns the exit code: 0 for a good plan, 1 with one line on stderr for
+    one that is not (what it wrote is written all the same)."""
     print(result.summary())
-    if out is None:
-        return
+    if out is not None:
+        _write(config, result, out, figures)
+    if result.ok:
+        return 0
+    print(f"hoprs: plan failed: {result.status_line}", file=sys.stderr)
+    return 1
+
+
+def _write(config: Config, result: Result, out: Path, figures: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
     written = [result.save(out / RESULT)]
     header = f"re-runs the result in {RESULT} bit for bit: hoprs run {CONFIG}"
@@ -158,8 +167,7 @@ def _paper(args: argparse.Namespace) -> int:
         flush=True,
     )
     out = None if args.out is None else Path(args.out)
-    _report(config, _solve(config, not args.no_progress, "paper"), out, figures=True)
-    return 0
+    return _report(config, _solve(config, not args.no_progress, "paper"), out, figures=True)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -168,8 +176,7 @@ def _run(args: argparse.Namespace) -> int:
         config = Config(config.problem, config.swarm, {**config.run, "seed": args.seed})
     out = Path(args.out) if args.out is not None else config.out
     print(f"hoprs run: {args.config} (seed {config.seed})", flush=True)
-    _report(config, _solve(config, not args.no_progress, args.config), out, figures=args.plot)
-    return 0
+    return _report(config, _solve(config, not args.no_progress, args.config), out, figures=args.plot)
 
 
 def _load(path: str) -> Result:

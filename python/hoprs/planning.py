@@ -13,7 +13,7 @@ from . import _hoprs
 from .config import Problem, Swarm, checked_int
 from .results import Result, Trajectory
 
-__all__ = ["jacobian", "optimize", "simulate"]
+__all__ = ["PlanningError", "jacobian", "optimize", "simulate"]
 
 Callback = Callable[[int, float], Any]
 
@@ -38,6 +38,7 @@ def optimize(
     callback_every: int = 10,
     parallel: bool = True,
     initial: npt.ArrayLike | None = None,
+    strict: bool = False,
 ) -> Result:
     """Plans a minimum-energy motion for ``problem`` with the particle swarm ``swarm``.
 
@@ -74,7 +75,9 @@ def optimize(
     The motion is sampled at ``samples`` equally spaced times. The GIL is released while the core runs and
     Ctrl-C raises ``KeyboardInterrupt``.
     """
-    return _plan(
+    if not isinstance(strict, bool):
+        raise TypeError(f"strict must be a bool, got {type(strict).__name__}")
+    result = _plan(
         problem,
         swarm,
         seed=seed,
@@ -90,6 +93,17 @@ def optimize(
         initial=initial,
         fallback=True,
     )
+    if strict and not result.ok:
+        raise PlanningError(result)
+    return result
+
+
+class PlanningError(RuntimeError):
+    """A plan that is not good, raised by ``optimize(..., strict=True)``; ``.result`` is the plan."""
+
+    def __init__(self, result: Result) -> None:
+        super().__init__(f"the plan is not good: {result.status_line}")
+        self.result = result
 
 
 def _plan(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -13,7 +14,7 @@ from . import storage
 from .config import Problem, Swarm
 from .summary import html_table
 
-__all__ = ["LimitReport", "Result", "Trajectory"]
+__all__ = ["LimitReport", "Result", "Status", "Trajectory"]
 
 Array = npt.NDArray[np.float64]
 _T = TypeVar("_T", bound="Trajectory")
@@ -27,6 +28,23 @@ def _frozen(a: Any) -> Array:
 
 # A limit counts as active, and as held, to this margin: the polish reaches a bound to rounding.
 ACTIVE = 1e-9
+
+#: A polished plan meets its target to this (the polish's own tolerance is 1e-12 per component).
+POLISHED_TOLERANCE = 1e-9
+
+#: An unpolished plan (the paper's pure PSO, or BFGS/GA raw) meets its target to this: the penalty's floor.
+UNPOLISHED_TOLERANCE = 1e-3
+
+
+class Status(str, enum.Enum):
+    """How a plan ended: ``converged`` (a good plan: the target met, every limit held, and for a polished run
+    the KKT conditions), ``not converged``, ``stopped early`` (a callback or Ctrl-C stopped the swarms and the
+    plan is not good), or ``infeasible`` (a batch row no motion within the limits can meet)."""
+
+    CONVERGED = "converged"
+    NOT_CONVERGED = "not converged"
+    STOPPED = "stopped early"
+    INFEASIBLE = "infeasible"
 
 
 @dataclass(frozen=True)
@@ -298,10 +316,49 @@ class Result(Trajectory):
             multipliers=_frozen(raw.get("multipliers", [np.nan] * 3)),
         )
 
+    @property
+    def problems(self) -> list[str]:
+        """What keeps this plan from being good, in words (empty for a good plan): the target missed, a
+        limit broken (which bound, by how much), the polish not converged."""
+        out = []
+        tolerance = POLISHED_TOLERANCE if self.polished else UNPOLISHED_TOLERANCE
+        if not self.final_error <= tolerance:
+            out.append(f"the target is missed by {self.final_error:.3g} (tolerance {tolerance:g})")
+        for r in self.limits:
+            if r.broken == "low":
+                out.append(f"{r.name} is below its low bound by {r.low - r.lowest:.3g} {r.unit}")
+            elif r.broken == "high":
+                out.append(f"{r.name} is above its high bound by {r.highest - r.high:.3g} {r.unit}")
+        if self.polished and not self.polish_converged:
+            out.append(f"the polish did not converge (KKT residual {self.kkt_residual:.2g})")
+        return out
+
+    @property
+    def status(self) -> Status:
+        """How the plan ended (see :class:`Status`)."""
+        if not self.problems:
+            return Status.CONVERGED
+        return Status.STOPPED if self.stopped else Status.NOT_CONVERGED
+
+    @property
+    def ok(self) -> bool:
+        """True for a good plan: the target met, every limit held, and a polished run converged."""
+        return self.status is Status.CONVERGED
+
+    @property
+    def status_line(self) -> str:
+        """The status and its reason in one line."""
+        if self.ok:
+            how = "polished to the exact optimum" if self.polished else "the target met to the penalty's floor"
+            return f"{self.status.value}: {how}, every limit held"
+        head = "stopped early by a callback" if self.status is Status.STOPPED else self.status.value
+        return f"{head}: " + "; ".join(self.problems)
+
     def summary(self) -> str:
-        """A compact table of what the run achieved."""
+        """A compact table of what the run achieved, led by its status."""
         target = np.asarray(self.problem.target)
         lines = [
+            f"status        {self.status_line}",
             f"cost          {self.cost:.10g}",
             f"energy        {self.energy:.10g}",
             "final state   " + "  ".join(f"{v:+.10f}" for v in self.final_state) + "   (psi, l, theta)",

@@ -236,13 +236,17 @@ fn short(x: f64) -> String {
 /// [`HoprsError::Infeasible`] for a `theta` target outside the `range` of `theta(T)` found within the limits.
 pub fn out_of_reach(planner: &Planner, limits: &LimitSet, range: (f64, f64)) -> HoprsError {
     let p = planner.problem();
+    let found = if range.1 - range.0 > 1e-9 * (1.0 + range.0.abs()) {
+        format!("theta(T) spans about [{:.4}, {:.4}] rad", range.0, range.1)
+    } else {
+        // Neither continuation could move theta(T): the motion within the limits is all there is to go on.
+        format!("theta(T) could not be moved from about {:.4} rad", range.0)
+    };
     HoprsError::Infeasible(format!(
-        "theta target {} rad is out of reach: with {}, theta(T) spans about [{:.4}, {:.4}] rad for psi(T) = \
-         {} rad and l(T) = {} m in {} s (the range found by continuation from motions within the limits)",
+        "theta target {} rad is out of reach: with {}, {found} for psi(T) = {} rad and l(T) = {} m in {} s \
+         (found by continuation from motions within the limits)",
         short(p.target.z),
         limits.bounds.iter().map(Bounded::describe).collect::<Vec<_>>().join(" and "),
-        range.0,
-        range.1,
         short(p.target.x),
         short(p.target.y),
         short(p.duration)

@@ -15,7 +15,7 @@ use crate::planning::feasibility::{continuation, out_of_reach, tighten, within_l
 use crate::planning::limits::LimitSet;
 use crate::planning::objective::Planner;
 use crate::planning::polish::{limit_set, polish, PolishSettings, Polished};
-use crate::planning::problem::{Problem, MAX_STEPS};
+use crate::planning::problem::{Problem, MAX_STEPS, MAX_TARGET};
 use crate::planning::search::{penalised_gradient, Method, Search};
 use crate::planning::subspace::{ReducedObjective, Subspace};
 
@@ -324,7 +324,9 @@ fn fallback(
         Err(theta) => theta,
     };
     let start = planner.final_state(within.as_slice())?.z;
-    let away = start - (goal - start).signum() * (10.0 + (goal - start).abs());
+    // As far the other way, within the targets a problem accepts.
+    let away = (start - (goal - start).signum() * (10.0 + (goal - start).abs()))
+        .clamp(-MAX_TARGET, MAX_TARGET);
     let other = match continuation(planner, within.as_slice(), away, settings)? {
         Ok(p) => p.final_state.z,
         Err(theta) => theta,

@@ -53,6 +53,9 @@ impl Default for Problem {
 /// Most RK4 steps of one integration.
 pub const MAX_STEPS: usize = 10_000_000;
 
+/// Largest magnitude of a start or target component.
+pub const MAX_TARGET: f64 = 1e6;
+
 /// Most knot intervals a problem may have; the spline build is `O(N^2)` per evaluation.
 pub const MAX_INTERVALS: usize = 1000;
 
@@ -112,7 +115,7 @@ impl Problem {
             ("Problem.start", &self.start),
             ("Problem.target", &self.target),
         ] {
-            if let Some(i) = q.iter().position(|v| v.abs() > 1e6) {
+            if let Some(i) = q.iter().position(|v| v.abs() > MAX_TARGET) {
                 return Err(HoprsError::invalid(
                     &format!("{name}[{i}]"),
                     "in [-1e6, 1e6]",
