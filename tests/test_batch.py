@@ -61,9 +61,8 @@ def test_a_bad_row_is_a_failed_row_not_a_crash() -> None:
     refused = hoprs.plan_many(infeasible, TARGETS[:1] * 0 + np.array([-0.785, 0.25, 0.26]), swarm=SWARM)
     assert refused.error[0] is not None and refused.error[0].startswith("InfeasibleError: ")
     assert refused.status == (hoprs.Status.INFEASIBLE,)
-    assert b.status == (hoprs.Status.CONVERGED, hoprs.Status.NOT_CONVERGED, hoprs.Status.NOT_CONVERGED) + (
-        hoprs.Status.CONVERGED,
-    )
+    converged, failed = hoprs.Status.CONVERGED, hoprs.Status.NOT_CONVERGED
+    assert b.status == (converged, failed, failed, converged)
 
 
 def test_bad_input_is_refused_by_name() -> None:
