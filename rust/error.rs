@@ -41,11 +41,28 @@ pub type Result<T> = std::result::Result<T, HoprsError>;
 impl HoprsError {
     /// An [`HoprsError::InvalidSetting`] for `field`, stating the `allowed` range and the value `got`.
     pub fn invalid(field: &str, allowed: &str, got: impl std::fmt::Display) -> Self {
+        let got = got.to_string();
         Self::InvalidSetting {
             field: field.to_owned(),
             allowed: allowed.to_owned(),
-            got: got.to_string(),
+            got: got.parse::<f64>().map_or(got.clone(), |x| {
+                if got.len() > 16 {
+                    number(x)
+                } else {
+                    got
+                }
+            }),
         }
+    }
+}
+
+/// `x` as a message shows it: Rust's `1e-300` is 300 zeros long, so very small and very large numbers are
+/// written with an exponent.
+pub(crate) fn number(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e16).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
     }
 }
 
@@ -83,5 +100,28 @@ pub(crate) fn finite_slice(field: &str, values: &[f64], expected: usize) -> Resu
             values[i],
         )),
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_in_messages_read_well() {
+        let message = positive("Problem.duration", -1e-300)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            message,
+            "Problem.duration must be finite and > 0, got -1e-300"
+        );
+        assert_eq!(number(1e300), "1e300");
+        assert_eq!(number(0.25), "0.25");
+        assert_eq!(number(0.0), "0");
+        assert_eq!(
+            HoprsError::invalid("x", "y", 12).to_string(),
+            "x must be y, got 12"
+        );
     }
 }

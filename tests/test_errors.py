@@ -113,3 +113,24 @@ def test_a_callback_that_stops_one_of_several_searches_stops_them_all() -> None:
         res = hoprs.optimize(method=method, starts=3, callback=stop_at_the_second_call, callback_every=1)
         # Stopped, never called again, and the polish still ran on what was found.
         assert res.stopped and calls == [1, 2] and res.polish_converged
+
+
+@pytest.mark.parametrize("worker", [False, True])
+def test_a_panic_in_the_core_is_a_runtime_error_and_the_interpreter_goes_on(worker: bool) -> None:
+    from hoprs import _hoprs
+
+    with pytest.raises(RuntimeError, match=r"internal error in hoprs: triggered .*for tests; please report it"):
+        _hoprs.trigger_internal_error(worker=worker)
+    # Caught as an Exception (pyo3's PanicException is a BaseException), and the interpreter is usable.
+    try:
+        _hoprs.trigger_internal_error(worker=worker)
+    except Exception as e:
+        assert type(e) is RuntimeError
+    assert hoprs.optimize().ok
+
+
+def test_numbers_in_messages_read_well() -> None:
+    with pytest.raises(ValueError, match=r"Problem\.duration must be in \[1e-6, 1e6\] s, got 1e-300$"):
+        hoprs.Problem(duration=1e-300)
+    with pytest.raises(ValueError, match=r"Robot\.limits\.leg must be .*, got \(1e-300, -1e300\)$"):
+        hoprs.Robot(limits=hoprs.Limits(leg=(1e-300, -1e300)))

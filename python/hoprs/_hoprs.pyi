@@ -17,6 +17,7 @@ __all__ = [
     "plan_many",
     "row_seed",
     "simulate",
+    "trigger_internal_error",
 ]
 __version__: str
 
@@ -63,3 +64,4 @@ def plan_many(
     first_index: int = 0,
 ) -> dict[str, Any]: ...
 def row_seed(seed: int, index: int) -> int: ...
+def trigger_internal_error(*, worker: bool = False) -> None: ...

@@ -2,7 +2,7 @@
 //! acceleration. Each holds at every instant of the flight; the planning layer turns them into linear
 //! inequalities in the knot values.
 
-use crate::error::{HoprsError, Result};
+use crate::error::{number, HoprsError, Result};
 
 /// A closed range `[low, high]`.
 pub type Range = (f64, f64);
@@ -61,7 +61,7 @@ impl Limits {
                         &format!(
                             "(low, high) with finite low < high in [-{LARGEST:e}, {LARGEST:e}]"
                         ),
-                        format!("({low}, {high})"),
+                        format!("({}, {})", number(low), number(high)),
                     ));
                 }
             }

@@ -11,6 +11,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use super::errors::guard;
 use super::{prepare, run_options};
 use crate::planning::batch::{self, Row};
 use crate::planning::limits::{bounded, LimitSet};
@@ -73,141 +74,143 @@ pub fn plan_many<'py>(
     callback: Option<Bound<'py, PyAny>>,
     first_index: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (problem, planner, options, swarm) = prepare(
-        problem,
-        swarm,
-        run_options(
-            seed,
-            method,
-            polish,
-            starts,
-            subspace,
-            search_steps,
-            parallel,
-        )?,
-    )?;
-    let k = targets.as_array().nrows();
-    let goals = triples(Some(&targets), "targets", k)?.unwrap_or_default();
-    let starts_given = triples(start_states.as_ref(), "start_states", k)?;
-    let momenta_given = match &momenta {
-        Some(m) => {
-            let values = m.as_array().to_vec();
-            if values.len() != k {
-                return Err(PyValueError::new_err(format!(
-                    "momenta must have shape ({k},), got ({},)",
-                    values.len()
-                )));
-            }
-            Some(values)
-        }
-        None => None,
-    };
-    let rows: Vec<Row> = (0..k)
-        .map(|i| Row {
-            target: goals[i],
-            start: starts_given.as_ref().map(|s| s[i]),
-            momentum: momenta_given.as_ref().map(|m| m[i]),
-        })
-        .collect();
-    let callback = callback.map(Bound::unbind);
-    let (done, stop) = (AtomicUsize::new(0), AtomicBool::new(false));
-    let mut interrupted: Option<PyErr> = None;
-    let results = py.detach(|| {
-        std::thread::scope(|scope| {
-            let worker = scope.spawn(|| {
-                batch::plan_many(
-                    &problem,
-                    &swarm,
-                    options,
-                    &rows,
-                    first_index,
-                    parallel,
-                    &done,
-                    &stop,
-                )
-            });
-            let mut last = Instant::now();
-            while !worker.is_finished() {
-                std::thread::sleep(Duration::from_millis(1));
-                if last.elapsed() < POLL || interrupted.is_some() {
-                    continue;
+    guard(|| {
+        let (problem, planner, options, swarm) = prepare(
+            problem,
+            swarm,
+            run_options(
+                seed,
+                method,
+                polish,
+                starts,
+                subspace,
+                search_steps,
+                parallel,
+            )?,
+        )?;
+        let k = targets.as_array().nrows();
+        let goals = triples(Some(&targets), "targets", k)?.unwrap_or_default();
+        let starts_given = triples(start_states.as_ref(), "start_states", k)?;
+        let momenta_given = match &momenta {
+            Some(m) => {
+                let values = m.as_array().to_vec();
+                if values.len() != k {
+                    return Err(PyValueError::new_err(format!(
+                        "momenta must have shape ({k},), got ({},)",
+                        values.len()
+                    )));
                 }
-                last = Instant::now();
-                let outcome = Python::attach(|py| -> PyResult<()> {
-                    py.check_signals()?;
-                    if let Some(f) = &callback {
-                        f.call1(py, (done.load(Ordering::Relaxed), k))?;
-                    }
-                    Ok(())
+                Some(values)
+            }
+            None => None,
+        };
+        let rows: Vec<Row> = (0..k)
+            .map(|i| Row {
+                target: goals[i],
+                start: starts_given.as_ref().map(|s| s[i]),
+                momentum: momenta_given.as_ref().map(|m| m[i]),
+            })
+            .collect();
+        let callback = callback.map(Bound::unbind);
+        let (done, stop) = (AtomicUsize::new(0), AtomicBool::new(false));
+        let mut interrupted: Option<PyErr> = None;
+        let results = py.detach(|| {
+            std::thread::scope(|scope| {
+                let worker = scope.spawn(|| {
+                    batch::plan_many(
+                        &problem,
+                        &swarm,
+                        options,
+                        &rows,
+                        first_index,
+                        parallel,
+                        &done,
+                        &stop,
+                    )
                 });
-                if let Err(e) = outcome {
-                    interrupted = Some(e);
-                    stop.store(true, Ordering::Relaxed);
-                }
-            }
-            worker
-                .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-        })
-    });
-    if let Some(e) = interrupted {
-        return Err(e);
-    }
-    let names: Vec<String> = bounded(&problem.robot.limits)
-        .iter()
-        .map(|b| b.limit.name())
-        .collect();
-    let d = planner.dimension();
-    let (mut params, mut energy, mut cost) =
-        (vec![f64::NAN; k * d], vec![f64::NAN; k], vec![f64::NAN; k]);
-    let (mut final_state, mut kkt) = (vec![f64::NAN; k * 3], vec![f64::NAN; k]);
-    let (mut converged, mut iterations, mut swarms) =
-        (vec![false; k], vec![0_usize; k], vec![0_usize; k]);
-    let mut margins = vec![f64::NAN; k * names.len()];
-    let mut errors: Vec<Option<String>> = vec![None; k];
-    for (i, result) in results.into_iter().enumerate() {
-        match result {
-            Ok(plan) => {
-                params[i * d..(i + 1) * d].copy_from_slice(&plan.params);
-                energy[i] = plan.energy;
-                cost[i] = plan.cost;
-                final_state[i * 3..i * 3 + 3].copy_from_slice(plan.final_state.as_slice());
-                swarms[i] = plan.swarms;
-                if let Some(p) = &plan.polish {
-                    converged[i] = p.converged;
-                    iterations[i] = p.iterations;
-                    kkt[i] = p.kkt_residual;
-                }
-                let row_planner = Planner::new(rows[i].apply(&problem))?;
-                if let Some(limits) = LimitSet::new(&row_planner) {
-                    for (j, e) in limits.extents(&plan.params).iter().enumerate() {
-                        margins[i * names.len() + j] = e.margin();
+                let mut last = Instant::now();
+                while !worker.is_finished() {
+                    std::thread::sleep(Duration::from_millis(1));
+                    if last.elapsed() < POLL || interrupted.is_some() {
+                        continue;
+                    }
+                    last = Instant::now();
+                    let outcome = Python::attach(|py| -> PyResult<()> {
+                        py.check_signals()?;
+                        if let Some(f) = &callback {
+                            f.call1(py, (done.load(Ordering::Relaxed), k))?;
+                        }
+                        Ok(())
+                    });
+                    if let Err(e) = outcome {
+                        interrupted = Some(e);
+                        stop.store(true, Ordering::Relaxed);
                     }
                 }
-            }
-            Err(e) => errors[i] = Some(format!("{}: {e}", error_kind(&e))),
+                worker
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+        });
+        if let Some(e) = interrupted {
+            return Err(e);
         }
-    }
-    let out = PyDict::new(py);
-    let shaped = |flat: Vec<f64>, columns: usize| {
-        Array2::from_shape_vec((k, columns), flat)
-            .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
-    };
-    out.set_item("params", shaped(params, d)?.into_pyarray(py))?;
-    out.set_item("energy", energy.into_pyarray(py))?;
-    out.set_item("cost", cost.into_pyarray(py))?;
-    out.set_item("final_state", shaped(final_state, 3)?.into_pyarray(py))?;
-    out.set_item("polish_converged", converged.into_pyarray(py))?;
-    out.set_item("polish_iterations", iterations.into_pyarray(py))?;
-    out.set_item("kkt_residual", kkt.into_pyarray(py))?;
-    out.set_item("swarms", swarms.into_pyarray(py))?;
-    out.set_item("limit_names", names.clone())?;
-    out.set_item(
-        "limit_margin",
-        shaped(margins, names.len())?.into_pyarray(py),
-    )?;
-    out.set_item("error", errors)?;
-    Ok(out)
+        let names: Vec<String> = bounded(&problem.robot.limits)
+            .iter()
+            .map(|b| b.limit.name())
+            .collect();
+        let d = planner.dimension();
+        let (mut params, mut energy, mut cost) =
+            (vec![f64::NAN; k * d], vec![f64::NAN; k], vec![f64::NAN; k]);
+        let (mut final_state, mut kkt) = (vec![f64::NAN; k * 3], vec![f64::NAN; k]);
+        let (mut converged, mut iterations, mut swarms) =
+            (vec![false; k], vec![0_usize; k], vec![0_usize; k]);
+        let mut margins = vec![f64::NAN; k * names.len()];
+        let mut errors: Vec<Option<String>> = vec![None; k];
+        for (i, result) in results.into_iter().enumerate() {
+            match result {
+                Ok(plan) => {
+                    params[i * d..(i + 1) * d].copy_from_slice(&plan.params);
+                    energy[i] = plan.energy;
+                    cost[i] = plan.cost;
+                    final_state[i * 3..i * 3 + 3].copy_from_slice(plan.final_state.as_slice());
+                    swarms[i] = plan.swarms;
+                    if let Some(p) = &plan.polish {
+                        converged[i] = p.converged;
+                        iterations[i] = p.iterations;
+                        kkt[i] = p.kkt_residual;
+                    }
+                    let row_planner = Planner::new(rows[i].apply(&problem))?;
+                    if let Some(limits) = LimitSet::new(&row_planner) {
+                        for (j, e) in limits.extents(&plan.params).iter().enumerate() {
+                            margins[i * names.len() + j] = e.margin();
+                        }
+                    }
+                }
+                Err(e) => errors[i] = Some(format!("{}: {e}", error_kind(&e))),
+            }
+        }
+        let out = PyDict::new(py);
+        let shaped = |flat: Vec<f64>, columns: usize| {
+            Array2::from_shape_vec((k, columns), flat)
+                .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
+        };
+        out.set_item("params", shaped(params, d)?.into_pyarray(py))?;
+        out.set_item("energy", energy.into_pyarray(py))?;
+        out.set_item("cost", cost.into_pyarray(py))?;
+        out.set_item("final_state", shaped(final_state, 3)?.into_pyarray(py))?;
+        out.set_item("polish_converged", converged.into_pyarray(py))?;
+        out.set_item("polish_iterations", iterations.into_pyarray(py))?;
+        out.set_item("kkt_residual", kkt.into_pyarray(py))?;
+        out.set_item("swarms", swarms.into_pyarray(py))?;
+        out.set_item("limit_names", names.clone())?;
+        out.set_item(
+            "limit_margin",
+            shaped(margins, names.len())?.into_pyarray(py),
+        )?;
+        out.set_item("error", errors)?;
+        Ok(out)
+    })
 }
 
 /// The Python exception a row's error would have raised, for its message.

@@ -1,6 +1,9 @@
 //! The one conversion of core errors to Python exceptions.
 
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
 use pyo3::PyErr;
 
 pyo3::create_exception!(
@@ -24,4 +27,41 @@ impl From<HoprsError> for PyErr {
             HoprsError::Numerical(_) => PyRuntimeError::new_err(error.to_string()),
         }
     }
+}
+
+/// Runs a binding's body, turning a panic (a bug of the core, on this thread or one it joined) into
+/// `RuntimeError("internal error in hoprs: ...")`: pyo3's own `PanicException` is a `BaseException` that
+/// `except Exception` does not catch. The interpreter stays usable; the panic's message was printed to
+/// stderr by the panic hook.
+pub fn guard<T>(body: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    catch_unwind(AssertUnwindSafe(body)).unwrap_or_else(|payload| {
+        let what = payload
+            .downcast_ref::<&str>()
+            .map(ToString::to_string)
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic without a message".into());
+        Err(PyRuntimeError::new_err(format!(
+            "internal error in hoprs: {what}; please report it with the call that raised it"
+        )))
+    })
+}
+
+/// Panics inside [`guard`], on the calling thread or (with `worker=True`) in a thread-pool worker while the
+/// GIL is released: the test of the panic mapping, which a correct core never exercises otherwise.
+#[pyfunction]
+#[pyo3(signature = (*, worker=false))]
+pub fn trigger_internal_error(py: Python<'_>, worker: bool) -> PyResult<()> {
+    guard(|| {
+        if worker {
+            py.detach(|| {
+                use rayon::prelude::*;
+                (0..4)
+                    .into_par_iter()
+                    .for_each(|i| assert!(i < 2, "triggered in a worker for tests"));
+            });
+        } else {
+            panic!("triggered for tests");
+        }
+        Ok(())
+    })
 }

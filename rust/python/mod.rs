@@ -17,26 +17,29 @@ use crate::planning::plan::{self, RunOptions};
 use crate::planning::polish::PolishSettings;
 use crate::planning::search::Method;
 use convert::{extract_problem, extract_swarm};
+use errors::guard;
 use watch::Watch;
 
 /// Validates a `hoprs.Robot`; raises `ValueError` naming the field.
 #[pyfunction]
 fn check_robot(robot: &Bound<'_, PyAny>) -> PyResult<()> {
-    let r = convert::extract_robot(robot)?;
-    crate::Robot::new(r.body_inertia, r.leg_mass, r.upper_leg, r.momentum)?;
-    Ok(r.limits.validate()?)
+    guard(|| {
+        let r = convert::extract_robot(robot)?;
+        crate::Robot::new(r.body_inertia, r.leg_mass, r.upper_leg, r.momentum)?;
+        Ok(r.limits.validate()?)
+    })
 }
 
 /// Validates a `hoprs.Problem` (with its robot); raises `ValueError` naming the field.
 #[pyfunction]
 fn check_problem(problem: &Bound<'_, PyAny>) -> PyResult<()> {
-    Ok(extract_problem(problem)?.validate()?)
+    guard(|| Ok(extract_problem(problem)?.validate()?))
 }
 
 /// Validates a `hoprs.Swarm` for a decision vector of length `dimension`.
 #[pyfunction]
 fn check_swarm(swarm: &Bound<'_, PyAny>, dimension: usize) -> PyResult<()> {
-    Ok(extract_swarm(swarm, dimension)?.validate(dimension)?)
+    guard(|| Ok(extract_swarm(swarm, dimension)?.validate(dimension)?))
 }
 
 /// Runs the swarm on `problem` and returns the raw result as a dict of numpy arrays and numbers.
@@ -64,84 +67,86 @@ fn optimize<'py>(
     initial: Option<PyReadonlyArray1<'py, f64>>,
     fallback: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let initial = initial.map(|a| contiguous(&a)).transpose()?;
-    let (problem, planner, options, swarm) = prepare(
-        problem,
-        swarm,
-        run_options(
-            seed,
-            method,
-            polish,
-            starts,
-            subspace,
-            search_steps,
-            parallel,
-        )?,
-    )?;
-    let callback = callback.map(Bound::unbind);
-    let mut watch = Watch::new(callback, callback_every.max(1));
-    let outcome = py.detach(|| {
-        // A warm start polishes `initial`; where that does not converge, the search runs as without one.
-        let warm = match (&initial, options.polish) {
-            (Some(start), Some(settings)) => plan::warm_start(&problem, start, &settings)?,
-            _ => None,
-        };
-        let warmed = warm.is_some();
-        let plan = match warm {
-            Some(plan) => plan,
-            // Without the fallback (a motion library's cells) a warm start that fails is no plan.
-            None if initial.is_some() && !fallback => return Ok(None),
-            None => plan::optimize(&problem, &swarm, options, |p| {
-                watch.observe(p.iteration, p.best_cost)
-            })?,
-        };
-        let trajectory = planner.trajectory(&plan.params, samples)?;
-        Ok::<_, crate::HoprsError>(Some((plan, trajectory, warmed)))
-    });
-    watch.finish(py)?;
-    let Some((plan, trajectory, warmed)) = outcome? else {
-        let out = PyDict::new(py);
-        out.set_item("warm_start", "not converged")?;
-        return Ok(out);
-    };
-    let out = trajectory_dict(py, &planner, &plan.params, trajectory)?;
-    out.set_item("cost", plan.cost)?;
-    out.set_item("energy", plan.energy)?;
-    out.set_item(
-        "final_state",
-        plan.final_state.as_slice().to_vec().into_pyarray(py),
-    )?;
-    out.set_item("history", plan.history.into_pyarray(py))?;
-    out.set_item("evaluations", plan.evaluations)?;
-    out.set_item("stopped", plan.stopped)?;
-    out.set_item("swarms", plan.swarms)?;
-    if initial.is_some() {
-        out.set_item(
-            "warm_start",
-            if warmed {
-                "polished"
-            } else {
-                "fell back to the search"
-            },
+    guard(|| {
+        let initial = initial.map(|a| contiguous(&a)).transpose()?;
+        let (problem, planner, options, swarm) = prepare(
+            problem,
+            swarm,
+            run_options(
+                seed,
+                method,
+                polish,
+                starts,
+                subspace,
+                search_steps,
+                parallel,
+            )?,
         )?;
-    }
-    if let Some(p) = &plan.polish {
-        out.set_item("polish_converged", p.converged)?;
-        out.set_item("polish_iterations", p.iterations)?;
-        out.set_item("kkt_residual", p.kkt_residual)?;
+        let callback = callback.map(Bound::unbind);
+        let mut watch = Watch::new(callback, callback_every.max(1));
+        let outcome = py.detach(|| {
+            // A warm start polishes `initial`; where that does not converge, the search runs as without one.
+            let warm = match (&initial, options.polish) {
+                (Some(start), Some(settings)) => plan::warm_start(&problem, start, &settings)?,
+                _ => None,
+            };
+            let warmed = warm.is_some();
+            let plan = match warm {
+                Some(plan) => plan,
+                // Without the fallback (a motion library's cells) a warm start that fails is no plan.
+                None if initial.is_some() && !fallback => return Ok(None),
+                None => plan::optimize(&problem, &swarm, options, |p| {
+                    watch.observe(p.iteration, p.best_cost)
+                })?,
+            };
+            let trajectory = planner.trajectory(&plan.params, samples)?;
+            Ok::<_, crate::HoprsError>(Some((plan, trajectory, warmed)))
+        });
+        watch.finish(py)?;
+        let Some((plan, trajectory, warmed)) = outcome? else {
+            let out = PyDict::new(py);
+            out.set_item("warm_start", "not converged")?;
+            return Ok(out);
+        };
+        let out = trajectory_dict(py, &planner, &plan.params, trajectory)?;
+        out.set_item("cost", plan.cost)?;
+        out.set_item("energy", plan.energy)?;
         out.set_item(
-            "multipliers",
-            p.multipliers.as_slice().to_vec().into_pyarray(py),
+            "final_state",
+            plan.final_state.as_slice().to_vec().into_pyarray(py),
         )?;
-        out.set_item("violation", p.violation)?;
-        let active: Vec<(String, bool, f64, f64)> = p
-            .active
-            .iter()
-            .map(|a| (a.limit.name(), a.upper, a.time, a.multiplier))
-            .collect();
-        out.set_item("active_limits", active)?;
-    }
-    Ok(out)
+        out.set_item("history", plan.history.into_pyarray(py))?;
+        out.set_item("evaluations", plan.evaluations)?;
+        out.set_item("stopped", plan.stopped)?;
+        out.set_item("swarms", plan.swarms)?;
+        if initial.is_some() {
+            out.set_item(
+                "warm_start",
+                if warmed {
+                    "polished"
+                } else {
+                    "fell back to the search"
+                },
+            )?;
+        }
+        if let Some(p) = &plan.polish {
+            out.set_item("polish_converged", p.converged)?;
+            out.set_item("polish_iterations", p.iterations)?;
+            out.set_item("kkt_residual", p.kkt_residual)?;
+            out.set_item(
+                "multipliers",
+                p.multipliers.as_slice().to_vec().into_pyarray(py),
+            )?;
+            out.set_item("violation", p.violation)?;
+            let active: Vec<(String, bool, f64, f64)> = p
+                .active
+                .iter()
+                .map(|a| (a.limit.name(), a.upper, a.time, a.multiplier))
+                .collect();
+            out.set_item("active_limits", active)?;
+        }
+        Ok(out)
+    })
 }
 
 /// The problem, its planner, the options and the swarm of a run, extracted and checked together (the
@@ -200,25 +205,27 @@ fn simulate<'py>(
     params: PyReadonlyArray1<'py, f64>,
     samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let planner = Planner::new(extract_problem(problem)?)?;
-    let params = contiguous(&params)?;
-    planner.check_params(&params)?;
-    let trajectory = py.detach(|| planner.trajectory(&params, samples));
-    py.check_signals()?;
-    let trajectory = trajectory?;
-    let final_state = *trajectory
-        .q
-        .last()
-        .expect("a trajectory has at least two samples");
-    let energy = planner.energy(&params);
-    let out = trajectory_dict(py, &planner, &params, trajectory)?;
-    out.set_item("cost", planner.cost_from(energy, &final_state))?;
-    out.set_item("energy", energy)?;
-    out.set_item(
-        "final_state",
-        final_state.as_slice().to_vec().into_pyarray(py),
-    )?;
-    Ok(out)
+    guard(|| {
+        let planner = Planner::new(extract_problem(problem)?)?;
+        let params = contiguous(&params)?;
+        planner.check_params(&params)?;
+        let trajectory = py.detach(|| planner.trajectory(&params, samples));
+        py.check_signals()?;
+        let trajectory = trajectory?;
+        let final_state = *trajectory
+            .q
+            .last()
+            .expect("a trajectory has at least two samples");
+        let energy = planner.energy(&params);
+        let out = trajectory_dict(py, &planner, &params, trajectory)?;
+        out.set_item("cost", planner.cost_from(energy, &final_state))?;
+        out.set_item("energy", energy)?;
+        out.set_item(
+            "final_state",
+            final_state.as_slice().to_vec().into_pyarray(py),
+        )?;
+        Ok(out)
+    })
 }
 
 /// `dq(T) / dlambda` at `params`: the `3 x D` forward sensitivities, as a numpy array.
@@ -229,13 +236,15 @@ fn jacobian<'py>(
     problem: &Bound<'py, PyAny>,
     params: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
-    let planner = Planner::new(extract_problem(problem)?)?;
-    let params = contiguous(&params)?;
-    let matrix = py.detach(|| crate::planning::sensitivity::jacobian(&planner, &params));
-    py.check_signals()?;
-    let matrix = matrix?;
-    let rows: Vec<f64> = matrix.transpose().as_slice().to_vec();
-    Ok(shaped(rows, 3, matrix.ncols())?.into_pyarray(py))
+    guard(|| {
+        let planner = Planner::new(extract_problem(problem)?)?;
+        let params = contiguous(&params)?;
+        let matrix = py.detach(|| crate::planning::sensitivity::jacobian(&planner, &params));
+        py.check_signals()?;
+        let matrix = matrix?;
+        let rows: Vec<f64> = matrix.transpose().as_slice().to_vec();
+        Ok(shaped(rows, 3, matrix.ncols())?.into_pyarray(py))
+    })
 }
 
 /// A copy of a one-dimensional float array.
@@ -323,6 +332,7 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(jacobian, m)?)?;
     m.add_function(wrap_pyfunction!(batch::plan_many, m)?)?;
     m.add_function(wrap_pyfunction!(batch::row_seed, m)?)?;
+    m.add_function(wrap_pyfunction!(errors::trigger_internal_error, m)?)?;
     m.add(
         "InfeasibleError",
         m.py().get_type::<errors::InfeasibleError>(),
