@@ -1,0 +1,156 @@
+//! Property tests of the core over its documented ranges (proptest, a bounded number of cases each; set
+//! `PROPTEST_CASES` for a longer run): the spline and its exact integrals, the sensitivities, the swarm's
+//! box and bests, and the polish's answers. RK4's order is checked on fixed controls in
+//! `tests/test_integration.py`: on random ones its leading error terms can cancel at a given step size
+//! (orders from 1.4 to 7 between neighbouring steps were seen), so a random-problem order is no property.
+
+use std::ops::ControlFlow;
+
+use hoprs::dynamics::limits::Limits;
+use hoprs::optim::pso::run;
+use hoprs::planning::polish::polish;
+use hoprs::{
+    jacobian, Accuracy, Objective, Planner, PolishSettings, Problem, Robot, Spline, Stream,
+    SwarmConfig,
+};
+use nalgebra::Vector3;
+use proptest::prelude::*;
+
+/// Cases per property unless `PROPTEST_CASES` says otherwise: enough to catch a broken invariant, few enough
+/// for CI.
+fn config(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(cases),
+        ..ProptestConfig::default()
+    }
+}
+
+/// A problem of the documented ranges, with no limits so that any knot values are a motion.
+fn problem() -> impl Strategy<Value = Problem> {
+    (
+        1.0..40.0_f64,
+        1.0..20.0_f64,
+        0.2..1.0_f64,
+        -1.0..1.0_f64,
+        1.0..8.0_f64,
+        3_usize..9,
+        prop::array::uniform3(-0.8..0.8_f64),
+    )
+        .prop_map(
+            |(inertia, mass, upper, momentum, duration, intervals, target)| Problem {
+                robot: Robot {
+                    body_inertia: inertia,
+                    leg_mass: mass,
+                    upper_leg: upper,
+                    momentum,
+                    limits: Limits::NONE,
+                },
+                duration,
+                intervals,
+                target: Vector3::from(target),
+                accuracy: Accuracy::Steps(40 * intervals),
+                ..Problem::default()
+            },
+        )
+}
+
+/// `D` knot values in `[-0.5, 0.5]` for a problem's dimension.
+fn with_params(problem: Problem) -> impl Strategy<Value = (Problem, Vec<f64>)> {
+    let d = 2 * (problem.intervals - 1);
+    (Just(problem), prop::collection::vec(-0.5..0.5_f64, d))
+}
+
+/// A control at `samples + 1` points over `[0, T]` by Simpson's rule, to compare with the exact integrals.
+fn simpson(f: impl Fn(f64) -> f64, t: f64, samples: usize) -> f64 {
+    let h = t / samples as f64;
+    let inner: f64 = (1..samples)
+        .map(|k| f(k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 })
+        .sum();
+    h / 3.0 * (f(0.0) + inner + f(t))
+}
+
+proptest! {
+    #![proptest_config(config(48))]
+
+    #[test]
+    fn the_spline_interpolates_and_integrates_exactly(values in prop::collection::vec(-2.0..2.0_f64, 3..12)) {
+        let knots: Vec<f64> = (0..values.len()).map(|i| i as f64 * 0.7).collect();
+        let s = Spline::natural(&knots, &values).unwrap();
+        for (t, v) in knots.iter().zip(&values) {
+            prop_assert!((s.value(*t) - v).abs() < 1e-12);
+        }
+        let end = *knots.last().unwrap();
+        // Simpson's rule is exact for cubic pieces when its nodes include the knots; 2000 panels do.
+        prop_assert!((s.integral() - simpson(|t| s.value(t), end, 2000)).abs() < 1e-9);
+        prop_assert!((s.integral_of_square() - simpson(|t| s.value(t).powi(2), end, 2000)).abs() < 1e-7);
+    }
+
+    #[test]
+    fn the_sensitivities_are_the_derivative((p, lambda) in problem().prop_flat_map(with_params)) {
+        let planner = Planner::new(p).unwrap();
+        let jac = jacobian(&planner, &lambda).unwrap();
+        let h = 1e-6;
+        for k in 0..lambda.len() {
+            let (mut up, mut down) = (lambda.clone(), lambda.clone());
+            up[k] += h;
+            down[k] -= h;
+            let fd = (planner.final_state(&up).unwrap() - planner.final_state(&down).unwrap()) / (2.0 * h);
+            for r in 0..3 {
+                prop_assert!((fd[r] - jac[(r, k)]).abs() < 1e-7 * (1.0 + jac[(r, k)].abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn the_polish_returns_finite_answers_that_it_can_vouch_for((p, start) in problem().prop_flat_map(with_params)) {
+        let planner = Planner::new(p).unwrap();
+        let out = polish(&planner, &start, &PolishSettings::default()).unwrap();
+        prop_assert!(out.params.iter().all(|v| v.is_finite()) && out.energy.is_finite());
+        prop_assert!(out.kkt_residual.is_finite());
+        if out.converged {
+            let q = planner.final_state(&out.params).unwrap();
+            prop_assert!((q - planner.problem().target).amax() <= 1e-12);
+            prop_assert!((out.energy - planner.energy(&out.params)).abs() <= 1e-12 * (1.0 + out.energy));
+        }
+    }
+}
+
+/// A bowl with its minimum off the origin, for the swarm.
+struct Bowl(Vec<f64>);
+
+impl Objective for Bowl {
+    fn dimension(&self) -> usize {
+        self.0.len()
+    }
+    fn cost(&self, x: &[f64]) -> f64 {
+        x.iter().zip(&self.0).map(|(a, b)| (a - b).powi(2)).sum()
+    }
+}
+
+proptest! {
+    #![proptest_config(config(32))]
+
+    #[test]
+    fn the_swarms_best_stays_in_its_box_and_never_worsens(
+        centre in prop::collection::vec(-2.0..2.0_f64, 1..6),
+        particles in 2_usize..20,
+        iterations in 1_usize..40,
+        half_width in 0.1..3.0_f64,
+        seed in any::<u64>(),
+    ) {
+        let d = centre.len();
+        let swarm = SwarmConfig { particles, iterations, ..SwarmConfig::paper(d, half_width, 0.2 * half_width) };
+        let mut in_box = true;
+        let result = run(&Bowl(centre), &swarm, &Stream::new(seed), false, |p| {
+            in_box &= p.best.iter().all(|v| v.abs() <= half_width);
+            ControlFlow::Continue(())
+        }).unwrap();
+        prop_assert!(in_box);
+        prop_assert!(result.best.iter().all(|v| v.abs() <= half_width));
+        prop_assert!(result.history.windows(2).all(|w| w[1] <= w[0]), "{:?}", result.history);
+        prop_assert_eq!(result.history.len(), iterations);
+    }
+}
