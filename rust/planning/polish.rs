@@ -209,15 +209,13 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         iterations += 1;
         let (y, z) = range_and_null_space(&a);
         let ay = (&a * &y).lu();
-        let range_step = |c: &DVector<f64>| -> Result<DVector<f64>> {
-            let py = ay.solve(&(-c)).ok_or_else(|| {
-                HoprsError::Numerical(
-                    "polish: the terminal condition's Jacobian is rank deficient".into(),
-                )
-            })?;
-            Ok(&y * py)
+        // Where the terminal condition's Jacobian is rank deficient (theta(T)'s gradient a combination of the
+        // linear rows) there is no Newton step: the polish stops there, not converged, and the plan moves on.
+        let range_step = |c: &DVector<f64>| ay.solve(&(-c)).map(|py| &y * py);
+        let Some(p_range) = range_step(&c) else {
+            stalled = true;
+            continue;
         };
-        let p_range = range_step(&c)?;
         // The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T) + the active extremes' envelopes: only
         // theta(T) is nonlinear in lambda, and an extreme's time moves with lambda.
         let mut w = &h * 2.0 + theta_hessian * nu[2];
@@ -261,7 +259,10 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
             let mut shortened = c.clone();
             let mut solved = None;
             for _ in 0..30 {
-                let p_eq = newton(&range_step(&shortened)?);
+                let Some(p_range) = range_step(&shortened) else {
+                    break;
+                };
+                let p_eq = newton(&p_range);
                 if let Some(ld) = least_distance(&e, &(&margins - &rows * &p_eq)) {
                     solved = Some((p_eq + &lift * ld.z, ld.multipliers.amax()));
                     break;
