@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: paper test lint bench
+.PHONY: paper test lint bench wheel
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -34,3 +34,12 @@ bench: $(PY)
 	$(PY) -m pip install --quiet '.[bench]'
 	cargo bench
 	$(PY) benches/compare.py
+
+# The release wheel (abi3, Python >= 3.10, manylinux2014 x86_64, linked by zig so that it needs glibc 2.17
+# only) and the sdist, into dist/. The tools are pinned and installed into their own environment.
+WHEEL_VENV := .venv-wheel
+wheel:
+	$(PYTHON) -m venv $(WHEEL_VENV)
+	$(WHEEL_VENV)/bin/python -m pip install --quiet "maturin==1.16.0" "ziglang==0.13.0" "auditwheel==6.8.2"
+	PATH="$(CURDIR)/$(WHEEL_VENV)/bin:$$PATH" $(WHEEL_VENV)/bin/maturin build --release --zig --compatibility manylinux2014 --out dist
+	$(WHEEL_VENV)/bin/maturin sdist --out dist

@@ -206,3 +206,11 @@ def test_limits_round_trip_through_the_file_and_print_in_the_report(tmp_path: Pa
     assert done.returncode == 0, done.stderr
     for name in ("hip", "speed[0]", "speed[1]", "acceleration[0]", "acceleration[1]"):
         assert f"limit {name} in [" in done.stdout
+
+
+def test_the_version_is_the_packages() -> None:
+    import importlib.metadata
+
+    done = hoprs_cli("--version")
+    assert done.returncode == 0 and done.stdout.strip() == f"hoprs {importlib.metadata.version('hoprs')}"
+    assert hoprs.__version__ == importlib.metadata.version("hoprs")

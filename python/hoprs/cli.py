@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from . import configfile
-from ._hoprs import InfeasibleError
+from ._hoprs import InfeasibleError, __version__
 from .config import Swarm
 from .configfile import Config
 from .planning import POLISHED_SWARM, optimize
@@ -270,6 +270,7 @@ def _library_plan(args: argparse.Namespace) -> int:
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hoprs", description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    parser.add_argument("--version", action="version", version=f"hoprs {__version__}")
     common = _Parser(add_help=False)
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
