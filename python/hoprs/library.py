@@ -81,7 +81,7 @@ class Library:
         lexicographic order, solved in parallel; within a slice the cells are visited outward from its first,
         each polished from its :data:`NEIGHBOURS` nearest solved cells (the lowest energy kept), with the
         default cold plan (seed ``seed``) where none of those polishes converges within the limits.
-        ``callback(cells_done, M)`` follows the build, from the calling thread's pool threads."""
+        ``callback(cells_done, M)`` follows the build (called from the build's worker threads, one at a time)."""
         problem = Problem() if problem is None else problem
         if not isinstance(problem, Problem):
             raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")

@@ -38,7 +38,7 @@ UNPOLISHED_TOLERANCE = 1e-3
 
 class Status(str, enum.Enum):
     """How a plan ended: ``converged`` (a good plan: the target met, every limit held, and for a polished run
-    the KKT conditions), ``not converged``, ``stopped early`` (a callback or Ctrl-C stopped the swarms and the
+    the KKT conditions), ``not converged``, ``stopped early`` (a callback stopped the swarms and the
     plan is not good), or ``infeasible`` (a batch row no motion within the limits can meet)."""
 
     CONVERGED = "converged"
