@@ -130,6 +130,18 @@ class Batch:
         return f"Batch({len(self)} rows, {int(self.ok.sum())} ok, seed={self.seed})"
 
 
+def target_rows(targets: npt.ArrayLike, rows: str = "K") -> Array:
+    """``targets`` as a contiguous ``(rows, 3)`` float64 array with at least one row, or the ``TypeError`` or
+    ``ValueError`` that says what it is instead; shared by every function that takes rows of targets."""
+    try:
+        goals = np.ascontiguousarray(targets, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"targets must be an array of floats, got {type(targets).__name__}") from None
+    if goals.ndim != 2 or goals.shape[1] != 3 or goals.shape[0] == 0:
+        raise ValueError(f"targets must have shape ({rows}, 3) with {rows} >= 1, got {goals.shape}")
+    return goals
+
+
 def _rows(name: str, value: npt.ArrayLike | None, shape: tuple[int, ...]) -> Array | None:
     if value is None:
         return None
@@ -177,12 +189,7 @@ def plan_many(
     swarm = (POLISHED_SWARM if polish is True else Swarm()) if swarm is None else swarm
     if not isinstance(swarm, Swarm):
         raise TypeError(f"swarm must be a hoprs.Swarm, got {type(swarm).__name__}")
-    try:
-        goals = np.ascontiguousarray(targets, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise TypeError(f"targets must be an array of floats, got {type(targets).__name__}") from None
-    if goals.ndim != 2 or goals.shape[1] != 3 or goals.shape[0] == 0:
-        raise ValueError(f"targets must have shape (K, 3) with K >= 1, got {goals.shape}")
+    goals = target_rows(targets)
     k = goals.shape[0]
     starts_given = _rows("start_states", start_states, (k, 3))
     momenta_given = _rows("momenta", momenta, (k,))

@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from . import storage
 from ._hoprs import InfeasibleError
+from .batch import target_rows
 from .config import Problem, Swarm, checked_int
 from .planning import POLISHED_SWARM, optimize, warm_only
 from .results import Result
@@ -38,6 +39,18 @@ def _frozen(a: Any, dtype: Any = np.float64) -> Array:
     out = np.array(a, dtype=dtype)
     out.setflags(write=False)
     return out
+
+
+def _from_neighbours(
+    cell: Problem, swarm: Swarm, seed: int, targets: Array, params: Array, solved: Any, samples: int
+) -> Result | None:
+    """The best plan of ``cell`` polished from the :data:`NEIGHBOURS` cells among ``solved`` (indices into
+    ``targets`` and ``params``) nearest its target, or ``None`` where none of those polishes converges within
+    the limits."""
+    distances = np.linalg.norm(targets[solved] - np.asarray(cell.target), axis=1)
+    nearest = np.argsort(distances, kind="stable")[:NEIGHBOURS]
+    tries = [warm_only(cell, swarm, params[solved[j]], seed=seed, samples=samples) for j in nearest]
+    return _best([r for r in tries if r is not None])
 
 
 def _best(results: list[Result]) -> Result | None:
@@ -87,9 +100,7 @@ class Library:
             raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
         swarm = POLISHED_SWARM if swarm is None else swarm
         seed = checked_int("seed", seed, 0, 2**64 - 1)
-        grid = np.ascontiguousarray(targets, dtype=np.float64)
-        if grid.ndim != 2 or grid.shape[1] != 3 or grid.shape[0] == 0:
-            raise ValueError(f"targets must have shape (M, 3) with M >= 1, got {grid.shape}")
+        grid = target_rows(targets, "M")
         if not np.all(np.isfinite(grid)):
             raise ValueError(f"targets must be finite; row {int(np.argmax(~np.isfinite(grid).all(axis=1)))} is not")
         started = time.perf_counter()
@@ -141,12 +152,7 @@ class Library:
         )
         if inside:
             solved = np.flatnonzero(self.ok)
-            distances = np.linalg.norm(self.targets[solved] - goal, axis=1)
-            tries = [
-                warm_only(cell, self.swarm, self.params[solved[j]], seed=self.seed, samples=201)
-                for j in np.argsort(distances, kind="stable")[:NEIGHBOURS]
-            ]
-            best = _best([r for r in tries if r is not None])
+            best = _from_neighbours(cell, self.swarm, self.seed, self.targets, self.params, solved, 201)
             if best is not None:
                 return best
         return optimize(cell, self.swarm, seed=self.seed)
@@ -206,12 +212,7 @@ def _continue(
         if progress.cancel.is_set():
             return
         cell = dataclasses.replace(problem, target=(float(grid[i, 0]), float(grid[i, 1]), float(grid[i, 2])))
-        tries: list[Result | None] = []
-        if solved:
-            distances = np.linalg.norm(grid[solved] - grid[i], axis=1)
-            for j in np.argsort(distances, kind="stable")[:NEIGHBOURS]:
-                tries.append(warm_only(cell, swarm, params[solved[j]], seed=seed, samples=2))
-        best = _best([r for r in tries if r is not None])
+        best = _from_neighbours(cell, swarm, seed, grid, params, solved, 2) if solved else None
         if best is None:
             cold[i] = True
             try:

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .batch import plan_many
+from .batch import plan_many, target_rows
 from .config import Problem, Robot, Swarm, checked_int
 
 __all__ = ["sweep"]
@@ -74,9 +74,7 @@ def sweep(
     variants = [problem.robot] if robots is None else list(robots)
     if not variants or not all(isinstance(r, Robot) for r in variants):
         raise TypeError("robots must be a non-empty sequence of hoprs.Robot")
-    goals = np.ascontiguousarray(targets, dtype=np.float64)
-    if goals.ndim != 2 or goals.shape[1] != 3 or goals.shape[0] == 0:
-        raise ValueError(f"targets must have shape (K, 3) with K >= 1, got {goals.shape}")
+    goals = target_rows(targets)
     chunk = checked_int("chunk", chunk, 1, 10**9)
     if out is not None:
         _needs("pyarrow")

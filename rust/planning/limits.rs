@@ -172,8 +172,6 @@ pub struct Extent {
     pub lowest: (f64, f64),
     /// `max_t f(t)` and its time.
     pub highest: (f64, f64),
-    /// `f(t_N)`.
-    pub end: f64,
 }
 
 impl Extent {
@@ -335,13 +333,17 @@ impl LimitSet {
     fn pinned_slopes(&self, lambda: &[f64], out: &mut Vec<Constraint>) {
         let n = self.basis.len();
         let last = self.widths.len() - 1;
-        let extents = self.extents(lambda);
         for (b, bound) in self.bounds.iter().enumerate() {
             if bound.limit.order() != Order::Integral {
                 continue;
             }
             let k = bound.limit.control();
-            let end = extents[b].end;
+            // The position at t_N is the start plus the control's integral, w . lambda_k.
+            let end = self.start[k]
+                + self
+                    .basis
+                    .weights()
+                    .dot(&DVector::from_column_slice(&lambda[k * n..(k + 1) * n]));
             for (interval, s, at) in [(0, 0.0, self.start[k]), (last, self.widths[last], end)] {
                 for upper in [true, false] {
                     let on_bound = if upper {
@@ -399,18 +401,12 @@ impl LimitSet {
                     bounded,
                     lowest: (at_start, 0.0),
                     highest: (at_start, 0.0),
-                    end: 0.0,
                 }
             })
             .collect();
         let knots = self.basis.knots().to_vec();
-        let last = self.widths.len() - 1;
         self.for_each_extreme(lambda, |b, i, s, f, _| {
             let e = &mut out[b];
-            // The last point visited on the last interval is t_N, but for a speed: zero there, never visited.
-            if i == last && self.bounds[b].limit.order() != Order::Value {
-                e.end = f;
-            }
             if f < e.lowest.0 {
                 e.lowest = (f, knots[i] + s);
             }
@@ -421,15 +417,15 @@ impl LimitSet {
         out
     }
 
-    /// The inequalities `row . lambda <= rhs` of both bounds of every limit but `skip` at `per_interval`
-    /// equally spaced times of every knot interval and at `t_N`: a relaxation of the exact set, as each of
-    /// them must hold.
-    pub fn sample_rows(
+    /// Calls `visit(bound, row, offset)` with the row of every limit but `skip` at `per_interval` equally
+    /// spaced times of every knot interval and at `t_N` (rows that are all zero, where the quantity is pinned,
+    /// left out); `offset` is the quantity's value at `lambda = 0`.
+    fn for_each_sample(
         &self,
         per_interval: usize,
         skip: Option<usize>,
-    ) -> Vec<(DVector<f64>, f64)> {
-        let mut out = Vec::new();
+        mut visit: impl FnMut(usize, DVector<f64>, f64),
+    ) {
         for (b, bound) in self.bounds.iter().enumerate() {
             if Some(b) == skip {
                 continue;
@@ -444,47 +440,45 @@ impl LimitSet {
                 for m in 0..ends {
                     let (row, _) = self.rows(b, i, h * m as f64 / per_interval as f64);
                     if row.amax() > 0.0 {
-                        out.push((row.clone(), bound.high - offset));
-                        out.push((-row, offset - bound.low));
+                        visit(b, row, offset);
                     }
                 }
             }
         }
+    }
+
+    /// The inequalities `row . lambda <= rhs` of both bounds of every limit but `skip` at `per_interval`
+    /// equally spaced times of every knot interval and at `t_N`: a relaxation of the exact set, as each of
+    /// them must hold.
+    pub fn sample_rows(
+        &self,
+        per_interval: usize,
+        skip: Option<usize>,
+    ) -> Vec<(DVector<f64>, f64)> {
+        let mut out = Vec::new();
+        self.for_each_sample(per_interval, skip, |b, row, offset| {
+            let bound = self.bounds[b];
+            out.push((row.clone(), bound.high - offset));
+            out.push((-row, offset - bound.low));
+        });
         out
     }
 
-    /// Fixed inequalities at `per_interval` equally spaced times of every knot interval and at `t_N`, for the
-    /// search's penalty: a cheap relaxation of the exact set, which the polish then enforces.
+    /// The same samples as [`LimitSet::sample_rows`], kept per control for the search's penalty: a cheap
+    /// relaxation of the exact set, which the polish then enforces.
     pub fn sampled(&self, per_interval: usize) -> SampledLimits {
         let n = self.basis.len();
         let mut rows = Vec::new();
-        for (b, bound) in self.bounds.iter().enumerate() {
+        self.for_each_sample(per_interval, None, |b, row, offset| {
+            let bound = self.bounds[b];
             let k = bound.limit.control();
-            let offset = if bound.limit.order() == Order::Integral {
-                self.start[k]
-            } else {
-                0.0
-            };
-            for (i, &h) in self.widths.iter().enumerate() {
-                let ends = if i == self.widths.len() - 1 {
-                    per_interval + 1
-                } else {
-                    per_interval
-                };
-                for m in 0..ends {
-                    let (row, _) = self.rows(b, i, h * m as f64 / per_interval as f64);
-                    let coefficients = row.as_slice()[k * n..(k + 1) * n].to_vec();
-                    if coefficients.iter().any(|&c| c != 0.0) {
-                        rows.push(SampledRow {
-                            control: k,
-                            coefficients,
-                            low: bound.low - offset,
-                            high: bound.high - offset,
-                        });
-                    }
-                }
-            }
-        }
+            rows.push(SampledRow {
+                control: k,
+                coefficients: row.as_slice()[k * n..(k + 1) * n].to_vec(),
+                low: bound.low - offset,
+                high: bound.high - offset,
+            });
+        });
         SampledLimits { n, rows }
     }
 }
