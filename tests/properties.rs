@@ -7,6 +7,7 @@
 use std::ops::ControlFlow;
 
 use hoprs::dynamics::limits::Limits;
+use hoprs::dynamics::multibody::Links;
 use hoprs::optim::pso::run;
 use hoprs::planning::polish::polish;
 use hoprs::{
@@ -38,15 +39,32 @@ fn problem() -> impl Strategy<Value = Problem> {
         1.0..8.0_f64,
         3_usize..9,
         prop::array::uniform3(-0.8..0.8_f64),
+        // The paper's robot, or the whole robot: a finite body, an offset hip, a thigh, the foot's inertia.
+        prop::option::of((
+            5.0..50.0_f64,
+            prop::array::uniform2(-0.2..0.2_f64),
+            0.0..3.0_f64,
+            0.0..0.1_f64,
+        )),
     )
         .prop_map(
-            |(inertia, mass, upper, momentum, duration, intervals, target)| Problem {
+            |(inertia, mass, upper, momentum, duration, intervals, target, built)| Problem {
                 robot: Robot {
                     body_inertia: inertia,
                     leg_mass: mass,
                     upper_leg: upper,
                     momentum,
                     limits: Limits::NONE,
+                    links: built.map_or(Links::PAPER, |(body_mass, hip, thigh_mass, rotor)| {
+                        Links {
+                            body_mass,
+                            hip,
+                            thigh_mass,
+                            thigh_inertia: rotor,
+                            thigh_com: [0.5 * upper, 0.0],
+                            foot_inertia: rotor,
+                        }
+                    }),
                 },
                 duration,
                 intervals,

@@ -34,16 +34,48 @@ def controls(problem: hoprs.Problem, params: np.ndarray) -> list[Callable[[Any],
     ]
 
 
+def _cross(x: np.ndarray, y: np.ndarray) -> float:
+    return float(x[0] * y[1] - x[1] * y[0])
+
+
+def momentum_map(robot: hoprs.Robot, psi: float, leg: float) -> tuple[float, float, float]:
+    """J, a, b of L = J theta' + a u1 + b u2 about the system's centre of mass (SPEC "The robot as built"),
+    straight from their definitions: the centres of mass in the base's frame and their derivatives in psi
+    and l, as vectors."""
+    c, s = np.cos(psi), np.sin(psi)
+    rot, turn = np.array([[c, -s], [s, c]]), np.array([[-s, -c], [c, -s]])  # R(psi) and dR/dpsi
+    hip, thigh, foot = np.asarray(robot.hip), np.asarray(robot.thigh_com), np.array([robot.upper_leg + leg, 0.0])
+    positions = [np.zeros(2), hip + rot @ thigh, hip + rot @ foot]
+    by_psi = [np.zeros(2), turn @ thigh, turn @ foot]
+    by_l = [np.zeros(2), np.zeros(2), rot @ np.array([1.0, 0.0])]
+    masses = [robot.body_mass, robot.thigh_mass, robot.leg_mass]
+    if robot.body_mass is None:  # the centre of mass stays at the infinitely heavy body's
+        centre = [np.zeros(2)] * 3
+        masses[0] = 0.0
+    else:
+        total = sum(masses)
+        centre = [sum(m * r for m, r in zip(masses, rs, strict=True)) / total for rs in (positions, by_psi, by_l)]
+    rotor = robot.thigh_inertia + robot.foot_inertia
+    j, a, b = robot.body_inertia + rotor, rotor, 0.0
+    for m, r, rp, rl in zip(masses, positions, by_psi, by_l, strict=True):
+        rho = r - centre[0]
+        j += m * float(rho @ rho)
+        a += m * _cross(rho, rp - centre[1])
+        b += m * _cross(rho, rl - centre[2])
+    return j, a, b
+
+
 def reference(problem: hoprs.Problem, params: np.ndarray, t_eval: np.ndarray) -> np.ndarray:
-    """q(t) by DOP853 at rtol 1e-12 on Eq. 3, integrated knot interval by knot interval."""
+    """q(t) by DOP853 at rtol 1e-12 on the robot's momentum map (Eq. 3 for the paper's robot), integrated knot
+    interval by knot interval."""
     robot = problem.robot
     knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
     u1, u2 = controls(problem, params)
 
     def rhs(t: float, q: np.ndarray) -> np.ndarray:
-        j = robot.leg_mass * (q[1] + robot.upper_leg) ** 2
-        a, b = float(u1(t)), float(u2(t))
-        return np.array([a, b, (robot.momentum - j * a) / (robot.body_inertia + j)])
+        j, a, b = momentum_map(robot, q[0], q[1])
+        v1, v2 = float(u1(t)), float(u2(t))
+        return np.array([v1, v2, (robot.momentum - a * v1 - b * v2) / j])
 
     q = np.asarray(problem.start, dtype=float)
     out = np.empty((len(t_eval), 3))

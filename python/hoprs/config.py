@@ -88,22 +88,63 @@ class Limits:
 
 @dataclass(frozen=True)
 class Robot:
-    """The robot in flight (Sec. 2): body inertia ``I`` [kg m^2], leg mass ``m`` at the foot [kg], upper-leg
-    length ``d`` [m], the conserved angular momentum ``momentum`` [kg m^2/s] (Eq. 2 takes it as zero), and the
-    ``limits`` of its leg and motors (by default the leg within its 0.5 m stroke, Sec. 5's ``l = 0.5 m``)."""
+    """The robot in flight (Sec. 2): body inertia ``I`` [kg m^2] about the body's centre of mass, the mass ``m``
+    of the foot (or lower leg) [kg], the upper-leg length ``d`` [m] from the hip to the foot's centre of mass at
+    ``l = 0``, the conserved angular momentum ``momentum`` [kg m^2/s] (Eq. 2 takes it as zero), and the
+    ``limits`` of its leg and motors (by default the leg within its 0.5 m stroke, Sec. 5's ``l = 0.5 m``).
+
+    The rest describes the robot as it is built (SPEC "The robot as built"); the defaults are the paper's
+    model, Eq. 3, exact only for an infinitely heavy body:
+
+    - ``body_mass`` [kg]: the body's mass ``M``; ``None`` is infinitely heavy. A finite mass with nothing else
+      set is Eq. 3 with the foot's reduced mass ``m M / (m + M)``.
+    - ``hip`` [m]: the hip relative to the body's centre of mass, in the body's frame, as ``(along, across)``
+      the leg's axis at ``psi = 0`` (across: that axis turned by +90 deg, the sense of positive ``psi``).
+    - ``thigh_mass`` [kg], ``thigh_inertia`` [kg m^2] about its own centre of mass, ``thigh_com`` [m]: the
+      link between hip and foot, its centre of mass relative to the hip as ``(along, across)`` its axis.
+    - ``foot_inertia`` [kg m^2]: the foot's own inertia about its centre of mass, at ``d + l`` on the axis."""
 
     body_inertia: float = 16.66
     leg_mass: float = 10.0
     upper_leg: float = 0.5
     momentum: float = 0.0
     limits: Limits = field(default_factory=Limits)
+    body_mass: float | None = None
+    hip: tuple[float, float] = (0.0, 0.0)
+    thigh_mass: float = 0.0
+    thigh_inertia: float = 0.0
+    thigh_com: tuple[float, float] = (0.0, 0.0)
+    foot_inertia: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("body_inertia", "leg_mass", "upper_leg", "momentum"):
+        for name in (
+            "body_inertia",
+            "leg_mass",
+            "upper_leg",
+            "momentum",
+            "thigh_mass",
+            "thigh_inertia",
+            "foot_inertia",
+        ):
             _set(self, name, _real("Robot", name, getattr(self, name)))
+        if self.body_mass is not None:
+            _set(self, "body_mass", _real("Robot", "body_mass", self.body_mass))
+        for name in ("hip", "thigh_com"):
+            value = _reals("Robot", name, getattr(self, name), 2)
+            _set(self, name, (value[0], value[1]))
         if not isinstance(self.limits, Limits):
             raise TypeError(f"Robot.limits must be a hoprs.Limits, got {type(self.limits).__name__}")
         _hoprs.check_robot(self)
+
+    @property
+    def model(self) -> str:
+        """Which model plans for this robot: ``"Eq. 3"`` (the paper's: an infinitely heavy body, a point
+        foot), ``"Eq. 3, reduced mass"`` (a finite body, a point foot, no thigh, the hip at the body's centre
+        of mass) or ``"multibody"`` (the whole robot's momentum map)."""
+        point = self.hip == (0.0, 0.0) and self.thigh_mass == 0.0 and self.thigh_inertia == 0.0
+        if not (point and self.foot_inertia == 0.0):
+            return "multibody"
+        return "Eq. 3" if self.body_mass is None else "Eq. 3, reduced mass"
 
 
 @dataclass(frozen=True)

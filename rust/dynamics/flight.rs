@@ -18,6 +18,7 @@ use nalgebra::Vector3;
 use crate::controls::basis::SplineBasis;
 use crate::controls::spline::{piece_integral, Piece};
 use crate::dynamics::model::Robot;
+use crate::dynamics::multibody::MomentumMap;
 
 /// Steps evaluated together: one plain loop over a chunk's steps, with no dependence between them, that the
 /// compiler's loop vectoriser turns into SIMD.
@@ -209,4 +210,86 @@ pub fn final_state(
     steps: usize,
 ) -> Vector3<f64> {
     chosen()(robot, basis, v1, v2, start, steps)
+}
+
+/// `q(T)` by fixed-step RK4 for a robot whose body rate depends on `psi` and `u2` too (the momentum map of
+/// [`crate::dynamics::multibody`]), with the same step grid as [`final_state`]: `psi` and `l` at each step's
+/// start are the exact integrals of their cubics (RK4's Simpson's rule), and the stages take RK4's own
+/// values of `psi` and `l`.
+pub fn final_state_built(
+    map: &MomentumMap,
+    basis: &SplineBasis,
+    v1: &[f64],
+    v2: &[f64],
+    start: Vector3<f64>,
+    steps: usize,
+) -> Vector3<f64> {
+    let knots = basis.knots();
+    let n = knots.len() - 1;
+    let mut q = start;
+    for i in 0..n {
+        let (p1, p2) = (basis.piece(v1, i), basis.piece(v2, i));
+        let width = knots[i + 1] - knots[i];
+        let here = crate::dynamics::ode::steps_in(steps, n, i);
+        let h = width / here as f64;
+        let mut change = 0.0;
+        for k in 0..here {
+            let s = k as f64 * h;
+            let (psi, l) = (q.x + piece_integral(&p1, s), q.y + piece_integral(&p2, s));
+            let (mid, end) = (s + 0.5 * h, s + h);
+            let (a1, a2) = (cubic(&p1, s), cubic(&p2, s));
+            let (m1, m2) = (cubic(&p1, mid), cubic(&p2, mid));
+            let (e1, e2) = (cubic(&p1, end), cubic(&p2, end));
+            let k1 = map.rate(psi, l, a1, a2);
+            let k2 = map.rate(psi + 0.5 * h * a1, l + 0.5 * h * a2, m1, m2);
+            let k3 = map.rate(psi + 0.5 * h * m1, l + 0.5 * h * m2, m1, m2);
+            let k4 = map.rate(psi + h * m1, l + h * m2, e1, e2);
+            change += h / 6.0 * (k1 + 2.0 * (k2 + k3) + k4);
+        }
+        q.z += change;
+        q.x += piece_integral(&p1, width);
+        q.y += piece_integral(&p2, width);
+    }
+    q
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::multibody::Links;
+    use crate::dynamics::ode;
+
+    #[test]
+    fn built_loop_is_classical_rk4() {
+        let robot = Robot {
+            momentum: 0.1,
+            links: Links {
+                body_mass: 15.0,
+                hip: [0.08, 0.03],
+                thigh_mass: 2.0,
+                thigh_inertia: 0.03,
+                thigh_com: [0.2, -0.01],
+                foot_inertia: 0.02,
+            },
+            ..Robot::default()
+        };
+        let map = robot.momentum_map();
+        let basis = SplineBasis::uniform(5.0, 5).unwrap();
+        let (v1, v2) = ([0.2, -0.3, 0.25, -0.1], [0.1, 0.05, -0.2, 0.15]);
+        let start = Vector3::new(0.1, 0.05, -0.2);
+        let fast = final_state_built(&map, &basis, &v1, &v2, start, 50);
+        // The generic RK4 of the state equation over the same grid.
+        let mut q = start;
+        let knots = basis.knots();
+        for i in 0..5 {
+            let (p1, p2) = (basis.piece(&v1, i), basis.piece(&v2, i));
+            let f = |t: f64, q: &Vector3<f64>| {
+                let s = t - knots[i];
+                let u = nalgebra::Vector2::new(cubic(&p1, s), cubic(&p2, s));
+                Vector3::new(u.x, u.y, map.rate(q.x, q.y, u.x, u.y))
+            };
+            q = ode::fixed(&f, knots[i], knots[i + 1], q, 10, &mut |_, _| {});
+        }
+        assert!((fast - q).amax() < 1e-14, "{fast} vs {q}");
+    }
 }

@@ -1,4 +1,5 @@
-//! The robot in flight and its motion: the robot and Eq. 3 ([`model`]), its limits ([`limits`]), RK4 with the integrator's settings
+//! The robot in flight and its motion: the robot and Eq. 3 ([`model`]), the robot as built, its whole mass
+//! distribution ([`multibody`]), its limits ([`limits`]), RK4 with the integrator's settings
 //! ([`ode`]), and the vectorised hot loop that integrates Eq. 3 under spline controls ([`flight`]).
 //!
 //! Uses [`crate::controls`] (the controls it integrates) and [`crate::error`]; knows nothing of targets,
@@ -7,4 +8,5 @@
 pub mod flight;
 pub mod limits;
 pub mod model;
+pub mod multibody;
 pub mod ode;

@@ -4,6 +4,7 @@
 use nalgebra::{Matrix3x2, Vector2, Vector3};
 
 use crate::dynamics::limits::Limits;
+use crate::dynamics::multibody::{Links, MomentumMap, RateJet};
 use crate::error::{finite, positive, Result};
 
 /// Mass and geometry of the robot, and its (conserved) angular momentum.
@@ -21,6 +22,9 @@ pub struct Robot {
     pub momentum: f64,
     /// The limits of the leg and its motors, held at every instant of a planned motion.
     pub limits: Limits,
+    /// The mass distribution beyond the paper's point foot on an infinitely heavy body (SPEC "The robot as
+    /// built"); [`Links::PAPER`] is Eq. 3.
+    pub links: Links,
 }
 
 impl Default for Robot {
@@ -32,6 +36,7 @@ impl Default for Robot {
             upper_leg: 0.5,
             momentum: 0.0,
             limits: Limits::default(),
+            links: Links::PAPER,
         }
     }
 }
@@ -46,7 +51,44 @@ impl Robot {
             upper_leg: positive("Robot.upper_leg", upper_leg)?,
             momentum: finite("Robot.momentum", momentum)?,
             limits: Limits::default(),
+            links: Links::PAPER,
         })
+    }
+
+    /// Refuses a parameter out of its range, naming it: `I`, `m`, `d` finite and positive, `L0` finite, and
+    /// the [`Links`]' masses and lengths.
+    pub fn validate(&self) -> Result<()> {
+        Self::new(
+            self.body_inertia,
+            self.leg_mass,
+            self.upper_leg,
+            self.momentum,
+        )?;
+        self.links.validate()
+    }
+
+    /// The robot of Eq. 3 whose motion is this robot's, where there is one: a point foot, no thigh and the
+    /// hip at the base's centre of mass, with the foot's reduced mass for a finite body mass (the robot
+    /// itself for the paper's). Planning takes the fast path of Eq. 3 for it.
+    pub fn as_point_foot(&self) -> Option<Self> {
+        self.links
+            .point_foot_mass(self.leg_mass)
+            .map(|leg_mass| Self {
+                leg_mass,
+                links: Links::PAPER,
+                ..*self
+            })
+    }
+
+    /// The momentum map `theta' = (L0 - a u1 - b u2) / J` of the whole robot.
+    pub fn momentum_map(&self) -> MomentumMap {
+        MomentumMap::new(
+            self.body_inertia,
+            self.leg_mass,
+            self.upper_leg,
+            self.momentum,
+            &self.links,
+        )
     }
 
     /// The leg's inertia about the hip, `m (l + d)^2`.
@@ -85,10 +127,96 @@ impl Robot {
         Matrix3x2::new(1.0, 0.0, 0.0, 1.0, -self.coupling(q.y), 0.0)
     }
 
-    /// `q' = B(q) u` (Eq. 3), with the drift `L0 / (I + m (l+d)^2)` in `theta` when `L0 != 0`.
+    /// `q' = B(q) u` of Eq. 3 for this robot's parameters, with the drift `L0 / (I + m (l+d)^2)` in `theta`
+    /// when `L0 != 0`; [`BodyRate::velocity`] is the whole robot's.
     #[inline]
     pub fn velocity(&self, q: &Vector3<f64>, u: &Vector2<f64>) -> Vector3<f64> {
         Vector3::new(u.x, u.y, self.body_rate(q.y, u.x))
+    }
+
+    /// The body rate of the whole robot, ready to evaluate.
+    pub fn rate_model(&self) -> BodyRate {
+        match self.as_point_foot() {
+            Some(point) => BodyRate::Eq3(point),
+            None => BodyRate::Built(self.momentum_map()),
+        }
+    }
+}
+
+/// The body rate `theta' = g(psi, l, u1, u2)` of a robot: Eq. 3 (with the reduced mass where the body is
+/// finite) for a point foot, the momentum map of [`crate::dynamics::multibody`] otherwise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BodyRate {
+    /// Eq. 3 of the robot held.
+    Eq3(Robot),
+    /// The whole robot's momentum map.
+    Built(MomentumMap),
+}
+
+impl BodyRate {
+    /// `g(psi, l, u1, u2)`.
+    #[inline]
+    pub fn rate(&self, psi: f64, l: f64, u1: f64, u2: f64) -> f64 {
+        match self {
+            Self::Eq3(robot) => robot.body_rate(l, u1),
+            Self::Built(map) => map.rate(psi, l, u1, u2),
+        }
+    }
+
+    /// `q' = (u1, u2, g)`.
+    #[inline]
+    pub fn velocity(&self, q: &Vector3<f64>, u: &Vector2<f64>) -> Vector3<f64> {
+        Vector3::new(u.x, u.y, self.rate(q.x, q.y, u.x, u.y))
+    }
+
+    /// `g` and its gradient in `(psi, l, u1, u2)`.
+    #[inline]
+    pub fn gradient(&self, psi: f64, l: f64, u1: f64, u2: f64) -> (f64, [f64; 4]) {
+        match self {
+            Self::Eq3(robot) => {
+                let r = l + robot.upper_leg;
+                let j = robot.leg_mass * r * r;
+                let inertia = robot.body_inertia + j;
+                let rate = (robot.momentum - j * u1) / inertia;
+                let rate_l = -2.0 * robot.leg_mass * r * (u1 * robot.body_inertia + robot.momentum)
+                    / (inertia * inertia);
+                (rate, [0.0, rate_l, -j / inertia, 0.0])
+            }
+            Self::Built(map) => {
+                let jet = map.rate_jet(psi, l, u1, u2);
+                (jet.value, jet.gradient)
+            }
+        }
+    }
+
+    /// `g` with its gradient and Hessian in `(psi, l, u1, u2)`.
+    pub fn jet(&self, psi: f64, l: f64, u1: f64, u2: f64) -> RateJet {
+        match self {
+            Self::Eq3(robot) => {
+                let (m, inertia) = (robot.leg_mass, robot.body_inertia);
+                let r = l + robot.upper_leg;
+                let jl = m * r * r;
+                let (dj, ddj) = (2.0 * m * r, 2.0 * m);
+                let total = inertia + jl;
+                let push = u1 * inertia + robot.momentum;
+                // g = (L0 - J u1) / (I + J): g_l = -(u1 I + L0) J' / (I + J)^2, g_lu = -I J' / (I + J)^2.
+                let g_ll =
+                    -push * (ddj / (total * total) - 2.0 * dj * dj / (total * total * total));
+                let g_lu = -inertia * dj / (total * total);
+                let g_l = -push * dj / (total * total);
+                let g_u = -jl / total;
+                let mut hessian = [[0.0; 4]; 4];
+                hessian[1][1] = g_ll;
+                hessian[1][2] = g_lu;
+                hessian[2][1] = g_lu;
+                RateJet {
+                    value: (robot.momentum - jl * u1) / total,
+                    gradient: [0.0, g_l, g_u, 0.0],
+                    hessian,
+                }
+            }
+            Self::Built(map) => map.rate_jet(psi, l, u1, u2),
+        }
     }
 }
 

@@ -9,14 +9,24 @@
 //! costs about one sensitivity integration, against one per entry of `lambda` for differences of gradients,
 //! and yields the gradient (the forward sensitivities) along the way.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Vector2};
+
+use crate::dynamics::model::BodyRate;
 
 use crate::error::Result;
 use crate::planning::objective::Planner;
 use crate::planning::sensitivity::grid;
 
-/// One RK4 stage of `theta`: `(phi(t_s), u1(t_s), l_s - l_n, the basis of that offset, its factor, weight)`.
-type Stage<'a> = (&'a [f64], f64, f64, Option<&'a [f64]>, f64, f64);
+/// One RK4 stage of `theta`: `(phi(t_s), u(t_s), the stage's (psi, l) offset from the step's start, the
+/// basis of that offset, its factor, weight)`.
+type Stage<'a> = (
+    &'a [f64],
+    Vector2<f64>,
+    Vector2<f64>,
+    Option<&'a [f64]>,
+    f64,
+    f64,
+);
 
 /// The exact derivatives of RK4's `q(T)` at `lambda`, from one pass over the steps.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,32 +39,39 @@ pub struct Derivatives {
     pub theta_hessian: DMatrix<f64>,
 }
 
+/// `w (x y^T + y x^T)` added into `m`.
+fn add_symmetric(m: &mut DMatrix<f64>, w: f64, x: &[f64], y: &[f64]) {
+    for p in 0..x.len() {
+        for q in 0..x.len() {
+            m[(p, q)] += w * (x[p] * y[q] + y[p] * x[q]);
+        }
+    }
+}
+
 /// `dq(T) / dlambda` and `d^2 theta(T) / dlambda^2` at `lambda` in one pass, exactly for RK4 on the step grid
 /// the planner uses there (for the adaptive integrator, the grid of its accepted steps, frozen): `psi` and `l`
-/// follow Simpson's rule on the controls (linear rows), `theta`'s gradient is `sum_s w_s (g_l a_s + g_u b_s)`.
+/// follow Simpson's rule on the controls (linear rows), `theta`'s gradient is `sum_s w_s g_x A_s` and its
+/// Hessian `sum_s w_s A_s^T g_xx A_s`, `A_s` the stage's linear map from `lambda` to `x = (psi, l, u1, u2)`.
+/// For Eq. 3 only `l` and `u1` count (`g_uu = 0`); the whole robot's map adds the terms in `psi` and `u2`.
 pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
     planner.check_params(lambda)?;
     let grid = grid(planner, lambda)?;
-    let robot = planner.problem().robot;
+    let rate = *planner.body_rate();
+    let built = matches!(rate, BodyRate::Built(_));
     let basis = planner.basis();
     let n = basis.len();
     let (v1, v2) = planner.split(lambda);
-    let (m, d, inertia, momentum) = (
-        robot.leg_mass,
-        robot.upper_leg,
-        robot.body_inertia,
-        robot.momentum,
-    );
-    // The u2-u2 block (g_ll) and the u1-u2 block (g_lu) of the Hessian.
+    // The u2-u2 block (g_ll), the u1-u2 block (g_lu) and, for the whole robot, the u1-u1 block.
     let mut hll = DMatrix::zeros(n, n);
     let mut hul = DMatrix::zeros(n, n);
-    // l and its gradient at the current step's start; psi's gradient; theta's gradient in u1 and u2.
-    let mut l = planner.problem().start.y;
+    let mut huu = DMatrix::zeros(n, n);
+    // psi and l and their gradients at the current step's start; theta's gradient in u1 and u2.
+    let mut position = planner.problem().start.xy();
     let mut a = vec![0.0; n];
     let mut psi = vec![0.0; n];
     let (mut theta_u1, mut theta_u2) = (vec![0.0; n], vec![0.0; n]);
     let (mut phi0, mut phi_half, mut phi1) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (mut a_s, mut b_s) = (vec![0.0; n], vec![0.0; n]);
+    let (mut a_s, mut b_s, mut p_s) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     for (i, times) in grid.iter().enumerate() {
         let pair = basis.pair(v1, v2, i);
         for w in times.windows(2) {
@@ -63,38 +80,26 @@ pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
             basis.values_in(i, t + 0.5 * h, &mut phi_half);
             basis.values_in(i, t + h, &mut phi1);
             let (u0, uh, u1) = (pair.at(t), pair.at(t + 0.5 * h), pair.at(t + h));
-            // RK4's four stages for theta: the basis at the stage time and u1 there; the stage's l offset,
-            // the basis its gradient adds and that basis's factor; the stage's weight.
+            // RK4's four stages: the basis at the stage time and u there; the stage's offset of (psi, l), the
+            // basis its gradient adds and that basis's factor; the stage's weight.
             let stages: [Stage<'_>; 4] = [
-                (&phi0, u0.x, 0.0, None, 0.0, 1.0),
-                (&phi_half, uh.x, 0.5 * h * u0.y, Some(&phi0), 0.5 * h, 2.0),
-                (
-                    &phi_half,
-                    uh.x,
-                    0.5 * h * uh.y,
-                    Some(&phi_half),
-                    0.5 * h,
-                    2.0,
-                ),
-                (&phi1, u1.x, h * uh.y, Some(&phi_half), h, 1.0),
+                (&phi0, u0, Vector2::zeros(), None, 0.0, 1.0),
+                (&phi_half, uh, 0.5 * h * u0, Some(&phi0), 0.5 * h, 2.0),
+                (&phi_half, uh, 0.5 * h * uh, Some(&phi_half), 0.5 * h, 2.0),
+                (&phi1, u1, h * uh, Some(&phi_half), h, 1.0),
             ];
-            for (phi_u1, speed, offset, phi_l, scale, weight) in stages {
-                let ls = l + offset;
+            for (phi_u, speed, offset, phi_l, scale, weight) in stages {
+                let here = position + offset;
                 for j in 0..n {
-                    a_s[j] = a[j] + phi_l.map_or(0.0, |p| scale * p[j]);
-                    b_s[j] = phi_u1[j];
+                    let step = phi_l.map_or(0.0, |p| scale * p[j]);
+                    a_s[j] = a[j] + step;
+                    p_s[j] = psi[j] + step;
+                    b_s[j] = phi_u[j];
                 }
-                let r = ls + d;
-                let jl = m * r * r;
-                let (dj, ddj) = (2.0 * m * r, 2.0 * m);
-                let total = inertia + jl;
-                let push = speed * inertia + momentum;
-                // g = (L0 - J u1) / (I + J): g_l = -(u1 I + L0) J' / (I + J)^2, g_lu = -I J' / (I + J)^2.
-                let g_ll =
-                    -push * (ddj / (total * total) - 2.0 * dj * dj / (total * total * total));
-                let g_lu = -inertia * dj / (total * total);
-                let g_l = -push * dj / (total * total);
-                let g_u = -jl / total;
+                let jet = rate.jet(here.x, here.y, speed.x, speed.y);
+                let [g_psi, g_l, g_u, g_u2] = jet.gradient;
+                let g = jet.hessian;
+                let (g_ll, g_lu) = (g[1][1], g[1][2]);
                 let w = h / 6.0 * weight;
                 for j in 0..n {
                     theta_u2[j] += w * g_l * a_s[j];
@@ -106,9 +111,27 @@ pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
                         hul[(p, q)] += w * g_lu * b_s[p] * a_s[q];
                     }
                 }
+                if built {
+                    // u1 = phi and u2 = phi at the stage: b_s serves both halves.
+                    for j in 0..n {
+                        theta_u1[j] += w * g_psi * p_s[j];
+                        theta_u2[j] += w * g_u2 * b_s[j];
+                    }
+                    for p in 0..n {
+                        for q in 0..n {
+                            huu[(p, q)] += w * g[0][0] * p_s[p] * p_s[q];
+                            hul[(p, q)] += w
+                                * (g[0][1] * p_s[p] * a_s[q]
+                                    + g[0][3] * p_s[p] * b_s[q]
+                                    + g[2][3] * b_s[p] * b_s[q]);
+                        }
+                    }
+                    add_symmetric(&mut huu, w * g[0][2], &p_s, &b_s);
+                    add_symmetric(&mut hll, w * g[1][3], &a_s, &b_s);
+                }
             }
-            // Simpson's rule on u2: RK4's l at the next step's start, and its gradient.
-            l += h / 6.0 * (u0.y + 4.0 * uh.y + u1.y);
+            // Simpson's rule on u: RK4's psi and l at the next step's start, and their gradients.
+            position += h / 6.0 * (u0 + 4.0 * uh + u1);
             for j in 0..n {
                 let simpson = h / 6.0 * (phi0[j] + 4.0 * phi_half[j] + phi1[j]);
                 a[j] += simpson;
@@ -117,6 +140,7 @@ pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
         }
     }
     let mut hessian = DMatrix::zeros(2 * n, 2 * n);
+    hessian.view_mut((0, 0), (n, n)).copy_from(&huu);
     hessian.view_mut((n, n), (n, n)).copy_from(&hll);
     hessian.view_mut((0, n), (n, n)).copy_from(&hul);
     hessian.view_mut((n, 0), (n, n)).copy_from(&hul.transpose());
@@ -134,11 +158,28 @@ pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::dynamics::ode::Accuracy;
     use crate::planning::problem::Problem;
     use crate::planning::sensitivity::jacobian;
+
+    /// A robot with every part of the whole robot's momentum map at work.
+    pub(crate) fn built_robot() -> crate::Robot {
+        crate::Robot {
+            momentum: 0.2,
+            links: crate::dynamics::multibody::Links {
+                body_mass: 20.0,
+                hip: [0.1, -0.04],
+                thigh_mass: 3.0,
+                thigh_inertia: 0.05,
+                thigh_com: [0.25, 0.02],
+                foot_inertia: 0.01,
+            },
+            limits: crate::dynamics::limits::Limits::NONE,
+            ..crate::Robot::default()
+        }
+    }
 
     fn check(problem: Problem, tolerance: f64) {
         let planner = Planner::new(problem).unwrap();
@@ -169,6 +210,10 @@ mod tests {
         for problem in [
             Problem::default(),
             Problem {
+                robot: built_robot(),
+                ..Problem::default()
+            },
+            Problem {
                 robot: crate::Robot {
                     momentum: 0.4,
                     ..crate::Robot::default()
@@ -198,6 +243,21 @@ mod tests {
                     ..crate::Robot::default()
                 },
                 accuracy: Accuracy::Steps(37),
+                ..Problem::default()
+            },
+            1e-8,
+        );
+        check(
+            Problem {
+                robot: built_robot(),
+                ..Problem::default()
+            },
+            1e-8,
+        );
+        check(
+            Problem {
+                robot: built_robot(),
+                basis: crate::BasisKind::Fourier { harmonics: 1 },
                 ..Problem::default()
             },
             1e-8,

@@ -7,6 +7,7 @@ use crate::controls::basis::SplineBasis;
 use crate::controls::fourier::FourierBasis;
 use crate::controls::{BasisKind, Controls};
 use crate::dynamics::flight;
+use crate::dynamics::model::BodyRate;
 use crate::dynamics::ode::{self, Adaptive};
 use crate::dynamics::ode::{steps_in, Accuracy};
 use crate::error::{finite_slice, Result};
@@ -19,6 +20,8 @@ use crate::planning::problem::Problem;
 pub struct Planner {
     problem: Problem,
     controls: Controls,
+    /// The robot's body rate: Eq. 3 or the whole robot's momentum map.
+    rate: BodyRate,
     /// The limits at sample times, added to Eq. 6 as a penalty for a search that should prefer motions
     /// within them; `None` for Eq. 6 itself.
     limit_penalty: Option<SampledLimits>,
@@ -40,6 +43,7 @@ impl Planner {
             },
         };
         Ok(Self {
+            rate: problem.robot.rate_model(),
             problem,
             controls,
             limit_penalty: None,
@@ -66,6 +70,11 @@ impl Planner {
     /// The problem.
     pub fn problem(&self) -> &Problem {
         &self.problem
+    }
+
+    /// The robot's body rate `theta' = g(psi, l, u1, u2)`.
+    pub fn body_rate(&self) -> &BodyRate {
+        &self.rate
     }
 
     /// The control basis.
@@ -106,7 +115,7 @@ impl Planner {
     ) -> Result<Vector3<f64>> {
         let (v1, v2) = self.split(lambda);
         let knots = self.controls.breakpoints();
-        let robot = self.problem.robot;
+        let rate = self.rate;
         let n = self.problem.intervals;
         let mut q = self.problem.start;
         observe(0.0, &q, self.controls.pair(v1, v2, 0).at(0.0));
@@ -122,7 +131,7 @@ impl Planner {
             let (t0, t1) = (knots[i], knots[i + 1]);
             let pair = self.controls.pair(v1, v2, i);
             let control = |t: f64| pair.at(t);
-            let f = |t: f64, q: &Vector3<f64>| robot.velocity(q, &control(t));
+            let f = |t: f64, q: &Vector3<f64>| rate.velocity(q, &control(t));
             let mut step_observer = |t: f64, q: &Vector3<f64>| observe(t, q, control(t));
             q = match &mut adaptive {
                 Some(rk) => rk.integrate(&f, t0, t1, q, &mut step_observer)?,
@@ -142,14 +151,11 @@ impl Planner {
             return self.integrate(lambda, &mut |_, _, _| {});
         };
         let (v1, v2) = self.split(lambda);
-        Ok(flight::final_state(
-            &self.problem.robot,
-            basis,
-            v1,
-            v2,
-            self.problem.start,
-            steps,
-        ))
+        let start = self.problem.start;
+        Ok(match &self.rate {
+            BodyRate::Eq3(robot) => flight::final_state(robot, basis, v1, v2, start, steps),
+            BodyRate::Built(map) => flight::final_state_built(map, basis, v1, v2, start, steps),
+        })
     }
 
     /// Eq. 6 from an energy and a final state.

@@ -87,12 +87,7 @@ impl Problem {
 
     /// Checks every setting; called before any work starts.
     pub fn validate(&self) -> Result<()> {
-        Robot::new(
-            self.robot.body_inertia,
-            self.robot.leg_mass,
-            self.robot.upper_leg,
-            self.robot.momentum,
-        )?;
+        self.robot.validate()?;
         positive("Problem.duration", self.duration)?;
         // Far outside these the basis's Gram matrix and weights over- or underflow.
         if !(1e-6..=1e6).contains(&self.duration) {

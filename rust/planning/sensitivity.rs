@@ -56,7 +56,7 @@ pub(crate) fn grid(planner: &Planner, lambda: &[f64]) -> Result<Vec<Vec<f64>>> {
 pub fn jacobian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> {
     planner.check_params(lambda)?;
     let grid = grid(planner, lambda)?;
-    let robot = planner.problem().robot;
+    let rate = *planner.body_rate();
     let basis = planner.basis();
     let n = basis.len();
     let dimension = 2 * n;
@@ -75,16 +75,11 @@ pub fn jacobian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> {
             basis.values_in(i, t, &mut phi);
             let u = pair.at(t);
             let (u1, u2) = (u.x, u.y);
-            let r = z[1] + robot.upper_leg;
-            let j = robot.leg_mass * r * r;
-            let inertia = robot.body_inertia + j;
-            let rate = (robot.momentum - j * u1) / inertia;
-            let rate_l = -2.0 * robot.leg_mass * r * (u1 * robot.body_inertia + robot.momentum)
-                / (inertia * inertia);
-            let rate_u1 = -j / inertia;
-            out[..3].copy_from_slice(&[u1, u2, rate]);
+            let (value, [rate_psi, rate_l, rate_u1, rate_u2]) = rate.gradient(z[0], z[1], u1, u2);
+            out[..3].copy_from_slice(&[u1, u2, value]);
             let (rows, rest) = out[3..].split_at_mut(dimension);
             let (row_l, row_theta) = rest.split_at_mut(dimension);
+            let s_psi = &z[3..3 + dimension];
             let s_l = &z[3 + dimension..3 + 2 * dimension];
             for k in 0..dimension {
                 let (dpsi, dl) = if k < n {
@@ -94,7 +89,9 @@ pub fn jacobian(planner: &Planner, lambda: &[f64]) -> Result<DMatrix<f64>> {
                 };
                 rows[k] = dpsi;
                 row_l[k] = dl;
-                row_theta[k] = rate_l * s_l[k] + rate_u1 * dpsi;
+                // The terms of psi and u2 vanish for Eq. 3, and are added last so that its sum stays as it was.
+                row_theta[k] =
+                    rate_l * s_l[k] + rate_u1 * dpsi + (rate_psi * s_psi[k] + rate_u2 * dl);
             }
         };
         for w in times.windows(2) {
@@ -164,6 +161,17 @@ mod tests {
                     momentum: 0.7,
                     ..crate::Robot::default()
                 },
+                ..Problem::default()
+            },
+            1e-8,
+        );
+    }
+
+    #[test]
+    fn matches_central_differences_for_the_whole_robot() {
+        check(
+            Problem {
+                robot: crate::planning::curvature::tests::built_robot(),
                 ..Problem::default()
             },
             1e-8,

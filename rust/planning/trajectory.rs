@@ -25,10 +25,10 @@ impl Planner {
         if samples < 2 {
             return Err(HoprsError::invalid("samples", "an integer >= 2", samples));
         }
-        let robot = self.problem().robot;
+        let rate = *self.body_rate();
         let mut grid: Vec<(f64, Vector3<f64>, Vector3<f64>)> = Vec::new();
         self.integrate(lambda, &mut |t, q, u| {
-            grid.push((t, *q, robot.velocity(q, &u)));
+            grid.push((t, *q, rate.velocity(q, &u)));
         })?;
         let (v1, v2) = self.split(lambda);
         let breakpoints = self.basis().breakpoints();

@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 use crate::controls::BasisKind;
 use crate::dynamics::limits::Limits;
 use crate::dynamics::model::Robot;
+use crate::dynamics::multibody::Links;
 use crate::dynamics::ode::Accuracy;
 use crate::optim::pso::SwarmConfig;
 use crate::planning::problem::Problem;
@@ -60,6 +61,22 @@ pub fn extract_robot(r: &Bound<'_, PyAny>) -> PyResult<Robot> {
             &r.getattr("limits")
                 .map_err(|_| PyTypeError::new_err("Robot.limits must be a hoprs.Limits"))?,
         )?,
+        links: extract_links(r)?,
+    })
+}
+
+/// The mass distribution of a `hoprs.Robot` as core [`Links`] (unvalidated); `body_mass=None` is the
+/// infinitely heavy body.
+fn extract_links(r: &Bound<'_, PyAny>) -> PyResult<Links> {
+    let body_mass: Option<f64> = field(r, "Robot", "body_mass", "a float or None")?;
+    let point = |name: &str| -> PyResult<[f64; 2]> { Ok(pair(r, "Robot", name)?.into()) };
+    Ok(Links {
+        body_mass: body_mass.unwrap_or(f64::INFINITY),
+        hip: point("hip")?,
+        thigh_mass: field(r, "Robot", "thigh_mass", "a float")?,
+        thigh_inertia: field(r, "Robot", "thigh_inertia", "a float")?,
+        thigh_com: point("thigh_com")?,
+        foot_inertia: field(r, "Robot", "foot_inertia", "a float")?,
     })
 }
 

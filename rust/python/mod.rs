@@ -25,7 +25,7 @@ use watch::Watch;
 fn check_robot(robot: &Bound<'_, PyAny>) -> PyResult<()> {
     guard(|| {
         let r = convert::extract_robot(robot)?;
-        crate::Robot::new(r.body_inertia, r.leg_mass, r.upper_leg, r.momentum)?;
+        r.validate()?;
         Ok(r.limits.validate()?)
     })
 }
