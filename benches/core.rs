@@ -7,12 +7,36 @@ use std::hint::black_box;
 use std::ops::ControlFlow;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use hoprs::dynamics::multibody::Links;
 use hoprs::{
-    optimize, Accuracy, Objective, Planner, Problem, RunOptions, Spline, SplineBasis, SwarmConfig,
+    optimize, Accuracy, Objective, Planner, Problem, Robot, RunOptions, Spline, SplineBasis,
+    SwarmConfig,
 };
 
 /// A typical decision vector of the Sec. 5 problem (near its optimum).
 const LAMBDA: [f64; 8] = [-0.05, -0.23, -0.26, -0.22, 0.30, 0.12, 0.03, -0.21];
+
+/// The paper's robot with a 20 kg body and a 2.5 kg thigh, the hip at the body's centre of mass.
+fn centred_robot() -> Robot {
+    Robot {
+        links: Links {
+            body_mass: 20.0,
+            thigh_mass: 2.5,
+            thigh_inertia: 0.04,
+            thigh_com: [0.2, 0.0],
+            foot_inertia: 0.02,
+            ..Links::PAPER
+        },
+        ..Robot::default()
+    }
+}
+
+/// [`centred_robot`] with the hip 8 cm along and 3 cm across from the body's centre of mass.
+fn built_robot() -> Robot {
+    let mut robot = centred_robot();
+    robot.links.hip = [0.08, -0.03];
+    robot
+}
 
 fn go(_: hoprs::Progress<'_>) -> ControlFlow<()> {
     ControlFlow::Continue(())
@@ -76,6 +100,21 @@ fn objective(c: &mut Criterion) {
         .unwrap();
         group.bench_function(name, |b| b.iter(|| planner.cost(black_box(&LAMBDA))));
     }
+    // The same evaluations for the robot as built: a finite body and a thigh with the hip at the body's
+    // centre of mass (no trigonometry), and with the hip offset too.
+    for (robot, label) in [(centred_robot(), "centred"), (built_robot(), "built")] {
+        for (name, steps) in [("rk4_200_steps", 200), ("rk4_25_steps", 25)] {
+            let planner = Planner::new(Problem {
+                robot,
+                accuracy: Accuracy::Steps(steps),
+                ..Problem::default()
+            })
+            .unwrap();
+            group.bench_function(format!("{name}/{label}"), |b| {
+                b.iter(|| planner.cost(black_box(&LAMBDA)));
+            });
+        }
+    }
     let planner = Planner::new(Problem::default()).unwrap();
     group.bench_function("jacobian_200_steps", |b| {
         b.iter(|| hoprs::jacobian(&planner, black_box(&LAMBDA)).unwrap());
@@ -117,6 +156,15 @@ fn paper(c: &mut Criterion) {
     group.bench_function("default_polished_4_starts", |b| {
         b.iter(|| optimize(&problem, &swarm, RunOptions::default(), go).unwrap());
     });
+    for (robot, label) in [(centred_robot(), "centred"), (built_robot(), "built")] {
+        let problem = Problem {
+            robot,
+            ..Problem::default()
+        };
+        group.bench_function(format!("default_polished_4_starts/{label}"), |b| {
+            b.iter(|| optimize(&problem, &swarm, RunOptions::default(), go).unwrap());
+        });
+    }
     group.finish();
 }
 

@@ -212,10 +212,33 @@ pub fn final_state(
     chosen()(robot, basis, v1, v2, start, steps)
 }
 
+/// `sum_k (n1/d1 + 2 (n2/d2 + n3/d3) + n4/d4)` over the first `m` steps of a chunk, each step's four stage
+/// fractions `part(stage, k)` over their common denominator: one division a step.
+#[inline(always)]
+fn stage_sum(
+    stage: &[[[f64; CHUNK]; 6]; 4],
+    m: usize,
+    part: impl Fn(&[[f64; CHUNK]; 6], usize) -> (f64, f64),
+) -> f64 {
+    let [s1, s2, s3, s4] = stage;
+    let mut total = 0.0;
+    for k in 0..m {
+        let ((n1, d1), (n2, d2), (n3, d3), (n4, d4)) =
+            (part(s1, k), part(s2, k), part(s3, k), part(s4, k));
+        let (d14, d23) = (d1 * d4, d2 * d3);
+        let ends = n1 * d4 + n4 * d1;
+        let middle = n2 * d3 + n3 * d2;
+        total += (ends * d23 + (middle + middle) * d14) / (d14 * d23);
+    }
+    total
+}
+
 /// `q(T)` by fixed-step RK4 for a robot whose body rate depends on `psi` and `u2` too (the momentum map of
 /// [`crate::dynamics::multibody`]), with the same step grid as [`final_state`]: `psi` and `l` at each step's
 /// start are the exact integrals of their cubics (RK4's Simpson's rule), and the stages take RK4's own
-/// values of `psi` and `l`.
+/// values of `psi` and `l`. As in the hot loop, the steps are evaluated a chunk at a time in plain arrays
+/// (the sines and cosines of the hip's offset first, where it has one) and a step's four stage fractions
+/// share one division.
 pub fn final_state_built(
     map: &MomentumMap,
     basis: &SplineBasis,
@@ -227,26 +250,54 @@ pub fn final_state_built(
     let knots = basis.knots();
     let n = knots.len() - 1;
     let mut q = start;
+    // Per stage: psi, l, u1, u2, and the hip's projections p, q.
+    let mut stage = [[[0.0; CHUNK]; 6]; 4];
     for i in 0..n {
         let (p1, p2) = (basis.piece(v1, i), basis.piece(v2, i));
         let width = knots[i + 1] - knots[i];
         let here = crate::dynamics::ode::steps_in(steps, n, i);
         let h = width / here as f64;
         let mut change = 0.0;
-        for k in 0..here {
-            let s = k as f64 * h;
-            let (psi, l) = (q.x + piece_integral(&p1, s), q.y + piece_integral(&p2, s));
-            let (mid, end) = (s + 0.5 * h, s + h);
-            let (a1, a2) = (cubic(&p1, s), cubic(&p2, s));
-            let (m1, m2) = (cubic(&p1, mid), cubic(&p2, mid));
-            let (e1, e2) = (cubic(&p1, end), cubic(&p2, end));
-            let k1 = map.rate(psi, l, a1, a2);
-            let k2 = map.rate(psi + 0.5 * h * a1, l + 0.5 * h * a2, m1, m2);
-            let k3 = map.rate(psi + 0.5 * h * m1, l + 0.5 * h * m2, m1, m2);
-            let k4 = map.rate(psi + h * m1, l + h * m2, e1, e2);
-            change += h / 6.0 * (k1 + 2.0 * (k2 + k3) + k4);
+        for first in (0..here).step_by(CHUNK) {
+            let m = CHUNK.min(here - first);
+            for k in 0..m {
+                let s = (first + k) as f64 * h;
+                let (psi, l) = (q.x + piece_integral(&p1, s), q.y + piece_integral(&p2, s));
+                let (mid, end) = (s + 0.5 * h, s + h);
+                let (a1, a2) = (cubic(&p1, s), cubic(&p2, s));
+                let (m1, m2) = (cubic(&p1, mid), cubic(&p2, mid));
+                let (e1, e2) = (cubic(&p1, end), cubic(&p2, end));
+                let values = [
+                    [psi, l, a1, a2],
+                    [psi + 0.5 * h * a1, l + 0.5 * h * a2, m1, m2],
+                    [psi + 0.5 * h * m1, l + 0.5 * h * m2, m1, m2],
+                    [psi + h * m1, l + h * m2, e1, e2],
+                ];
+                for (st, v) in stage.iter_mut().zip(values) {
+                    for (row, x) in st.iter_mut().zip(v) {
+                        row[k] = x;
+                    }
+                }
+            }
+            if map.turns() {
+                for st in &mut stage {
+                    let [psi, _, _, _, p, q] = st;
+                    for ((psi, p), q) in psi[..m].iter().zip(&mut p[..m]).zip(&mut q[..m]) {
+                        (*p, *q) = map.hip_projection(*psi);
+                    }
+                }
+            }
+            change += if map.turns() {
+                stage_sum(&stage, m, |s, k| {
+                    map.fraction(s[1][k], s[4][k], s[5][k], s[2][k], s[3][k])
+                })
+            } else {
+                stage_sum(&stage, m, |s, k| {
+                    map.fraction_centred(s[1][k], s[2][k], s[3][k])
+                })
+            };
         }
-        q.z += change;
+        q.z += change * (h / 6.0);
         q.x += piece_integral(&p1, width);
         q.y += piece_integral(&p2, width);
     }

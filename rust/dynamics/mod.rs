@@ -10,3 +10,4 @@ pub mod limits;
 pub mod model;
 pub mod multibody;
 pub mod ode;
+pub mod sincos;

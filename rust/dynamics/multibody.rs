@@ -19,6 +19,10 @@
 //! `alpha = d + l` plus `p` and `q` times linear ones. Its partial derivatives are exact in closed form, and
 //! so are `g`'s, which the polish needs to second order.
 
+// The forms are evaluated inside the multibody hot loop, which must be vectorised whole.
+#![allow(clippy::inline_always)]
+
+use crate::dynamics::sincos::sin_cos;
 use crate::error::{finite, number, HoprsError, Result};
 
 /// How the robot's mass is distributed beyond the paper's point foot on an infinitely heavy body.
@@ -146,6 +150,7 @@ struct Jet {
 }
 
 impl Form {
+    #[inline(always)]
     fn value(&self, alpha: f64, p: f64, q: f64) -> f64 {
         self.c0
             + (self.ca + self.caa * alpha) * alpha
@@ -249,13 +254,13 @@ impl MomentumMap {
     }
 
     /// `(alpha, p, q)` at `(psi, l)`.
-    #[inline]
+    #[inline(always)]
     fn coordinates(&self, psi: f64, l: f64) -> (f64, f64, f64) {
         let alpha = l + self.upper_leg;
         if !self.turns {
             return (alpha, 0.0, 0.0);
         }
-        let (s, c) = psi.sin_cos();
+        let (s, c) = sin_cos(psi);
         let [h1, h2] = self.hip;
         (alpha, h1 * c + h2 * s, h2 * c - h1 * s)
     }
@@ -269,6 +274,43 @@ impl MomentumMap {
             self.a.value(alpha, p, q),
             self.b.value(alpha, p, q),
         )
+    }
+
+    /// True where `J`, `a`, `b` depend on `psi` (the hip away from the base's centre of mass).
+    #[inline]
+    pub fn turns(&self) -> bool {
+        self.turns
+    }
+
+    /// `(p, q) = (h . e(psi), h . f(psi))`, the hip's offset projected on the leg's axis and across it.
+    #[inline(always)]
+    pub fn hip_projection(&self, psi: f64) -> (f64, f64) {
+        let (_, p, q) = self.coordinates(psi, 0.0);
+        (p, q)
+    }
+
+    /// The numerator `L0 - a u1 - b u2` and the denominator `J` of the body rate at `l` and the hip's
+    /// projections `p`, `q` (zero unless [`MomentumMap::turns`]), for a loop that shares one division
+    /// between several of them.
+    #[inline(always)]
+    pub fn fraction(&self, l: f64, p: f64, q: f64, u1: f64, u2: f64) -> (f64, f64) {
+        let alpha = l + self.upper_leg;
+        let (j, a, b) = (
+            self.j.value(alpha, p, q),
+            self.a.value(alpha, p, q),
+            self.b.value(alpha, p, q),
+        );
+        (self.momentum - a * u1 - b * u2, j)
+    }
+
+    /// [`MomentumMap::fraction`] where the map does not turn (`p = q = 0`): `J` and `a` are quadratics in
+    /// `alpha` and `b` a constant.
+    #[inline(always)]
+    pub fn fraction_centred(&self, l: f64, u1: f64, u2: f64) -> (f64, f64) {
+        let alpha = l + self.upper_leg;
+        let j = self.j.c0 + (self.j.ca + self.j.caa * alpha) * alpha;
+        let a = self.a.c0 + (self.a.ca + self.a.caa * alpha) * alpha;
+        (self.momentum - a * u1 - self.b.c0 * u2, j)
     }
 
     /// `theta' = (L0 - a u1 - b u2) / J`.
