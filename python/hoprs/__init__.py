@@ -7,7 +7,8 @@ of angular momentum; the hot loop is compiled Rust.
 from ._hoprs import InfeasibleError, __version__
 from .batch import Batch, plan_many, row_seed
 from .config import Limits, Problem, Robot, Swarm
-from .flight import flight_time, shortest_duration
+from .flight import shortest_duration
+from .hop import flight_time
 from .library import Library
 from .planning import PlanningError, jacobian, optimize, simulate
 from .results import LimitReport, Result, Status, Trajectory

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from . import _hoprs
+from .hop import flight_time
 
 __all__ = ["Limits", "Problem", "Robot", "Swarm"]
 
@@ -154,8 +155,6 @@ class Problem:
         """The problem of a hop that leaves the ground at vertical speed ``takeoff_speed`` [m/s] under
         ``gravity`` [m/s^2]: its flight lasts ``duration = 2 v / g`` (:func:`hoprs.flight_time`); ``fields`` are
         the other fields of :class:`Problem`."""
-        from .flight import flight_time
-
         if "duration" in fields:
             raise TypeError("Problem.from_hop takes the duration from the hop: give takeoff_speed, not duration")
         return cls(duration=flight_time(takeoff_speed, gravity), **fields)

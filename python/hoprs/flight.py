@@ -1,33 +1,17 @@
-"""The flight itself: its duration from the hop, and the shortest flight in which a maneuver fits the limits."""
+"""The shortest flight in which a maneuver fits the robot's limits (the flight's time from the hop is in
+:mod:`hoprs.hop`)."""
 
 from __future__ import annotations
 
 import dataclasses
-import math
-import numbers
 from typing import Any
 
 from ._hoprs import InfeasibleError
 from .config import Problem
+from .hop import checked_positive
 from .planning import optimize
 
-__all__ = ["flight_time", "shortest_duration"]
-
-
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a float, got {type(value).__name__}")
-    number = float(value)
-    if not (math.isfinite(number) and number > 0):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return number
-
-
-def flight_time(takeoff_speed: float, gravity: float = 9.81) -> float:
-    """The time of flight ``T = 2 v / g`` of a hop that leaves the ground at vertical speed ``takeoff_speed``
-    [m/s] under ``gravity`` [m/s^2] (any value > 0: a small one for microgravity), landing at the height it
-    took off from. Use it as ``Problem(duration=flight_time(v))``."""
-    return 2.0 * _positive("takeoff_speed", takeoff_speed) / _positive("gravity", gravity)
+__all__ = ["shortest_duration"]
 
 
 def _fits(problem: Problem, duration: float, kwargs: dict[str, Any]) -> bool:
@@ -51,8 +35,8 @@ def shortest_duration(problem: Problem, *, tolerance: float = 1e-3, longest: flo
     """
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
-    tolerance = _positive("tolerance", tolerance)
-    longest = _positive("longest", longest)
+    tolerance = checked_positive("tolerance", tolerance)
+    longest = checked_positive("longest", longest)
     limits = problem.robot.limits
     if limits.speed is None and limits.acceleration is None:
         raise ValueError(
