@@ -47,8 +47,12 @@ def test_matched_problems_have_equal_parameter_counts() -> None:
         assert p["spline"].dimension == p["fourier"].dimension == 4 * k + 2
 
 
-def test_compare_shows_the_endpoint_difference() -> None:
-    rows = compare.compare(seeds=2)
+@pytest.fixture(scope="module")
+def rows() -> list[compare.Row]:
+    return compare.compare(seeds=2)
+
+
+def test_compare_shows_the_endpoint_difference(rows: list[compare.Row]) -> None:
     assert {(r.basis, r.method) for r in rows} == {(b, m) for b in compare.BASES for m in compare.METHODS}
     for r in rows:
         if r.basis == "spline":
@@ -57,6 +61,36 @@ def test_compare_shows_the_endpoint_difference() -> None:
             assert np.all(r.start_input > 1e-3) and np.all(r.end_input > 1e-3)
     table = compare.format_table(rows)
     assert table.count("\n") == len(rows) + 1 and "|u(0)|" in table
+
+
+def test_both_bases_plan_for_the_same_robot_and_limits() -> None:
+    problems = compare.matched_problems(2)
+    assert problems["spline"].robot == problems["fourier"].robot == hoprs.Problem().robot
+    assert problems["fourier"].robot.limits.leg == (0.0, 0.5)
+
+
+def test_compare_says_per_row_whether_the_limits_hold(rows: list[compare.Row]) -> None:
+    problems = compare.matched_problems(2)
+    lines = compare.format_table(rows).splitlines()
+    assert lines[0].split().count("limits") == 1
+    for row, line in zip(rows, lines[2:], strict=True):
+        assert row.within_limits.shape == (2,) and row.within_limits.dtype == bool
+        again = hoprs.optimize(problems[row.basis], seed=1, method=row.method, polish=False)
+        assert again.within_limits == row.within_limits[1]
+        assert row.limits_held == f"{int(row.within_limits.sum())}/2" and row.limits_held in line.split()
+        leg = row.best.q[:, 1]
+        if leg.min() < -1e-6 or leg.max() > 0.5 + 1e-6:  # the samples themselves show the stroke broken
+            assert not row.best.within_limits
+
+
+def test_compare_with_the_polish_holds_the_limits_on_both_bases_or_refuses() -> None:
+    try:
+        rows = compare.compare(seeds=1, polish=True)
+    except ValueError as refused:  # the core cannot hold the limits on a Fourier basis yet
+        assert "fourier" in str(refused) and "limits" in str(refused)
+        return
+    assert {r.basis for r in rows} == set(compare.BASES)
+    assert all(r.within_limits.all() for r in rows)
 
 
 def test_compare_command_writes_its_figure(tmp_path) -> None:  # type: ignore[no-untyped-def]

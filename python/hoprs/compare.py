@@ -5,6 +5,12 @@ Both bases get the same number of parameters: the spline with ``N`` knot interva
 per control and the Fourier series with ``K`` harmonics ``2 K + 1``, so ``N = 2 K + 2`` matches them (the
 default ``K = 2``, ``N = 6``: ``D = 10``). Each method runs as the paper and ref. [8] do, without the polish,
 unless ``polish=True``.
+
+Both bases plan for the same robot, with its limits (by default the leg's stroke), and every row says how many
+of its answers hold them. Where the core cannot hold a basis's limits it refuses the run rather than dropping
+them: so far it searches a Fourier basis without its limits (reporting them from samples, as broken or held)
+and refuses a Fourier basis with limits and the polish, so ``polish=True`` raises ``ValueError`` up front
+until the core holds limits on a Fourier basis.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .config import Problem
+from .config import Problem, Swarm
 from .planning import optimize
 from .results import Result
 
@@ -41,7 +47,13 @@ class Row:
     end_input: np.ndarray
     evaluations: np.ndarray
     wall_time: np.ndarray
+    within_limits: np.ndarray
     best: Result
+
+    @property
+    def limits_held(self) -> str:
+        """How many of the row's answers hold every limit of the robot, as ``held/runs``."""
+        return f"{int(self.within_limits.sum())}/{self.within_limits.size}"
 
 
 def matched_problems(harmonics: int = 2, problem: Problem | None = None) -> dict[str, Problem]:
@@ -55,9 +67,14 @@ def matched_problems(harmonics: int = 2, problem: Problem | None = None) -> dict
 
 
 def compare(seeds: int = 30, harmonics: int = 2, polish: bool = False, problem: Problem | None = None) -> list[Row]:
-    """Runs every basis x method over ``seeds`` seeds."""
+    """Runs every basis x method over ``seeds`` seeds, for the same robot and limits on both bases."""
+    problems = matched_problems(harmonics, problem)
+    if polish:
+        # The core refuses a basis whose limits it cannot hold under the polish: say so before any long run.
+        for p in problems.values():
+            optimize(p, Swarm(particles=2, iterations=1), seed=0, method="pso", polish=True)
     rows = []
-    for basis, p in matched_problems(harmonics, problem).items():
+    for basis, p in problems.items():
         for method in METHODS:
             runs = []
             for seed in range(seeds):
@@ -75,6 +92,7 @@ def compare(seeds: int = 30, harmonics: int = 2, polish: bool = False, problem: 
                     end_input=np.array([np.abs(r.u[-1]).max() for r in results]),
                     evaluations=np.array([r.evaluations for r in results]),
                     wall_time=np.array([t for _, t in runs]),
+                    within_limits=np.array([r.within_limits for r in results], dtype=bool),
                     best=min(results, key=lambda r: r.cost),
                 )
             )
@@ -82,17 +100,18 @@ def compare(seeds: int = 30, harmonics: int = 2, polish: bool = False, problem: 
 
 
 def format_table(rows: list[Row]) -> str:
-    """The comparison as a text table: medians with min and max of the energy."""
+    """The comparison as a text table: medians with min and max of the energy, and how many answers hold the
+    robot's limits."""
     header = (
         f"{'basis':<8} {'method':<6} {'E median':>9} {'E min':>8} {'E max':>8} {'error med':>9} "
-        f"{'|u(0)| med':>10} {'|u(T)| med':>10} {'evals med':>9} {'ms med':>7}"
+        f"{'|u(0)| med':>10} {'|u(T)| med':>10} {'in limits':>9} {'evals med':>9} {'ms med':>7}"
     )
     lines = [header, "-" * len(header)]
     for r in rows:
         lines.append(
             f"{r.basis:<8} {r.method:<6} {np.median(r.energy):9.5f} {r.energy.min():8.5f} {r.energy.max():8.5f} "
             f"{np.median(r.final_error):9.1e} {np.median(r.start_input):10.1e} {np.median(r.end_input):10.1e} "
-            f"{np.median(r.evaluations):9.0f} {1e3 * np.median(r.wall_time):7.1f}"
+            f"{r.limits_held:>9} {np.median(r.evaluations):9.0f} {1e3 * np.median(r.wall_time):7.1f}"
         )
     return "\n".join(lines)
 
