@@ -1,5 +1,8 @@
 """Design studies on Dask: robot variants x targets as tasks on a LocalCluster, equal to the local batches."""
 
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 import distributed  # the test extra installs the dask extra: these tests must run, not skip
@@ -37,6 +40,21 @@ def test_a_sweep_on_two_workers_equals_the_local_batches(client, tmp_path: Path)
         assert mine["ok"].tolist() == local.ok.tolist()
     again = pandas.read_parquet(tmp_path / "s.parquet")
     pandas.testing.assert_frame_equal(again, table)
+
+
+def test_the_default_cluster_runs_from_a_script_without_a_main_guard(tmp_path: Path) -> None:
+    script = tmp_path / "study.py"
+    script.write_text(
+        "import json, numpy as np, hoprs\n"
+        f"targets = np.array({TARGETS[:4].tolist()!r})\n"
+        "table = hoprs.sweep(None, targets, swarm=hoprs.Swarm(iterations=30), chunk=2, seed=4)\n"
+        "print(json.dumps(table.sort_values('row')['energy'].tolist()))\n",
+        encoding="utf-8",
+    )
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    local = hoprs.plan_many(None, TARGETS[:4], swarm=SWARM, seed=4)
+    assert json.loads(done.stdout.splitlines()[-1]) == local.energy.tolist()
 
 
 def test_bad_studies_are_refused_before_any_task(client) -> None:  # type: ignore[no-untyped-def]

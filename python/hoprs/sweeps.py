@@ -2,7 +2,7 @@
 
 Each task is a chunk of rows through :func:`hoprs.plan_many` (numbered as rows of the whole study, so every
 row is the plan the local batch gives, bit for bit), on a ``dask.distributed`` cluster: a ``LocalCluster`` of
-this machine's cores by default, or the scheduler at an address. Needs the ``dask`` extra:
+threads, one per core of this machine, by default, or the scheduler at an address. Needs the ``dask`` extra:
 ``pip install 'hoprs[dask]'`` (dask.distributed, pandas, pyarrow).
 """
 
@@ -63,9 +63,9 @@ def sweep(
     :meth:`Batch.to_pandas` with the robot ``variant`` (its index in ``robots``), its parameters and the
     ``row``. Rows are numbered per robot, so variant ``v`` row ``k`` is row ``k`` of
     ``plan_many(problem with robots[v], targets)`` bit for bit. ``scheduler``: ``None`` starts a
-    ``LocalCluster`` with a worker per core (closed afterwards), a string is a scheduler's address, a
-    ``distributed.Client`` is used as it is. ``out`` writes the table as Parquet. ``options`` are the
-    keywords of :func:`hoprs.plan_many` (``seed``, ``starts``, ...)."""
+    ``LocalCluster`` in this process with a thread per core (closed afterwards; a script needs no
+    ``__main__`` guard), a string is a scheduler's address, a ``distributed.Client`` is used as it is. ``out``
+    writes the table as Parquet. ``options`` are the keywords of :func:`hoprs.plan_many` (``seed``, ``starts``, ...)."""
     distributed = _needs("dask.distributed")
     pandas = _needs("pandas")
     problem = Problem() if problem is None else problem
@@ -83,7 +83,11 @@ def sweep(
             raise TypeError(f"sweep does not take {forbidden}: it numbers and runs the rows itself")
     owned = None
     if scheduler is None:
-        owned = distributed.LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, dashboard_address=None)
+        # Threads of this process, not worker processes: the core releases the GIL, so they plan in parallel
+        # as well (benches/sweep.py: faster, with no workers to start), and a script needs no __main__ guard.
+        owned = distributed.LocalCluster(
+            processes=False, n_workers=1, threads_per_worker=os.cpu_count() or 1, dashboard_address=None
+        )
         client = distributed.Client(owned)
     elif isinstance(scheduler, str):
         client = distributed.Client(scheduler)
