@@ -20,8 +20,8 @@ test: $(PY)
 	cargo test --quiet --lib --tests
 	$(PY) -m mypy
 	$(PY) -m mypy.stubtest hoprs._hoprs
-	$(PY) -m ruff check python tests benches
-	$(PY) -m ruff format --check python tests benches
+	$(PY) -m ruff check python tests benches conftest.py
+	$(PY) -m ruff format --check python tests benches conftest.py
 	$(PY) -m pytest
 
 lint:
