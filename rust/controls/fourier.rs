@@ -58,6 +58,11 @@ impl FourierBasis {
         false
     }
 
+    /// `T`, the period of the first harmonic.
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
     /// `K`.
     pub fn harmonics(&self) -> usize {
         self.harmonics
@@ -76,7 +81,7 @@ impl FourierBasis {
     /// `(cos(k w t), sin(k w t))` for `k = 1..=K`, `w = 2 pi / T`, passed to `each` in order: one `sin_cos`
     /// and the angle-addition recurrence, rather than `K` of them.
     #[inline]
-    fn harmonics_at(&self, t: f64, mut each: impl FnMut(usize, f64, f64)) {
+    pub fn harmonics_at(&self, t: f64, mut each: impl FnMut(usize, f64, f64)) {
         let (sin1, cos1) = (2.0 * std::f64::consts::PI * t / self.duration).sin_cos();
         let (mut sin, mut cos) = (sin1, cos1);
         for k in 1..=self.harmonics {

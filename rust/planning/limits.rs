@@ -1,16 +1,22 @@
-//! The robot's limits as linear inequalities in the knot values (SPEC "Structure worth exploiting").
+//! The robot's limits as linear inequalities in the control values (SPEC "Structure worth exploiting").
 //!
 //! `u(t)` and `du/dt` are linear in `lambda`, and `psi(t) - psi_0`, `l(t) - l_0` are integrals of `u`. On a
-//! knot interval `u` is a cubic, so each limited quantity is a polynomial of degree at most 4 whose extremes
-//! lie at the interval's ends or where its derivative (degree at most 3) changes sign. At a given `lambda`
-//! the limits are therefore exactly the finite set of inequalities `row . lambda <= rhs` at those points:
-//! the polish enforces them at every instant, and the set is found anew at every iterate.
+//! knot interval a spline control is a cubic, so each limited quantity is a polynomial of degree at most 4
+//! whose extremes lie at the interval's ends or where its derivative (degree at most 3) changes sign. A
+//! Fourier control and its slope are trigonometric polynomials over all of `[0, T]` (a position adds
+//! `a_0 t`), whose extremes lie at `0`, at `T` (nothing pins them) or where the derivative, again a
+//! trigonometric polynomial, changes sign ([`Trigonometric::sign_changes`]). At a given `lambda` the limits
+//! are therefore exactly the finite set of inequalities `row . lambda <= rhs` at those points: the polish
+//! enforces them at every instant, and the set is found anew at every iterate.
 
 use nalgebra::DVector;
 
 use crate::controls::basis::SplineBasis;
+use crate::controls::fourier::FourierBasis;
 use crate::controls::roots::sign_changes;
 use crate::controls::spline::{piece_derivative, piece_integral, piece_value, Piece};
+use crate::controls::trigonometric::Trigonometric;
+use crate::controls::Controls;
 use crate::dynamics::limits::Limits;
 use crate::planning::objective::Planner;
 
@@ -181,122 +187,245 @@ impl Extent {
     }
 }
 
-/// The limits of a spline problem, ready to be evaluated at any `lambda`.
+/// The shape of the controls, which decides where a limited quantity can be at its extreme.
+#[derive(Debug, Clone)]
+enum Shape {
+    /// Natural splines, pinned to zero at both ends: on each knot interval the quantity is a polynomial of
+    /// degree at most 4. A point is a knot interval and the time within it.
+    Spline {
+        basis: SplineBasis,
+        widths: Vec<f64>,
+        /// `cumulative[i * n + j] = integral_0^{t_i} phi_j`.
+        cumulative: Vec<f64>,
+    },
+    /// A Fourier series, free at both ends: over all of `[0, T]` the quantity is a trigonometric polynomial
+    /// (plus `a_0 t` for a position). A point is the one span `[0, T]` and the time.
+    Fourier {
+        basis: FourierBasis,
+        /// The integrator's breakpoints, which place the samples.
+        breakpoints: Vec<f64>,
+    },
+}
+
+/// The coefficients over one control's Fourier coefficients of a limited quantity of `order` at `t`, and of
+/// its first and second time derivatives: `1, cos(k w t), sin(k w t)` and their derivatives and integrals.
+fn fourier_rows(basis: &FourierBasis, order: Order, t: f64) -> [DVector<f64>; 3] {
+    let n = basis.len();
+    let omega = 2.0 * std::f64::consts::PI / basis.duration();
+    // The derivatives of order -1 (the integral from 0) to 3 of the constant and of cos and sin.
+    let first = match order {
+        Order::Integral => 0,
+        Order::Value => 1,
+        Order::Slope => 2,
+    };
+    let mut rows = [DVector::zeros(n), DVector::zeros(n), DVector::zeros(n)];
+    let constant = [t, 1.0, 0.0, 0.0, 0.0];
+    for (r, row) in rows.iter_mut().enumerate() {
+        row[0] = constant[first + r];
+    }
+    basis.harmonics_at(t, |k, cos, sin| {
+        let kw = k as f64 * omega;
+        let cos_derivatives = [sin / kw, cos, -kw * sin, -kw * kw * cos, kw * kw * kw * sin];
+        let sin_derivatives = [(1.0 - cos) / kw, sin, kw * cos, -kw * kw * sin, -kw * kw * kw * cos];
+        for (r, row) in rows.iter_mut().enumerate() {
+            row[2 * k - 1] = cos_derivatives[first + r];
+            row[2 * k] = sin_derivatives[first + r];
+        }
+    });
+    rows
+}
+
+/// The limits of a problem, ready to be evaluated at any `lambda`.
 #[derive(Debug, Clone)]
 pub struct LimitSet {
     /// The limits that are set.
     pub bounds: Vec<Bounded>,
-    basis: SplineBasis,
-    widths: Vec<f64>,
-    /// `cumulative[i * n + j] = integral_0^{t_i} phi_j`.
-    cumulative: Vec<f64>,
+    shape: Shape,
     start: [f64; 2],
 }
 
 impl LimitSet {
-    /// The limits of `planner`'s robot; `None` where none is set or the controls are not splines.
+    /// The limits of `planner`'s robot; `None` where none is set.
     pub fn new(planner: &Planner) -> Option<Self> {
         let problem = planner.problem();
         let bounds = bounded(&problem.robot.limits);
-        let basis = planner.basis().spline()?.clone();
         if bounds.is_empty() {
             return None;
         }
-        let knots = basis.knots();
-        let widths: Vec<f64> = knots.windows(2).map(|w| w[1] - w[0]).collect();
-        let n = basis.len();
-        let mut cumulative = vec![0.0; (widths.len() + 1) * n];
-        for (i, h) in widths.iter().enumerate() {
-            for j in 0..n {
-                cumulative[(i + 1) * n + j] =
-                    cumulative[i * n + j] + piece_integral(basis.cardinal_piece(j, i), *h);
+        let shape = match planner.basis() {
+            Controls::Spline(basis) => {
+                let knots = basis.knots();
+                let widths: Vec<f64> = knots.windows(2).map(|w| w[1] - w[0]).collect();
+                let n = basis.len();
+                let mut cumulative = vec![0.0; (widths.len() + 1) * n];
+                for (i, h) in widths.iter().enumerate() {
+                    for j in 0..n {
+                        cumulative[(i + 1) * n + j] =
+                            cumulative[i * n + j] + piece_integral(basis.cardinal_piece(j, i), *h);
+                    }
+                }
+                Shape::Spline {
+                    basis: basis.clone(),
+                    widths,
+                    cumulative,
+                }
             }
-        }
+            Controls::Fourier { basis, breakpoints } => Shape::Fourier {
+                basis: basis.clone(),
+                breakpoints: breakpoints.clone(),
+            },
+        };
         Some(Self {
             bounds,
-            basis,
-            widths,
-            cumulative,
+            shape,
             start: [problem.start.x, problem.start.y],
         })
     }
 
-    /// Calls `visit(bound, interval, s, f, f'')` at every point of the motion where a limited quantity `f`
-    /// may be at its extreme: the knots (not `t_0`, and not `t_N` for a speed, where they are pinned) and
-    /// the interior points where `f'` changes sign; `s` is the time within the interval.
+    /// Values per control.
+    fn len(&self) -> usize {
+        match &self.shape {
+            Shape::Spline { basis, .. } => basis.len(),
+            Shape::Fourier { basis, .. } => basis.len(),
+        }
+    }
+
+    /// The time of the point `s` of `span`.
+    fn time(&self, span: usize, s: f64) -> f64 {
+        match &self.shape {
+            Shape::Spline { basis, .. } => basis.knots()[span] + s,
+            Shape::Fourier { .. } => s,
+        }
+    }
+
+    /// True where the point `s` of `span` is inside it, not at an end.
+    fn interior(&self, span: usize, s: f64) -> bool {
+        match &self.shape {
+            Shape::Spline { widths, .. } => s > 0.0 && s < widths[span],
+            Shape::Fourier { basis, .. } => s > 0.0 && s < basis.duration(),
+        }
+    }
+
+    /// The limited quantity's value at `lambda = 0`: the start for a position, zero for the motors.
+    fn offset(&self, bound: &Bounded) -> f64 {
+        if bound.limit.order() == Order::Integral {
+            self.start[bound.limit.control()]
+        } else {
+            0.0
+        }
+    }
+
+    /// Calls `visit(bound, span, s, f, f'')` at every point of the motion where a limited quantity `f`
+    /// may be at its extreme: the ends of the spans where they are free and the interior points where `f'`
+    /// changes sign; `s` is the time within the span.
     fn for_each_extreme(&self, lambda: &[f64], mut visit: impl FnMut(usize, usize, f64, f64, f64)) {
-        let n = self.basis.len();
-        let last = self.widths.len() - 1;
-        for (b, bound) in self.bounds.iter().enumerate() {
-            let k = bound.limit.control();
-            let values = &lambda[k * n..(k + 1) * n];
-            let order = bound.limit.order();
-            let mut position = self.start[k];
-            for (i, &h) in self.widths.iter().enumerate() {
-                let p = self.basis.piece(values, i);
-                let f = |s: f64| order.value(&p, position, s);
-                let slope = order.slope(&p);
-                if i > 0 || order == Order::Slope {
-                    let (v, c) = f(0.0);
-                    visit(b, i, 0.0, v, c);
+        let n = self.len();
+        match &self.shape {
+            Shape::Spline { basis, widths, .. } => {
+                // The knots count but t_0, and t_N for a speed, where the spline is pinned.
+                let last = widths.len() - 1;
+                for (b, bound) in self.bounds.iter().enumerate() {
+                    let k = bound.limit.control();
+                    let values = &lambda[k * n..(k + 1) * n];
+                    let order = bound.limit.order();
+                    let mut position = self.start[k];
+                    for (i, &h) in widths.iter().enumerate() {
+                        let p = basis.piece(values, i);
+                        let f = |s: f64| order.value(&p, position, s);
+                        let slope = order.slope(&p);
+                        if i > 0 || order == Order::Slope {
+                            let (v, c) = f(0.0);
+                            visit(b, i, 0.0, v, c);
+                        }
+                        let (roots, count) = sign_changes(&slope, 0.0, h);
+                        for &s in &roots[..count] {
+                            let (v, c) = f(s);
+                            visit(b, i, s, v, c);
+                        }
+                        if i == last && order != Order::Value {
+                            let (v, c) = f(h);
+                            visit(b, i, h, v, c);
+                        }
+                        position += piece_integral(&p, h);
+                    }
                 }
-                let (roots, count) = sign_changes(&slope, 0.0, h);
-                for &s in &roots[..count] {
-                    let (v, c) = f(s);
-                    visit(b, i, s, v, c);
+            }
+            Shape::Fourier { basis, .. } => {
+                // Nothing pins a Fourier series: both ends count for every quantity.
+                let duration = basis.duration();
+                let omega = 2.0 * std::f64::consts::PI / duration;
+                for (b, bound) in self.bounds.iter().enumerate() {
+                    let k = bound.limit.control();
+                    let values = DVector::from_column_slice(&lambda[k * n..(k + 1) * n]);
+                    let order = bound.limit.order();
+                    let control = Trigonometric::from_coefficients(omega, values.as_slice());
+                    let slope = match order {
+                        Order::Integral => control,
+                        Order::Value => control.derivative(),
+                        Order::Slope => control.derivative().derivative(),
+                    };
+                    let offset = self.offset(bound);
+                    let times = std::iter::once(0.0)
+                        .chain(slope.sign_changes(0.0, duration))
+                        .chain(std::iter::once(duration));
+                    for t in times {
+                        let [value, _, curve] = fourier_rows(basis, order, t);
+                        visit(b, 0, t, offset + value.dot(&values), curve.dot(&values));
+                    }
                 }
-                if i == last && order != Order::Value {
-                    let (v, c) = f(h);
-                    visit(b, i, h, v, c);
-                }
-                position += piece_integral(&p, h);
             }
         }
     }
 
-    /// The coefficients over `lambda` of the limit `bound`'s quantity at time `s` of `interval`, and of its
+    /// The coefficients over `lambda` of the limit `bound`'s quantity at time `s` of `span`, and of its
     /// time derivative.
-    fn rows(&self, bound: usize, interval: usize, s: f64) -> (DVector<f64>, DVector<f64>) {
-        let n = self.basis.len();
+    fn rows(&self, bound: usize, span: usize, s: f64) -> (DVector<f64>, DVector<f64>) {
+        let n = self.len();
         let limit = self.bounds[bound].limit;
         let offset = limit.control() * n;
         let mut row = DVector::zeros(2 * n);
         let mut turn = DVector::zeros(2 * n);
-        for j in 0..n {
-            let c: &Piece = self.basis.cardinal_piece(j, interval);
-            let (value, slope) = match limit.order() {
-                Order::Integral => (
-                    self.cumulative[interval * n + j] + piece_integral(c, s),
-                    piece_value(c, s),
-                ),
-                Order::Value => (piece_value(c, s), piece_derivative(c, s)),
-                Order::Slope => (piece_derivative(c, s), 2.0 * c[2] + 6.0 * c[3] * s),
-            };
-            row[offset + j] = value;
-            turn[offset + j] = slope;
+        match &self.shape {
+            Shape::Spline {
+                basis, cumulative, ..
+            } => {
+                for j in 0..n {
+                    let c: &Piece = basis.cardinal_piece(j, span);
+                    let (value, slope) = match limit.order() {
+                        Order::Integral => (
+                            cumulative[span * n + j] + piece_integral(c, s),
+                            piece_value(c, s),
+                        ),
+                        Order::Value => (piece_value(c, s), piece_derivative(c, s)),
+                        Order::Slope => (piece_derivative(c, s), 2.0 * c[2] + 6.0 * c[3] * s),
+                    };
+                    row[offset + j] = value;
+                    turn[offset + j] = slope;
+                }
+            }
+            Shape::Fourier { basis, .. } => {
+                let [value, slope, _] = fourier_rows(basis, limit.order(), s);
+                row.rows_mut(offset, n).copy_from(&value);
+                turn.rows_mut(offset, n).copy_from(&slope);
+            }
         }
         (row, turn)
     }
 
-    /// The inequalities at `lambda`: at every candidate extreme, one for each bound it may break (a knot
-    /// both, an interior maximum the upper, an interior minimum the lower).
+    /// The inequalities at `lambda`: at every candidate extreme, one for each bound it may break (an end of a
+    /// span both, an interior maximum the upper, an interior minimum the lower).
     pub fn constraints(&self, lambda: &[f64]) -> Vec<Constraint> {
         let mut out = Vec::new();
-        let knots = self.basis.knots().to_vec();
         let mut points = Vec::new();
         self.for_each_extreme(lambda, |b, i, s, f, curve| points.push((b, i, s, f, curve)));
         for (b, i, s, f, curve) in points {
             let bound = self.bounds[b];
-            let interior = s > 0.0 && s < self.widths[i];
+            let interior = self.interior(i, s);
             let (row, turn) = self.rows(b, i, s);
             if row.amax() == 0.0 {
                 continue;
             }
-            let offset = if bound.limit.order() == Order::Integral {
-                self.start[bound.limit.control()]
-            } else {
-                0.0
-            };
+            let offset = self.offset(&bound);
             for upper in [true, false] {
                 if interior && ((upper && curve > 0.0) || (!upper && curve < 0.0)) {
                     continue;
@@ -314,7 +443,7 @@ impl LimitSet {
                 out.push(Constraint {
                     limit: b,
                     upper,
-                    time: knots[i] + s,
+                    time: self.time(i, s),
                     row: &row * sign,
                     rhs,
                     margin,
@@ -326,25 +455,63 @@ impl LimitSet {
         out
     }
 
-    /// Where the start or the target sits on a bound of the hip or the leg, the control's slope there must
-    /// point inside: near `t_0` the position is `q_0 + u'(t_0) t^2 / 2` (the control starts at zero), and near
-    /// `t_N` it is `q_f + u'(t_N) (t - t_N)^2 / 2`. Without these rows the extreme next to the end shrinks into
-    /// it as the motion approaches the bound, and its row vanishes with it.
+    /// The first term of the position near each end of the motion, `q_end + (r . lambda) c(t)` with `c >= 0`,
+    /// as `(span, s, r)`: for a spline, pinned to zero there, `r = u'` and `c = (t - t_end)^2 / 2`; for a
+    /// Fourier series `r = u(0)`, `c = t` at the start and `r = -u(T)`, `c = T - t` at the end.
+    fn end_slopes(&self, k: usize) -> [(usize, f64, DVector<f64>); 2] {
+        let n = self.len();
+        let row = |coefficients: &dyn Fn(usize) -> f64| {
+            let mut row = DVector::zeros(2 * n);
+            for j in 0..n {
+                row[k * n + j] = coefficients(j);
+            }
+            row
+        };
+        match &self.shape {
+            Shape::Spline { basis, widths, .. } => {
+                let last = widths.len() - 1;
+                [(0, 0.0), (last, widths[last])].map(|(interval, s)| {
+                    let r = row(&|j| piece_derivative(basis.cardinal_piece(j, interval), s));
+                    (interval, s, r)
+                })
+            }
+            Shape::Fourier { basis, .. } => {
+                let duration = basis.duration();
+                let mut phi = vec![0.0; n];
+                basis.values_at(0.0, &mut phi);
+                let start = row(&|j| phi[j]);
+                basis.values_at(duration, &mut phi);
+                let end = -row(&|j| phi[j]);
+                [(0, 0.0, start), (0, duration, end)]
+            }
+        }
+    }
+
+    /// The net change of control `k`'s integral, `w . lambda_k`.
+    fn integral(&self, k: usize, lambda: &[f64]) -> f64 {
+        let n = self.len();
+        let weights = match &self.shape {
+            Shape::Spline { basis, .. } => basis.weights(),
+            Shape::Fourier { basis, .. } => basis.weights(),
+        };
+        weights.dot(&DVector::from_column_slice(&lambda[k * n..(k + 1) * n]))
+    }
+
+    /// Where the start or the target sits on a bound of the hip or the leg, the position's first term must
+    /// point inside ([`LimitSet::end_slopes`]): near `t_0` a spline's position is `q_0 + u'(t_0) t^2 / 2` (the
+    /// control starts at zero), a Fourier series' `q_0 + u(0) t`, and likewise near `t_N`. Without these rows
+    /// the extreme next to the end shrinks into it as the motion approaches the bound, and its row vanishes
+    /// with it.
     fn pinned_slopes(&self, lambda: &[f64], out: &mut Vec<Constraint>) {
-        let n = self.basis.len();
-        let last = self.widths.len() - 1;
         for (b, bound) in self.bounds.iter().enumerate() {
             if bound.limit.order() != Order::Integral {
                 continue;
             }
             let k = bound.limit.control();
             // The position at t_N is the start plus the control's integral, w . lambda_k.
-            let end = self.start[k]
-                + self
-                    .basis
-                    .weights()
-                    .dot(&DVector::from_column_slice(&lambda[k * n..(k + 1) * n]));
-            for (interval, s, at) in [(0, 0.0, self.start[k]), (last, self.widths[last], end)] {
+            let end = self.start[k] + self.integral(k, lambda);
+            let [first, last] = self.end_slopes(k);
+            for ((span, s, slope), at) in [(first, self.start[k]), (last, end)] {
                 for upper in [true, false] {
                     let on_bound = if upper {
                         at >= bound.high
@@ -354,18 +521,13 @@ impl LimitSet {
                     if !on_bound {
                         continue;
                     }
-                    let mut row = DVector::zeros(2 * n);
-                    for j in 0..n {
-                        row[k * n + j] =
-                            piece_derivative(self.basis.cardinal_piece(j, interval), s);
-                    }
-                    // Upper bound: u' <= 0; lower bound: u' >= 0, as -u' <= 0.
-                    let row = if upper { row } else { -row };
+                    // Upper bound: r <= 0; lower bound: r >= 0, as -r <= 0.
+                    let row = if upper { slope.clone() } else { -&slope };
                     let margin = -row.dot(&DVector::from_column_slice(lambda));
                     out.push(Constraint {
                         limit: b,
                         upper,
-                        time: self.basis.knots()[interval] + s,
+                        time: self.time(span, s),
                         row,
                         rhs: 0.0,
                         margin,
@@ -393,33 +555,39 @@ impl LimitSet {
             .bounds
             .iter()
             .map(|&bounded| {
-                let at_start = match bounded.limit.order() {
-                    Order::Integral => self.start[bounded.limit.control()],
-                    Order::Value | Order::Slope => 0.0,
+                // A spline's quantities are pinned at t_0 (a slope passes through zero between the
+                // pinned ends); a Fourier series' are all visited at both ends.
+                let at_start = match (&self.shape, bounded.limit.order()) {
+                    (Shape::Fourier { .. }, _) => (f64::INFINITY, f64::NEG_INFINITY),
+                    (Shape::Spline { .. }, Order::Integral) => {
+                        let q = self.start[bounded.limit.control()];
+                        (q, q)
+                    }
+                    (Shape::Spline { .. }, Order::Value | Order::Slope) => (0.0, 0.0),
                 };
                 Extent {
                     bounded,
-                    lowest: (at_start, 0.0),
-                    highest: (at_start, 0.0),
+                    lowest: (at_start.0, 0.0),
+                    highest: (at_start.1, 0.0),
                 }
             })
             .collect();
-        let knots = self.basis.knots().to_vec();
         self.for_each_extreme(lambda, |b, i, s, f, _| {
+            let time = self.time(i, s);
             let e = &mut out[b];
             if f < e.lowest.0 {
-                e.lowest = (f, knots[i] + s);
+                e.lowest = (f, time);
             }
             if f > e.highest.0 {
-                e.highest = (f, knots[i] + s);
+                e.highest = (f, time);
             }
         });
         out
     }
 
     /// Calls `visit(bound, row, offset)` with the row of every limit but `skip` at `per_interval` equally
-    /// spaced times of every knot interval and at `t_N` (rows that are all zero, where the quantity is pinned,
-    /// left out); `offset` is the quantity's value at `lambda = 0`.
+    /// spaced times of every knot (or breakpoint) interval and at `t_N` (rows that are all zero, where the
+    /// quantity is pinned, left out); `offset` is the quantity's value at `lambda = 0`.
     fn for_each_sample(
         &self,
         per_interval: usize,
@@ -430,17 +598,29 @@ impl LimitSet {
             if Some(b) == skip {
                 continue;
             }
-            let offset = if bound.limit.order() == Order::Integral {
-                self.start[bound.limit.control()]
-            } else {
-                0.0
+            let offset = self.offset(bound);
+            let mut sample = |span: usize, s: f64| {
+                let (row, _) = self.rows(b, span, s);
+                if row.amax() > 0.0 {
+                    visit(b, row, offset);
+                }
             };
-            for (i, &h) in self.widths.iter().enumerate() {
-                let ends = per_interval + usize::from(i == self.widths.len() - 1);
-                for m in 0..ends {
-                    let (row, _) = self.rows(b, i, h * m as f64 / per_interval as f64);
-                    if row.amax() > 0.0 {
-                        visit(b, row, offset);
+            match &self.shape {
+                Shape::Spline { widths, .. } => {
+                    for (i, &h) in widths.iter().enumerate() {
+                        let ends = per_interval + usize::from(i == widths.len() - 1);
+                        for m in 0..ends {
+                            sample(i, h * m as f64 / per_interval as f64);
+                        }
+                    }
+                }
+                Shape::Fourier { breakpoints, .. } => {
+                    let last = breakpoints.len() - 2;
+                    for (i, w) in breakpoints.windows(2).enumerate() {
+                        let h = w[1] - w[0];
+                        for m in 0..per_interval + usize::from(i == last) {
+                            sample(0, w[0] + h * m as f64 / per_interval as f64);
+                        }
                     }
                 }
             }
@@ -467,7 +647,7 @@ impl LimitSet {
     /// The same samples as [`LimitSet::sample_rows`], kept per control for the search's penalty: a cheap
     /// relaxation of the exact set, which the polish then enforces.
     pub fn sampled(&self, per_interval: usize) -> SampledLimits {
-        let n = self.basis.len();
+        let n = self.len();
         let mut rows = Vec::new();
         self.for_each_sample(per_interval, None, |b, row, offset| {
             let bound = self.bounds[b];

@@ -14,7 +14,7 @@ use crate::optim::Objective;
 use crate::planning::feasibility::{continuation, out_of_reach, tighten, within_limits};
 use crate::planning::limits::LimitSet;
 use crate::planning::objective::Planner;
-use crate::planning::polish::{limit_set, polish, PolishSettings, Polished};
+use crate::planning::polish::{polish, PolishSettings, Polished};
 use crate::planning::problem::{Problem, MAX_STEPS, MAX_TARGET};
 use crate::planning::search::{penalised_gradient, Method, Search};
 use crate::planning::subspace::{ReducedObjective, Subspace};
@@ -123,7 +123,7 @@ pub fn optimize(
     // With the polish the limits are enforced: a request no motion within them meets (but for theta(T)) is
     // refused before the search, and the search prefers motions within them.
     let limits = match options.polish {
-        Some(_) => limit_set(&planner)?,
+        Some(_) => LimitSet::new(&planner),
         None => None,
     };
     let within = limits
@@ -349,7 +349,7 @@ pub fn warm_start(
 ) -> Result<Option<Plan>> {
     let planner = Planner::new(problem.clone())?;
     finite_slice("initial", initial, planner.dimension())?;
-    if let Some(limits) = limit_set(&planner)? {
+    if let Some(limits) = LimitSet::new(&planner) {
         within_limits(&planner, &limits)?;
     }
     let polished = polish(&planner, initial, settings)?;

@@ -14,7 +14,6 @@
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 
-use crate::controls::Controls;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::{least_distance, nnls};
@@ -145,7 +144,7 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         ));
     }
     let target = planner.problem().target;
-    let limits = limit_set(planner)?;
+    let limits = LimitSet::new(planner);
     let h = energy_matrix(planner);
     let energy = |x: &DVector<f64>| x.dot(&(&h * x));
     let residual = |x: &DVector<f64>| -> Result<Vector3<f64>> {
@@ -394,20 +393,6 @@ fn working_set_step(
     let cholesky = ((&reduced + reduced.transpose()) * 0.5).cholesky()?;
     let pz = cholesky.solve(&(-(z.transpose() * (g + w * &p_range))));
     Some(p_range + z * pz)
-}
-
-/// The limits the polish enforces; limits on a Fourier basis are refused rather than ignored.
-pub(crate) fn limit_set(planner: &Planner) -> Result<Option<LimitSet>> {
-    let limits = &planner.problem().robot.limits;
-    if !limits.is_empty() && matches!(planner.basis(), Controls::Fourier { .. }) {
-        return Err(HoprsError::invalid(
-            "Robot.limits",
-            "no limits (Limits.none()) with basis='fourier' and polish: the limits are enforced on spline \
-             controls, whose extremes are exact; use basis='spline' or polish=False (limits then reported)",
-            "limits set",
-        ));
-    }
-    Ok(LimitSet::new(planner))
 }
 
 #[cfg(test)]
