@@ -9,7 +9,7 @@ import hoprs
 
 
 def problem(harmonics: int = 2, **kw: object) -> hoprs.Problem:
-    # Limits are enforced on spline controls only; these Fourier problems have none.
+    # These checks are of the series itself: no limits.
     kw.setdefault("robot", hoprs.Robot(limits=hoprs.Limits.none()))
     return hoprs.Problem(basis="fourier", harmonics=harmonics, intervals=6, **kw)  # type: ignore[arg-type]
 
@@ -59,12 +59,13 @@ def test_bad_basis_is_refused() -> None:
         problem(0)
 
 
-def test_limits_on_a_polished_fourier_basis_are_refused_not_ignored() -> None:
+def test_limits_on_a_fourier_basis_are_held_and_reported_exactly() -> None:
     limited = problem(2, robot=hoprs.Robot())
-    with pytest.raises(ValueError, match=r"Robot\.limits.*basis='fourier'"):
-        hoprs.optimize(limited)
-    # The raw method runs and reports each limit from the samples of its motion.
+    res = hoprs.optimize(limited)
+    assert res.polish_converged and res.within_limits
+    # The raw method runs and reports each limit from the exact extremes of its series.
     raw = hoprs.optimize(limited, polish=False, seed=1)
     (leg,) = raw.limits
-    assert leg.name == "leg" and not leg.exact
-    assert leg.highest == pytest.approx(raw.q[:, 1].max()) and leg.lowest == pytest.approx(raw.q[:, 1].min())
+    assert leg.name == "leg" and leg.exact
+    # Above every sample of the motion (RK4 between them, accurate to about 1e-8), and close to the highest.
+    assert raw.q[:, 1].max() - 1e-7 <= leg.highest <= raw.q[:, 1].max() + 1e-4

@@ -2,11 +2,13 @@
 //! sign on an interval: the critical points of Fourier controls and of their integrals, so that a limit can be
 //! checked at every instant and not at samples.
 //!
-//! The roots are isolated by subdivision with a proof on every cell: `|g'| <= M_1 = sum_k k w r_k`
-//! (`r_k = hypot(a_k, b_k)`), so a cell `[a, b]` with `|g(a)| + |g(b)| > M_1 (b - a)` holds no root of `g`, and
-//! where the same test one order up proves that `g^(j)` has no root, `g^(j - 1)` is monotone and `g` has at
-//! most `j` sign changes there, found as on a cubic: the sign changes of `g'` split the cell into monotone
-//! pieces, each bisected to the last bit. Rounding enters each test as a bound on the evaluation's error.
+//! The roots are isolated by subdivision with a proof on every cell: `|g^(j)| <= M_j = sum_k (k w)^j r_k`
+//! (`r_k = hypot(a_k, b_k)`), so a cell of half-width `r` about `m` where `|g(m)|` exceeds the Taylor bound
+//! `sum_{i<=3} |g^(i)(m)| r^i / i! + M_4 r^4 / 4!` holds no root of `g` (with `|g(a)| + |g(b)| > M_1 (b - a)`,
+//! the test at the ends, the cells would have to be `sqrt(K)` times narrower). Where the same test one order
+//! up proves that `g^(j)` has no root, `g^(j - 1)` is monotone and `g` has at most `j` sign changes there,
+//! found as on a cubic: the sign changes of `g'` split the cell into monotone pieces, each bisected to the
+//! last bit. Rounding enters each test as a bound on the evaluation's error.
 //! Near a root of multiplicity above [`ORDERS`] the cells shrink to the rounding of `t` (or a budget of
 //! cells runs out) and such a cell is bisected where `g` changes sign across it: the search always ends.
 
@@ -100,7 +102,26 @@ impl Trigonometric {
 
     /// `g^(order)(t)`.
     pub fn derivative_at(&self, order: usize, t: f64) -> f64 {
-        self.derivatives_at(t)[order]
+        self.pair_at(order, t).0
+    }
+
+    /// `(g^(order)(t), g^(order + 1)(t))`, for Newton's steps.
+    fn pair_at(&self, order: usize, t: f64) -> (f64, f64) {
+        let mut value = if order == 0 { self.constant } else { 0.0 };
+        let mut slope = 0.0;
+        let (sin1, cos1) = (self.omega * t).sin_cos();
+        let (mut sin, mut cos) = (sin1, cos1);
+        let power = i32::try_from(order).unwrap_or(i32::MAX);
+        for (k, (a, b)) in self.harmonics.iter().enumerate() {
+            let kw = (k + 1) as f64 * self.omega;
+            let (c, s) = (a * cos + b * sin, b * cos - a * sin);
+            let quarter = [c, s, -c, -s];
+            let scale = kw.powi(power);
+            value += scale * quarter[order % 4];
+            slope += scale * kw * quarter[(order + 1) % 4];
+            (sin, cos) = (sin * cos1 + cos * sin1, cos * cos1 - sin * sin1);
+        }
+        (value, slope)
     }
 
     /// A bound on the rounding error of [`Trigonometric::derivatives_at`]'s `g^(j)`: the recurrence loses
@@ -109,9 +130,19 @@ impl Trigonometric {
         8.0 * f64::EPSILON * (self.harmonics.len() + 2) as f64 * self.bounds[order]
     }
 
-    /// True where `g^(order)` provably has no root on a cell of width `h` with these end values.
-    fn no_root(&self, order: usize, h: f64, at_a: f64, at_b: f64) -> bool {
-        at_a.abs() + at_b.abs() - 2.0 * self.noise(order) > self.bounds[order + 1] * h
+    /// True where `g^(order)` provably has no root within `r` of a point where `g`'s derivatives are `at`:
+    /// by Taylor's theorem with the derivatives known there and the bound `M` on the next,
+    /// `|g^(order)(m + s)| >= |g^(order)(m)| - sum_i |g^(order + i)(m)| r^i / i! - M r^(n + 1) / (n + 1)!`.
+    fn no_root(&self, order: usize, r: f64, at: &[f64; ORDERS + 1]) -> bool {
+        let mut spread = 0.0;
+        let mut power = 1.0;
+        for i in 1..=ORDERS - order {
+            power *= r / i as f64;
+            spread += (at[order + i].abs() + self.noise(order + i)) * power;
+        }
+        power *= r / (ORDERS + 1 - order) as f64;
+        spread += self.bounds[ORDERS + 1] * power;
+        at[order].abs() - self.noise(order) > spread
     }
 
     /// The sign changes of `g` on `(low, high)`, in increasing order, each to the last bit. A root where the
@@ -124,28 +155,30 @@ impl Trigonometric {
         // The rounding of t itself: a cell this narrow is not split.
         let floor = 4.0 * f64::EPSILON * low.abs().max(high.abs());
         let mut budget = CELLS_PER_HARMONIC * (self.harmonics.len() + 1);
-        // A stack of cells, right ones pushed first so that roots come out in order.
-        let mut cells = vec![((low, self.derivatives_at(low)), (high, self.derivatives_at(high)))];
-        while let Some(((a, ga), (b, gb))) = cells.pop() {
+        // A stack of cells with the derivatives at their middles, right ones pushed first so that roots
+        // come out in order.
+        let middle = |a: f64, b: f64| {
+            let m = 0.5 * (a + b);
+            (a, b, self.derivatives_at(m))
+        };
+        let mut cells = vec![middle(low, high)];
+        while let Some((a, b, at)) = cells.pop() {
             let h = b - a;
-            if self.no_root(0, h, ga[0], gb[0]) {
+            if self.no_root(0, 0.5 * h, &at) {
                 continue;
             }
-            if let Some(top) = (1..=ORDERS).find(|&j| self.no_root(j, h, ga[j], gb[j])) {
+            if let Some(top) = (1..=ORDERS).find(|&j| self.no_root(j, 0.5 * h, &at)) {
                 self.monotone_chain(0, top, a, b, &mut roots);
                 continue;
             }
             let mid = 0.5 * (a + b);
             budget = budget.saturating_sub(1);
             if h <= floor || mid <= a || mid >= b || budget == 0 {
-                if let Some(r) = self.bisect(0, a, b) {
-                    roots.push(r);
-                }
+                roots.extend(self.bisect(0, a, b));
                 continue;
             }
-            let gm = self.derivatives_at(mid);
-            cells.push(((mid, gm), (b, gb)));
-            cells.push(((a, ga), (mid, gm)));
+            cells.push(middle(mid, b));
+            cells.push(middle(a, mid));
         }
         roots
     }
@@ -169,22 +202,41 @@ impl Trigonometric {
     }
 
     /// The point where `g^(order)` changes sign on `[a, b]`, to the last bit, if its ends differ in sign
-    /// (zero counts as positive, so that a root on a cell's end is found in exactly one cell).
+    /// (zero counts as positive, so that a root on a cell's end is found in exactly one cell). Newton's steps
+    /// on the monotone piece, kept inside the bracket, where they at least halve it; bisection otherwise.
+    /// A converged Newton step is lengthened to a few roundings so that it crosses the root and the bracket
+    /// closes on it from both sides.
     fn bisect(&self, order: usize, mut a: f64, mut b: f64) -> Option<f64> {
         let negative_a = self.derivative_at(order, a) < 0.0;
         if negative_a == (self.derivative_at(order, b) < 0.0) {
             return None;
         }
+        let mut x = 0.5 * (a + b);
         loop {
+            let width = b - a;
+            let (g, slope) = self.pair_at(order, x);
+            let right = (g < 0.0) == negative_a;
+            if right {
+                a = x;
+            } else {
+                b = x;
+            }
             let mid = 0.5 * (a + b);
             if mid <= a || mid >= b {
                 break;
             }
-            if (self.derivative_at(order, mid) < 0.0) == negative_a {
-                a = mid;
+            let least = 2.0 * f64::EPSILON * a.abs().max(b.abs());
+            let step = -g / slope;
+            let newton = if right {
+                x + step.max(least)
             } else {
-                b = mid;
-            }
+                x + step.min(-least)
+            };
+            x = if b - a <= 0.5 * width && newton > a && newton < b {
+                newton
+            } else {
+                mid
+            };
         }
         Some(0.5 * (a + b))
     }
