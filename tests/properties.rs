@@ -154,3 +154,76 @@ proptest! {
         prop_assert_eq!(result.history.len(), iterations);
     }
 }
+
+/// The highest value of `f` on `[0, T]` by a dense search: a grid of `samples` points, every local maximum
+/// of the grid within `1e-6` of the best refined by golden-section search on the cells beside it.
+fn dense_highest(f: &dyn Fn(f64) -> f64, duration: f64, samples: usize) -> f64 {
+    let h = duration / samples as f64;
+    let values: Vec<f64> = (0..=samples).map(|i| f(i as f64 * h)).collect();
+    let best = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let r = 0.5 * (5.0_f64.sqrt() - 1.0);
+    let mut highest = best;
+    for i in 0..=samples {
+        let left = if i == 0 {
+            f64::NEG_INFINITY
+        } else {
+            values[i - 1]
+        };
+        let right = values.get(i + 1).copied().unwrap_or(f64::NEG_INFINITY);
+        if values[i] < best - 1e-6 || values[i] < left || values[i] < right {
+            continue;
+        }
+        let (mut a, mut b) = ((i as f64 - 1.0) * h, (i as f64 + 1.0) * h);
+        (a, b) = (a.max(0.0), b.min(duration));
+        for _ in 0..120 {
+            let (x, y) = (b - r * (b - a), a + r * (b - a));
+            if f(x) > f(y) {
+                b = y;
+            } else {
+                a = x;
+            }
+        }
+        highest = highest.max(f(a)).max(f(b));
+    }
+    highest
+}
+
+proptest! {
+    #![proptest_config(config(24))]
+
+    /// `f(t) = c t + F(t)`, `F` a random trigonometric polynomial: its extremes from the sign changes of
+    /// `f' = c + F'` equal a dense search's, also where `c` puts a (near-)double root at the peak of `F'`.
+    #[test]
+    fn the_extremes_of_a_fourier_quantity_are_those_of_a_dense_search(
+        values in prop::collection::vec(-1.0..1.0_f64, 2..17),
+        delta in prop_oneof![Just(0.0), Just(1e-12), Just(-1e-9), Just(1e-6), -1.0..1.0_f64],
+    ) {
+        use hoprs::controls::trigonometric::Trigonometric;
+        let duration = 5.0;
+        let omega = 2.0 * std::f64::consts::PI / duration;
+        let pairs: Vec<(f64, f64)> = values.chunks_exact(2).map(|c| (c[0], c[1])).collect();
+        let part = Trigonometric::new(omega, 0.0, pairs);
+        let slope = part.derivative();
+        let peak = (0..=20_000)
+            .map(|i| duration * f64::from(i) / 20_000.0)
+            .max_by(|&a, &b| slope.derivative_at(0, a).total_cmp(&slope.derivative_at(0, b)))
+            .unwrap();
+        let c = delta - slope.derivative_at(0, peak);
+        // f' = c + F' as a series: F' has no constant term.
+        let mut coefficients = vec![c];
+        for k in 0..values.len() / 2 {
+            let kw = (k + 1) as f64 * omega;
+            coefficients.extend([kw * values[2 * k + 1], -kw * values[2 * k]]);
+        }
+        let g = Trigonometric::from_coefficients(omega, &coefficients);
+        let f = |t: f64| c * t + part.derivative_at(0, t);
+        let mut times = vec![0.0, duration];
+        times.extend(g.sign_changes(0.0, duration));
+        let highest = times.iter().map(|&t| f(t)).fold(f64::NEG_INFINITY, f64::max);
+        let lowest = times.iter().map(|&t| f(t)).fold(f64::INFINITY, f64::min);
+        let dense_high = dense_highest(&f, duration, 200_000);
+        let dense_low = -dense_highest(&|t| -f(t), duration, 200_000);
+        prop_assert!((highest - dense_high).abs() <= 1e-12, "{} against {}", highest, dense_high);
+        prop_assert!((lowest - dense_low).abs() <= 1e-12, "{} against {}", lowest, dense_low);
+    }
+}

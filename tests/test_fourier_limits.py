@@ -134,18 +134,26 @@ def test_the_default_robot_plans_a_fourier_motion_within_its_stroke() -> None:
 
 
 def dense_extremes(f, duration: float) -> tuple[float, float]:  # type: ignore[no-untyped-def]
-    """min and max of ``f`` on ``[0, T]``: a grid of 10^6 points, each end of the best refined by Brent's
-    method on the grid cells beside it."""
+    """min and max of ``f`` on ``[0, T]``: a grid of 10^6 points, every grid extreme within 1e-6 of the best
+    refined by Brent's method on the grid cells beside it."""
     t = np.linspace(0.0, duration, 1_000_001)
     values = f(t)
     out = []
     for sign in (1.0, -1.0):
-        i = int(np.argmin(sign * values))
-        lo, hi = t[max(i - 1, 0)], t[min(i + 1, len(t) - 1)]
-        best = minimize_scalar(
-            lambda s: sign * float(f(np.array([s]))[0]), bounds=(lo, hi), method="bounded", options={"xatol": 1e-14}
-        )
-        out.append(sign * min(best.fun, sign * values[i]))
+        v = sign * values
+        padded = np.r_[np.inf, v, np.inf]
+        candidates = np.flatnonzero((v <= padded[:-2]) & (v <= padded[2:]) & (v <= v.min() + 1e-6))
+        best = v.min()
+        for i in candidates:
+            lo, hi = t[max(i - 1, 0)], t[min(i + 1, len(t) - 1)]
+            run = minimize_scalar(
+                lambda s, sign=sign: sign * float(f(np.array([s]))[0]),
+                bounds=(lo, hi),
+                method="bounded",
+                options={"xatol": 1e-14},
+            )
+            best = min(best, run.fun)
+        out.append(sign * best)
     return out[0], out[1]
 
 

@@ -145,11 +145,12 @@ impl Trigonometric {
         at[order].abs() - self.noise(order) > spread
     }
 
-    /// The sign changes of `g` on `(low, high)`, in increasing order, each to the last bit. A root where the
-    /// sign does not change (a tangency) is not one: an extreme of the integral needs a sign change.
+    /// The sign changes of `g` on `(low, high)`, in increasing order, each to the last bit, those within the
+    /// rounding of `t` of an end left out. A root where the sign does not change (a tangency) is not one: an
+    /// extreme of the integral needs a sign change.
     pub fn sign_changes(&self, low: f64, high: f64) -> Vec<f64> {
         let mut roots = Vec::new();
-        if self.bounds[1] == 0.0 || !(high > low) {
+        if self.bounds[1] == 0.0 || high.partial_cmp(&low) != Some(std::cmp::Ordering::Greater) {
             return roots;
         }
         // The rounding of t itself: a cell this narrow is not split.
@@ -180,6 +181,8 @@ impl Trigonometric {
             cells.push(middle(mid, b));
             cells.push(middle(a, mid));
         }
+        // A zero at an end (sin(k w t) at 0) is the end itself, not a sign change inside.
+        roots.retain(|&r| r - low > floor && high - r > floor);
         roots
     }
 
@@ -273,7 +276,9 @@ mod tests {
         // The tangency of 1 - cos(w t) at 0 and T is no sign change; a constant has none.
         let tangent = Trigonometric::new(omega, 1.0, vec![(-1.0, 0.0)]);
         assert!(tangent.sign_changes(0.0, 5.0).is_empty());
-        assert!(Trigonometric::new(omega, 1.0, vec![]).sign_changes(0.0, 5.0).is_empty());
+        assert!(Trigonometric::new(omega, 1.0, vec![])
+            .sign_changes(0.0, 5.0)
+            .is_empty());
     }
 
     #[test]
@@ -335,7 +340,9 @@ mod tests {
         let mut out = [f64::INFINITY, f64::NEG_INFINITY];
         for (slot, sign) in out.iter_mut().zip([-1.0, 1.0]) {
             let best = (0..=n)
-                .max_by(|&i, &j| (sign * f(f64::from(i) * h)).total_cmp(&(sign * f(f64::from(j) * h))))
+                .max_by(|&i, &j| {
+                    (sign * f(f64::from(i) * h)).total_cmp(&(sign * f(f64::from(j) * h)))
+                })
                 .unwrap();
             let t = f64::from(best) * h;
             *slot = golden(sign, t - h, t + h);
@@ -359,7 +366,11 @@ mod tests {
             // g = f' = c + F'; a c that puts a (near-)double root of g at the highest point of F'.
             let peak = (0..=10_000)
                 .map(|i| duration * f64::from(i) / 10_000.0)
-                .max_by(|&a, &b| slope.derivative_at(0, a).total_cmp(&slope.derivative_at(0, b)))
+                .max_by(|&a, &b| {
+                    slope
+                        .derivative_at(0, a)
+                        .total_cmp(&slope.derivative_at(0, b))
+                })
                 .unwrap();
             let delta = [0.0, 1e-12, 1e-8, -1e-6, 0.3, -0.2][case as usize % 6];
             let c = -slope.derivative_at(0, peak) + delta;
@@ -367,11 +378,23 @@ mod tests {
             let f = |t: f64| c * t + part.derivative_at(0, t);
             let mut candidates = vec![0.0, duration];
             candidates.extend(g.sign_changes(0.0, duration));
-            let lowest = candidates.iter().map(|&t| f(t)).fold(f64::INFINITY, f64::min);
-            let highest = candidates.iter().map(|&t| f(t)).fold(f64::NEG_INFINITY, f64::max);
+            let lowest = candidates
+                .iter()
+                .map(|&t| f(t))
+                .fold(f64::INFINITY, f64::min);
+            let highest = candidates
+                .iter()
+                .map(|&t| f(t))
+                .fold(f64::NEG_INFINITY, f64::max);
             let (low, high) = dense_extremes(f, duration);
-            assert!((lowest - low).abs() <= 1e-12, "case {case}: {lowest} against {low}");
-            assert!((highest - high).abs() <= 1e-12, "case {case}: {highest} against {high}");
+            assert!(
+                (lowest - low).abs() <= 1e-12,
+                "case {case}: {lowest} against {low}"
+            );
+            assert!(
+                (highest - high).abs() <= 1e-12,
+                "case {case}: {highest} against {high}"
+            );
         }
     }
 }

@@ -226,7 +226,13 @@ fn fourier_rows(basis: &FourierBasis, order: Order, t: f64) -> [DVector<f64>; 3]
     basis.harmonics_at(t, |k, cos, sin| {
         let kw = k as f64 * omega;
         let cos_derivatives = [sin / kw, cos, -kw * sin, -kw * kw * cos, kw * kw * kw * sin];
-        let sin_derivatives = [(1.0 - cos) / kw, sin, kw * cos, -kw * kw * sin, -kw * kw * kw * cos];
+        let sin_derivatives = [
+            (1.0 - cos) / kw,
+            sin,
+            kw * cos,
+            -kw * kw * sin,
+            -kw * kw * kw * cos,
+        ];
         for (r, row) in rows.iter_mut().enumerate() {
             row[2 * k - 1] = cos_derivatives[first + r];
             row[2 * k] = sin_derivatives[first + r];
@@ -697,5 +703,84 @@ impl SampledLimits {
             }
         }
         weight * total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controls::BasisKind;
+    use crate::planning::problem::Problem;
+    use crate::Robot;
+
+    fn fourier(limits: Limits) -> LimitSet {
+        let problem = Problem {
+            robot: Robot {
+                limits,
+                ..Robot::default()
+            },
+            basis: BasisKind::Fourier { harmonics: 2 },
+            ..Problem::default()
+        };
+        LimitSet::new(&Planner::new(problem).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn a_fourier_series_is_limited_at_both_ends_and_between() {
+        let limits = fourier(Limits {
+            leg: Some((0.0, 0.5)),
+            speed: Some((0.25, 0.25)),
+            acceleration: Some((1.0, 1.0)),
+            ..Limits::NONE
+        });
+        let (duration, omega) = (5.0, 2.0 * std::f64::consts::PI / 5.0);
+        // u1 = 0.1 + 0.2 cos(w t): highest 0.3 at both ends (nothing pins them), lowest -0.1 at T / 2; its
+        // slope -0.2 w sin(w t) is at its extremes at T / 4 and 3 T / 4. u2 = 0.
+        let lambda = [0.1, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let extents = limits.extents(&lambda);
+        let speed = extents[1];
+        assert_eq!(speed.bounded.limit, Limit::Speed(0));
+        assert!((speed.highest.0 - 0.3).abs() < 1e-15 && speed.highest.1 == 0.0);
+        assert!((speed.lowest.0 + 0.1).abs() < 1e-15 && (speed.lowest.1 - 2.5).abs() < 1e-12);
+        let slope = extents[3];
+        assert!((slope.lowest.0 + 0.2 * omega).abs() < 1e-15);
+        assert!((slope.lowest.1 - duration / 4.0).abs() < 1e-12);
+        // The speed breaks its bound at both ends, and the inequalities there say so.
+        let ends: Vec<Constraint> = limits
+            .constraints(&lambda)
+            .into_iter()
+            .filter(|c| c.limit == 1 && c.upper && c.margin < 0.0)
+            .collect();
+        let times: Vec<f64> = ends.iter().map(|c| c.time).collect();
+        assert_eq!(times, [0.0, duration]);
+        for c in &ends {
+            assert!((c.row.dot(&DVector::from_column_slice(&lambda)) - 0.3).abs() < 1e-15);
+        }
+        assert!((limits.violation(&lambda) - 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_start_on_a_bound_pins_the_first_speed_of_a_series() {
+        let limits = fourier(Limits::default());
+        // The leg starts at 0, its lower bound: l(t) = u2(0) t + ..., so u2(0) >= 0 is a row, met here with
+        // u2 = -0.1 + 0.1 cos(w t) (u2(0) = 0), whose l falls to -0.5 at T (u2's tangency at T is only
+        // resolved to rounding: the lowest time is T to 1e-8).
+        let lambda = [0.0, 0.0, 0.0, 0.0, 0.0, -0.1, 0.1, 0.0, 0.0, 0.0];
+        let constraints = limits.constraints(&lambda);
+        let pinned = constraints
+            .iter()
+            .find(|c| c.rhs == 0.0 && c.time == 0.0 && !c.upper)
+            .expect("the row of u2(0)");
+        let mut phi = [0.0; 5];
+        FourierBasis::new(5.0, 2).unwrap().values_at(0.0, &mut phi);
+        assert_eq!(pinned.row.as_slice()[5..], phi.map(|v| -v));
+        assert!(pinned.margin.abs() < 1e-15);
+        let leg = limits.extents(&lambda)[0];
+        assert!(
+            (leg.lowest.0 + 0.5).abs() < 1e-12 && (leg.lowest.1 - 5.0).abs() < 1e-7,
+            "{leg:?}"
+        );
+        // The sampled penalty sees the series at t = 0, where a spline's rows vanish.
+        assert!(limits.sampled(4).penalty(&lambda, 1.0, None) > 0.0);
     }
 }
