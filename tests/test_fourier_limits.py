@@ -178,3 +178,16 @@ def test_reported_extremes_equal_a_dense_search(seed: int) -> None:
             r = reports[name]
             assert r.exact
             assert r.lowest == pytest.approx(low, abs=1e-12) and r.highest == pytest.approx(high, abs=1e-12), name
+
+
+@pytest.mark.parametrize("target", [(-0.5, 0.5, 0.2), (-0.5, 0.0, 0.3)])
+def test_a_target_on_the_stroke_ends_the_series_pointing_inside(target: tuple[float, float, float]) -> None:
+    # A series is free at its ends: near T the leg is l_f - u2(T) (T - t), so at the top of the stroke
+    # u2(T) >= 0, at the bottom u2(T) <= 0 (and u2(0) >= 0 from the start at the bottom).
+    problem = fourier(target)
+    res = hoprs.optimize(problem, method="bfgs")
+    assert res.status is hoprs.Status.CONVERGED and res.within_limits and res.kkt_residual <= 1e-8
+    assert numpy_limits(problem, 100_001)(res.params).min() >= -1e-9
+    _, u, _ = series(problem, res.params, np.array([0.0, problem.duration]))
+    assert u[1, 0] >= -1e-12
+    assert (u[1, 1] >= -1e-12) if target[1] == 0.5 else (u[1, 1] <= 1e-12)
