@@ -4,11 +4,12 @@
 //!
 //! The roots are isolated by subdivision with a proof on every cell: `|g^(j)| <= M_j = sum_k (k w)^j r_k`
 //! (`r_k = hypot(a_k, b_k)`), so a cell of half-width `r` about `m` where `|g(m)|` exceeds the Taylor bound
-//! `sum_{i<=3} |g^(i)(m)| r^i / i! + M_4 r^4 / 4!` holds no root of `g` (with `|g(a)| + |g(b)| > M_1 (b - a)`,
-//! the test at the ends, the cells would have to be `sqrt(K)` times narrower). Where the same test one order
-//! up proves that `g^(j)` has no root, `g^(j - 1)` is monotone and `g` has at most `j` sign changes there,
-//! found as on a cubic: the sign changes of `g'` split the cell into monotone pieces, each bisected to the
-//! last bit. Rounding enters each test as a bound on the evaluation's error.
+//! `sum_{i<=3} |g^(i)(m)| r^i / i! + M_4 r^4 / 4!` holds no root of `g` (the global test at the ends,
+//! `|g(a)| + |g(b)| > M_1 (b - a)`, needs far narrower cells for many harmonics: 4x the time at `K = 1000`).
+//! Where the same test one order up proves that `g^(j)` has no root, `g^(j - 1)` is monotone and `g` has at
+//! most `j` sign changes there, found as on a cubic: the sign changes of `g'` split the cell into monotone
+//! pieces, each bisected (with Newton's steps where they stay inside the bracket) to the last bit. Rounding
+//! enters each test as a bound on the evaluation's error.
 //! Near a root of multiplicity above [`ORDERS`] the cells shrink to the rounding of `t` (or a budget of
 //! cells runs out) and such a cell is bisected where `g` changes sign across it: the search always ends.
 
