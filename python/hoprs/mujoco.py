@@ -1,0 +1,238 @@
+"""Replaying a plan in MuJoCo: stiff servos make the hip and the leg follow the planned ``psi(t)``, ``l(t)``,
+and the body turns as the physics of the whole robot says (SPEC, "The robot as built").
+
+Each servo is a spring-damper on its joint whose rest position moves along the plan: the joint feels
+``kp (psi_ref - psi) + kv (u1_ref - dpsi/dt) + J du1_ref/dt`` (velocity and acceleration fed forward through the
+rest position ``qpos_spring``). Springs and dampers are MuJoCo's own passive forces, so the feedback acts inside
+every ``mj_step`` in C; the rest position is set once per step, to the plan at the step's midpoint (from
+:func:`hoprs.simulate` at twice the step rate). Gains: ``kp = omega^2 J``, ``kv = 2 omega J`` (critically
+damped), ``J`` the joint's own inertia at the start and ``omega = bandwidth``, by default ``0.1 / timestep``.
+
+The replay works on a copy of the model: MuJoCo's RK4 integrator; contacts, joint limits and the model's own
+actuators switched off (the robot is in flight, the plan holds its limits itself, the servos drive the joints);
+the hip's and the leg's own springs and dampers replaced by the servos; the time step made to divide the
+flight into whole steps. Gravity stays as the model has it: it does not change the rotation about the centre
+of mass.
+
+Measured on ``examples/paper_20kg.xml`` (step 1e-4 s) with the plan made for it (the reduced mass): the landing
+error is below 1e-7 in every component and the servos track within 7e-7.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .mjcf import Joints, joints, load_model, mujoco_module
+from .planning import simulate
+from .results import Trajectory
+
+__all__ = ["Replay", "replay"]
+
+Array = npt.NDArray[np.float64]
+
+
+def _frozen(a: Any) -> Array:
+    out = np.array(a, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True)
+class Replay:
+    """A plan as MuJoCo executed it: at the times ``t`` (every simulation step), MuJoCo's ``q`` (``(n, 3)``:
+    ``psi``, ``l``, ``theta``) and the ``planned`` ``q``; ``landing_error`` is ``q(T) - q_f`` (3,) in MuJoCo,
+    ``tracking_error`` the servos' worst ``|psi - psi_ref|`` [rad] and ``|l - l_ref|`` [m] over the flight,
+    ``timestep`` the step used [s] and ``wall_time`` the seconds the replay took, from reading the model to
+    the last step."""
+
+    t: Array
+    q: Array
+    planned: Array
+    target: Array
+    landing_error: Array
+    tracking_error: Array
+    timestep: float
+    wall_time: float
+
+    @property
+    def theta_error(self) -> float:
+        """MuJoCo's ``theta(T) - theta_f`` [rad]: how far the body lands from the planned attitude."""
+        return float(self.landing_error[2])
+
+    def describe(self) -> str:
+        """One line: the landing error per component and the servos' worst tracking error."""
+        e = self.landing_error
+        return (
+            f"landing error psi {e[0]:+.3e} rad, l {e[1]:+.3e} m, theta {e[2]:+.3e} rad "
+            f"({math.degrees(e[2]):+.4f} deg); tracking within {self.tracking_error[0]:.2e} rad, "
+            f"{self.tracking_error[1]:.2e} m"
+        )
+
+
+def _positive(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a float, got {type(value).__name__}")
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be finite and > 0, got {value}")
+    return float(value)
+
+
+def _pitches(found: Joints, qpos: Array, rest: Array) -> Array:
+    """The body's angle about +y relative to its orientation at ``qpos0``, for every row of ``qpos``."""
+    if found.root == "planar":
+        at = found.root_qpos[2]
+        angles: Array = found.pitch_sign * (qpos[:, at] - rest[at])
+        return angles
+    at = found.root_qpos[0] + 3
+    w0, v0 = rest[at], -rest[at + 1 : at + 4]
+    w1, v1 = qpos[:, at], qpos[:, at + 1 : at + 4]
+    # The relative turn q * conj(q0); its angle about y from the rotation matrix's (x, z) entries.
+    w = w1 * w0 - v1 @ v0
+    v = w1[:, None] * v0 + w0 * v1 + np.cross(v1, v0)
+    x, y, z = v[:, 0], v[:, 1], v[:, 2]
+    r02 = 2 * (x * z + w * y)
+    r00 = 1 - 2 * (y * y + z * z)
+    out: Array = np.arctan2(r02, r00)
+    return out
+
+
+def _set_pitch(mujoco: Any, model: Any, found: Joints, qpos: Array, theta: float) -> None:
+    if found.root == "planar":
+        qpos[found.root_qpos[2]] = model.qpos0[found.root_qpos[2]] + found.pitch_sign * theta
+        return
+    start = found.root_qpos[0] + 3
+    turn = np.array([math.cos(theta / 2), 0.0, math.sin(theta / 2), 0.0])
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, turn, np.asarray(model.qpos0[start : start + 4], dtype=np.float64))
+    qpos[start : start + 4] = out
+
+
+def _spin(mujoco: Any, model: Any, data: Any, found: Joints, momentum: float) -> None:
+    """Sets the root's velocity so that the robot, at rest in its joints, has zero linear momentum and the
+    angular momentum ``momentum`` about +y through its centre of mass."""
+    root = found.root_body
+    data.qvel[:] = 0.0
+    if momentum == 0.0:
+        return
+    mujoco.mj_forward(model, data)
+    if found.root == "free":
+        frame = data.xmat[root].reshape(3, 3)
+        data.qvel[found.root_dof[0] + 3 : found.root_dof[0] + 6] = frame.T @ np.array([0.0, 1.0, 0.0])
+    else:
+        data.qvel[found.root_dof[2]] = found.pitch_sign
+    mujoco.mj_forward(model, data)
+    mujoco.mj_subtreeVel(model, data)
+    drift = np.array(data.subtree_linvel[root], dtype=np.float64)
+    if found.root == "free":
+        data.qvel[found.root_dof[0] : found.root_dof[0] + 3] -= drift
+    else:
+        axes = np.array([data.xaxis[j] for j in _root_slides(model, found)])[:, [0, 2]]
+        data.qvel[list(found.root_dof[:2])] -= np.linalg.solve(axes.T, drift[[0, 2]])
+    mujoco.mj_forward(model, data)
+    mujoco.mj_subtreeVel(model, data)
+    data.qvel[:] *= momentum / float(data.subtree_angmom[root][1])
+
+
+def _own_inertia(mujoco: Any, model: Any, data: Any, dof: int) -> float:
+    """The joint's own inertia, ``M[dof, dof]`` of the mass matrix (MuJoCo 3 and 4 differ in ``mj_fullM``)."""
+    unit = np.zeros(model.nv)
+    unit[dof] = 1.0
+    column = np.zeros(model.nv)
+    mujoco.mj_mulM(model, data, column, unit)
+    return float(column[dof])
+
+
+def _root_slides(model: Any, found: Joints) -> list[int]:
+    return [j for j in range(model.njnt) if int(model.jnt_dofadr[j]) in found.root_dof[:2]]
+
+
+def replay(
+    result: Trajectory,
+    model: Any,
+    *,
+    hip: str | None = None,
+    leg: str | None = None,
+    timestep: float | None = None,
+    bandwidth: float | None = None,
+) -> Replay:
+    """Executes the plan ``result`` (a :class:`hoprs.Result` or :class:`hoprs.Trajectory`) on the MJCF robot
+    ``model`` (a path, MJCF text or a ``mujoco.MjModel``; ``hip`` and ``leg`` name its joints as in
+    :meth:`hoprs.Robot.from_mjcf`) and returns what MuJoCo did.
+
+    The robot starts at the plan's start state, joints at rest, with the plan's momentum about its centre of
+    mass; the servos follow the plan to ``T``. ``timestep`` is MuJoCo's step [s] (default: the model's, made to
+    divide ``T``), ``bandwidth`` the servos' natural frequency [rad/s] (default ``0.1 / timestep``)."""
+    if not isinstance(result, Trajectory):
+        raise TypeError(f"result must be a hoprs.Result or hoprs.Trajectory, got {type(result).__name__}")
+    began = time.perf_counter()
+    mujoco = mujoco_module()
+    model = copy.copy(load_model(model))
+    found = joints(model, hip=hip, leg=leg)
+    problem = result.problem
+    duration = problem.duration
+    step = _positive("timestep", timestep if timestep is not None else float(model.opt.timestep))
+    steps = max(1, round(duration / step))
+    step = duration / steps
+    omega = _positive("bandwidth", bandwidth if bandwidth is not None else 0.1 / step)
+    model.opt.timestep = step
+    model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
+    flags = mujoco.mjtDisableBit
+    model.opt.disableflags |= int(flags.mjDSBL_CONTACT) | int(flags.mjDSBL_LIMIT) | int(flags.mjDSBL_ACTUATION)
+    model.opt.disableflags &= ~(int(flags.mjDSBL_SPRING) | int(flags.mjDSBL_DAMPER))
+
+    data = mujoco.MjData(model)
+    start = problem.start
+    data.qpos[:] = model.qpos0
+    data.qpos[found.hip_qpos] = found.hip_zero + found.hip_sign * start[0]
+    data.qpos[found.leg_qpos] = found.leg_zero + start[1]
+    _set_pitch(mujoco, model, found, data.qpos, start[2])
+    _spin(mujoco, model, data, found, problem.robot.momentum)
+    mujoco.mj_forward(model, data)
+    servos = ((found.hip, found.hip_dof), (found.leg, found.leg_dof))
+    own = np.array([_own_inertia(mujoco, model, data, dof) for _, dof in servos])
+    kp, kv = omega**2 * own, 2.0 * omega * own
+    for (joint, dof), p, v in zip(servos, kp, kv, strict=True):
+        model.jnt_stiffness[joint] = p
+        model.dof_damping[dof] = v
+
+    # The plan at the steps' ends (to compare) and midpoints (the references); the acceleration by central
+    # differences over the half steps.
+    fine = simulate(problem, result.params, samples=2 * steps + 1)
+    accel = np.gradient(fine.u, fine.t, axis=0)
+    signs = np.array([found.hip_sign, 1.0])
+    zeros = np.array([found.hip_zero, found.leg_zero])
+    ahead = (kv / kp) * fine.u + accel / omega**2
+    rest = (zeros + signs * (fine.q[:, :2] + ahead))[1::2].tolist()
+    qpos0 = np.array(model.qpos0, dtype=np.float64)
+    positions = np.empty((steps + 1, model.nq))
+    positions[0] = data.qpos
+    qpos_spring, qpos, hip_at, leg_at = model.qpos_spring, data.qpos, found.hip_qpos, found.leg_qpos
+    for k in range(steps):
+        qpos_spring[hip_at], qpos_spring[leg_at] = rest[k]
+        mujoco.mj_step(model, data)
+        positions[k + 1] = qpos
+
+    q = np.empty((steps + 1, 3))
+    q[:, 0] = found.hip_sign * (positions[:, found.hip_qpos] - found.hip_zero)
+    q[:, 1] = positions[:, found.leg_qpos] - found.leg_zero
+    q[:, 2] = np.unwrap(_pitches(found, positions, qpos0))
+    q[:, 2] += 2 * math.pi * round((start[2] - q[0, 2]) / (2 * math.pi))
+    planned = fine.q[::2]
+    target = np.asarray(problem.target, dtype=np.float64)
+    return Replay(
+        t=_frozen(fine.t[::2]),
+        q=_frozen(q),
+        planned=_frozen(planned),
+        target=_frozen(target),
+        landing_error=_frozen(q[-1] - target),
+        tracking_error=_frozen(np.abs(q[:, :2] - planned[:, :2]).max(axis=0)),
+        timestep=step,
+        wall_time=time.perf_counter() - began,
+    )

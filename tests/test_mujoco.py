@@ -1,0 +1,293 @@
+"""The robot as built: reading MJCF robots (hoprs.mjcf) and replaying plans in MuJoCo (hoprs.mujoco).
+
+The replay's references are physics, not the package: the paper's Eq. 3 is exact only for an infinitely heavy
+body; for a point foot, a weightless thigh and the hip at the body's centre of mass the motion about the
+centre of mass is Eq. 3 with the reduced mass m M / (m + M) (SPEC, "The robot as built").
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import hoprs
+from hoprs import mjcf
+from hoprs.mujoco import replay
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+PAPER = EXAMPLES / "paper_20kg.xml"
+PLANAR = EXAMPLES / "paper_20kg_planar.xml"
+HEAVY = EXAMPLES / "heavy_thigh.xml"
+# The weightless thigh and the point foot of the paper's robot, as MuJoCo must have them (a moving body needs
+# a positive mass and inertia).
+TINY_MASS, TINY_THIGH_INERTIA, TINY_FOOT_INERTIA = 1e-9, 1e-12, 1e-9
+
+
+def reduced(m: float, body: float) -> float:
+    return m * body / (m + body)
+
+
+@pytest.fixture(scope="module")
+def eq3_plan() -> hoprs.Result:
+    """The paper's Sec. 5 plan, made for Eq. 3 (an infinitely heavy body)."""
+    return hoprs.optimize()
+
+
+@pytest.fixture(scope="module")
+def reduced_plan() -> hoprs.Result:
+    """The Sec. 5 motion planned for the 20 kg robot: Eq. 3 with the reduced mass."""
+    return hoprs.optimize(hoprs.Problem(robot=hoprs.Robot(leg_mass=reduced(10.0, 20.0))))
+
+
+def robot_xml(
+    *,
+    root: str = '<freejoint name="root"/>',
+    base: str = '<inertial pos="0 0 0" mass="20" diaginertia="16.66 16.66 16.66"/>',
+    hip: str = '<joint name="hip" type="hinge" axis="0 1 0"/>',
+    leg: str = '<joint name="leg" type="slide" axis="0 0 -1" range="0 0.5"/>',
+    foot: str = '<inertial pos="0 0 -0.5" mass="10" diaginertia="1e-9 1e-9 1e-9"/>',
+    extra: str = "",
+    quat: str = "1 0 0 0",
+) -> str:
+    """The paper's 20 kg robot as MJCF text, with any part replaced."""
+    return f"""<mujoco><compiler angle="radian"/><worldbody>
+      <body name="base" quat="{quat}">{root}{base}
+        <body name="thigh">{hip}
+          <inertial pos="0 0 0" mass="1e-9" diaginertia="1e-12 1e-12 1e-12"/>
+          <body name="foot">{leg}{foot}{extra}</body>
+        </body>
+      </body></worldbody></mujoco>"""
+
+
+# --- reading MJCF -------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("path", [PAPER, PLANAR], ids=["free", "planar"])
+def test_the_paper_robot_reads_as_intended(path: Path) -> None:
+    fields = mjcf.robot_fields(path)
+    assert fields["body_mass"] == pytest.approx(20.0, rel=1e-12)
+    assert fields["body_inertia"] == pytest.approx(16.66, rel=1e-12)
+    assert fields["leg_mass"] == pytest.approx(10.0, rel=1e-12)
+    assert fields["upper_leg"] == pytest.approx(0.5, rel=1e-12)
+    assert fields["hip"] == pytest.approx((0.0, 0.0), abs=1e-15)
+    assert fields["thigh_mass"] == pytest.approx(TINY_MASS, rel=1e-9)
+    assert fields["thigh_inertia"] == pytest.approx(TINY_THIGH_INERTIA, rel=1e-9)
+    assert fields["foot_inertia"] == pytest.approx(TINY_FOOT_INERTIA, rel=1e-9)
+    assert fields["leg_range"] == pytest.approx((0.0, 0.5))
+    assert fields["hip_range"] is None
+
+
+def test_the_heavy_thigh_robot_reads_as_intended() -> None:
+    fields = mjcf.robot_fields(HEAVY)
+    expected = {
+        "body_mass": 30.0,
+        "body_inertia": 8.0,
+        "thigh_mass": 4.0,
+        "thigh_inertia": 0.08,
+        "leg_mass": 3.0,
+        "foot_inertia": 0.02,
+        "upper_leg": 0.45,
+    }
+    for name, value in expected.items():
+        assert fields[name] == pytest.approx(value, rel=1e-12), name
+    # The leg points down (-z), so "along" is -z and "across" (turned +90 deg about y from -z) is -x.
+    assert fields["hip"] == pytest.approx((0.15, 0.05), abs=1e-15)
+    assert fields["thigh_com"] == pytest.approx((0.2, 0.01), abs=1e-15)
+    assert fields["hip_range"] == pytest.approx((-1.0, 1.0))
+    assert fields["leg_range"] == pytest.approx((0.0, 0.5))
+
+
+def test_a_model_object_and_mjcf_text_read_like_the_file() -> None:
+    text = HEAVY.read_text(encoding="utf-8")
+    from_file = mjcf.robot_fields(HEAVY)
+    assert mjcf.robot_fields(text) == from_file
+    assert mjcf.robot_fields(mujoco.MjModel.from_xml_string(text)) == from_file
+    assert mjcf.robot_fields(str(HEAVY)) == from_file
+
+
+def test_the_fields_do_not_depend_on_how_the_robot_is_posed_in_the_world() -> None:
+    """The whole robot turned by 0.7 rad about y at qpos0: every field is in the base's frame, so unchanged."""
+    text = HEAVY.read_text(encoding="utf-8")
+    half = 0.35
+    turned = text.replace('<body name="base">', f'<body name="base" quat="{math.cos(half)} 0 {math.sin(half)} 0">')
+    assert turned != text
+    a, b = mjcf.robot_fields(text), mjcf.robot_fields(turned)
+    for name in a:
+        assert np.asarray(b[name], dtype=float) == pytest.approx(np.asarray(a[name], dtype=float), abs=1e-12), name
+
+
+def test_a_hip_hinge_about_minus_y_turns_psi_around() -> None:
+    """With the hinge about -y, psi (positive in the sense of theta, about +y) is minus the joint's angle."""
+    fields = mjcf.robot_fields(robot_xml(hip='<joint name="hip" type="hinge" axis="0 -1 0" range="-0.2 0.5"/>'))
+    assert fields["hip_range"] == pytest.approx((-0.5, 0.2))
+
+
+def test_inertias_from_geoms_and_welded_bodies_count() -> None:
+    """A base made of a sphere geom (MuJoCo infers its mass and inertia from the density) and a welded 2 kg
+    point 0.3 m off along x: one link, combined by the parallel-axis theorem about their common centre of mass."""
+    radius, density, point, offset = 0.2, 1000.0, 2.0, 0.3
+    base = (
+        f'<geom type="sphere" size="{radius}" density="{density}"/>'
+        f'<body name="battery" pos="{offset} 0 0"><inertial pos="0 0 0" mass="{point}" diaginertia="1e-6 1e-6 1e-6"/>'
+        "</body>"
+    )
+    fields = mjcf.robot_fields(robot_xml(base=base))
+    sphere = density * 4.0 / 3.0 * math.pi * radius**3
+    mass = sphere + point
+    centre = point * offset / mass
+    inertia = 0.4 * sphere * radius**2 + 1e-6 + sphere * centre**2 + point * (offset - centre) ** 2
+    assert fields["body_mass"] == pytest.approx(mass, rel=1e-9)
+    assert fields["body_inertia"] == pytest.approx(inertia, rel=1e-9)
+    # The hip is at the sphere's centre: "across" (-x for a leg along -z) is +centre.
+    assert fields["hip"] == pytest.approx((0.0, centre), abs=1e-12)
+
+
+def test_joints_can_be_named() -> None:
+    text = robot_xml(
+        hip='<joint name="hip_pitch" type="hinge" axis="0 1 0"/>',
+        leg='<joint name="knee" type="slide" axis="0 0 -1"/>',
+    )
+    assert mjcf.robot_fields(text, hip="hip_pitch", leg="knee") == mjcf.robot_fields(text)
+    with pytest.raises(ValueError, match="hip: the model has no joint named 'hip'"):
+        mjcf.robot_fields(text, hip="hip")
+    with pytest.raises(ValueError, match="leg: joint 'hip_pitch' is a hinge, not a slide"):
+        mjcf.robot_fields(text, leg="hip_pitch")
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (
+            {"hip": '<joint name="hip" type="hinge" axis="1 0 0"/>'},
+            r"hip: hinge 'hip' has axis \(1, 0, 0\), not along y",
+        ),
+        ({"hip": '<joint name="hip" type="hinge" axis="0 1 0.01"/>'}, "hip: hinge 'hip' has axis .* not along y"),
+        ({"leg": '<joint name="leg" type="slide" axis="0 0.1 -1"/>'}, "leg: slide 'leg' has axis .* out of the x-z"),
+        (
+            {"base": '<inertial pos="0 0 0" mass="20" fullinertia="16 16.66 14 0.5 0 0"/>'},
+            r"body 'base': its products of inertia I_xy = 0\.5",
+        ),
+        (
+            {"foot": '<inertial pos="0 0 -0.5" mass="10" fullinertia="1 1 1 0 0 0.2"/>'},
+            "body 'foot': its products of inertia",
+        ),
+        (
+            {
+                "extra": '<body name="toe"><joint name="ankle" type="hinge" axis="0 1 0"/>'
+                '<inertial pos="0 0 -1" mass="1" diaginertia="1 1 1"/></body>'
+            },
+            "one hip hinge and one leg slide below its root; found hinge 'hip', slide 'leg', hinge 'ankle'",
+        ),
+        (
+            {"foot": '<inertial pos="0.01 0 -0.5" mass="10" diaginertia="1e-9 1e-9 1e-9"/>'},
+            "leg: the foot's centre of mass is -0.01 m off the slide's axis",
+        ),
+        (
+            {"foot": '<inertial pos="0 0.02 -0.5" mass="10" diaginertia="1e-9 1e-9 1e-9"/>'},
+            "centres of mass are not in one plane y = const",
+        ),
+        ({"root": '<joint name="root" type="ball"/>'}, "expected a free joint or a planar root .* found ball 'root'"),
+        (
+            {
+                "root": '<joint type="slide" axis="1 0 0"/><joint type="slide" axis="0 1 0"/>'
+                '<joint type="hinge" axis="0 1 0"/>'
+            },
+            "root: slide .* out of the x-z plane",
+        ),
+    ],
+    ids=[
+        "hip-along-x",
+        "hip-tilted",
+        "slide-out-of-plane",
+        "base-product-of-inertia",
+        "foot-product-of-inertia",
+        "extra-joint",
+        "foot-off-axis",
+        "foot-off-plane",
+        "ball-root",
+        "planar-root-out-of-plane",
+    ],
+)
+def test_a_robot_that_is_not_planar_is_refused_saying_why(change: dict[str, str], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        mjcf.robot_fields(robot_xml(**change))
+
+
+def test_bad_sources_are_refused() -> None:
+    with pytest.raises(TypeError, match=r"model must be a path, MJCF text or a mujoco\.MjModel, got int"):
+        mjcf.robot_fields(3)
+    with pytest.raises(FileNotFoundError):
+        mjcf.robot_fields("no/such/robot.xml")
+
+
+def test_without_mujoco_the_error_says_how_to_install_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "mujoco", None)
+    with pytest.raises(ImportError, match=r"pip install 'hoprs\[mujoco\]'"):
+        mjcf.robot_fields(PAPER)
+
+
+# --- replaying plans ----------------------------------------------------------------------------------------
+
+
+def test_the_eq3_plan_misses_on_a_20_kg_body_by_what_the_reduced_mass_says(eq3_plan: hoprs.Result) -> None:
+    """Eq. 3 ignores the body's own motion: on a 20 kg body the paper's plan lands about 3.7 deg short, and
+    exactly where Eq. 3 with the reduced mass takes the same controls."""
+    run = replay(eq3_plan, PAPER)
+    assert math.degrees(run.theta_error) == pytest.approx(-3.73, abs=0.02)
+    physics = hoprs.Problem(robot=hoprs.Robot(leg_mass=reduced(10.0, 20.0)))
+    predicted = hoprs.simulate(physics, eq3_plan.params).final_state[2] - eq3_plan.problem.target[2]
+    assert run.theta_error == pytest.approx(predicted, abs=1e-6)
+    # The servos did their part: psi and l land where the plan does.
+    assert np.abs(run.landing_error[:2]).max() < 1e-6
+    assert run.tracking_error.max() < 1e-5
+
+
+@pytest.mark.parametrize("path", [PAPER, PLANAR], ids=["free", "planar"])
+def test_the_plan_for_the_reduced_mass_lands_on_the_20_kg_robot(reduced_plan: hoprs.Result, path: Path) -> None:
+    run = replay(reduced_plan, path)
+    assert np.abs(run.landing_error).max() < 1e-6
+    assert run.q[0] == pytest.approx(reduced_plan.problem.start, abs=1e-15)
+    assert run.planned[-1] == pytest.approx(reduced_plan.final_state, abs=1e-9)
+
+
+def test_a_heavier_body_misses_less(eq3_plan: hoprs.Result) -> None:
+    """The miss falls towards zero as the body grows heavier (Eq. 3 is the limit M -> infinity)."""
+    text = PAPER.read_text(encoding="utf-8")
+    misses = [replay(eq3_plan, text.replace('mass="20"', f'mass="{mass:g}"')).theta_error for mass in (20, 100, 1e9)]
+    assert misses[0] < misses[1] < 0
+    assert abs(misses[2]) < 1e-6
+
+
+def test_the_momentum_of_the_plan_is_the_robots(reduced_plan: hoprs.Result) -> None:
+    """A plan for a robot that spins (L0 != 0) lands in MuJoCo too: the replay starts it with that momentum
+    about the centre of mass and none in translation, on either kind of root."""
+    robot = hoprs.Robot(leg_mass=reduced(10.0, 20.0), momentum=0.3)
+    plan = hoprs.optimize(hoprs.Problem(robot=robot))
+    for path in (PAPER, PLANAR):
+        assert np.abs(replay(plan, path).landing_error).max() < 1e-6
+    # Without the momentum the same controls turn the body differently.
+    still = hoprs.simulate(hoprs.Problem(robot=hoprs.Robot(leg_mass=reduced(10.0, 20.0))), plan.params)
+    assert abs(still.final_state[2] - plan.final_state[2]) > 0.05
+
+
+def test_the_replay_leaves_the_model_alone(reduced_plan: hoprs.Result) -> None:
+    model = mujoco.MjModel.from_xml_path(str(PAPER))
+    before = (model.opt.timestep, model.opt.integrator, model.opt.disableflags, model.jnt_stiffness.copy())
+    replay(reduced_plan, model, timestep=2e-4)
+    after = (model.opt.timestep, model.opt.integrator, model.opt.disableflags, model.jnt_stiffness.copy())
+    assert before[:3] == after[:3]
+    assert np.array_equal(before[3], after[3])
+
+
+def test_replay_refuses_bad_input(reduced_plan: hoprs.Result) -> None:
+    with pytest.raises(TypeError, match=r"result must be a hoprs\.Result or hoprs\.Trajectory, got str"):
+        replay("result.npz", PAPER)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"timestep must be finite and > 0, got -0\.001"):
+        replay(reduced_plan, PAPER, timestep=-1e-3)
+    with pytest.raises(ValueError, match="bandwidth must be finite and > 0, got nan"):
+        replay(reduced_plan, PAPER, bandwidth=float("nan"))
