@@ -5,7 +5,7 @@
      hip = (0.15, 0.05), thigh_com = (0.2, 0.01), upper_leg = 0.45. The hip turns within +-1 rad. -->
 <mujoco model="heavy_thigh">
   <compiler angle="radian"/>
-  <option timestep="1e-4"/>
+  <option timestep="2e-4"/>
   <worldbody>
     <body name="base">
       <freejoint name="root"/>

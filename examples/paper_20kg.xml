@@ -5,7 +5,7 @@
      The plane of motion is x-z; the body turns about +y. The leg points down (-z) at psi = 0.
      Robot.from_mjcf("examples/paper_20kg.xml") -->
 <mujoco model="paper_20kg">
-  <option timestep="1e-4"/>
+  <option timestep="2e-4"/>
   <worldbody>
     <body name="base">
       <freejoint name="root"/>

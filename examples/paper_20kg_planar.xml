@@ -1,7 +1,7 @@
 <!-- examples/paper_20kg.xml with a planar root instead of a free one: the body slides in x and z and turns
      about y, so the robot cannot leave the x-z plane whatever it does. -->
 <mujoco model="paper_20kg_planar">
-  <option timestep="1e-4"/>
+  <option timestep="2e-4"/>
   <worldbody>
     <body name="base">
       <joint name="root_x" type="slide" axis="1 0 0"/>

@@ -218,6 +218,12 @@ def test_a_robot_that_is_not_planar_is_refused_saying_why(change: dict[str, str]
         mjcf.robot_fields(robot_xml(**change))
 
 
+def test_a_robot_with_equality_constraints_is_refused() -> None:
+    text = robot_xml().replace("</worldbody>", '</worldbody><equality><joint joint1="leg" joint2="hip"/></equality>')
+    with pytest.raises(ValueError, match=r"the model has 1 equality constraint\(s\)"):
+        mjcf.robot_fields(text)
+
+
 def test_bad_sources_are_refused() -> None:
     with pytest.raises(TypeError, match=r"model must be a path, MJCF text or a mujoco\.MjModel, got int"):
         mjcf.robot_fields(3)
@@ -291,3 +297,36 @@ def test_replay_refuses_bad_input(reduced_plan: hoprs.Result) -> None:
         replay(reduced_plan, PAPER, timestep=-1e-3)
     with pytest.raises(ValueError, match="bandwidth must be finite and > 0, got nan"):
         replay(reduced_plan, PAPER, bandwidth=float("nan"))
+
+
+# --- the command line ---------------------------------------------------------------------------------------
+
+
+def test_hoprs_replay_prints_the_landing_error_and_exits_1_on_a_miss(
+    eq3_plan: hoprs.Result, reduced_plan: hoprs.Result, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from hoprs.cli import main
+
+    missed, landed = eq3_plan.save(tmp_path / "eq3.npz"), reduced_plan.save(tmp_path / "reduced.npz")
+    assert main(["replay", str(landed), "--mjcf", str(PAPER)]) == 0
+    out = capsys.readouterr().out
+    theta = next(line for line in out.splitlines() if line.startswith("theta"))
+    assert abs(float(theta.split("error")[1].split()[0])) < 1e-6
+    assert main(["replay", str(missed), "--mjcf", str(PAPER)]) == 1
+    captured = capsys.readouterr()
+    theta = next(line for line in captured.out.splitlines() if line.startswith("theta"))
+    assert math.degrees(float(theta.split("error")[1].split()[0])) == pytest.approx(-3.73, abs=0.02)
+    assert "replay missed the target: theta by 0.065" in captured.err
+    # A generous tolerance accepts the same miss.
+    assert main(["replay", str(missed), "--mjcf", str(PAPER), "--tolerance", "0.1"]) == 0
+
+
+def test_hoprs_replay_refuses_a_robot_that_is_not_planar(
+    reduced_plan: hoprs.Result, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from hoprs.cli import main
+
+    robot = tmp_path / "tilted.xml"
+    robot.write_text(robot_xml(hip='<joint name="hip" type="hinge" axis="1 0 0"/>'), encoding="utf-8")
+    assert main(["replay", str(reduced_plan.save(tmp_path / "r.npz")), "--mjcf", str(robot)]) == 2
+    assert "hoprs: error: hip: hinge 'hip' has axis (1, 0, 0), not along y" in capsys.readouterr().err

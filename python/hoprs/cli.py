@@ -214,6 +214,31 @@ def _export(args: argparse.Namespace) -> int:
 
 
 _AXES = ("psi", "l", "theta")
+_UNITS = ("rad", "m", "rad")
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from . import mjcf
+    from .mujoco import replay
+
+    result = _load(args.result)
+    model = _inputs(lambda: mjcf.load_model(args.mjcf))
+    _inputs(lambda: mjcf.joints(model, hip=args.hip, leg=args.leg))
+    run = _inputs(lambda: replay(result, model, hip=args.hip, leg=args.leg, timestep=args.timestep))
+    steps = len(run.t) - 1
+    print(
+        f"hoprs replay: {args.result} on {args.mjcf} (MuJoCo, {steps} steps of {run.timestep:.3g} s, "
+        f"{run.wall_time:.2f} s)"
+    )
+    for name, unit, landed, target, error in zip(_AXES, _UNITS, run.q[-1], run.target, run.landing_error, strict=True):
+        print(f"{name:<6} landed {landed:+.9f}  target {target:+.9f}  error {error:+.3e} {unit}")
+    print(f"servos tracked the plan within {run.tracking_error[0]:.2e} rad (psi) and {run.tracking_error[1]:.2e} m (l)")
+    worst = float(abs(run.landing_error).max())
+    if worst <= args.tolerance:
+        return 0
+    axis = _AXES[int(abs(run.landing_error).argmax())]
+    print(f"hoprs: replay missed the target: {axis} by {worst:.3g} (tolerance {args.tolerance:g})", file=sys.stderr)
+    return 1
 
 
 def _grid(specs: list[str], target: tuple[float, float, float]) -> Any:
@@ -324,6 +349,19 @@ def _parser() -> argparse.ArgumentParser:
     export.add_argument("--rate", type=_positive, metavar="HZ", help="samples per second (csv: required)")
     export.add_argument("--format", choices=("csv", "json"), default="csv", help="csv samples or json pieces")
     export.add_argument("--out", metavar="FILE", help="output file (default: stdout)")
+    replay = command("replay", _replay, "execute a saved result in MuJoCo on an MJCF robot; exit 1 if it misses")
+    replay.add_argument("result", metavar="RESULT", help=f"a saved result ({RESULT})")
+    replay.add_argument("--mjcf", metavar="ROBOT.xml", required=True, help="the robot (see hoprs.Robot.from_mjcf)")
+    replay.add_argument("--hip", metavar="JOINT", help="the hip's hinge (default: the only hinge below the root)")
+    replay.add_argument("--leg", metavar="JOINT", help="the leg's slide (default: the only slide below the root)")
+    replay.add_argument("--timestep", type=_positive, metavar="S", help="MuJoCo's step (default: the model's)")
+    replay.add_argument(
+        "--tolerance",
+        type=_positive,
+        default=1e-4,
+        metavar="TOL",
+        help="largest landing error in any of psi, l, theta [rad, m] that counts as landed (default 1e-4)",
+    )
     return parser
 
 

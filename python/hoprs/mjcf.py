@@ -177,6 +177,10 @@ def joints(model: Any, *, hip: str | None = None, leg: str | None = None) -> Joi
     mujoco = mujoco_module()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
+    if model.neq > 0:
+        raise ValueError(
+            f"the model has {model.neq} equality constraint(s); the robot's joints must move freely of each other"
+        )
     root, root_body, root_joints = _root(mujoco, model, data)
     pool = [j for j in range(model.njnt) if j not in root_joints]
     if len(pool) > 2:

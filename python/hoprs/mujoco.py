@@ -8,14 +8,16 @@ every ``mj_step`` in C; the rest position is set once per step, to the plan at t
 :func:`hoprs.simulate` at twice the step rate). Gains: ``kp = omega^2 J``, ``kv = 2 omega J`` (critically
 damped), ``J`` the joint's own inertia at the start and ``omega = bandwidth``, by default ``0.1 / timestep``.
 
-The replay works on a copy of the model: MuJoCo's RK4 integrator; contacts, joint limits and the model's own
-actuators switched off (the robot is in flight, the plan holds its limits itself, the servos drive the joints);
-the hip's and the leg's own springs and dampers replaced by the servos; the time step made to divide the
-flight into whole steps. Gravity stays as the model has it: it does not change the rotation about the centre
-of mass.
+The replay works on a copy of the model: MuJoCo's RK4 integrator; the constraints (contacts, joint limits) and
+the model's own actuators switched off (the robot is in flight, the plan holds its limits itself, the servos
+drive the joints); the hip's and the leg's own springs and dampers replaced by the servos; the time step made
+to divide the flight into whole steps. Gravity stays as the model has it: it does not change the rotation about
+the centre of mass.
 
-Measured on ``examples/paper_20kg.xml`` (step 1e-4 s) with the plan made for it (the reduced mass): the landing
-error is below 1e-7 in every component and the servos track within 7e-7.
+Measured on ``examples/paper_20kg.xml`` with the plan made for it (the reduced mass): with the file's step,
+2e-4 s, the landing error is below 5e-7 in every component (below 1.1e-7 at 1e-4 s) and the servos track within
+2.5e-6 (6.2e-7 at 1e-4 s). The errors shrink with the step at a fixed ``bandwidth * timestep``; a stiffer
+servo at the same step does worse (``theta`` misses by 3e-5 at ``0.3 / timestep``).
 """
 
 from __future__ import annotations
@@ -184,7 +186,7 @@ def replay(
     model.opt.timestep = step
     model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
     flags = mujoco.mjtDisableBit
-    model.opt.disableflags |= int(flags.mjDSBL_CONTACT) | int(flags.mjDSBL_LIMIT) | int(flags.mjDSBL_ACTUATION)
+    model.opt.disableflags |= int(flags.mjDSBL_CONSTRAINT) | int(flags.mjDSBL_ACTUATION)
     model.opt.disableflags &= ~(int(flags.mjDSBL_SPRING) | int(flags.mjDSBL_DAMPER))
 
     data = mujoco.MjData(model)
