@@ -299,6 +299,84 @@ def test_replay_refuses_bad_input(reduced_plan: hoprs.Result) -> None:
         replay(reduced_plan, PAPER, bandwidth=float("nan"))
 
 
+# --- planning for the robot as built ------------------------------------------------------------------------
+
+NEEDS_CORE = pytest.mark.xfail(strict=True, reason="needs the multibody core")
+
+
+def variant(path: Path, *changes: tuple[str, str]) -> str:
+    """The MJCF text of ``path`` with each ``(old, new)`` of ``changes`` replaced."""
+    text = path.read_text(encoding="utf-8")
+    for old, new in changes:
+        assert old in text, old
+        text = text.replace(old, new)
+    return text
+
+
+PLANAR_ROOT = (
+    '<joint name="root_x" type="slide" axis="1 0 0"/><joint name="root_z" type="slide" axis="0 0 1"/>'
+    '<joint name="root_pitch" type="hinge" axis="0 -1 0"/>'
+)
+ROBOTS = {
+    "paper-20kg-free": PAPER.read_text(encoding="utf-8"),
+    "paper-20kg-planar": PLANAR.read_text(encoding="utf-8"),
+    "paper-8kg-free": variant(PAPER, ('mass="20"', 'mass="8"')),
+    "heavy-thigh-free": HEAVY.read_text(encoding="utf-8"),
+    # The heavy thigh on a planar root whose hinge turns about -y, with the hip about -y too.
+    "heavy-thigh-planar-mirrored-joints": variant(
+        HEAVY,
+        ('<freejoint name="root"/>', PLANAR_ROOT),
+        ('axis="0 1 0" range="-1 1"', 'axis="0 -1 0" range="-1 1"'),
+    ),
+    # The heavy thigh with its leg along +x at psi = 0 (the whole robot drawn a quarter turn round).
+    "heavy-thigh-leg-along-x": variant(
+        HEAVY, ('<body name="base">', '<body name="base" quat="0.7071067811865476 0 -0.7071067811865476 0">')
+    ),
+}
+
+
+def test_the_replay_does_not_depend_on_how_the_robot_is_modelled(eq3_plan: hoprs.Result) -> None:
+    """The heavy-thigh robot on a free root, on a planar root with its hinges about -y, and turned a quarter
+    round at qpos0 is one physical robot: the same plan lands it in the same place, whatever the plan."""
+    names = ("heavy-thigh-free", "heavy-thigh-planar-mirrored-joints", "heavy-thigh-leg-along-x")
+    runs = [replay(eq3_plan, ROBOTS[name]) for name in names]
+    assert abs(runs[0].theta_error) > 1e-2
+    for run in runs[1:]:
+        assert run.q == pytest.approx(runs[0].q, abs=1e-7)
+
+
+@NEEDS_CORE
+def test_from_mjcf_gives_the_fields_and_the_joint_ranges_as_limits() -> None:
+    robot = hoprs.Robot.from_mjcf(HEAVY)
+    fields = mjcf.robot_fields(HEAVY)
+    for name in ("body_mass", "body_inertia", "hip", "thigh_mass", "thigh_inertia", "thigh_com", "leg_mass"):
+        assert getattr(robot, name) == fields[name], name
+    assert robot.foot_inertia == fields["foot_inertia"]
+    assert robot.upper_leg == fields["upper_leg"]
+    assert robot.limits == hoprs.Limits(hip=(-1.0, 1.0), leg=(0.0, 0.5))
+
+
+@NEEDS_CORE
+def test_the_20_kg_robot_plans_as_eq3_with_the_reduced_mass(reduced_plan: hoprs.Result) -> None:
+    """A point foot, a weightless thigh and the hip at the body's centre of mass: the multibody model is Eq. 3
+    with the reduced mass (up to the 1e-9 kg thigh MuJoCo needs)."""
+    plan = hoprs.optimize(hoprs.Problem(robot=hoprs.Robot.from_mjcf(PAPER)))
+    assert plan.energy == pytest.approx(reduced_plan.energy, rel=1e-6)
+    assert plan.q == pytest.approx(reduced_plan.q, abs=1e-6)
+
+
+@NEEDS_CORE
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_a_plan_for_the_robot_as_built_lands_in_mujoco(name: str, eq3_plan: hoprs.Result) -> None:
+    text = ROBOTS[name]
+    plan = hoprs.optimize(hoprs.Problem(robot=hoprs.Robot.from_mjcf(text)))
+    assert plan.ok, plan.status_line
+    run = replay(plan, text)
+    assert np.abs(run.landing_error).max() < 1e-5, run.describe()
+    # The paper's plan, which ignores the body's motion, does not land: the replay tells the two apart.
+    assert abs(replay(eq3_plan, text).theta_error) > 1e-2
+
+
 # --- the command line ---------------------------------------------------------------------------------------
 
 

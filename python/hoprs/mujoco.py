@@ -187,7 +187,10 @@ def replay(
     model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
     flags = mujoco.mjtDisableBit
     model.opt.disableflags |= int(flags.mjDSBL_CONSTRAINT) | int(flags.mjDSBL_ACTUATION)
-    model.opt.disableflags &= ~(int(flags.mjDSBL_SPRING) | int(flags.mjDSBL_DAMPER))
+    # The servos are passive forces: MuJoCo 3.2 switches them off as one flag, later versions as two.
+    for passive in ("mjDSBL_PASSIVE", "mjDSBL_SPRING", "mjDSBL_DAMPER"):
+        if hasattr(flags, passive):
+            model.opt.disableflags &= ~int(getattr(flags, passive))
 
     data = mujoco.MjData(model)
     start = problem.start
