@@ -301,9 +301,6 @@ def test_replay_refuses_bad_input(reduced_plan: hoprs.Result) -> None:
 
 # --- planning for the robot as built ------------------------------------------------------------------------
 
-NEEDS_CORE = pytest.mark.xfail(strict=True, reason="needs the multibody core")
-
-
 def variant(path: Path, *changes: tuple[str, str]) -> str:
     """The MJCF text of ``path`` with each ``(old, new)`` of ``changes`` replaced."""
     text = path.read_text(encoding="utf-8")
@@ -345,7 +342,6 @@ def test_the_replay_does_not_depend_on_how_the_robot_is_modelled(eq3_plan: hoprs
         assert run.q == pytest.approx(runs[0].q, abs=1e-7)
 
 
-@NEEDS_CORE
 def test_from_mjcf_gives_the_fields_and_the_joint_ranges_as_limits() -> None:
     robot = hoprs.Robot.from_mjcf(HEAVY)
     fields = mjcf.robot_fields(HEAVY)
@@ -356,7 +352,6 @@ def test_from_mjcf_gives_the_fields_and_the_joint_ranges_as_limits() -> None:
     assert robot.limits == hoprs.Limits(hip=(-1.0, 1.0), leg=(0.0, 0.5))
 
 
-@NEEDS_CORE
 def test_the_20_kg_robot_plans_as_eq3_with_the_reduced_mass(reduced_plan: hoprs.Result) -> None:
     """A point foot, a weightless thigh and the hip at the body's centre of mass: the multibody model is Eq. 3
     with the reduced mass (up to the 1e-9 kg thigh MuJoCo needs)."""
@@ -365,7 +360,6 @@ def test_the_20_kg_robot_plans_as_eq3_with_the_reduced_mass(reduced_plan: hoprs.
     assert plan.q == pytest.approx(reduced_plan.q, abs=1e-6)
 
 
-@NEEDS_CORE
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_a_plan_for_the_robot_as_built_lands_in_mujoco(name: str, eq3_plan: hoprs.Result) -> None:
     text = ROBOTS[name]

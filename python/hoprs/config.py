@@ -136,6 +136,20 @@ class Robot:
             raise TypeError(f"Robot.limits must be a hoprs.Limits, got {type(self.limits).__name__}")
         _hoprs.check_robot(self)
 
+    @classmethod
+    def from_mjcf(cls, model: Any, *, hip: str | None = None, leg: str | None = None) -> Robot:
+        """The robot of an MJCF model (a path, MJCF text or a ``mujoco.MjModel``) as MuJoCo compiles it: the
+        masses, inertias and centres of mass of its base, thigh and foot, the hip, and as the limits the
+        joints' ranges (``hip`` and ``leg``; a joint without a range is not limited). ``hip`` and ``leg`` name
+        the hinge and the slide when the model has other joints of their kind. See :mod:`hoprs.mjcf` for what
+        a model must be; one that is not planar raises ``ValueError`` saying what was found. Needs MuJoCo
+        (``pip install 'hoprs[mujoco]'``)."""
+        from . import mjcf
+
+        fields = mjcf.robot_fields(model, hip=hip, leg=leg)
+        limits = Limits(hip=fields.pop("hip_range"), leg=fields.pop("leg_range"))
+        return cls(**fields, limits=limits)
+
     @property
     def model(self) -> str:
         """Which model plans for this robot: ``"Eq. 3"`` (the paper's: an infinitely heavy body, a point
