@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import hoprs
-from hoprs import mjcf
+from hoprs import configfile, mjcf
 from hoprs.mujoco import replay
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -301,6 +301,7 @@ def test_replay_refuses_bad_input(reduced_plan: hoprs.Result) -> None:
 
 # --- planning for the robot as built ------------------------------------------------------------------------
 
+
 def variant(path: Path, *changes: tuple[str, str]) -> str:
     """The MJCF text of ``path`` with each ``(old, new)`` of ``changes`` replaced."""
     text = path.read_text(encoding="utf-8")
@@ -402,3 +403,48 @@ def test_hoprs_replay_refuses_a_robot_that_is_not_planar(
     robot.write_text(robot_xml(hip='<joint name="hip" type="hinge" axis="1 0 0"/>'), encoding="utf-8")
     assert main(["replay", str(reduced_plan.save(tmp_path / "r.npz")), "--mjcf", str(robot)]) == 2
     assert "hoprs: error: hip: hinge 'hip' has axis (1, 0, 0), not along y" in capsys.readouterr().err
+
+
+# --- configuration files --------------------------------------------------------------------------------------
+
+
+def test_a_configuration_file_reads_its_robot_from_mjcf_relative_to_itself(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    config = configfile.load(EXAMPLES / "heavy_thigh.toml")
+    assert config.problem.robot == hoprs.Robot.from_mjcf(HEAVY)
+
+
+def test_limits_given_in_the_file_override_the_joints_ranges() -> None:
+    text = f'[robot]\nmjcf = "{HEAVY}"\nmomentum = 0.25\n[limits]\nleg = [0.0, 0.4]\nspeed = [2.0, 1.0]\n'
+    robot = configfile.loads(text).problem.robot
+    assert robot.limits == hoprs.Limits(hip=(-1.0, 1.0), leg=(0.0, 0.4), speed=(2.0, 1.0))
+    assert robot.momentum == 0.25
+    assert robot.body_mass == 30.0
+
+
+@pytest.mark.parametrize(
+    ("robot", "message"),
+    [
+        (f'mjcf = "{HEAVY}"\nbody_mass = 3.0', r"\[robot\] body_mass: comes from the MJCF file"),
+        (f'mjcf = "{HEAVY}"\nhip_joint = 3', r"\[robot\] hip_joint: expected a string, got an integer"),
+        (f'mjcf = "{HEAVY}"\nhip_joint = "knee"', r"\[robot\] mjcf: .*heavy_thigh.xml: hip: the model has no joint"),
+        ('mjcf = "nowhere.xml"', r"\[robot\] mjcf: no such file nowhere.xml"),
+        (f'mjcf = "{HEAVY}"\nmomentum = "fast"', r"\[robot\] momentum: expected a float, got a string"),
+    ],
+    ids=["field-of-the-file", "joint-not-a-string", "no-such-joint", "no-such-file", "momentum-not-a-float"],
+)
+def test_a_bad_mjcf_robot_table_is_refused_naming_the_key(robot: str, message: str) -> None:
+    with pytest.raises(configfile.ConfigError, match=message):
+        configfile.loads(f"[robot]\n{robot}\n", "robot.toml")
+
+
+def test_hoprs_run_plans_for_the_mjcf_robot_and_the_plan_lands(tmp_path: Path) -> None:
+    from hoprs.cli import main
+
+    out = tmp_path / "heavy"
+    assert main(["run", str(EXAMPLES / "heavy_thigh.toml"), "--out", str(out), "--no-progress"]) == 0
+    # The configuration written beside the result holds the robot's fields, read back to the same robot.
+    assert configfile.load(out / "config.toml").problem.robot == hoprs.Robot.from_mjcf(HEAVY)
+    assert main(["replay", str(out / "result.npz"), "--mjcf", str(HEAVY), "--tolerance", "1e-5"]) == 0

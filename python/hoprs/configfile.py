@@ -3,7 +3,7 @@
 A file has one table per settings dataclass and one for the run::
 
     [limits]     the fields of hoprs.Limits (the robot's limits; ``leg = []`` is no leg limit)
-    [robot]      the fields of hoprs.Robot (its Limits is the [limits] table)
+    [robot]      the fields of hoprs.Robot (its Limits is the [limits] table), or ``mjcf = "robot.xml"``
     [problem]    the fields of hoprs.Problem (its Robot is the [robot] table)
     [swarm]      the fields of hoprs.Swarm
     [run]        seed, out, and the keyword arguments of hoprs.optimize() that a file can hold
@@ -13,8 +13,15 @@ added to the package is a key of the file without this module changing. A missin
 default; ``None`` (unset) is a missing key, since TOML has no null, except where the default is not
 ``None`` (a limit that is on unless switched off): there ``None`` is the empty array ``[]``. Unknown tables
 or keys, wrong types and out-of-range values raise :class:`ConfigError` naming the file, the table and the
-key. Files are written by hand (:func:`dumps`): the tables are flat (an inner settings class is a table
-of its own), and reading needs only the standard library's ``tomllib``.
+key.
+
+``mjcf = "robot.xml"`` in ``[robot]`` reads the robot from an MJCF file (:meth:`hoprs.Robot.from_mjcf`; the
+path relative to the configuration file), with ``hip_joint`` and ``leg_joint`` naming its joints; the table
+then holds only these and ``momentum``. The joints' ranges are the limits' ``hip`` and ``leg``; a key given in
+``[limits]`` overrides them.
+
+Files are written by hand (:func:`dumps`): the tables are flat (an inner settings class is a table of its own),
+and reading needs only the standard library's ``tomllib``.
 """
 
 from __future__ import annotations
@@ -32,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from ._hoprs import __version__
-from .config import Problem, Swarm
+from .config import Problem, Robot, Swarm
 from .planning import optimize
 
 __all__ = ["Config", "ConfigError", "dumps", "load", "loads", "run_options"]
@@ -196,8 +203,45 @@ def _read_run(table: Mapping[str, Any], where: str) -> dict[str, Any]:
     return run
 
 
-def loads(text: str, source: str = "<string>") -> Config:
-    """Reads a configuration from TOML ``text``; ``source`` names it in error messages."""
+#: The keys of a [robot] table that reads its robot from an MJCF file.
+_MJCF_KEYS = ("mjcf", "hip_joint", "leg_joint", "momentum")
+
+
+def _robot_from_mjcf(
+    table: Mapping[str, Any], limits: Any, explicit: Mapping[str, Any], folder: Path, where: str
+) -> Any:
+    """The robot of a [robot] table with ``mjcf``: read from the file, with its ``momentum`` and the keys of the
+    [limits] table given explicitly (``explicit``, taken from the built ``limits``)."""
+    for key, value in table.items():
+        if key not in _MJCF_KEYS:
+            raise ConfigError(
+                f"{where} {key}: comes from the MJCF file with mjcf = ...; the table holds only {', '.join(_MJCF_KEYS)}"
+            )
+        if key != "momentum" and not isinstance(value, str):
+            raise ConfigError(f"{where} {key}: expected a string, got {_kind(value)} ({_toml(value)})")
+    path = Path(table["mjcf"])
+    path = path if path.is_absolute() else folder / path
+    try:
+        robot = Robot.from_mjcf(path, hip=table.get("hip_joint"), leg=table.get("leg_joint"))
+    except FileNotFoundError:
+        raise ConfigError(f"{where} mjcf: no such file {path}") from None
+    except (TypeError, ValueError) as e:
+        raise ConfigError(f"{where} mjcf: {path}: {e}") from None
+    changes: dict[str, Any] = {}
+    if "momentum" in table:
+        try:
+            changes["momentum"] = _coerce(table["momentum"], float)
+        except _WrongType as e:
+            value = table["momentum"]
+            raise ConfigError(f"{where} momentum: expected {e}, got {_kind(value)} ({_toml(value)})") from None
+    if explicit:
+        changes["limits"] = dataclasses.replace(robot.limits, **{k: getattr(limits, k) for k in explicit})
+    return dataclasses.replace(robot, **changes) if changes else robot
+
+
+def loads(text: str, source: str = "<string>", *, folder: str | Path | None = None) -> Config:
+    """Reads a configuration from TOML ``text``; ``source`` names it in error messages, and a relative
+    ``mjcf`` path is taken from ``folder`` (default: the current folder)."""
     if sys.version_info >= (3, 11):
         import tomllib
     else:  # pragma: no cover - Python 3.10
@@ -218,19 +262,26 @@ def loads(text: str, source: str = "<string>") -> Config:
     built: dict[str, Any] = {}
     for name, (cls, _) in tables.items():
         nested = {n: built[n] for n, (_, parent) in tables.items() if parent == name}
-        built[name] = _build(cls, data.get(name, {}), nested, f"{source}: [{name}]")
+        table = data.get(name, {})
+        if cls is Robot and "mjcf" in table:
+            explicit = data.get("limits", {})
+            base = Path(folder) if folder is not None else Path()
+            built[name] = _robot_from_mjcf(table, built["limits"], explicit, base, f"{source}: [{name}]")
+        else:
+            built[name] = _build(cls, table, nested, f"{source}: [{name}]")
     run = _read_run(data.get("run", {}), f"{source}: [run]")
     return Config(**{f.name: built[f.name] for f in dataclasses.fields(Config) if f.name in built}, run=run)
 
 
 def load(path: str | Path) -> Config:
-    """Reads the configuration file ``path``; a relative ``out`` is taken relative to the file's folder."""
+    """Reads the configuration file ``path``; a relative ``out`` or ``mjcf`` is taken relative to the file's
+    folder."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as e:
         raise ConfigError(f"{path}: cannot read: {e.strerror or e}") from None
-    config = loads(text, str(path))
+    config = loads(text, str(path), folder=path.parent)
     if config.out is not None and not config.out.is_absolute():
         config = dataclasses.replace(config, run={**config.run, "out": str(path.parent / config.out)})
     return config
