@@ -7,6 +7,7 @@ centre of mass is Eq. 3 with the reduced mass m M / (m + M) (SPEC, "The robot as
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -448,3 +449,15 @@ def test_hoprs_run_plans_for_the_mjcf_robot_and_the_plan_lands(tmp_path: Path) -
     # The configuration written beside the result holds the robot's fields, read back to the same robot.
     assert configfile.load(out / "config.toml").problem.robot == hoprs.Robot.from_mjcf(HEAVY)
     assert main(["replay", str(out / "result.npz"), "--mjcf", str(HEAVY), "--tolerance", "1e-5"]) == 0
+
+
+@pytest.mark.parametrize("name", ["heavy-thigh-free", "heavy-thigh-planar-mirrored-joints", "heavy-thigh-leg-along-x"])
+def test_a_spinning_plan_from_a_turned_start_lands_however_the_robot_is_modelled(name: str) -> None:
+    """The start state (psi, l, theta != 0) and the momentum are set through the root and the joints, whatever
+    their axes' senses and the robot's pose at qpos0."""
+    text = ROBOTS[name]
+    robot = dataclasses.replace(hoprs.Robot.from_mjcf(text), momentum=-0.4)
+    plan = hoprs.optimize(hoprs.Problem(robot=robot, start=(0.1, 0.05, 0.3), target=(-0.5, 0.2, 0.1)))
+    run = replay(plan, text)
+    assert run.q[0] == pytest.approx((0.1, 0.05, 0.3), abs=1e-15)
+    assert np.abs(run.landing_error).max() < 1e-5, run.describe()
