@@ -3,9 +3,11 @@ swarms over the exact subspace, polished by SQP), over many seeds of the Sec. 5 
 
 For each mode: min / median / max energy, the share of seeds within 1e-6 (relative) of the best energy found
 by any run, the final-error distribution and the median wall time per run. ``--targets K`` adds a sweep over
-K random targets, comparing 1, 2 and 4 polished swarms. Run:
+K random targets, comparing 1, 2 and 4 polished swarms; ``--durations K`` one over K random targets planned at
+T = 5, 0.5 and 0.2 s with 4 seeds each, counting the runs that reach the best ``E * T`` found for their target at
+any duration (without momentum or motor limits ``E * T`` does not depend on ``T``). Run:
 
-    python benches/reliability.py [--seeds 30] [--targets 0]
+    python benches/reliability.py [--seeds 30] [--targets 0] [--durations 0]
 """
 
 from __future__ import annotations
@@ -74,15 +76,38 @@ def targets_table(targets: int, seeds: int) -> None:
         print(f"  {k} polished swarm{'s' if k > 1 else ' '}: {h}/{total}")
 
 
+def durations_table(targets: int, seeds: int, durations: tuple[float, ...] = (5.0, 0.5, 0.2)) -> None:
+    rng = np.random.default_rng(0)
+    hits = dict.fromkeys(durations, 0)
+    worst = dict.fromkeys(durations, 0.0)
+    for _ in range(targets):
+        target = (rng.uniform(-1, 1), rng.uniform(0, 0.45), rng.uniform(-0.5, 0.5))
+        scaled = {
+            t: [hoprs.optimize(hoprs.Problem(target=target, duration=t), seed=s).energy * t for s in range(seeds)]
+            for t in durations
+        }
+        best = min(min(e) for e in scaled.values())
+        for t, e in scaled.items():
+            hits[t] += sum(abs(v - best) / best <= 1e-6 for v in e)
+            worst[t] = max(worst[t], max(v / best - 1 for v in e))
+    print(f"\n{targets} random targets x {seeds} seeds per duration: runs at the best E*T found for their target")
+    for t in durations:
+        print(f"  T = {t:<4} s: {hits[t]}/{targets * seeds}, worst {worst[t]:.1%} above the best")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=30)
     parser.add_argument("--targets", type=int, default=0)
+    parser.add_argument("--durations", type=int, default=0)
     args = parser.parse_args()
     print(f"hoprs {hoprs.__version__}, {platform.machine()}, {os.cpu_count()} cores, {datetime.date.today()}")
-    seeds_table(args.seeds)
+    if args.seeds:
+        seeds_table(args.seeds)
     if args.targets:
         targets_table(args.targets, 8)
+    if args.durations:
+        durations_table(args.durations, 4)
 
 
 if __name__ == "__main__":

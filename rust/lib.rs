@@ -30,7 +30,7 @@ pub use error::{HoprsError, Result};
 pub use optim::pso::{Progress, Stream, SwarmConfig, SwarmResult};
 pub use optim::Objective;
 pub use planning::objective::Planner;
-pub use planning::plan::{optimize, search_dimension, Plan, RunOptions};
+pub use planning::plan::{optimize, optimize_timed, search_dimension, Phases, Plan, RunOptions};
 pub use planning::polish::{PolishSettings, Polished};
 pub use planning::problem::Problem;
 pub use planning::search::Method;

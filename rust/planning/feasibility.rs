@@ -223,7 +223,7 @@ pub fn tighten(
 }
 
 /// `x` to four decimals without trailing zeros, for messages: `-0.7854`, `0.25`, `5`.
-fn short(x: f64) -> String {
+pub(crate) fn short(x: f64) -> String {
     let text = format!("{x:.4}");
     let text = text.trim_end_matches('0').trim_end_matches('.');
     if text == "-0" {

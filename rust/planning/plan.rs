@@ -2,6 +2,7 @@
 
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 use nalgebra::{DVector, Vector3};
 use rayon::prelude::*;
@@ -16,6 +17,7 @@ use crate::planning::limits::LimitSet;
 use crate::planning::objective::Planner;
 use crate::planning::polish::{polish, PolishSettings, Polished};
 use crate::planning::problem::{Problem, MAX_STEPS, MAX_TARGET};
+use crate::planning::scale::TimeScale;
 use crate::planning::search::{penalised_gradient, Method, Search};
 use crate::planning::subspace::{ReducedObjective, Subspace};
 
@@ -105,12 +107,102 @@ pub fn search_dimension(planner: &Planner, options: &RunOptions) -> usize {
 
 /// Plans `problem`; `swarm` must have [`search_dimension`] dimensions. `observe` sees each iteration on the
 /// calling thread and may stop the swarms; the polish still runs on what they found.
+///
+/// The search and the polish see the flight in its own time scale ([`TimeScale`]): the problem stretched to
+/// [`REFERENCE_DURATION`](crate::planning::scale::REFERENCE_DURATION), so the swarm's box, its velocity
+/// clamp and the penalty are those of the reference flight. The plan is in the user's units: its knot
+/// values, motion, energy, multipliers and active limits, and its history (the search's cost times `s`, as
+/// `observe` sees it; `Progress::best` stays in the search's coordinates of the reference flight).
 pub fn optimize(
     problem: &Problem,
     swarm: &SwarmConfig,
     options: RunOptions,
     observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
 ) -> Result<Plan> {
+    optimize_timed(problem, swarm, options, observe).map(|(plan, _)| plan)
+}
+
+/// Where a run's wall time went, in seconds, for the benches (`benches/cold_plan.py`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Phases {
+    /// Before the search: the planners, the limits and the check that a motion within them exists.
+    pub setup: f64,
+    /// The first round of swarms.
+    pub search: f64,
+    /// The polishes of the first round's bests.
+    pub polish: f64,
+    /// The second round where it ran: waiting for its swarms (or running them) and polishing their bests.
+    pub second_round: f64,
+    /// Where no polish converged: the continuations to a plan, or to the refusal.
+    pub fallback: f64,
+}
+
+/// [`optimize`], with where its time went.
+pub fn optimize_timed(
+    problem: &Problem,
+    swarm: &SwarmConfig,
+    options: RunOptions,
+    observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
+) -> Result<(Plan, Phases)> {
+    let Some((user, scale, scaled)) = rescaled(problem)? else {
+        return planned(problem, swarm, options, observe);
+    };
+    let mut observe = observe;
+    let (plan, phases) = planned(&scaled, swarm, options, |p| {
+        observe(Progress {
+            best_cost: scale.energy_out(p.best_cost),
+            ..p
+        })
+    })
+    .map_err(|e| scale.error_out(problem, e))?;
+    Ok((in_units(&user, scale, plan)?, phases))
+}
+
+/// The user's planner, the time scale and the problem in the reference flight's time; `None` where that
+/// is the problem itself (`T = T_ref`), or where the scaled problem leaves the ranges a problem accepts (a
+/// speed limit of `1e6` over a flight of `1e6` s), which is then planned as it stands.
+fn rescaled(problem: &Problem) -> Result<Option<(Planner, TimeScale, Problem)>> {
+    let scale = TimeScale::of(problem);
+    if scale.is_identity() {
+        return Ok(None);
+    }
+    let user = Planner::new(problem.clone())?;
+    let scaled = scale.problem(problem);
+    Ok(scaled.validate().is_ok().then_some((user, scale, scaled)))
+}
+
+/// A plan of the reference flight in the user's units, its motion's figures recomputed on the user's
+/// problem.
+fn in_units(user: &Planner, scale: TimeScale, plan: Plan) -> Result<Plan> {
+    let limits = LimitSet::new(user);
+    let polished = plan.polish.clone().map(|p| {
+        let violation = limits
+            .as_ref()
+            .map_or(0.0, |l| l.violation(&scale.params_out(&p.params)));
+        scale.polished_out(p, violation)
+    });
+    let mut plan = scale.plan_out(plan, polished);
+    plan.final_state = user.final_state(&plan.params)?;
+    plan.energy = user.energy(&plan.params);
+    plan.cost = user.cost_from(plan.energy, &plan.final_state);
+    Ok(plan)
+}
+
+/// [`optimize`] in the problem's own units.
+fn planned(
+    problem: &Problem,
+    swarm: &SwarmConfig,
+    options: RunOptions,
+    observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
+) -> Result<(Plan, Phases)> {
+    let mut clock = Instant::now();
+    let mut lap = || {
+        let now = Instant::now();
+        let seconds = (now - clock).as_secs_f64();
+        clock = now;
+        seconds
+    };
+    let mut phases = Phases::default();
     let planner = Planner::new(problem.clone())?;
     if !(1..=MAX_SWARMS).contains(&options.starts) {
         return Err(HoprsError::invalid(
@@ -208,6 +300,7 @@ pub fn optimize(
             ControlFlow::Continue(())
         }
     };
+    phases.setup = lap();
     let (first, mut spare) = match second {
         // The first round stays on this thread, where the observer may call back into Python; the second is
         // handed to the thread pool.
@@ -223,10 +316,12 @@ pub fn optimize(
         None => (round(first, &mut watched), None),
     };
     let (mut bests, mut runs) = first?;
+    phases.search = lap();
     let mut polished = match options.polish {
         Some(settings) => polish_all(&bests, &settings)?,
         None => Vec::new(),
     };
+    phases.polish = lap();
     if let (Some(settings), Some(second)) = (options.polish, spare.take()) {
         let pressed = polished
             .iter()
@@ -243,6 +338,7 @@ pub fn optimize(
             runs.extend(r);
         }
     }
+    phases.second_round = lap();
     // Runs may differ in length (an observer that stops one GA start stops the later ones sooner): a run
     // that has ended keeps its last value.
     let longest = runs.iter().map(|r| r.history.len()).max().unwrap_or(0);
@@ -275,13 +371,14 @@ pub fn optimize(
             let mut kept = polished[k].clone();
             if let (false, Some(limits), Some(within)) = (kept.converged, &limits, &within) {
                 kept = fallback(&planner, swarm, options, limits, within, &settings)?;
+                phases.fallback = lap();
             }
             (kept.params.clone(), Some(kept))
         }
     };
     let final_state = planner.final_state(&params)?;
     let energy = planner.energy(&params);
-    Ok(Plan {
+    let plan = Plan {
         cost: planner.cost_from(energy, &final_state),
         energy,
         final_state,
@@ -291,7 +388,8 @@ pub fn optimize(
         stopped,
         swarms: runs.len(),
         polish: polished,
-    })
+    };
+    Ok((plan, phases))
 }
 
 /// Sample times per knot interval of the search's limit penalty: enough for the search to pick a basin
@@ -312,7 +410,7 @@ fn fallback(
 ) -> Result<Polished> {
     let mut free = planner.problem().clone();
     free.robot.limits = Limits::NONE;
-    let unlimited = optimize(&free, swarm, options, |_| ControlFlow::Continue(()))?;
+    let (unlimited, _) = planned(&free, swarm, options, |_| ControlFlow::Continue(()))?;
     if unlimited.polish.as_ref().is_some_and(|p| p.converged) {
         if let Some(polished) = tighten(planner, limits, &unlimited.params, settings)? {
             return Ok(polished);
@@ -343,6 +441,22 @@ fn fallback(
 /// and the caller should search instead; a request no motion within the limits meets is refused as by
 /// [`optimize`].
 pub fn warm_start(
+    problem: &Problem,
+    initial: &[f64],
+    settings: &PolishSettings,
+) -> Result<Option<Plan>> {
+    let Some((user, scale, scaled)) = rescaled(problem)? else {
+        return warm_started(problem, initial, settings);
+    };
+    finite_slice("initial", initial, user.dimension())?;
+    warm_started(&scaled, &scale.params_in(initial), settings)
+        .map_err(|e| scale.error_out(problem, e))?
+        .map(|plan| in_units(&user, scale, plan))
+        .transpose()
+}
+
+/// [`warm_start`] in the problem's own units.
+fn warm_started(
     problem: &Problem,
     initial: &[f64],
     settings: &PolishSettings,

@@ -91,19 +91,19 @@ fn optimize<'py>(
                 _ => None,
             };
             let warmed = warm.is_some();
-            let plan = match warm {
-                Some(plan) => plan,
+            let (plan, phases) = match warm {
+                Some(plan) => (plan, plan::Phases::default()),
                 // Without the fallback (a motion library's cells) a warm start that fails is no plan.
                 None if initial.is_some() && !fallback => return Ok(None),
-                None => plan::optimize(&problem, &swarm, options, |p| {
+                None => plan::optimize_timed(&problem, &swarm, options, |p| {
                     watch.observe(p.iteration, p.best_cost)
                 })?,
             };
             let trajectory = planner.trajectory(&plan.params, samples)?;
-            Ok::<_, crate::HoprsError>(Some((plan, trajectory, warmed)))
+            Ok::<_, crate::HoprsError>(Some((plan, phases, trajectory, warmed)))
         });
         watch.finish(py)?;
-        let Some((plan, trajectory, warmed)) = outcome? else {
+        let Some((plan, phases, trajectory, warmed)) = outcome? else {
             let out = PyDict::new(py);
             out.set_item("warm_start", "not converged")?;
             return Ok(out);
@@ -119,6 +119,17 @@ fn optimize<'py>(
         out.set_item("evaluations", plan.evaluations)?;
         out.set_item("stopped", plan.stopped)?;
         out.set_item("swarms", plan.swarms)?;
+        // Where the core's time went, for benches/cold_plan.py; no part of the result.
+        out.set_item(
+            "phases",
+            (
+                phases.setup,
+                phases.search,
+                phases.polish,
+                phases.second_round,
+                phases.fallback,
+            ),
+        )?;
         if initial.is_some() {
             out.set_item(
                 "warm_start",

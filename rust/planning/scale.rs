@@ -1,0 +1,220 @@
+//! The flight's own time scale: every problem is planned as the same motion stretched to the paper's
+//! duration, so a flight of 0.2 s searches the landscape of one of 5 s.
+//!
+//! With `t' = s t` and `u' = u / s` every path in `(psi, l, theta)`, the start, the target and the position
+//! limits (leg, hip) stay the same; the knot values become `lambda / s`, the energy `E / s`, speed limits
+//! `v / s`, acceleration limits `a / s^2` and the momentum `L0 / s` (SPEC "Structure worth exploiting").
+//! The planner takes `s = T_ref / T`, so the flight it plans always lasts [`REFERENCE_DURATION`], and maps
+//! what it found back to the user's units. Invariant under the change, so stated for the reference flight:
+//! the swarm's box and velocity clamp (knot values of `u'`), the penalty `mu` (weighing the reference
+//! flight's energy, so the search's cost is `E / s + mu ||q(T) - q_f||^2`) and the integrator's steps and
+//! tolerance (the paths are the same). At `T = T_ref`, `s = 1` and nothing is changed at all.
+
+use crate::error::HoprsError;
+use crate::planning::feasibility::short;
+use crate::planning::limits::{bounded, Limit};
+use crate::planning::plan::Plan;
+use crate::planning::polish::Polished;
+use crate::planning::problem::Problem;
+
+/// The duration every problem is planned at: the paper's Sec. 5 flight, in s.
+pub const REFERENCE_DURATION: f64 = 5.0;
+
+/// The change of time scale `t' = s t` that takes a problem to the reference duration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeScale {
+    /// `s = T_ref / T`.
+    pub factor: f64,
+}
+
+impl TimeScale {
+    /// The change that stretches `problem`'s flight to [`REFERENCE_DURATION`].
+    pub fn of(problem: &Problem) -> Self {
+        Self {
+            factor: REFERENCE_DURATION / problem.duration,
+        }
+    }
+
+    /// True where the flight already lasts the reference duration: then nothing is changed.
+    #[allow(clippy::float_cmp)] // exactly 1: only then is the scaled problem the problem, bit for bit
+    pub fn is_identity(self) -> bool {
+        self.factor == 1.0
+    }
+
+    /// `problem` seen in the reference flight's time: the duration `T_ref`, speed limits divided by `s`,
+    /// acceleration limits by `s^2` and the momentum by `s`.
+    pub fn problem(self, problem: &Problem) -> Problem {
+        let s = self.factor;
+        let mut scaled = problem.clone();
+        scaled.duration = REFERENCE_DURATION;
+        scaled.robot.momentum = problem.robot.momentum / s;
+        let limits = &mut scaled.robot.limits;
+        limits.speed = limits.speed.map(|(a, b)| (a / s, b / s));
+        limits.acceleration = limits.acceleration.map(|(a, b)| (a / (s * s), b / (s * s)));
+        scaled
+    }
+
+    /// The user's knot values `lambda` as the reference flight's, `lambda / s`.
+    pub fn params_in(self, params: &[f64]) -> Vec<f64> {
+        params.iter().map(|x| x / self.factor).collect()
+    }
+
+    /// The reference flight's knot values as the user's, `s lambda'`.
+    pub fn params_out(self, params: &[f64]) -> Vec<f64> {
+        params.iter().map(|x| x * self.factor).collect()
+    }
+
+    /// A cost or energy of the reference flight in the user's units, `s J'`.
+    pub fn energy_out(self, energy: f64) -> f64 {
+        energy * self.factor
+    }
+
+    /// A polish of the reference flight in the user's units. The terminal multipliers and those of the
+    /// position limits scale like the energy; a speed limit's multiplier (energy per unit of speed) is
+    /// unchanged and an acceleration limit's divided by `s`; times are divided by `s`. The KKT residual is
+    /// a gradient in `lambda` and unchanged; `violation` is the user problem's own (`violation` of the
+    /// user's limits at the returned knot values).
+    pub fn polished_out(self, polished: Polished, violation: f64) -> Polished {
+        let s = self.factor;
+        Polished {
+            params: self.params_out(&polished.params),
+            energy: self.energy_out(polished.energy),
+            multipliers: polished.multipliers * s,
+            active: polished
+                .active
+                .into_iter()
+                .map(|mut a| {
+                    a.time /= s;
+                    a.multiplier *= match a.limit {
+                        Limit::Hip | Limit::Leg => s,
+                        Limit::Speed(_) => 1.0,
+                        Limit::Acceleration(_) => 1.0 / s,
+                    };
+                    a
+                })
+                .collect(),
+            violation,
+            ..polished
+        }
+    }
+
+    /// A plan of the reference flight in the user's units, but for the motion's own figures (the cost, the
+    /// energy and `q(T)`), which the caller recomputes on the user's problem.
+    pub fn plan_out(self, plan: Plan, polished: Option<Polished>) -> Plan {
+        Plan {
+            params: self.params_out(&plan.params),
+            history: plan
+                .history
+                .into_iter()
+                .map(|c| self.energy_out(c))
+                .collect(),
+            polish: polished,
+            ..plan
+        }
+    }
+
+    /// An error of the reference flight's problem as the user's: an infeasible request names the user's
+    /// limits and duration (a refusal's verdict does not depend on the time scale; its words do).
+    pub fn error_out(self, problem: &Problem, error: HoprsError) -> HoprsError {
+        let HoprsError::Infeasible(message) = error else {
+            return error;
+        };
+        let scaled = self.problem(problem);
+        let mut message = message;
+        for (theirs, ours) in bounded(&scaled.robot.limits)
+            .iter()
+            .zip(bounded(&problem.robot.limits).iter())
+        {
+            message = message.replace(&theirs.describe(), &ours.describe());
+        }
+        let duration = |t: f64| format!(" in {} s", short(t));
+        HoprsError::Infeasible(
+            message.replace(&duration(REFERENCE_DURATION), &duration(problem.duration)),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::ops::ControlFlow;
+
+    use super::*;
+    use crate::dynamics::limits::Limits;
+    use crate::optim::pso::SwarmConfig;
+    use crate::planning::plan::{optimize, RunOptions};
+    use nalgebra::Vector3;
+
+    fn plan(problem: &Problem) -> crate::error::Result<Plan> {
+        optimize(
+            problem,
+            &SwarmConfig {
+                iterations: 100,
+                ..SwarmConfig::paper(6, 0.5, 0.1)
+            },
+            RunOptions {
+                parallel: false,
+                ..RunOptions::default()
+            },
+            |_| ControlFlow::Continue(()),
+        )
+    }
+
+    /// A robot whose every limit shapes the motion at `T = 5`, with a momentum; `k = 5 / T` scales its
+    /// motors' limits and its momentum to a flight of `T`.
+    fn problem(duration: f64) -> Problem {
+        let k = REFERENCE_DURATION / duration;
+        let mut p = Problem {
+            duration,
+            target: Vector3::new(-0.6, 0.2, 0.2),
+            ..Problem::default()
+        };
+        p.robot.momentum = 0.1 * k;
+        p.robot.limits = Limits {
+            leg: Some((0.0, 0.5)),
+            hip: Some((-1.2, 1.2)),
+            speed: Some((0.4 * k, 0.2 * k)),
+            acceleration: Some((1.0 * k * k, 0.3 * k * k)),
+        };
+        p
+    }
+
+    #[test]
+    fn a_short_flight_is_the_reference_flight_sped_up() {
+        let reference = plan(&problem(REFERENCE_DURATION)).unwrap();
+        let duration = 0.204;
+        let s = REFERENCE_DURATION / duration;
+        let short = plan(&problem(duration)).unwrap();
+        for (a, b) in short.params.iter().zip(&reference.params) {
+            assert!((a - s * b).abs() < 1e-9 * s, "{a} against {}", s * b);
+        }
+        assert!((short.energy * duration / (reference.energy * 5.0) - 1.0).abs() < 1e-12);
+        let (p, r) = (short.polish.unwrap(), reference.polish.unwrap());
+        assert!(p.converged && r.converged && r.active.len() >= 2);
+        assert!((p.multipliers - r.multipliers * s).norm() < 1e-8 * s * r.multipliers.norm());
+        assert_eq!(p.active.len(), r.active.len());
+        for (a, b) in p.active.iter().zip(&r.active) {
+            let unit = match a.limit {
+                Limit::Hip | Limit::Leg => s,
+                Limit::Speed(_) => 1.0,
+                Limit::Acceleration(_) => 1.0 / s,
+            };
+            assert_eq!(a.limit, b.limit);
+            assert!((a.time - b.time / s).abs() < 1e-9);
+            assert!(
+                (a.multiplier - b.multiplier * unit).abs() < 1e-7 * (1.0 + b.multiplier * unit)
+            );
+        }
+        assert_eq!(short.history.len(), reference.history.len());
+    }
+
+    #[test]
+    fn a_refusal_names_the_users_limits_and_duration() {
+        // At most 1 rad/s for 0.5 s: psi cannot travel 0.9 rad.
+        let mut p = problem(0.5);
+        p.robot.limits.speed = Some((1.0, 6.0));
+        p.target.x = 0.9;
+        let message = plan(&p).unwrap_err().to_string();
+        assert!(message.contains("in 0.5 s:"), "{message}");
+        assert!(message.contains("speed |u1| <= 1 rad/s"), "{message}");
+    }
+}
