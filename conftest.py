@@ -113,16 +113,3 @@ pytest_collect_file = Sybil(
     patterns=["README.md"],
     fixtures=["readme_folder"],
 ).pytest()
-
-
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    for item in items:
-        example = getattr(item, "example", None)
-        if example is not None and 'basis="fourier"' in str(example.parsed):
-            item.add_marker(
-                pytest.mark.xfail(
-                    strict=True,
-                    raises=ValueError,
-                    reason="the core refuses limits on a Fourier basis until it holds them exactly",
-                )
-            )
