@@ -1,5 +1,6 @@
 """README.md runs in the test suite (sybil): its ``python`` blocks in one namespace, in order, and its
-``console`` blocks as commands whose exit code and output must be what the README shows, timing lines aside.
+``console`` blocks as commands whose exit code and output must be what the README shows, timings aside
+(``.ci/refresh_readme.py`` writes them anew).
 
 A ``console`` block is ``$ command`` followed by what it prints on stdout; an HTML comment
 ``<!-- console: exit N -->`` just above it gives an exit code other than 0. Every block runs in one temporary
@@ -26,6 +27,8 @@ ROOT = Path(__file__).parent
 
 #: Lines whose value is a time, compared by their label only.
 TIMING = re.compile(r"^(wall time)\s.*$")
+#: A wall time in seconds closing a header line, as in ``hoprs replay: ... 25000 steps of 0.0002 s, 0.29 s)``.
+TIMING_TAIL = re.compile(r", \d+(\.\d+)? s\)$")
 TIMING_COLUMN = "ms med"
 EXIT = re.compile(r"<!--\s*console:\s*exit\s+(\d+)\s*-->\s*$")
 
@@ -57,7 +60,7 @@ def _comparable(text: str) -> list[str]:
                 line = line.rsplit(None, 1)[0] + " <timing>"
             else:
                 header = False
-        lines.append(TIMING.sub(r"\1 <timing>", line))
+        lines.append(TIMING_TAIL.sub(", <timing>)", TIMING.sub(r"\1 <timing>", line)))
     return lines
 
 
@@ -113,16 +116,3 @@ pytest_collect_file = Sybil(
     patterns=["README.md"],
     fixtures=["readme_folder"],
 ).pytest()
-
-
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    for item in items:
-        example = getattr(item, "example", None)
-        if example is not None and 'basis="fourier"' in str(example.parsed):
-            item.add_marker(
-                pytest.mark.xfail(
-                    strict=True,
-                    raises=ValueError,
-                    reason="the core refuses limits on a Fourier basis until it holds them exactly",
-                )
-            )

@@ -15,7 +15,11 @@ from hoprs import sweeps
 
 RNG = np.random.default_rng(8)
 TARGETS = np.column_stack([RNG.uniform(-1, 1, 10), RNG.uniform(0, 0.45, 10), RNG.uniform(-0.5, 0.5, 10)])
-ROBOTS = [hoprs.Robot(), hoprs.Robot(leg_mass=8.0, body_inertia=14.0)]
+ROBOTS = [
+    hoprs.Robot(),
+    hoprs.Robot(leg_mass=8.0, body_inertia=14.0),
+    hoprs.Robot(body_mass=20.0, hip=(0.05, 0.02), thigh_mass=2.0, thigh_inertia=0.03, thigh_com=(0.2, 0.0)),
+]
 SWARM = hoprs.Swarm(iterations=30)
 
 
@@ -30,11 +34,13 @@ def test_a_sweep_on_two_workers_equals_the_local_batches(client, tmp_path: Path)
     table = hoprs.sweep(
         None, TARGETS, robots=ROBOTS, swarm=SWARM, chunk=3, scheduler=client, seed=4, out=tmp_path / "s.parquet"
     )
-    assert len(table) == 20 and table["variant"].tolist() == [0] * 10 + [1] * 10
+    assert len(table) == 30 and table["variant"].tolist() == [0] * 10 + [1] * 10 + [2] * 10
     for v, robot in enumerate(ROBOTS):
         local = hoprs.plan_many(hoprs.Problem(robot=robot), TARGETS, swarm=SWARM, seed=4)
         mine = table[table["variant"] == v].sort_values("row")
         assert mine["row"].tolist() == list(range(10)) and (mine["leg_mass"] == robot.leg_mass).all()
+        assert (mine["body_mass"] == (np.inf if robot.body_mass is None else robot.body_mass)).all()
+        assert (mine["hip_across"] == robot.hip[1]).all()
         lam = mine[[f"lambda_{j}" for j in range(8)]].to_numpy()
         assert np.array_equal(lam, local.params) and np.array_equal(mine["energy"].to_numpy(), local.energy)
         assert mine["ok"].tolist() == local.ok.tolist()

@@ -151,6 +151,21 @@ class Robot:
         limits = Limits(hip=fields.pop("hip_range"), leg=fields.pop("leg_range"))
         return cls(**fields, limits=limits)
 
+    def describe(self) -> str:
+        """The robot in one line: its model and the parameters that count for it."""
+        text = f"{self.model}: I = {self.body_inertia:g}, m = {self.leg_mass:g}, d = {self.upper_leg:g}"
+        text += "; infinitely heavy body" if self.body_mass is None else f"; body {self.body_mass:g} kg"
+        if self.hip != (0.0, 0.0):
+            text += f", hip at ({self.hip[0]:g}, {self.hip[1]:g}) m"
+        if self.thigh_mass or self.thigh_inertia:
+            com = self.thigh_com
+            text += f", thigh {self.thigh_mass:g} kg, {self.thigh_inertia:g} kg m^2 at ({com[0]:g}, {com[1]:g}) m"
+        if self.foot_inertia:
+            text += f", foot {self.foot_inertia:g} kg m^2"
+        if self.momentum:
+            text += f"; momentum {self.momentum:g} kg m^2/s"
+        return text
+
     @property
     def model(self) -> str:
         """Which model plans for this robot: ``"Eq. 3"`` (the paper's: an infinitely heavy body, a point

@@ -359,6 +359,7 @@ class Result(Trajectory):
         target = np.asarray(self.problem.target)
         lines = [
             f"status        {self.status_line}",
+            f"robot         {self.problem.robot.describe()}",
             f"cost          {self.cost:.10g}",
             f"energy        {self.energy:.10g}",
             "final state   " + "  ".join(f"{v:+.10f}" for v in self.final_state) + "   (psi, l, theta)",

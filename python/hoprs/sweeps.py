@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,8 +24,32 @@ from .config import Problem, Robot, Swarm, checked_int
 
 __all__ = ["sweep"]
 
-#: The robot's parameters that a study's table records per row.
-ROBOT_COLUMNS = ("body_inertia", "leg_mass", "upper_leg", "momentum")
+#: The robot's parameters that a study's table records per row: the scalar fields, with ``body_mass``
+#: ``inf`` for the paper's infinitely heavy body, and the two points ``hip`` and ``thigh_com`` as two columns
+#: each (``hip_along``, ``hip_across``, ...).
+ROBOT_COLUMNS = (
+    "body_inertia",
+    "leg_mass",
+    "upper_leg",
+    "momentum",
+    "body_mass",
+    "hip_along",
+    "hip_across",
+    "thigh_mass",
+    "thigh_inertia",
+    "thigh_com_along",
+    "thigh_com_across",
+    "foot_inertia",
+)
+
+
+def _robot_column(robot: Robot, name: str) -> float:
+    if name == "body_mass":
+        return math.inf if robot.body_mass is None else robot.body_mass
+    for point in ("hip", "thigh_com"):
+        if name.startswith(point + "_"):
+            return float(getattr(robot, point)[0 if name.endswith("_along") else 1])
+    return float(getattr(robot, name))
 
 
 def _needs(module: str) -> Any:
@@ -43,7 +68,7 @@ def _task(
     table.insert(0, "row", np.arange(first, first + len(batch)))
     table.insert(0, "variant", variant)
     for name in ROBOT_COLUMNS:
-        table.insert(2, name, getattr(problem.robot, name))
+        table.insert(2, name, _robot_column(problem.robot, name))
     return table
 
 
