@@ -146,56 +146,66 @@ fn final_state_body(
     q
 }
 
-/// The signature of [`final_state`] and of its builds.
-type Build = fn(&Robot, &SplineBasis, &[f64], &[f64], Vector3<f64>, usize) -> Vector3<f64>;
+/// The signature of [`final_state`] and [`final_state_built`] and of their builds, for the robot's model `M`.
+type Build<M> = fn(&M, &SplineBasis, &[f64], &[f64], Vector3<f64>, usize) -> Vector3<f64>;
 
-/// Defines one build of [`final_state_body`], compiled for the target features given.
+/// Defines one build of a loop body (`final_state_body` for [`Robot`], `final_state_built_body` for
+/// [`MomentumMap`]), compiled for the target features given.
 macro_rules! build {
-    ($(#[$doc:meta])* $vis:vis $name:ident $(, $feature:literal)?) => {
+    ($(#[$doc:meta])* $vis:vis $name:ident, $body:ident, $model:ty $(, $feature:literal)?) => {
         $(#[$doc])*
         $(#[target_feature(enable = $feature)])?
         #[inline(never)]
         $vis fn $name(
-            robot: &Robot,
+            model: &$model,
             basis: &SplineBasis,
             v1: &[f64],
             v2: &[f64],
             start: Vector3<f64>,
             steps: usize,
         ) -> Vector3<f64> {
-            final_state_body(robot, basis, v1, v2, start, steps)
+            $body(model, basis, v1, v2, start, steps)
         }
     };
 }
 
 #[cfg(target_arch = "x86_64")]
-build!(final_state_avx512, "avx512f");
+build!(final_state_avx512, final_state_body, Robot, "avx512f");
 #[cfg(target_arch = "x86_64")]
-build!(final_state_avx2, "avx2");
+build!(final_state_avx2, final_state_body, Robot, "avx2");
 build!(
     /// The portable build of [`final_state`] (SSE2 on x86_64), which every processor runs; tests compare it
     /// with the SIMD builds.
-    pub final_state_portable
+    pub final_state_portable, final_state_body, Robot
+);
+#[cfg(target_arch = "x86_64")]
+build!(built_avx512, final_state_built_body, MomentumMap, "avx512f");
+#[cfg(target_arch = "x86_64")]
+build!(built_avx2, final_state_built_body, MomentumMap, "avx2");
+build!(
+    /// The portable build of [`final_state_built`], which every processor runs.
+    pub final_state_built_portable, final_state_built_body, MomentumMap
 );
 
-/// The widest build the processor runs, chosen once.
-#[allow(unsafe_code)]
-fn chosen() -> Build {
-    static CHOSEN: std::sync::OnceLock<Build> = std::sync::OnceLock::new();
-    *CHOSEN.get_or_init(|| {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the processor supports AVX-512F, checked just above.
-                return |r, b, v1, v2, q, n| unsafe { final_state_avx512(r, b, v1, v2, q, n) };
+/// The widest of a loop's builds the processor runs, chosen once into `cell`.
+macro_rules! chosen {
+    ($cell:ident, $model:ty, $avx512:ident, $avx2:ident, $portable:ident) => {{
+        static $cell: std::sync::OnceLock<Build<$model>> = std::sync::OnceLock::new();
+        *$cell.get_or_init(|| {
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the processor supports AVX-512F, checked just above.
+                    return |r, b, v1, v2, q, n| unsafe { $avx512(r, b, v1, v2, q, n) };
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the processor supports AVX2, checked just above.
+                    return |r, b, v1, v2, q, n| unsafe { $avx2(r, b, v1, v2, q, n) };
+                }
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the processor supports AVX2, checked just above.
-                return |r, b, v1, v2, q, n| unsafe { final_state_avx2(r, b, v1, v2, q, n) };
-            }
-        }
-        final_state_portable
-    })
+            $portable
+        })
+    }};
 }
 
 /// `q(T)` by fixed-step RK4 (`steps` over `[0, T]`) for the spline controls with interior knot values `v1`,
@@ -209,7 +219,15 @@ pub fn final_state(
     start: Vector3<f64>,
     steps: usize,
 ) -> Vector3<f64> {
-    chosen()(robot, basis, v1, v2, start, steps)
+    #[allow(unsafe_code)]
+    let build = chosen!(
+        EQ3,
+        Robot,
+        final_state_avx512,
+        final_state_avx2,
+        final_state_portable
+    );
+    build(robot, basis, v1, v2, start, steps)
 }
 
 /// `sum_k (n1/d1 + 2 (n2/d2 + n3/d3) + n4/d4)` over the first `m` steps of a chunk, each step's four stage
@@ -239,7 +257,8 @@ fn stage_sum(
 /// values of `psi` and `l`. As in the hot loop, the steps are evaluated a chunk at a time in plain arrays
 /// (the sines and cosines of the hip's offset first, where it has one) and a step's four stage fractions
 /// share one division.
-pub fn final_state_built(
+#[inline(always)]
+fn final_state_built_body(
     map: &MomentumMap,
     basis: &SplineBasis,
     v1: &[f64],
@@ -302,6 +321,28 @@ pub fn final_state_built(
         q.y += piece_integral(&p2, width);
     }
     q
+}
+
+/// `q(T)` by fixed-step RK4 for the whole robot's momentum map `map` (see `final_state_built_body`), with
+/// the widest SIMD build the processor runs.
+#[inline]
+pub fn final_state_built(
+    map: &MomentumMap,
+    basis: &SplineBasis,
+    v1: &[f64],
+    v2: &[f64],
+    start: Vector3<f64>,
+    steps: usize,
+) -> Vector3<f64> {
+    #[allow(unsafe_code)]
+    let build = chosen!(
+        BUILT,
+        MomentumMap,
+        built_avx512,
+        built_avx2,
+        final_state_built_portable
+    );
+    build(map, basis, v1, v2, start, steps)
 }
 
 #[cfg(test)]
