@@ -15,10 +15,14 @@ use crate::optim::nnls::least_distance;
 use crate::planning::limits::{Bounded, Limit, LimitSet};
 use crate::planning::objective::Planner;
 use crate::planning::polish::{polish, PolishSettings, Polished};
+use crate::planning::problem::Problem;
 use crate::planning::subspace::Subspace;
 
 /// Most polishes of one continuation.
 const MAX_CONTINUATION_STEPS: usize = 60;
+
+/// The shortest step of a continuation, as a fraction of the whole way.
+const MIN_STEP: f64 = 1e-4;
 
 /// Sample times per knot interval of the first relaxation.
 const SAMPLES: usize = 8;
@@ -94,45 +98,78 @@ pub fn within_limits(planner: &Planner, limits: &LimitSet) -> Result<DVector<f64
     )))
 }
 
-/// A polished motion of `planner`'s problem reached by continuation in `theta_f` from `start` (a motion within
-/// the limits), or, where the continuation stalls before `theta_f`, the `theta(T)` it stalled at: each step
-/// polishes the problem with the target's `theta` moved part of the way, from the previous step's motion,
-/// and a step whose polish fails is halved.
+/// How far a [`homotopy`] got.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Homotopy {
+    /// The polished motion of the problem itself, where the homotopy got there.
+    pub reached: Option<Polished>,
+    /// The last motion polished on the way (the start where none was).
+    pub last: Vec<f64>,
+}
+
+/// The one continuation of the plan: polishes the problems `at(s)` for `s` rising from 0 (the problem `start`
+/// solves) to 1 (`planner`'s own), each from the last one's motion. A step whose polish converges doubles the
+/// next; one whose polish fails is halved (a step already past `s = 1` halved until it falls short of it, as
+/// the same polish from the same motion would fail again), down to [`MIN_STEP`].
+pub fn homotopy(
+    planner: &Planner,
+    start: &[f64],
+    settings: &PolishSettings,
+    at: impl Fn(f64) -> Problem,
+) -> Result<Homotopy> {
+    let mut last = start.to_vec();
+    let (mut done, mut step) = (0.0_f64, 1.0_f64);
+    for _ in 0..MAX_CONTINUATION_STEPS {
+        let next = (done + step).min(1.0);
+        let problem = if next >= 1.0 {
+            planner.problem().clone()
+        } else {
+            at(next)
+        };
+        let polished = polish(&Planner::new(problem)?, &last, settings)?;
+        if polished.converged {
+            if next >= 1.0 {
+                return Ok(Homotopy {
+                    reached: Some(polished),
+                    last,
+                });
+            }
+            last = polished.params;
+            done = next;
+            step *= 2.0;
+        } else {
+            step *= 0.5;
+            while done + step >= 1.0 && next >= 1.0 && step >= MIN_STEP {
+                step *= 0.5;
+            }
+            if step < MIN_STEP {
+                break;
+            }
+        }
+    }
+    Ok(Homotopy {
+        reached: None,
+        last,
+    })
+}
+
+/// The continuation in `theta_f`: from `start` (a motion within the limits) the target's `theta` moves from
+/// the start's `theta(T)` to `goal`.
 pub fn continuation(
     planner: &Planner,
     start: &[f64],
     goal: f64,
     settings: &PolishSettings,
-) -> Result<std::result::Result<Polished, f64>> {
-    let mut current = start.to_vec();
-    let mut theta = planner.final_state(start)?.z;
-    let mut fraction = 1.0;
-    for _ in 0..MAX_CONTINUATION_STEPS {
-        let last = fraction >= 1.0;
-        let next = if last {
-            goal
-        } else {
-            theta + fraction * (goal - theta)
-        };
-        let mut problem = planner.problem().clone();
-        problem.target.z = next;
-        let step = Planner::new(problem)?;
-        let polished = polish(&step, &current, settings)?;
-        if polished.converged {
-            if last {
-                return Ok(Ok(polished));
-            }
-            current = polished.params;
-            theta = next;
-            fraction = (2.0 * fraction).min(1.0);
-        } else {
-            fraction *= 0.5;
-            if fraction * (goal - theta).abs() < 1e-6 * (1.0 + theta.abs()) {
-                break;
-            }
-        }
-    }
-    Ok(Err(theta))
+) -> Result<Homotopy> {
+    let from = planner.final_state(start)?.z;
+    let mut problem = planner.problem().clone();
+    problem.target.z = goal;
+    let toward = Planner::new(problem)?;
+    homotopy(&toward, start, settings, |s| {
+        let mut p = toward.problem().clone();
+        p.target.z = from + s * (goal - from);
+        p
+    })
 }
 
 /// The limits `wide` moved a `fraction` of the way to `tight`, range by range.
@@ -181,11 +218,10 @@ fn holding(limits: &LimitSet, tight: &Limits, lambda: &[f64]) -> Limits {
     wide
 }
 
-/// A polished motion of `planner`'s problem reached by continuation in the limits from `free`, the optimum
-/// of the same problem without them: the limits start widened to hold `free` and tighten step by step to the
-/// robot's, each step polished from the last, a failed step halved. The motion keeps the way `free` reaches
-/// the target (how it swings and pumps the leg) while the limits close in, which a search within the limits
-/// may never find. `None` where the continuation stalls.
+/// The continuation in the limits: from `free`, the optimum of the same problem without them, the limits
+/// start widened to hold `free` and tighten to the robot's. The motion keeps the way `free` reaches the target
+/// (how it swings and pumps the leg) while the limits close in, which a search within the limits may never
+/// find. `None` where it stalls.
 pub fn tighten(
     planner: &Planner,
     limits: &LimitSet,
@@ -194,32 +230,12 @@ pub fn tighten(
 ) -> Result<Option<Polished>> {
     let tight = planner.problem().robot.limits;
     let wide = holding(limits, &tight, free);
-    let mut current = free.to_vec();
-    let (mut done, mut step) = (0.0_f64, 1.0_f64);
-    for _ in 0..MAX_CONTINUATION_STEPS {
-        let next = (done + step).min(1.0);
-        let mut problem = planner.problem().clone();
-        problem.robot.limits = if next >= 1.0 {
-            tight
-        } else {
-            between(&wide, &tight, next)
-        };
-        let polished = polish(&Planner::new(problem)?, &current, settings)?;
-        if polished.converged {
-            if next >= 1.0 {
-                return Ok(Some(polished));
-            }
-            current = polished.params;
-            done = next;
-            step *= 2.0;
-        } else {
-            step *= 0.5;
-            if step < 1e-4 {
-                break;
-            }
-        }
-    }
-    Ok(None)
+    Ok(homotopy(planner, free, settings, |s| {
+        let mut p = planner.problem().clone();
+        p.robot.limits = between(&wide, &tight, s);
+        p
+    })?
+    .reached)
 }
 
 /// `x` to four decimals without trailing zeros, for messages: `-0.7854`, `0.25`, `5`.

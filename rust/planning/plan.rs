@@ -319,17 +319,19 @@ fn fallback(
         }
     }
     let goal = planner.problem().target.z;
-    let stalled = match continuation(planner, within.as_slice(), goal, settings)? {
-        Ok(polished) => return Ok(polished),
-        Err(theta) => theta,
-    };
+    let toward = continuation(planner, within.as_slice(), goal, settings)?;
+    if let Some(polished) = toward.reached {
+        return Ok(polished);
+    }
+    let stalled = planner.final_state(&toward.last)?.z;
     let start = planner.final_state(within.as_slice())?.z;
     // As far the other way, within the targets a problem accepts.
     let away = (start - (goal - start).signum() * (10.0 + (goal - start).abs()))
         .clamp(-MAX_TARGET, MAX_TARGET);
-    let other = match continuation(planner, within.as_slice(), away, settings)? {
-        Ok(p) => p.final_state.z,
-        Err(theta) => theta,
+    let other = continuation(planner, within.as_slice(), away, settings)?;
+    let other = match other.reached {
+        Some(p) => p.final_state.z,
+        None => planner.final_state(&other.last)?.z,
     };
     Err(out_of_reach(
         planner,
