@@ -5,16 +5,20 @@
 //! is a least distance program over the subspace; the limits at sample times are a relaxation of the exact
 //! set, so a program without solution proves that no motion exists, and one with a solution is refined by
 //! adding the exact extremes it breaks. `theta(T)` is then the one nonlinear condition, reached by
-//! continuation: polishes whose `theta` target moves step by step from a motion within the limits.
+//! continuation: polishes whose `theta` target moves step by step from a motion within the limits. Where it
+//! stalls, an SQP on `theta(T)` itself finds how far it can go: its local extremes within the limits.
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 use crate::dynamics::limits::Limits;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::least_distance;
-use crate::planning::limits::{Bounded, Limit, LimitSet};
+use crate::planning::curvature::{derivatives, Derivatives};
+use crate::planning::limits::{Bounded, Constraint, Limit, LimitSet};
 use crate::planning::objective::Planner;
-use crate::planning::polish::{polish, PolishSettings, Polished};
+use crate::planning::polish::{
+    multipliers, polish, range_and_null_space, working_set_step, PolishSettings, Polished, ACTIVE,
+};
 use crate::planning::problem::Problem;
 use crate::planning::subspace::Subspace;
 
@@ -26,6 +30,12 @@ const MIN_STEP: f64 = 1e-4;
 
 /// Sample times per knot interval of the first relaxation.
 const SAMPLES: usize = 8;
+
+/// Sample times per knot interval of the limits in each step of [`extreme`].
+const STEP_SAMPLES: usize = 32;
+
+/// How far beyond the largest violation a limit's row is left out of a least distance program.
+const FAR: f64 = 100.0;
 
 /// A limit counts as held when broken by at most this much.
 const HELD: f64 = 1e-12;
@@ -238,6 +248,287 @@ pub fn tighten(
     .reached)
 }
 
+/// A local extreme of `theta(T)` among the motions within the limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Extreme {
+    /// `theta(T)` there.
+    pub theta: f64,
+    /// The motion.
+    pub params: Vec<f64>,
+    /// True where the KKT conditions hold to the polish's tolerances; otherwise the motion is the last the
+    /// iterations reached (within the limits, as every iterate is).
+    pub converged: bool,
+    /// SQP iterations taken.
+    pub iterations: usize,
+}
+
+/// The local maximum (`highest`) or minimum of `theta(T)` subject to `psi(T) = psi_f`, `l(T) = l_f` and every
+/// limit at every instant, from `start` (a motion that meets them): the polish's SQP with `theta(T)` as the
+/// objective. Each step is the quadratic program on the exact linear inequalities of the current extremes
+/// ([`LimitSet::constraints`]) with `theta(T)`'s exact Hessian ([`derivatives`]) plus the active extremes'
+/// envelopes, made convex on the null space of the terminal rows and solved as a least distance program; near
+/// the solution the limits with positive multipliers are kept as equalities for a Newton step on the true
+/// Hessian. `theta(T)` is nearly linear where the limits decide its extremes, so a step runs far: the
+/// convexified Hessian is floored to keep it within a trust radius, the program also holds the limits at
+/// fixed sample times (which see how the extremes move within the step), and every trial point is projected
+/// back onto the limits ([`restore`]): the iterates stay within them, and the line search compares `theta(T)`
+/// alone.
+pub fn extreme(
+    planner: &Planner,
+    limits: &LimitSet,
+    start: &[f64],
+    highest: bool,
+    settings: &PolishSettings,
+) -> Result<Extreme> {
+    planner.check_params(start)?;
+    let target = planner.problem().target;
+    let sign = if highest { -1.0 } else { 1.0 };
+    let terminal = |x: &DVector<f64>| -> Result<(f64, DVector<f64>)> {
+        let q = planner.final_state(x.as_slice())?;
+        Ok((
+            q.z,
+            DVector::from_column_slice(&[q.x - target.x, q.y - target.y]),
+        ))
+    };
+    let rows_at = |x: &DVector<f64>| -> Result<DMatrix<f64>> {
+        Ok(derivatives(planner, x.as_slice())?
+            .jacobian
+            .rows(0, 2)
+            .into_owned())
+    };
+    let mut x = DVector::from_column_slice(start);
+    let (_, c) = terminal(&x)?;
+    if let Some(restored) = restore(limits, &rows_at(&x)?, &c, &x) {
+        x = restored;
+    }
+    let samples = limits.sample_rows(STEP_SAMPLES, None);
+    let mut radius = 1.0 + x.amax();
+    let mut iterations = 0;
+    loop {
+        let (theta, c) = terminal(&x)?;
+        let Derivatives {
+            jacobian,
+            theta_hessian,
+        } = derivatives(planner, x.as_slice())?;
+        let a = jacobian.rows(0, 2).into_owned();
+        let g = jacobian.row(2).transpose() * sign;
+        let constraints = limits.constraints(x.as_slice());
+        let worst = constraints.iter().fold(0.0_f64, |w, r| w.max(-r.margin));
+        let active: Vec<&Constraint> = constraints.iter().filter(|r| r.margin <= ACTIVE).collect();
+        let (nu, mu) = multipliers(&a, &g, &active);
+        let mut stationarity = &g + a.transpose() * &nu;
+        for (k, r) in active.iter().enumerate() {
+            stationarity += &r.row * mu[k];
+        }
+        let converged = worst <= settings.constraint_tolerance
+            && c.amax() <= settings.constraint_tolerance
+            && stationarity.amax() <= settings.kkt_tolerance * g.amax().max(1.0);
+        if converged || iterations >= settings.max_iterations {
+            return Ok(Extreme {
+                theta,
+                params: x.as_slice().to_vec(),
+                converged,
+                iterations,
+            });
+        }
+        iterations += 1;
+        // The Lagrangian's Hessian: theta(T)'s and the envelopes of the active extremes (the terminal rows left
+        // are linear).
+        let mut w = theta_hessian * sign;
+        for (k, r) in active.iter().enumerate() {
+            if let Some((slope, scale)) = &r.turn {
+                w += slope * slope.transpose() * (mu[k] * scale);
+            }
+        }
+        let (y, z) = range_and_null_space(&a);
+        let Some(p_range) = (&a * &y).lu().solve(&(-&c)).map(|py| &y * py) else {
+            break;
+        };
+        let zwz = z.transpose() * &w * &z;
+        let reduced = SymmetricEigen::new((&zwz + zwz.transpose()) * 0.5);
+        let rhs = -(z.transpose() * (&g + &w * &p_range));
+        let floor = (1e-8 * reduced.eigenvalues.amax()).max(rhs.norm() / radius);
+        let clamped = reduced.eigenvalues.map(|e| e.abs().max(floor));
+        let p_eq = &p_range
+            + &z * (&reduced.eigenvectors
+                * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e))
+                * reduced.eigenvectors.transpose()
+                * rhs);
+        let lift =
+            &z * &reduced.eigenvectors * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e.sqrt()));
+        let mut linear: Vec<(DVector<f64>, f64)> = constraints
+            .iter()
+            .map(|r| (r.row.clone(), r.margin))
+            .collect();
+        linear.extend(
+            samples
+                .iter()
+                .map(|(row, rhs)| (row.clone(), rhs - row.dot(&x))),
+        );
+        let rows = DMatrix::from_rows(
+            &linear
+                .iter()
+                .map(|(r, _)| r.transpose())
+                .collect::<Vec<_>>(),
+        );
+        let margins = DVector::from_iterator(linear.len(), linear.iter().map(|(_, m)| m.max(0.0)));
+        let Some(shortest) = nearest(&rows * &lift, &margins - &rows * &p_eq) else {
+            break;
+        };
+        let mut p = &p_eq + &lift * shortest;
+        let working: Vec<&Constraint> = active
+            .iter()
+            .zip(mu.iter())
+            .filter(|(_, &m)| m > 0.0)
+            .map(|(r, _)| *r)
+            .collect();
+        if !working.is_empty() {
+            if let Some(step) = working_set_step(&a, &c, &w, &g, &working) {
+                if linear
+                    .iter()
+                    .all(|(r, m)| r.dot(&step) <= m.max(0.0) + ACTIVE)
+                {
+                    p = step;
+                }
+            }
+        }
+        let here = sign * theta;
+        let slope = g.dot(&p).min(0.0);
+        let below_rounding = slope.abs() <= 1e-13 * here.abs().max(1.0);
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..40 {
+            let trial = &x + &p * alpha;
+            let (_, ct) = terminal(&trial)?;
+            if let Some(trial) = restore(limits, &a, &ct, &trial) {
+                let (tt, _) = terminal(&trial)?;
+                if below_rounding || sign * tt <= here + 1e-4 * alpha * slope {
+                    accepted = Some(trial);
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        let floor = f64::EPSILON * (1.0 + x.amax());
+        match accepted.filter(|t| (t - &x).amax() > floor) {
+            Some(next) => {
+                let length = (&next - &x).norm();
+                radius = if alpha >= 1.0 {
+                    2.0 * radius
+                } else {
+                    length.max(floor)
+                };
+                x = next;
+            }
+            None => break,
+        }
+    }
+    let (theta, _) = terminal(&x)?;
+    Ok(Extreme {
+        theta,
+        params: x.as_slice().to_vec(),
+        converged: false,
+        iterations,
+    })
+}
+
+/// The shortest `z` with `e z <= f` ([`least_distance`]), with each row scaled to unit length and `f` and `z`
+/// by the largest violation at `z = 0`: the program is the same, and the NNLS inside it, whose tolerance grows
+/// with the size of its entries, sees them of one scale. A unit row whose `f` is beyond [`FAR`] times that
+/// cannot bind a shorter `z`: it is left out unless the answer breaks it.
+fn nearest(mut e: DMatrix<f64>, mut f: DVector<f64>) -> Option<DVector<f64>> {
+    for k in 0..e.nrows() {
+        let size = e.row(k).norm();
+        if size > 0.0 {
+            e.row_mut(k).unscale_mut(size);
+            f[k] /= size;
+        }
+    }
+    let reach = f.iter().fold(0.0_f64, |r, &v| r.max(-v));
+    if reach == 0.0 {
+        return Some(DVector::zeros(e.ncols()));
+    }
+    f /= reach;
+    let mut near: Vec<usize> = (0..f.len()).filter(|&k| f[k] <= FAR).collect();
+    loop {
+        let z = least_distance(&e.select_rows(&near), &f.select_rows(&near))?.z;
+        let broken: Vec<usize> = (0..f.len())
+            .filter(|&k| f[k] > FAR && e.row(k).dot(&z.transpose()) > f[k])
+            .filter(|k| !near.contains(k))
+            .collect();
+        if broken.is_empty() {
+            return Some(z * reach);
+        }
+        near.extend(broken);
+    }
+}
+
+/// The point nearest `x + d` to `x` that keeps the linear terminal rows `a` where they were meant to be
+/// (`a d = -c`) and meets every limit at every instant, or `None` where no such point is found in a few
+/// rounds: least distance programs on the exact extremes broken so far, as [`within_limits`] finds its point.
+fn restore(
+    limits: &LimitSet,
+    a: &DMatrix<f64>,
+    c: &DVector<f64>,
+    x: &DVector<f64>,
+) -> Option<DVector<f64>> {
+    let (y, z) = range_and_null_space(a);
+    let base = x + &y * (a * &y).lu().solve(&(-c))?;
+    let mut point = base.clone();
+    let mut rows: Vec<(DVector<f64>, f64)> = Vec::new();
+    for _ in 0..10 {
+        let broken: Vec<_> = limits
+            .constraints(point.as_slice())
+            .into_iter()
+            .filter(|r| r.margin < -HELD)
+            .collect();
+        if broken.is_empty() {
+            return Some(point);
+        }
+        rows.extend(broken.into_iter().map(|r| (r.row, r.rhs)));
+        let g = DMatrix::from_rows(&rows.iter().map(|(r, _)| r.transpose()).collect::<Vec<_>>());
+        let f = DVector::from_iterator(rows.len(), rows.iter().map(|(r, h)| h - r.dot(&base)));
+        point = &base + &z * nearest(&g * &z, f)?;
+    }
+    None
+}
+
+/// A polished motion of `planner`'s problem reached by continuation in `theta_f` from `within` (a motion within
+/// the limits), or, where none is, [`HoprsError::Infeasible`] with the local extremes of `theta(T)` within
+/// the limits: where the continuation stalls, [`extreme`] carries its last motion on to the extreme of
+/// `theta(T)` that way (and a target short of that extreme is continued to from there), and from `within`
+/// to the extreme the other way.
+pub fn reach_theta(
+    planner: &Planner,
+    limits: &LimitSet,
+    within: &[f64],
+    settings: &PolishSettings,
+) -> Result<Polished> {
+    let goal = planner.problem().target.z;
+    let toward = continuation(planner, within, goal, settings)?;
+    if let Some(polished) = toward.reached {
+        return Ok(polished);
+    }
+    let up = goal > planner.final_state(within)?.z;
+    let near = extreme(planner, limits, &toward.last, up, settings)?;
+    let beyond = if up {
+        near.theta >= goal
+    } else {
+        near.theta <= goal
+    };
+    if beyond {
+        if let Some(polished) = continuation(planner, &near.params, goal, settings)?.reached {
+            return Ok(polished);
+        }
+    }
+    let far = extreme(planner, limits, within, !up, settings)?;
+    Err(out_of_reach(
+        planner,
+        limits,
+        (near.theta.min(far.theta), near.theta.max(far.theta)),
+    ))
+}
+
 /// `x` to four decimals without trailing zeros, for messages: `-0.7854`, `0.25`, `5`.
 fn short(x: f64) -> String {
     let text = format!("{x:.4}");
@@ -249,22 +540,105 @@ fn short(x: f64) -> String {
     }
 }
 
-/// [`HoprsError::Infeasible`] for a `theta` target outside the `range` of `theta(T)` found within the limits.
+/// [`HoprsError::Infeasible`] for a `theta` target outside the `range` of `theta(T)` within the limits, its local
+/// extremes found by [`extreme`].
 pub fn out_of_reach(planner: &Planner, limits: &LimitSet, range: (f64, f64)) -> HoprsError {
     let p = planner.problem();
     let found = if range.1 - range.0 > 1e-9 * (1.0 + range.0.abs()) {
-        format!("theta(T) spans about [{:.4}, {:.4}] rad", range.0, range.1)
+        format!("theta(T) spans [{:.8}, {:.8}] rad", range.0, range.1)
     } else {
-        // Neither continuation could move theta(T): the motion within the limits is all there is to go on.
-        format!("theta(T) could not be moved from about {:.4} rad", range.0)
+        format!("theta(T) could not be moved from {:.8} rad", range.0)
     };
+    let inside = range.0 <= p.target.z && p.target.z <= range.1;
     HoprsError::Infeasible(format!(
         "theta target {} rad is out of reach: with {}, {found} for psi(T) = {} rad and l(T) = {} m in {} s \
-         (found by continuation from motions within the limits)",
+         (its local extremes from motions within the limits{})",
         short(p.target.z),
         limits.bounds.iter().map(Bounded::describe).collect::<Vec<_>>().join(" and "),
         short(p.target.x),
         short(p.target.y),
-        short(p.duration)
+        short(p.duration),
+        if inside { ", yet no polish reached the target between them" } else { "" }
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::polish::limit_set;
+    use nalgebra::Vector3;
+
+    /// A hop's flight (`T = 2 x 1.5 / 9.81` s) with every limit set.
+    fn hop(theta: f64) -> Planner {
+        let problem = Problem {
+            robot: crate::Robot {
+                body_inertia: 0.5,
+                leg_mass: 1.5,
+                upper_leg: 0.3,
+                momentum: 0.0,
+                limits: Limits {
+                    leg: Some((0.0, 0.3)),
+                    hip: Some((-1.0, 1.0)),
+                    speed: Some((15.0, 3.0)),
+                    acceleration: Some((300.0, 60.0)),
+                },
+            },
+            duration: 2.0 * 1.5 / 9.81,
+            target: Vector3::new(0.49, 0.2, theta),
+            ..Problem::default()
+        };
+        Planner::new(problem).unwrap()
+    }
+
+    #[test]
+    fn the_extremes_of_theta_are_kkt_points_whatever_the_start() {
+        // IPOPT on the same problem: max theta(T) = 0.0083, min -0.48835.
+        let planner = hop(0.0123);
+        let limits = limit_set(&planner).unwrap().unwrap();
+        let settings = PolishSettings::default();
+        let within = within_limits(&planner, &limits).unwrap();
+        let toward = continuation(&planner, within.as_slice(), 0.0123, &settings).unwrap();
+        assert!(toward.reached.is_none());
+        for (highest, expected) in [(true, 0.0083), (false, -0.48835)] {
+            let from_within =
+                extreme(&planner, &limits, within.as_slice(), highest, &settings).unwrap();
+            let from_stall = extreme(&planner, &limits, &toward.last, highest, &settings).unwrap();
+            for e in [&from_within, &from_stall] {
+                assert!(e.converged, "{e:?}");
+                assert!((e.theta - expected).abs() < 1e-4, "{e:?}");
+                assert!(limits
+                    .constraints(&e.params)
+                    .iter()
+                    .all(|c| c.margin >= -1e-12));
+                let q = planner.final_state(&e.params).unwrap();
+                assert!((q.x - 0.49).abs() < 1e-12 && (q.y - 0.2).abs() < 1e-12);
+            }
+            assert!((from_within.theta - from_stall.theta).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_target_out_of_reach_reports_the_extremes() {
+        let planner = hop(0.0123);
+        let limits = limit_set(&planner).unwrap().unwrap();
+        let within = within_limits(&planner, &limits).unwrap();
+        let error = reach_theta(
+            &planner,
+            &limits,
+            within.as_slice(),
+            &PolishSettings::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(error.contains("theta(T) spans [-0.4883469"), "{error}");
+        assert!(error.contains(", 0.0083001"), "{error}");
+        // Targets 1e-5 short of either extreme are reached.
+        for theta in [0.008_290, -0.488_337] {
+            let planner = hop(theta);
+            let within = within_limits(&planner, &limits).unwrap();
+            let settings = PolishSettings::default();
+            let reached = reach_theta(&planner, &limits, within.as_slice(), &settings);
+            assert!(reached.is_ok_and(|p| p.converged), "{theta}");
+        }
+    }
 }

@@ -11,11 +11,11 @@ use crate::dynamics::ode::Accuracy;
 use crate::error::{finite_slice, HoprsError, Result};
 use crate::optim::pso::{first_min, Progress, Stream, SwarmConfig, SwarmResult, MAX_SWARMS};
 use crate::optim::Objective;
-use crate::planning::feasibility::{continuation, out_of_reach, tighten, within_limits};
+use crate::planning::feasibility::{reach_theta, tighten, within_limits};
 use crate::planning::limits::LimitSet;
 use crate::planning::objective::Planner;
 use crate::planning::polish::{limit_set, polish, PolishSettings, Polished};
-use crate::planning::problem::{Problem, MAX_STEPS, MAX_TARGET};
+use crate::planning::problem::{Problem, MAX_STEPS};
 use crate::planning::search::{penalised_gradient, Method, Search};
 use crate::planning::subspace::{ReducedObjective, Subspace};
 
@@ -300,8 +300,8 @@ const PENALTY_SAMPLES: usize = 4;
 
 /// Where no polish from the search converged: the continuation in the limits from the optimum without them
 /// (planned with the same swarms), then the continuation in `theta_f` from the motion `within` the limits;
-/// where both stall, [`HoprsError::Infeasible`] with the range of `theta(T)` found (the other end by a
-/// continuation the other way).
+/// where both stall, [`HoprsError::Infeasible`] with the local extremes of `theta(T)` within the limits
+/// ([`reach_theta`]).
 fn fallback(
     planner: &Planner,
     swarm: &SwarmConfig,
@@ -318,26 +318,7 @@ fn fallback(
             return Ok(polished);
         }
     }
-    let goal = planner.problem().target.z;
-    let toward = continuation(planner, within.as_slice(), goal, settings)?;
-    if let Some(polished) = toward.reached {
-        return Ok(polished);
-    }
-    let stalled = planner.final_state(&toward.last)?.z;
-    let start = planner.final_state(within.as_slice())?.z;
-    // As far the other way, within the targets a problem accepts.
-    let away = (start - (goal - start).signum() * (10.0 + (goal - start).abs()))
-        .clamp(-MAX_TARGET, MAX_TARGET);
-    let other = continuation(planner, within.as_slice(), away, settings)?;
-    let other = match other.reached {
-        Some(p) => p.final_state.z,
-        None => planner.final_state(&other.last)?.z,
-    };
-    Err(out_of_reach(
-        planner,
-        limits,
-        (stalled.min(other), stalled.max(other)),
-    ))
+    reach_theta(planner, limits, within.as_slice(), settings)
 }
 
 /// Plans `problem` from the knot values `initial` (a warm start, e.g. the plan of a nearby target): the

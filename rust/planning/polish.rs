@@ -82,7 +82,7 @@ pub struct ActiveLimit {
 }
 
 /// A limit counts as active at a margin this small; the iterates reach the bound to rounding.
-const ACTIVE: f64 = 1e-9;
+pub(crate) const ACTIVE: f64 = 1e-9;
 
 /// The block-diagonal Hessian half `H` of the energy `lambda^T H lambda`.
 pub(crate) fn energy_matrix(planner: &Planner) -> DMatrix<f64> {
@@ -96,7 +96,7 @@ pub(crate) fn energy_matrix(planner: &Planner) -> DMatrix<f64> {
 
 /// The multipliers at a point: `nu` free and `mu >= 0` on the active limits `rows`, minimising
 /// `|g + A^T nu + G^T mu|`: non-negative least squares on the null space of `A`, then `nu` by least squares.
-fn multipliers(
+pub(crate) fn multipliers(
     a: &DMatrix<f64>,
     g: &DVector<f64>,
     rows: &[&Constraint],
@@ -343,7 +343,7 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
 
 /// Orthonormal bases of the row space and the null space of `rows` (full row rank), from the eigenvectors of
 /// `rows^T rows`: the first `rows.nrows()` by eigenvalue span the row space, the rest the null space.
-fn range_and_null_space(rows: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+pub(crate) fn range_and_null_space(rows: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
     let eigen = SymmetricEigen::new(rows.transpose() * rows);
     let d = rows.ncols();
     let mut order: Vec<usize> = (0..d).collect();
@@ -363,7 +363,7 @@ fn range_and_null_space(rows: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
 /// The Newton step of `min g^T p + p^T W p / 2` subject to `A p = -c` and `row . p = margin` for every
 /// constraint in `working`, or `None` where those rows are dependent or `W` is not positive definite on
 /// their null space.
-fn working_set_step(
+pub(crate) fn working_set_step(
     a: &DMatrix<f64>,
     c: &DVector<f64>,
     w: &DMatrix<f64>,
