@@ -198,6 +198,61 @@ def test_a_theta_out_of_reach_names_the_range_found() -> None:
     problem = limited(leg=None, speed=(0.22, 0.25))
     with pytest.raises(hoprs.InfeasibleError, match=r"theta target 0\.2618 rad is out of reach") as info:
         hoprs.optimize(problem)
-    low, high = (float(v) for v in str(info.value).split("spans about [")[1].split("]")[0].split(","))
+    low, high = (float(v) for v in str(info.value).split("spans [")[1].split("]")[0].split(","))
     # SLSQP maximising theta(T) within the same limits (the bound this problem's reference study found).
     assert 0.2470 <= high < problem.target[2] and low < high
+
+
+# A hop's flight: the leg, hip, motors' speeds and accelerations all shape how far theta(T) can go.
+HOP = hoprs.Robot(
+    body_inertia=0.5,
+    leg_mass=1.5,
+    upper_leg=0.3,
+    limits=hoprs.Limits(leg=(0, 0.3), hip=(-1, 1), speed=(15, 3), acceleration=(300, 60)),
+)
+
+
+def hop(theta: float) -> hoprs.Problem:
+    return hoprs.Problem.from_hop(1.5, 9.81, robot=HOP, target=(0.49, 0.2, theta))
+
+
+def reported_range(problem: hoprs.Problem) -> tuple[float, float]:
+    with pytest.raises(hoprs.InfeasibleError, match=r"is out of reach") as info:
+        hoprs.optimize(problem)
+    low, high = (float(v) for v in str(info.value).split("spans [")[1].split("]")[0].split(","))
+    return low, high
+
+
+def slsqp_extreme(problem: hoprs.Problem, start: np.ndarray, sign: float) -> float:
+    """SLSQP on the SciPy-only model maximising (sign = 1) or minimising theta(T) with psi(T), l(T) at the
+    target and the limits at 5001 samples, from ``start``."""
+    g = scipy_limits(problem, 5001)
+    end = np.array([problem.duration])
+    target = np.asarray(problem.target)
+    run = minimize(
+        lambda lam: -sign * reference(problem, lam, end)[-1, 2],
+        start,
+        constraints=[
+            {"type": "eq", "fun": lambda lam: reference(problem, lam, end)[-1, :2] - target[:2]},
+            {"type": "ineq", "fun": g},
+        ],
+        method="SLSQP",
+        options={"ftol": 1e-12, "maxiter": 200},
+    )
+    assert run.success, run.message
+    assert g(run.x).min() >= -1e-8
+    return float(reference(problem, run.x, end)[-1, 2])
+
+
+def test_an_out_of_reach_theta_reports_the_extremes_slsqp_finds() -> None:
+    low, high = reported_range(hop(0.0123))
+    # SLSQP from motions within the limits near either end: plans of reachable targets, slightly disturbed.
+    rng = np.random.default_rng(3)
+    for theta, sign, found in [(0.008, 1.0, high), (-0.48, -1.0, low)]:
+        start = hoprs.optimize(hop(theta)).params + 1e-4 * rng.standard_normal(hop(theta).dimension)
+        assert found == pytest.approx(slsqp_extreme(hop(0.0123), start, sign), abs=1e-6)
+    # The range is where plans exist: just inside each end plans, just outside is refused with the same range.
+    for inside, outside in [(high - 1e-5, high + 1e-5), (low + 1e-5, low - 1e-5)]:
+        res = hoprs.optimize(hop(inside))
+        assert res.polish_converged and res.within_limits and res.final_error < 1e-9
+        assert reported_range(hop(outside)) == pytest.approx((low, high), abs=1e-7)
