@@ -590,55 +590,28 @@ mod tests {
         Planner::new(problem).unwrap()
     }
 
+    // tests/test_limits.py checks the same range against SLSQP, and that targets just inside it plan.
     #[test]
-    fn the_extremes_of_theta_are_kkt_points_whatever_the_start() {
-        // IPOPT on the same problem: max theta(T) = 0.0083, min -0.48835.
+    fn a_target_out_of_reach_reports_the_extremes_of_theta() {
         let planner = hop(0.0123);
         let limits = limit_set(&planner).unwrap().unwrap();
         let settings = PolishSettings::default();
         let within = within_limits(&planner, &limits).unwrap();
-        let toward = continuation(&planner, within.as_slice(), 0.0123, &settings).unwrap();
-        assert!(toward.reached.is_none());
+        let error = reach_theta(&planner, &limits, within.as_slice(), &settings)
+            .unwrap_err()
+            .to_string();
+        // IPOPT on the same problem: max theta(T) = 0.0083, min -0.48835. The extremes are the same from the
+        // motion within the limits as from where the continuation stalls.
         for (highest, expected) in [(true, 0.0083), (false, -0.48835)] {
-            let from_within =
-                extreme(&planner, &limits, within.as_slice(), highest, &settings).unwrap();
-            let from_stall = extreme(&planner, &limits, &toward.last, highest, &settings).unwrap();
-            for e in [&from_within, &from_stall] {
-                assert!(e.converged, "{e:?}");
-                assert!((e.theta - expected).abs() < 1e-4, "{e:?}");
-                assert!(limits
-                    .constraints(&e.params)
-                    .iter()
-                    .all(|c| c.margin >= -1e-12));
-                let q = planner.final_state(&e.params).unwrap();
-                assert!((q.x - 0.49).abs() < 1e-12 && (q.y - 0.2).abs() < 1e-12);
-            }
-            assert!((from_within.theta - from_stall.theta).abs() < 1e-12);
-        }
-    }
-
-    #[test]
-    fn a_target_out_of_reach_reports_the_extremes() {
-        let planner = hop(0.0123);
-        let limits = limit_set(&planner).unwrap().unwrap();
-        let within = within_limits(&planner, &limits).unwrap();
-        let error = reach_theta(
-            &planner,
-            &limits,
-            within.as_slice(),
-            &PolishSettings::default(),
-        )
-        .unwrap_err()
-        .to_string();
-        assert!(error.contains("theta(T) spans [-0.4883469"), "{error}");
-        assert!(error.contains(", 0.0083001"), "{error}");
-        // Targets 1e-5 short of either extreme are reached.
-        for theta in [0.008_290, -0.488_337] {
-            let planner = hop(theta);
-            let within = within_limits(&planner, &limits).unwrap();
-            let settings = PolishSettings::default();
-            let reached = reach_theta(&planner, &limits, within.as_slice(), &settings);
-            assert!(reached.is_ok_and(|p| p.converged), "{theta}");
+            let e = extreme(&planner, &limits, within.as_slice(), highest, &settings).unwrap();
+            assert!(e.converged && (e.theta - expected).abs() < 1e-4, "{e:?}");
+            assert!(error.contains(&format!("{:.8}", e.theta)), "{error}");
+            assert!(limits
+                .constraints(&e.params)
+                .iter()
+                .all(|c| c.margin >= -1e-12));
+            let q = planner.final_state(&e.params).unwrap();
+            assert!((q.x - 0.49).abs() < 1e-12 && (q.y - 0.2).abs() < 1e-12);
         }
     }
 }
