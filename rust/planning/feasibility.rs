@@ -526,6 +526,7 @@ pub fn reach_theta(
         planner,
         limits,
         (near.theta.min(far.theta), near.theta.max(far.theta)),
+        near.converged && far.converged,
     ))
 }
 
@@ -541,11 +542,22 @@ fn short(x: f64) -> String {
 }
 
 /// [`HoprsError::Infeasible`] for a `theta` target outside the `range` of `theta(T)` within the limits, its local
-/// extremes found by [`extreme`].
-pub fn out_of_reach(planner: &Planner, limits: &LimitSet, range: (f64, f64)) -> HoprsError {
+/// extremes found by [`extreme`] (`certified` where both met the KKT conditions; otherwise the range is what
+/// motions within the limits were found to reach).
+pub fn out_of_reach(
+    planner: &Planner,
+    limits: &LimitSet,
+    range: (f64, f64),
+    certified: bool,
+) -> HoprsError {
     let p = planner.problem();
     let found = if range.1 - range.0 > 1e-9 * (1.0 + range.0.abs()) {
-        format!("theta(T) spans [{:.8}, {:.8}] rad", range.0, range.1)
+        format!(
+            "theta(T) spans {}[{:.8}, {:.8}] rad",
+            if certified { "" } else { "at least " },
+            range.0,
+            range.1
+        )
     } else {
         format!("theta(T) could not be moved from {:.8} rad", range.0)
     };
