@@ -5,23 +5,37 @@
 //! is a least distance program over the subspace; the limits at sample times are a relaxation of the exact
 //! set, so a program without solution proves that no motion exists, and one with a solution is refined by
 //! adding the exact extremes it breaks. `theta(T)` is then the one nonlinear condition, reached by
-//! continuation: polishes whose `theta` target moves step by step from a motion within the limits.
+//! continuation: polishes whose `theta` target moves step by step from a motion within the limits. Where it
+//! stalls, an SQP on `theta(T)` itself finds how far it can go: its local extremes within the limits.
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 use crate::dynamics::limits::Limits;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::least_distance;
-use crate::planning::limits::{Bounded, Limit, LimitSet};
+use crate::planning::curvature::{derivatives, Derivatives};
+use crate::planning::limits::{Bounded, Constraint, Limit, LimitSet};
 use crate::planning::objective::Planner;
-use crate::planning::polish::{polish, PolishSettings, Polished};
+use crate::planning::polish::{
+    multipliers, polish, range_and_null_space, working_set_step, PolishSettings, Polished, ACTIVE,
+};
+use crate::planning::problem::Problem;
 use crate::planning::subspace::Subspace;
 
 /// Most polishes of one continuation.
 const MAX_CONTINUATION_STEPS: usize = 60;
 
+/// The shortest step of a continuation, as a fraction of the whole way.
+const MIN_STEP: f64 = 1e-4;
+
 /// Sample times per knot interval of the first relaxation.
 const SAMPLES: usize = 8;
+
+/// Sample times per knot interval of the limits in each step of [`extreme`].
+const STEP_SAMPLES: usize = 32;
+
+/// How far beyond the largest violation a limit's row is left out of a least distance program.
+const FAR: f64 = 100.0;
 
 /// A limit counts as held when broken by at most this much.
 const HELD: f64 = 1e-12;
@@ -94,45 +108,78 @@ pub fn within_limits(planner: &Planner, limits: &LimitSet) -> Result<DVector<f64
     )))
 }
 
-/// A polished motion of `planner`'s problem reached by continuation in `theta_f` from `start` (a motion within
-/// the limits), or, where the continuation stalls before `theta_f`, the `theta(T)` it stalled at: each step
-/// polishes the problem with the target's `theta` moved part of the way, from the previous step's motion,
-/// and a step whose polish fails is halved.
+/// How far a [`homotopy`] got.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Homotopy {
+    /// The polished motion of the problem itself, where the homotopy got there.
+    pub reached: Option<Polished>,
+    /// The last motion polished on the way (the start where none was).
+    pub last: Vec<f64>,
+}
+
+/// The one continuation of the plan: polishes the problems `at(s)` for `s` rising from 0 (the problem `start`
+/// solves) to 1 (`planner`'s own), each from the last one's motion. A step whose polish converges doubles the
+/// next; one whose polish fails is halved (a step already past `s = 1` halved until it falls short of it, as
+/// the same polish from the same motion would fail again), down to [`MIN_STEP`].
+pub fn homotopy(
+    planner: &Planner,
+    start: &[f64],
+    settings: &PolishSettings,
+    at: impl Fn(f64) -> Problem,
+) -> Result<Homotopy> {
+    let mut last = start.to_vec();
+    let (mut done, mut step) = (0.0_f64, 1.0_f64);
+    for _ in 0..MAX_CONTINUATION_STEPS {
+        let next = (done + step).min(1.0);
+        let problem = if next >= 1.0 {
+            planner.problem().clone()
+        } else {
+            at(next)
+        };
+        let polished = polish(&Planner::new(problem)?, &last, settings)?;
+        if polished.converged {
+            if next >= 1.0 {
+                return Ok(Homotopy {
+                    reached: Some(polished),
+                    last,
+                });
+            }
+            last = polished.params;
+            done = next;
+            step *= 2.0;
+        } else {
+            step *= 0.5;
+            while done + step >= 1.0 && next >= 1.0 && step >= MIN_STEP {
+                step *= 0.5;
+            }
+            if step < MIN_STEP {
+                break;
+            }
+        }
+    }
+    Ok(Homotopy {
+        reached: None,
+        last,
+    })
+}
+
+/// The continuation in `theta_f`: from `start` (a motion within the limits) the target's `theta` moves from
+/// the start's `theta(T)` to `goal`.
 pub fn continuation(
     planner: &Planner,
     start: &[f64],
     goal: f64,
     settings: &PolishSettings,
-) -> Result<std::result::Result<Polished, f64>> {
-    let mut current = start.to_vec();
-    let mut theta = planner.final_state(start)?.z;
-    let mut fraction = 1.0;
-    for _ in 0..MAX_CONTINUATION_STEPS {
-        let last = fraction >= 1.0;
-        let next = if last {
-            goal
-        } else {
-            theta + fraction * (goal - theta)
-        };
-        let mut problem = planner.problem().clone();
-        problem.target.z = next;
-        let step = Planner::new(problem)?;
-        let polished = polish(&step, &current, settings)?;
-        if polished.converged {
-            if last {
-                return Ok(Ok(polished));
-            }
-            current = polished.params;
-            theta = next;
-            fraction = (2.0 * fraction).min(1.0);
-        } else {
-            fraction *= 0.5;
-            if fraction * (goal - theta).abs() < 1e-6 * (1.0 + theta.abs()) {
-                break;
-            }
-        }
-    }
-    Ok(Err(theta))
+) -> Result<Homotopy> {
+    let from = planner.final_state(start)?.z;
+    let mut problem = planner.problem().clone();
+    problem.target.z = goal;
+    let toward = Planner::new(problem)?;
+    homotopy(&toward, start, settings, |s| {
+        let mut p = toward.problem().clone();
+        p.target.z = from + s * (goal - from);
+        p
+    })
 }
 
 /// The limits `wide` moved a `fraction` of the way to `tight`, range by range.
@@ -181,11 +228,10 @@ fn holding(limits: &LimitSet, tight: &Limits, lambda: &[f64]) -> Limits {
     wide
 }
 
-/// A polished motion of `planner`'s problem reached by continuation in the limits from `free`, the optimum
-/// of the same problem without them: the limits start widened to hold `free` and tighten step by step to the
-/// robot's, each step polished from the last, a failed step halved. The motion keeps the way `free` reaches
-/// the target (how it swings and pumps the leg) while the limits close in, which a search within the limits
-/// may never find. `None` where the continuation stalls.
+/// The continuation in the limits: from `free`, the optimum of the same problem without them, the limits
+/// start widened to hold `free` and tighten to the robot's. The motion keeps the way `free` reaches the target
+/// (how it swings and pumps the leg) while the limits close in, which a search within the limits may never
+/// find. `None` where it stalls.
 pub fn tighten(
     planner: &Planner,
     limits: &LimitSet,
@@ -194,32 +240,294 @@ pub fn tighten(
 ) -> Result<Option<Polished>> {
     let tight = planner.problem().robot.limits;
     let wide = holding(limits, &tight, free);
-    let mut current = free.to_vec();
-    let (mut done, mut step) = (0.0_f64, 1.0_f64);
-    for _ in 0..MAX_CONTINUATION_STEPS {
-        let next = (done + step).min(1.0);
-        let mut problem = planner.problem().clone();
-        problem.robot.limits = if next >= 1.0 {
-            tight
-        } else {
-            between(&wide, &tight, next)
-        };
-        let polished = polish(&Planner::new(problem)?, &current, settings)?;
-        if polished.converged {
-            if next >= 1.0 {
-                return Ok(Some(polished));
-            }
-            current = polished.params;
-            done = next;
-            step *= 2.0;
-        } else {
-            step *= 0.5;
-            if step < 1e-4 {
-                break;
+    Ok(homotopy(planner, free, settings, |s| {
+        let mut p = planner.problem().clone();
+        p.robot.limits = between(&wide, &tight, s);
+        p
+    })?
+    .reached)
+}
+
+/// A local extreme of `theta(T)` among the motions within the limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Extreme {
+    /// `theta(T)` there.
+    pub theta: f64,
+    /// The motion.
+    pub params: Vec<f64>,
+    /// True where the KKT conditions hold to the polish's tolerances; otherwise the motion is the last the
+    /// iterations reached (within the limits, as every iterate is).
+    pub converged: bool,
+    /// SQP iterations taken.
+    pub iterations: usize,
+}
+
+/// The local maximum (`highest`) or minimum of `theta(T)` subject to `psi(T) = psi_f`, `l(T) = l_f` and every
+/// limit at every instant, from `start` (a motion that meets them): the polish's SQP with `theta(T)` as the
+/// objective. Each step is the quadratic program on the exact linear inequalities of the current extremes
+/// ([`LimitSet::constraints`]) with `theta(T)`'s exact Hessian ([`derivatives`]) plus the active extremes'
+/// envelopes, made convex on the null space of the terminal rows and solved as a least distance program; near
+/// the solution the limits with positive multipliers are kept as equalities for a Newton step on the true
+/// Hessian. `theta(T)` is nearly linear where the limits decide its extremes, so a step runs far: the
+/// convexified Hessian is floored to keep it within a trust radius, the program also holds the limits at
+/// fixed sample times (which see how the extremes move within the step), and every trial point is projected
+/// back onto the limits ([`restore`]): the iterates stay within them, and the line search compares `theta(T)`
+/// alone.
+pub fn extreme(
+    planner: &Planner,
+    limits: &LimitSet,
+    start: &[f64],
+    highest: bool,
+    settings: &PolishSettings,
+) -> Result<Extreme> {
+    planner.check_params(start)?;
+    let target = planner.problem().target;
+    let sign = if highest { -1.0 } else { 1.0 };
+    let terminal = |x: &DVector<f64>| -> Result<(f64, DVector<f64>)> {
+        let q = planner.final_state(x.as_slice())?;
+        Ok((
+            q.z,
+            DVector::from_column_slice(&[q.x - target.x, q.y - target.y]),
+        ))
+    };
+    let rows_at = |x: &DVector<f64>| -> Result<DMatrix<f64>> {
+        Ok(derivatives(planner, x.as_slice())?
+            .jacobian
+            .rows(0, 2)
+            .into_owned())
+    };
+    let mut x = DVector::from_column_slice(start);
+    let (_, c) = terminal(&x)?;
+    if let Some(restored) = restore(limits, &rows_at(&x)?, &c, &x) {
+        x = restored;
+    }
+    let samples = limits.sample_rows(STEP_SAMPLES, None);
+    let mut radius = 1.0 + x.amax();
+    let mut iterations = 0;
+    loop {
+        let (theta, c) = terminal(&x)?;
+        let Derivatives {
+            jacobian,
+            theta_hessian,
+        } = derivatives(planner, x.as_slice())?;
+        let a = jacobian.rows(0, 2).into_owned();
+        let g = jacobian.row(2).transpose() * sign;
+        let constraints = limits.constraints(x.as_slice());
+        let worst = constraints.iter().fold(0.0_f64, |w, r| w.max(-r.margin));
+        let active: Vec<&Constraint> = constraints.iter().filter(|r| r.margin <= ACTIVE).collect();
+        let (nu, mu) = multipliers(&a, &g, &active);
+        let mut stationarity = &g + a.transpose() * &nu;
+        for (k, r) in active.iter().enumerate() {
+            stationarity += &r.row * mu[k];
+        }
+        let converged = worst <= settings.constraint_tolerance
+            && c.amax() <= settings.constraint_tolerance
+            && stationarity.amax() <= settings.kkt_tolerance * g.amax().max(1.0);
+        if converged || iterations >= settings.max_iterations {
+            return Ok(Extreme {
+                theta,
+                params: x.as_slice().to_vec(),
+                converged,
+                iterations,
+            });
+        }
+        iterations += 1;
+        // The Lagrangian's Hessian: theta(T)'s and the envelopes of the active extremes (the terminal rows left
+        // are linear).
+        let mut w = theta_hessian * sign;
+        for (k, r) in active.iter().enumerate() {
+            if let Some((slope, scale)) = &r.turn {
+                w += slope * slope.transpose() * (mu[k] * scale);
             }
         }
+        let (y, z) = range_and_null_space(&a);
+        let Some(p_range) = (&a * &y).lu().solve(&(-&c)).map(|py| &y * py) else {
+            break;
+        };
+        let zwz = z.transpose() * &w * &z;
+        let reduced = SymmetricEigen::new((&zwz + zwz.transpose()) * 0.5);
+        let rhs = -(z.transpose() * (&g + &w * &p_range));
+        let floor = (1e-8 * reduced.eigenvalues.amax()).max(rhs.norm() / radius);
+        let clamped = reduced.eigenvalues.map(|e| e.abs().max(floor));
+        let p_eq = &p_range
+            + &z * (&reduced.eigenvectors
+                * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e))
+                * reduced.eigenvectors.transpose()
+                * rhs);
+        let lift =
+            &z * &reduced.eigenvectors * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e.sqrt()));
+        let mut linear: Vec<(DVector<f64>, f64)> = constraints
+            .iter()
+            .map(|r| (r.row.clone(), r.margin))
+            .collect();
+        linear.extend(
+            samples
+                .iter()
+                .map(|(row, rhs)| (row.clone(), rhs - row.dot(&x))),
+        );
+        let rows = DMatrix::from_rows(
+            &linear
+                .iter()
+                .map(|(r, _)| r.transpose())
+                .collect::<Vec<_>>(),
+        );
+        let margins = DVector::from_iterator(linear.len(), linear.iter().map(|(_, m)| m.max(0.0)));
+        let Some(shortest) = nearest(&rows * &lift, &margins - &rows * &p_eq) else {
+            break;
+        };
+        let mut p = &p_eq + &lift * shortest;
+        let working: Vec<&Constraint> = active
+            .iter()
+            .zip(mu.iter())
+            .filter(|(_, &m)| m > 0.0)
+            .map(|(r, _)| *r)
+            .collect();
+        if !working.is_empty() {
+            if let Some(step) = working_set_step(&a, &c, &w, &g, &working) {
+                if linear
+                    .iter()
+                    .all(|(r, m)| r.dot(&step) <= m.max(0.0) + ACTIVE)
+                {
+                    p = step;
+                }
+            }
+        }
+        let here = sign * theta;
+        let slope = g.dot(&p).min(0.0);
+        let below_rounding = slope.abs() <= 1e-13 * here.abs().max(1.0);
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..40 {
+            let trial = &x + &p * alpha;
+            let (_, ct) = terminal(&trial)?;
+            if let Some(trial) = restore(limits, &a, &ct, &trial) {
+                let (tt, _) = terminal(&trial)?;
+                if below_rounding || sign * tt <= here + 1e-4 * alpha * slope {
+                    accepted = Some(trial);
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        let floor = f64::EPSILON * (1.0 + x.amax());
+        match accepted.filter(|t| (t - &x).amax() > floor) {
+            Some(next) => {
+                let length = (&next - &x).norm();
+                radius = if alpha >= 1.0 {
+                    2.0 * radius
+                } else {
+                    length.max(floor)
+                };
+                x = next;
+            }
+            None => break,
+        }
     }
-    Ok(None)
+    let (theta, _) = terminal(&x)?;
+    Ok(Extreme {
+        theta,
+        params: x.as_slice().to_vec(),
+        converged: false,
+        iterations,
+    })
+}
+
+/// The shortest `z` with `e z <= f` ([`least_distance`]), with each row scaled to unit length and `f` and `z`
+/// by the largest violation at `z = 0`: the program is the same, and the NNLS inside it, whose tolerance grows
+/// with the size of its entries, sees them of one scale. A unit row whose `f` is beyond [`FAR`] times that
+/// cannot bind a shorter `z`: it is left out unless the answer breaks it.
+fn nearest(mut e: DMatrix<f64>, mut f: DVector<f64>) -> Option<DVector<f64>> {
+    for k in 0..e.nrows() {
+        let size = e.row(k).norm();
+        if size > 0.0 {
+            e.row_mut(k).unscale_mut(size);
+            f[k] /= size;
+        }
+    }
+    let reach = f.iter().fold(0.0_f64, |r, &v| r.max(-v));
+    if reach == 0.0 {
+        return Some(DVector::zeros(e.ncols()));
+    }
+    f /= reach;
+    let mut near: Vec<usize> = (0..f.len()).filter(|&k| f[k] <= FAR).collect();
+    loop {
+        let z = least_distance(&e.select_rows(&near), &f.select_rows(&near))?.z;
+        let broken: Vec<usize> = (0..f.len())
+            .filter(|&k| f[k] > FAR && e.row(k).dot(&z.transpose()) > f[k])
+            .filter(|k| !near.contains(k))
+            .collect();
+        if broken.is_empty() {
+            return Some(z * reach);
+        }
+        near.extend(broken);
+    }
+}
+
+/// The point nearest `x + d` to `x` that keeps the linear terminal rows `a` where they were meant to be
+/// (`a d = -c`) and meets every limit at every instant, or `None` where no such point is found in a few
+/// rounds: least distance programs on the exact extremes broken so far, as [`within_limits`] finds its point.
+fn restore(
+    limits: &LimitSet,
+    a: &DMatrix<f64>,
+    c: &DVector<f64>,
+    x: &DVector<f64>,
+) -> Option<DVector<f64>> {
+    let (y, z) = range_and_null_space(a);
+    let base = x + &y * (a * &y).lu().solve(&(-c))?;
+    let mut point = base.clone();
+    let mut rows: Vec<(DVector<f64>, f64)> = Vec::new();
+    for _ in 0..10 {
+        let broken: Vec<_> = limits
+            .constraints(point.as_slice())
+            .into_iter()
+            .filter(|r| r.margin < -HELD)
+            .collect();
+        if broken.is_empty() {
+            return Some(point);
+        }
+        rows.extend(broken.into_iter().map(|r| (r.row, r.rhs)));
+        let g = DMatrix::from_rows(&rows.iter().map(|(r, _)| r.transpose()).collect::<Vec<_>>());
+        let f = DVector::from_iterator(rows.len(), rows.iter().map(|(r, h)| h - r.dot(&base)));
+        point = &base + &z * nearest(&g * &z, f)?;
+    }
+    None
+}
+
+/// A polished motion of `planner`'s problem reached by continuation in `theta_f` from `within` (a motion within
+/// the limits), or, where none is, [`HoprsError::Infeasible`] with the local extremes of `theta(T)` within
+/// the limits: where the continuation stalls, [`extreme`] carries its last motion on to the extreme of
+/// `theta(T)` that way (and a target short of that extreme is continued to from there), and from `within`
+/// to the extreme the other way.
+pub fn reach_theta(
+    planner: &Planner,
+    limits: &LimitSet,
+    within: &[f64],
+    settings: &PolishSettings,
+) -> Result<Polished> {
+    let goal = planner.problem().target.z;
+    let toward = continuation(planner, within, goal, settings)?;
+    if let Some(polished) = toward.reached {
+        return Ok(polished);
+    }
+    let up = goal > planner.final_state(within)?.z;
+    let near = extreme(planner, limits, &toward.last, up, settings)?;
+    let beyond = if up {
+        near.theta >= goal
+    } else {
+        near.theta <= goal
+    };
+    if beyond {
+        if let Some(polished) = continuation(planner, &near.params, goal, settings)?.reached {
+            return Ok(polished);
+        }
+    }
+    let far = extreme(planner, limits, within, !up, settings)?;
+    Err(out_of_reach(
+        planner,
+        limits,
+        (near.theta.min(far.theta), near.theta.max(far.theta)),
+        near.converged && far.converged,
+    ))
 }
 
 /// `x` to four decimals without trailing zeros, for messages: `-0.7854`, `0.25`, `5`.
@@ -233,22 +541,90 @@ fn short(x: f64) -> String {
     }
 }
 
-/// [`HoprsError::Infeasible`] for a `theta` target outside the `range` of `theta(T)` found within the limits.
-pub fn out_of_reach(planner: &Planner, limits: &LimitSet, range: (f64, f64)) -> HoprsError {
+/// [`HoprsError::Infeasible`] for a `theta` target outside the `range` of `theta(T)` within the limits, its local
+/// extremes found by [`extreme`] (`certified` where both met the KKT conditions; otherwise the range is what
+/// motions within the limits were found to reach).
+pub fn out_of_reach(
+    planner: &Planner,
+    limits: &LimitSet,
+    range: (f64, f64),
+    certified: bool,
+) -> HoprsError {
     let p = planner.problem();
     let found = if range.1 - range.0 > 1e-9 * (1.0 + range.0.abs()) {
-        format!("theta(T) spans about [{:.4}, {:.4}] rad", range.0, range.1)
+        format!(
+            "theta(T) spans {}[{:.8}, {:.8}] rad",
+            if certified { "" } else { "at least " },
+            range.0,
+            range.1
+        )
     } else {
-        // Neither continuation could move theta(T): the motion within the limits is all there is to go on.
-        format!("theta(T) could not be moved from about {:.4} rad", range.0)
+        format!("theta(T) could not be moved from {:.8} rad", range.0)
     };
+    let inside = range.0 <= p.target.z && p.target.z <= range.1;
     HoprsError::Infeasible(format!(
         "theta target {} rad is out of reach: with {}, {found} for psi(T) = {} rad and l(T) = {} m in {} s \
-         (found by continuation from motions within the limits)",
+         (its local extremes from motions within the limits{})",
         short(p.target.z),
         limits.bounds.iter().map(Bounded::describe).collect::<Vec<_>>().join(" and "),
         short(p.target.x),
         short(p.target.y),
-        short(p.duration)
+        short(p.duration),
+        if inside { ", yet no polish reached the target between them" } else { "" }
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::limits::LimitSet;
+    use nalgebra::Vector3;
+
+    /// A hop's flight (`T = 2 x 1.5 / 9.81` s) with every limit set.
+    fn hop(theta: f64) -> Planner {
+        let problem = Problem {
+            robot: crate::Robot {
+                body_inertia: 0.5,
+                leg_mass: 1.5,
+                upper_leg: 0.3,
+                momentum: 0.0,
+                limits: Limits {
+                    leg: Some((0.0, 0.3)),
+                    hip: Some((-1.0, 1.0)),
+                    speed: Some((15.0, 3.0)),
+                    acceleration: Some((300.0, 60.0)),
+                },
+                ..crate::Robot::default()
+            },
+            duration: 2.0 * 1.5 / 9.81,
+            target: Vector3::new(0.49, 0.2, theta),
+            ..Problem::default()
+        };
+        Planner::new(problem).unwrap()
+    }
+
+    // tests/test_limits.py checks the same range against SLSQP, and that targets just inside it plan.
+    #[test]
+    fn a_target_out_of_reach_reports_the_extremes_of_theta() {
+        let planner = hop(0.0123);
+        let limits = LimitSet::new(&planner).unwrap();
+        let settings = PolishSettings::default();
+        let within = within_limits(&planner, &limits).unwrap();
+        let error = reach_theta(&planner, &limits, within.as_slice(), &settings)
+            .unwrap_err()
+            .to_string();
+        // IPOPT on the same problem: max theta(T) = 0.0083, min -0.48835. The extremes are the same from the
+        // motion within the limits as from where the continuation stalls.
+        for (highest, expected) in [(true, 0.0083), (false, -0.48835)] {
+            let e = extreme(&planner, &limits, within.as_slice(), highest, &settings).unwrap();
+            assert!(e.converged && (e.theta - expected).abs() < 1e-4, "{e:?}");
+            assert!(error.contains(&format!("{:.8}", e.theta)), "{error}");
+            assert!(limits
+                .constraints(&e.params)
+                .iter()
+                .all(|c| c.margin >= -1e-12));
+            let q = planner.final_state(&e.params).unwrap();
+            assert!((q.x - 0.49).abs() < 1e-12 && (q.y - 0.2).abs() < 1e-12);
+        }
+    }
 }
