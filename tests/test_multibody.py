@@ -124,3 +124,21 @@ def test_limits_warm_starts_and_batches_take_the_whole_robot() -> None:
     batch = hoprs.plan_many(problem, targets)
     assert batch.ok.all()
     np.testing.assert_array_equal(batch.params[0], hoprs.optimize(problem, seed=hoprs.row_seed(0, 0)).params)
+
+
+def test_libraries_and_figures_take_the_whole_robot(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    pytest.importorskip("matplotlib")
+    from hoprs import plotting
+
+    problem = hoprs.Problem(robot=dataclasses.replace(BUILT, limits=hoprs.Limits.none()))
+    psi, theta = np.meshgrid(np.linspace(-0.9, -0.7, 3), np.linspace(0.2, 0.3, 3))
+    grid = np.column_stack([psi.ravel(), np.full(psi.size, 0.25), theta.ravel()])
+    library = hoprs.Library.build(problem, grid)
+    planned = library.plan((-0.8, 0.25, 0.26))
+    cold = hoprs.optimize(dataclasses.replace(problem, target=(-0.8, 0.25, 0.26)), starts=8)
+    assert planned.ok and planned.energy == pytest.approx(cold.energy, rel=1e-9)
+    again = hoprs.Library.load(library.save(tmp_path / "lib.npz"), problem=problem)
+    assert again.problem.robot == problem.robot
+    for make in (plotting.configuration_figure, plotting.controls_figure):
+        path = plotting.save(make(planned), tmp_path / f"{make.__name__}.png")
+        assert path.stat().st_size > 10_000
