@@ -23,7 +23,9 @@ def test_paper_run_has_zero_input_at_both_ends() -> None:
 def test_default_run_has_zero_input_at_both_ends() -> None:
     res = hoprs.optimize()
     assert np.all(np.abs(res.u[0]) < 1e-15) and np.all(np.abs(res.u[-1]) < 1e-15)
-    assert res.evaluations == 4 * 15 * 101 and res.starts == 4 and res.swarm == hoprs.planning.POLISHED_SWARM
+    # Each swarm stops once its best has settled: the polish needs only the basin.
+    assert 4 * 15 * 6 <= res.evaluations < 4 * 15 * 101 and res.history.shape == (100,)
+    assert res.starts == 4 and res.swarm == hoprs.planning.POLISHED_SWARM
 
 
 def test_same_seed_same_result_other_seed_other_result() -> None:

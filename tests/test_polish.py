@@ -108,7 +108,7 @@ def test_multistart_is_thread_count_independent_and_uses_distinct_streams() -> N
     a = hoprs.optimize(seed=3, starts=3, parallel=True)
     b = hoprs.optimize(seed=3, starts=3, parallel=False)
     assert np.array_equal(a.params, b.params) and np.array_equal(a.history, b.history)
-    assert a.evaluations == 3 * 15 * 101
+    assert a.evaluations == b.evaluations < 3 * 15 * 101
     one = hoprs.optimize(seed=3, starts=1, polish=False, subspace=True)
     three = hoprs.optimize(seed=3, starts=3, polish=False, subspace=True)
     # The first stream is shared, so three swarms do at least as well as the first alone.

@@ -46,3 +46,21 @@ def test_a_short_flight_is_the_reference_flight_sped_up(duration: float) -> None
     np.testing.assert_allclose(short.multipliers, k * reference.multipliers, rtol=1e-7)
     warm = hoprs.optimize(problem(k, duration), initial=short.params)
     assert warm.warm_start == "polished" and warm.energy == pytest.approx(short.energy, rel=1e-12)
+
+
+def test_a_light_robot_on_a_real_hop_is_refused_where_it_was() -> None:
+    # 40 random targets of a light robot with four limits on a 0.31 s hop: R refused (InfeasibleError), P a
+    # good plan; the verdicts of the planner before the flight's own time scale (87151fa).
+    limits = hoprs.Limits(leg=(0, 0.3), hip=(-1, 1), speed=(15, 3), acceleration=(300, 60))
+    robot = hoprs.Robot(body_inertia=0.5, leg_mass=1.5, upper_leg=0.3, limits=limits)
+    rng = np.random.default_rng(0)
+    verdicts = ""
+    for _ in range(40):
+        target = (rng.uniform(-1, 1), rng.uniform(0, 0.3), rng.uniform(-0.5, 0.5))
+        try:
+            res = hoprs.optimize(hoprs.Problem.from_hop(1.5, 9.81, robot=robot, target=target))
+        except hoprs.InfeasibleError:
+            verdicts += "R"
+        else:
+            verdicts += "P" if res.ok else "?"
+    assert verdicts == "RPPPRRRPRRPPRRPRPRPRRRRPPRRRPRPRPPPRRRRR"

@@ -371,10 +371,12 @@ class Result(Trajectory):
             f"evaluations   {self.evaluations}"
             + ("  (stopped early)" if self.stopped else "")
             + f"  ({self.swarms} swarm{'s' if self.swarms > 1 else ''} of {self.swarm.particles} x "
+            + ("up to " if self.polished and self.method == "pso" else "")
             + f"{self.swarm.iterations}{', over the exact subspace' if self.subspace else ''})",
             (
                 f"polish        {'converged' if self.polish_converged else 'NOT converged'} in "
-                f"{self.polish_iterations} SQP iterations, KKT residual {self.kkt_residual:.1e}"
+                f"{self.polish_iterations} SQP iteration{'' if self.polish_iterations == 1 else 's'}, "
+                f"KKT residual {self.kkt_residual:.1e}"
                 if self.polished
                 else "polish        off (the paper's pure PSO)"
             ),

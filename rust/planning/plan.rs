@@ -10,7 +10,9 @@ use rayon::prelude::*;
 use crate::dynamics::limits::Limits;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{finite_slice, HoprsError, Result};
-use crate::optim::pso::{first_min, Progress, Stream, SwarmConfig, SwarmResult, MAX_SWARMS};
+use crate::optim::pso::{
+    first_min, Progress, Settle, Stream, SwarmConfig, SwarmResult, MAX_SWARMS,
+};
 use crate::optim::Objective;
 use crate::planning::feasibility::{reach_theta, tighten, within_limits};
 use crate::planning::limits::LimitSet;
@@ -41,6 +43,9 @@ pub struct RunOptions {
     /// problem's own integrator: the swarms only pick a basin, and the polish and the reported motion use the
     /// problem's accuracy. `None` searches at the problem's accuracy.
     pub search_steps: Option<usize>,
+    /// Stop each swarm once its best has settled, when the polish only needs the basin; `None` runs every
+    /// iteration.
+    pub settle: Option<Settle>,
 }
 
 impl Default for RunOptions {
@@ -54,6 +59,7 @@ impl Default for RunOptions {
             subspace: true,
             polish: Some(PolishSettings::default()),
             search_steps: Some(SEARCH_STEPS_PER_INTERVAL),
+            settle: Some(SETTLE),
         }
     }
 }
@@ -69,6 +75,7 @@ impl RunOptions {
             subspace: false,
             polish: None,
             search_steps: None,
+            settle: None,
         }
     }
 }
@@ -76,6 +83,34 @@ impl RunOptions {
 /// The default coarse search: RK4 steps per knot interval for the swarms of a polished run. At 5 per
 /// interval the error in `q(T)` is about `1e-7` (SPEC), far below what separates two basins.
 pub const SEARCH_STEPS_PER_INTERVAL: usize = 5;
+
+/// When a swarm of a polished run has settled: its best fell by at most `1e-3` (relative) over 5 iterations.
+/// The polish needs only the basin: on the random targets of `benches/reliability.py` at 5, 0.5 and 0.2 s
+/// every run still reaches the best motion found, with about a sixth of the evaluations of 100 iterations.
+pub const SETTLE: Settle = Settle {
+    patience: 5,
+    tolerance: 1e-3,
+};
+
+/// Polished motions of the coarse integrator this close (Euclidean, in the knot values of the reference
+/// flight) are one optimum, polished once more on the problem's own: the optima of one basin agree to
+/// about `1e-10`, distinct optima are apart by much more than this.
+const SAME_OPTIMUM: f64 = 1e-6;
+
+/// The points worth polishing, in their order: each one farther than [`SAME_OPTIMUM`] from every one kept
+/// before it and from every point of `known` (those of an earlier round).
+fn distinct(points: &[Vec<f64>], known: &[Vec<f64>]) -> Vec<usize> {
+    let far = |a: &[f64], b: &[f64]| {
+        a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() > SAME_OPTIMUM * SAME_OPTIMUM
+    };
+    let mut kept: Vec<usize> = Vec::new();
+    for (k, point) in points.iter().enumerate() {
+        if known.iter().all(|p| far(point, p)) && kept.iter().all(|&j| far(point, &points[j])) {
+            kept.push(k);
+        }
+    }
+    kept
+}
 
 /// A planned motion: the knot values and what they achieve.
 #[derive(Debug, Clone, PartialEq)]
@@ -222,13 +257,14 @@ fn planned(
         .as_ref()
         .map(|l| within_limits(&planner, l))
         .transpose()?;
-    let mut searcher = match options.search_steps {
-        Some(per_interval) => Planner::new(Problem {
+    let coarse = match options.search_steps {
+        Some(per_interval) => Some(Planner::new(Problem {
             accuracy: Accuracy::Steps(per_interval.saturating_mul(problem.intervals)),
             ..problem.clone()
-        })?,
-        None => planner.clone(),
+        })?),
+        None => None,
     };
+    let mut searcher = coarse.clone().unwrap_or_else(|| planner.clone());
     if limits.is_some() {
         searcher = searcher.with_limit_penalty(PENALTY_SAMPLES);
     }
@@ -239,6 +275,7 @@ fn planned(
         let search = Search {
             method: options.method,
             swarm,
+            settle: options.settle,
             streams,
             parallel: options.parallel,
         };
@@ -263,18 +300,48 @@ fn planned(
             Ok((runs.iter().map(|r| r.best.clone()).collect(), runs))
         }
     };
-    let polish_all = |bests: &[Vec<f64>], settings: &PolishSettings| -> Result<Vec<Polished>> {
+    let polish_each = |planner: &Planner, starts: &[Vec<f64>], settings: &PolishSettings| {
         if options.parallel {
-            bests
+            starts
                 .par_iter()
-                .map(|b| polish(&planner, b, settings))
-                .collect()
+                .map(|b| polish(planner, b, settings))
+                .collect::<Result<Vec<_>>>()
         } else {
-            bests
+            starts
                 .iter()
-                .map(|b| polish(&planner, b, settings))
+                .map(|b| polish(planner, b, settings))
                 .collect()
         }
+    };
+    // Each best is polished first on the search's coarse integrator, where an SQP iteration costs a fraction
+    // of one on the problem's: the bests of one basin meet at its coarse optimum, so each optimum found (apart
+    // from those of `known`) is polished once on the problem's own integrator, a step or two away. With limits
+    // a coarse polish that fails is not repeated on the problem's integrator (it fails there too, after as
+    // many iterations): it stays as a failed polish, and where none converges the fallback takes over.
+    // Returns the polishes and the points polished on the problem's integrator.
+    let polish_all = |bests: &[Vec<f64>],
+                      known: &[Vec<f64>],
+                      settings: &PolishSettings|
+     -> Result<(Vec<Polished>, Vec<Vec<f64>>)> {
+        let Some(coarse) = &coarse else {
+            return Ok((polish_each(&planner, bests, settings)?, bests.to_vec()));
+        };
+        let mut failed = Vec::new();
+        let mut starts = Vec::new();
+        for (p, b) in polish_each(coarse, bests, settings)?.into_iter().zip(bests) {
+            match (p.converged, &limits) {
+                (true, _) => starts.push(p.params),
+                (false, Some(_)) => failed.push(p),
+                (false, None) => starts.push(b.clone()),
+            }
+        }
+        let kept: Vec<Vec<f64>> = distinct(&starts, known)
+            .into_iter()
+            .map(|k| starts[k].clone())
+            .collect();
+        let mut polished = polish_each(&planner, &kept, settings)?;
+        polished.extend(failed);
+        Ok((polished, kept))
     };
     let mut root = Stream::new(options.seed);
     let first: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
@@ -317,9 +384,9 @@ fn planned(
     };
     let (mut bests, mut runs) = first?;
     phases.search = lap();
-    let mut polished = match options.polish {
-        Some(settings) => polish_all(&bests, &settings)?,
-        None => Vec::new(),
+    let (mut polished, polished_from) = match options.polish {
+        Some(settings) => polish_all(&bests, &[], &settings)?,
+        None => (Vec::new(), Vec::new()),
     };
     phases.polish = lap();
     if let (Some(settings), Some(second)) = (options.polish, spare.take()) {
@@ -333,7 +400,7 @@ fn planned(
                 Ok(done) => done?,
                 Err(streams) => round(streams, &mut watched)?,
             };
-            polished.extend(polish_all(&b, &settings)?);
+            polished.extend(polish_all(&b, &polished_from, &settings)?.0);
             bests.extend(b);
             runs.extend(r);
         }
@@ -506,3 +573,21 @@ fn validate(planner: &Planner, swarm: &SwarmConfig, options: &RunOptions) -> Res
 
 /// Largest `starts x particles x D` accepted: three such arrays of `f64` take 2.4 GB.
 pub const MAX_SWARM_SIZE: usize = 100_000_000;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_polish_per_optimum() {
+        let points = vec![
+            vec![0.3, 0.1],
+            vec![0.3, 0.1 + 1e-9],
+            vec![-0.2, 0.4],
+            vec![0.3 + 1e-5, 0.1],
+        ];
+        assert_eq!(distinct(&points, &[]), vec![0, 2, 3]);
+        // A point of an earlier round is not polished again.
+        assert_eq!(distinct(&points, &[vec![-0.2, 0.4 + 1e-8]]), vec![0, 3]);
+    }
+}

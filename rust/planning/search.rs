@@ -6,7 +6,7 @@ use std::ops::ControlFlow;
 use nalgebra::DVector;
 
 use crate::error::{HoprsError, Result};
-use crate::optim::pso::{self, Progress, Stream, SwarmConfig, SwarmResult};
+use crate::optim::pso::{self, Progress, Settle, Stream, SwarmConfig, SwarmResult};
 use crate::optim::Objective;
 use crate::optim::{self, BfgsSettings, GaConfig, Gradient};
 use crate::planning::objective::Planner;
@@ -30,6 +30,8 @@ pub struct Search<'a> {
     pub method: Method,
     /// The swarm (and, for the others, the box and the budget).
     pub swarm: &'a SwarmConfig,
+    /// When a swarm stops before its last iteration (the swarm only).
+    pub settle: Option<Settle>,
     /// One stream per start.
     pub streams: Vec<Stream>,
     /// Evaluate in parallel where that pays.
@@ -46,7 +48,14 @@ impl Search<'_> {
     ) -> Result<Vec<SwarmResult>> {
         let swarm = self.swarm;
         match self.method {
-            Method::Pso => pso::run_many(objective, swarm, self.streams, self.parallel, observe),
+            Method::Pso => pso::run_many_until(
+                objective,
+                swarm,
+                self.streams,
+                self.parallel,
+                self.settle,
+                observe,
+            ),
             Method::Ga => {
                 // The swarm's box, and about its evaluation budget: particles x (iterations + 1).
                 let mut config = GaConfig {

@@ -203,6 +203,8 @@ fn run_options(
         subspace,
         polish: polish.then(PolishSettings::default),
         search_steps,
+        // The polish needs only the basin; the paper's pure PSO runs every iteration.
+        settle: polish.then_some(plan::SETTLE),
     })
 }
 

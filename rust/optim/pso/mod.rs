@@ -9,5 +9,5 @@ mod swarm;
 
 pub use config::SwarmConfig;
 pub use random::Stream;
-pub use run::{run, run_many, Progress, SwarmResult, MAX_SWARMS};
+pub use run::{run, run_many, run_many_until, Progress, Settle, SwarmResult, MAX_SWARMS};
 pub(crate) use swarm::{first_min, rank};

@@ -43,19 +43,43 @@ pub const MIN_PARALLEL_BATCH: usize = 128;
 /// Most swarms one run may carry.
 pub const MAX_SWARMS: usize = 1024;
 
-/// Evaluates every particle of every swarm into `costs` (swarm-major). Only these pure evaluations run in
-/// parallel (when `parallel`), and each cost lands at its particle's index, so the outcome does not depend on
-/// the number of threads.
+/// When a swarm has settled and stops: its best cost has fallen by at most `tolerance` (relative to its
+/// magnitude) over the last `patience` iterations. A search that only has to pick a basin for a polish
+/// gains nothing from refining a best that no longer moves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settle {
+    /// Iterations over which the best is watched.
+    pub patience: usize,
+    /// The relative fall of the best over them below which the swarm stops.
+    pub tolerance: f64,
+}
+
+impl Settle {
+    /// True where a swarm with this `history` of bests has settled.
+    fn settled(self, history: &[f64]) -> bool {
+        let Some(&now) = history.last() else {
+            return false;
+        };
+        history.len() > self.patience
+            && history[history.len() - 1 - self.patience] - now <= self.tolerance * now.abs()
+    }
+}
+
+/// Evaluates every particle of every `moving` swarm into `costs` (swarm-major). Only these pure evaluations
+/// run in parallel (when `parallel`), and each cost lands at its particle's index, so the outcome does not
+/// depend on the number of threads.
 fn evaluate(
     objective: &impl Objective,
     swarms: &[Swarm],
+    moving: &[usize],
     dimension: usize,
     parallel: bool,
     costs: &mut [f64],
 ) {
     let particles = costs.len() / swarms.len();
+    let costs = &mut costs[..moving.len() * particles];
     let cost = |j: usize| {
-        let (s, i) = (j / particles, j % particles);
+        let (s, i) = (moving[j / particles], j % particles);
         objective.cost(&swarms[s].positions[i * dimension..(i + 1) * dimension])
     };
     if parallel && costs.len() >= MIN_PARALLEL_BATCH {
@@ -80,6 +104,19 @@ pub fn run_many(
     config: &SwarmConfig,
     streams: Vec<Stream>,
     parallel: bool,
+    observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
+) -> Result<Vec<SwarmResult>> {
+    run_many_until(objective, config, streams, parallel, None, observe)
+}
+
+/// [`run_many`], where each swarm stops on its own once it has settled (`settle`). A settled swarm keeps its
+/// best: its history repeats it to the last iteration, and the observer still sees every iteration.
+pub fn run_many_until(
+    objective: &impl Objective,
+    config: &SwarmConfig,
+    streams: Vec<Stream>,
+    parallel: bool,
+    settle: Option<Settle>,
     mut observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
 ) -> Result<Vec<SwarmResult>> {
     let dimension = objective.dimension();
@@ -94,27 +131,30 @@ pub fn run_many(
     let mut swarms: Vec<Swarm> = streams.into_iter().map(|s| Swarm::new(config, s)).collect();
     let mut costs = vec![0.0; swarms.len() * config.particles];
     let mut histories = vec![Vec::with_capacity(config.iterations); swarms.len()];
-    evaluate(objective, &swarms, dimension, parallel, &mut costs);
+    // The swarms still moving, and the iterations each has run.
+    let mut moving: Vec<usize> = (0..swarms.len()).collect();
+    let mut moved = vec![0; swarms.len()];
+    evaluate(objective, &swarms, &moving, dimension, parallel, &mut costs);
     for (s, c) in swarms.iter_mut().zip(costs.chunks(config.particles)) {
         s.absorb(c);
     }
-    let mut iterations = 0;
     let mut stopped = false;
     for k in 0..config.iterations {
         let w = config.inertia(k);
-        for s in &mut swarms {
-            s.step(config, w);
+        for &s in &moving {
+            swarms[s].step(config, w);
         }
-        evaluate(objective, &swarms, dimension, parallel, &mut costs);
-        for ((s, c), h) in swarms
-            .iter_mut()
-            .zip(costs.chunks(config.particles))
-            .zip(&mut histories)
-        {
-            s.absorb(c);
+        evaluate(objective, &swarms, &moving, dimension, parallel, &mut costs);
+        for (&s, c) in moving.iter().zip(costs.chunks(config.particles)) {
+            swarms[s].absorb(c);
+            moved[s] = k + 1;
+        }
+        for (s, h) in swarms.iter().zip(&mut histories) {
             h.push(s.best_cost);
         }
-        iterations = k + 1;
+        if let Some(settle) = settle {
+            moving.retain(|&s| !settle.settled(&histories[s]));
+        }
         let leader = leader(&swarms);
         let flow = observe(Progress {
             iteration: k + 1,
@@ -126,15 +166,15 @@ pub fn run_many(
             break;
         }
     }
-    let evaluations = config.particles * (iterations + 1);
     Ok(swarms
         .into_iter()
         .zip(histories)
-        .map(|(s, history)| SwarmResult {
+        .zip(moved)
+        .map(|((s, history), moved)| SwarmResult {
             best: s.best,
             best_cost: s.best_cost,
             history,
-            evaluations,
+            evaluations: config.particles * (moved + 1),
             stopped,
         })
         .collect())
@@ -336,5 +376,59 @@ mod many {
             assert_eq!(&alone, joint);
         }
         assert_ne!(together[0].best, together[1].best);
+    }
+
+    #[test]
+    fn a_settled_swarm_stops_and_keeps_its_best() {
+        let sphere = Sphere {
+            dimension: 3,
+            shift: -0.25,
+        };
+        let config = SwarmConfig {
+            particles: 20,
+            iterations: 400,
+            ..SwarmConfig::paper(3, 2.0, 0.5)
+        };
+        let mut root = Stream::new(9);
+        let streams: Vec<Stream> = (0..3).map(|_| root.split()).collect();
+        let settle = Settle {
+            patience: 10,
+            tolerance: 1e-3,
+        };
+        let mut seen = 0;
+        let settled = run_many_until(
+            &sphere,
+            &config,
+            streams.clone(),
+            false,
+            Some(settle),
+            |p| {
+                seen = p.iteration;
+                ControlFlow::Continue(())
+            },
+        )
+        .unwrap();
+        let full = run_many(&sphere, &config, streams, false, |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!(seen, 400);
+        for (s, f) in settled.iter().zip(&full) {
+            assert!(
+                !s.stopped && s.evaluations < f.evaluations / 2,
+                "{}",
+                s.evaluations
+            );
+            assert_eq!(s.history.len(), 400);
+            let moved = s.evaluations / 20 - 1;
+            // Until it settled, the same run; from then on its best stays.
+            assert_eq!(s.history[..moved], f.history[..moved]);
+            assert!(s.history[moved..]
+                .iter()
+                .all(|c| c.to_bits() == s.best_cost.to_bits()));
+            assert!(settle.settled(&s.history[..moved]));
+            assert!(!settle.settled(&s.history[..moved - 1]));
+            assert!(f.best_cost <= s.best_cost && s.best_cost < 1e-2);
+        }
     }
 }
