@@ -29,7 +29,9 @@ def controls(problem: hoprs.Problem, params: np.ndarray) -> list[Callable[[Any],
     knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
     n = problem.intervals - 1
     return [
-        CubicSpline(knots, np.concatenate([[0.0], params[c * n : (c + 1) * n], [0.0]]), bc_type="natural")
+        CubicSpline(
+            knots, np.concatenate([[problem.start_controls[c]], params[c * n : (c + 1) * n], [0.0]]), bc_type="natural"
+        )
         for c in range(2)
     ]
 

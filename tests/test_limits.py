@@ -2,6 +2,8 @@
 the KKT conditions with inequality multipliers, the best of several local optima on every seed, and the
 infeasible requests that are refused by name."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from reference import reference
@@ -31,6 +33,20 @@ CASES = {
     ),
     "momentum": (limited((-0.4, 0.2, 0.5), momentum=0.3), ["leg"]),
 }
+# The same from motors already moving (Problem.start_controls, as a replan from mid-flight starts).
+CASES |= {
+    "leg, moving": (replace(CASES["leg"][0], start_controls=(0.2, 0.1)), ["leg"]),
+    "hip, moving": (replace(CASES["hip"][0], start_controls=(-0.15, 0.2)), ["hip"]),
+    "acceleration, moving": (
+        replace(CASES["acceleration"][0], start_controls=(-0.15, 0.2)),
+        ["acceleration[0]", "acceleration[1]"],
+    ),
+    "all, moving": (
+        replace(CASES["all"][0], start_controls=(0.2, 0.1)),
+        ["speed[1]", "acceleration[0]", "acceleration[1]"],
+    ),
+    "momentum, moving": (replace(CASES["momentum"][0], start_controls=(-0.15, 0.2)), ["leg"]),
+}
 
 
 def scipy_limits(problem: hoprs.Problem, samples: int):  # type: ignore[no-untyped-def]
@@ -44,7 +60,8 @@ def scipy_limits(problem: hoprs.Problem, samples: int):  # type: ignore[no-untyp
     def g(lam: np.ndarray) -> np.ndarray:
         out = []
         for c in range(2):
-            s = CubicSpline(knots, np.concatenate([[0.0], lam[c * n : (c + 1) * n], [0.0]]), bc_type="natural")
+            first = problem.start_controls[c]
+            s = CubicSpline(knots, np.concatenate([[first], lam[c * n : (c + 1) * n], [0.0]]), bc_type="natural")
             position = problem.start[c] + s.antiderivative()(t)
             bounds = limits.hip if c == 0 else limits.leg
             if bounds is not None:
@@ -67,7 +84,11 @@ def scipy_energy(problem: hoprs.Problem):  # type: ignore[no-untyped-def]
         return float(
             sum(
                 simpson(
-                    CubicSpline(knots, np.r_[0.0, lam[c * n : (c + 1) * n], 0.0], bc_type="natural")(fine) ** 2, x=fine
+                    CubicSpline(
+                        knots, np.r_[problem.start_controls[c], lam[c * n : (c + 1) * n], 0.0], bc_type="natural"
+                    )(fine)
+                    ** 2,
+                    x=fine,
                 )
                 for c in range(2)
             )

@@ -13,6 +13,7 @@ __all__ = [
     "check_robot",
     "check_swarm",
     "jacobian",
+    "momentum_coefficients",
     "optimize",
     "plan_many",
     "row_seed",
@@ -27,6 +28,7 @@ class InfeasibleError(ValueError):
 def check_robot(robot: Any) -> None: ...
 def check_problem(problem: Any) -> None: ...
 def check_swarm(swarm: Any, dimension: int) -> None: ...
+def momentum_coefficients(robot: Any, psi: float, l: float) -> tuple[float, float, float]: ...
 def optimize(
     problem: Any,
     swarm: Any,

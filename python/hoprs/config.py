@@ -175,6 +175,11 @@ class Problem:
     ``u(t) = a_0 + sum_{k=1..K} (a_k cos(2 pi k t / T) + b_k sin(2 pi k t / T))`` with ``K = harmonics``
     (``2 K + 1`` values per control, ends not pinned); ``intervals`` then only splits the RK4 steps.
     ``harmonics`` is ignored for splines.
+
+    ``start_controls = (u1, u2)`` are the controls' first knot values: where the motors are when the plan
+    starts. They are zero for a plan from rest (the paper's); a replan from mid-flight goes on from the current
+    control (:class:`hoprs.Replanner`), with the end still pinned to zero. They must be finite, within the speed
+    limit where one is set, and ``(0, 0)`` for ``basis="fourier"``.
     """
 
     robot: Robot = field(default_factory=Robot)
@@ -187,6 +192,7 @@ class Problem:
     rk4_tolerance: float | None = None
     basis: str = "spline"
     harmonics: int = 2
+    start_controls: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, Robot):
@@ -203,6 +209,7 @@ class Problem:
         if self.basis not in ("spline", "fourier"):
             raise ValueError(f'Problem.basis must be "spline" or "fourier", got {self.basis!r}')
         _set(self, "harmonics", _integer("Problem", "harmonics", self.harmonics))
+        _set(self, "start_controls", _reals("Problem", "start_controls", self.start_controls, 2))
         _hoprs.check_problem(self)
 
     @classmethod

@@ -5,6 +5,12 @@
 //! (`phi_j(t_i) = delta_ij`). Precomputing their pieces turns building a control into a small matrix-vector
 //! product, its energy into the exact quadratic form `lambda^T G lambda` with `G_jk = integral phi_j phi_k`, and
 //! its integral into the linear form `w^T lambda` with `w_j = integral phi_j`.
+//!
+//! A plan from mid-flight starts where the motors are: the first knot value `u_k(t_0) = s_k` is given, not
+//! zero, and the control is affine in `lambda`, `u = s phi_0 + sum_j lambda_j phi_j`, with `phi_0` the
+//! natural cardinal spline of `t_0`. Its energy gains the linear term `2 s g_0^T lambda` and the constant
+//! `s^2 integral phi_0^2` (`g_0j = integral phi_0 phi_j`), its integral the constant `s integral phi_0`. With
+//! `s = 0` every quantity is computed exactly as without it.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -24,6 +30,16 @@ pub struct SplineBasis {
     by_interval: Vec<Piece>,
     gram: DMatrix<f64>,
     weights: DVector<f64>,
+    /// `first[i]`: the piece of `phi_0`, the cardinal spline of `t_0`, on interval `i`.
+    first: Vec<Piece>,
+    /// `integral phi_0 phi_j`.
+    first_gram: DVector<f64>,
+    /// `integral phi_0^2`.
+    first_energy: f64,
+    /// `integral phi_0`.
+    first_weight: f64,
+    /// The first knot values `s_k` of `u1` and `u2`.
+    start: [f64; 2],
 }
 
 impl SplineBasis {
@@ -71,6 +87,17 @@ impl SplineBasis {
                 .map(|i| piece_integral(&cardinal[j][i], widths[i]))
                 .sum()
         });
+        values[0] = 1.0;
+        let first = Spline::natural(knots, &values)?.pieces().to_vec();
+        let first_gram = DVector::from_fn(n - 1, |j, _| {
+            (0..n)
+                .map(|i| piece_product_integral(&first[i], &cardinal[j][i], widths[i]))
+                .sum()
+        });
+        let first_energy = (0..n)
+            .map(|i| piece_product_integral(&first[i], &first[i], widths[i]))
+            .sum();
+        let first_weight = (0..n).map(|i| piece_integral(&first[i], widths[i])).sum();
         Ok(Self {
             knots: knots.to_vec(),
             len: n - 1,
@@ -79,7 +106,73 @@ impl SplineBasis {
                 .collect(),
             gram,
             weights,
+            first,
+            first_gram,
+            first_energy,
+            first_weight,
+            start: [0.0; 2],
         })
+    }
+
+    /// This basis with the first knot values `start = (u1(t_0), u2(t_0))` of the two controls.
+    #[must_use]
+    pub fn with_start(mut self, start: [f64; 2]) -> Self {
+        self.start = start;
+        self
+    }
+
+    /// The first knot value `u_k(t_0)` of control `k` (0 for `u1`, 1 for `u2`).
+    #[inline]
+    pub fn start(&self, k: usize) -> f64 {
+        self.start[k]
+    }
+
+    /// The piece of `phi_0`, the cardinal spline of `t_0`, on `interval`.
+    #[inline]
+    pub fn first_piece(&self, interval: usize) -> &Piece {
+        &self.first[interval]
+    }
+
+    /// `integral phi_0`: control `k`'s integral is `w^T lambda_k + s_k integral phi_0`.
+    pub fn first_weight(&self) -> f64 {
+        self.first_weight
+    }
+
+    /// `g_0j = integral phi_0 phi_j`: control `k`'s energy gains `2 s_k g_0^T lambda_k + s_k^2 integral phi_0^2`.
+    pub fn first_gram(&self) -> &DVector<f64> {
+        &self.first_gram
+    }
+
+    /// The piece on `interval` of control `k` with interior values `values` and its first knot value.
+    #[inline]
+    pub fn control_piece(&self, k: usize, values: &[f64], interval: usize) -> Piece {
+        let mut p = self.piece(values, interval);
+        let s = self.start[k];
+        if s != 0.0 {
+            let c = &self.first[interval];
+            for (pi, ci) in p.iter_mut().zip(c) {
+                *pi += s * ci;
+            }
+        }
+        p
+    }
+
+    /// The energy `integral u_k^2` of control `k` with interior values `values` and its first knot value.
+    #[inline]
+    pub fn control_energy(&self, k: usize, values: &[f64]) -> f64 {
+        let e = self.energy(values);
+        let s = self.start[k];
+        if s == 0.0 {
+            return e;
+        }
+        let cross: f64 = self.first_gram.iter().zip(values).map(|(g, v)| g * v).sum();
+        e + 2.0 * s * cross + s * s * self.first_energy
+    }
+
+    /// The integral `integral u_k` of control `k`'s fixed part, `s_k integral phi_0`.
+    #[inline]
+    pub fn start_integral(&self, k: usize) -> f64 {
+        self.start[k] * self.first_weight
     }
 
     /// Free values per control, `N - 1`.
@@ -139,8 +232,13 @@ impl SplineBasis {
 
     /// The control with interior values `values` as a [`Spline`].
     pub fn spline(&self, values: &[f64]) -> Spline {
+        self.control_spline(None, values)
+    }
+
+    /// Control `k` with interior values `values` and its first knot value as a [`Spline`] (`None`: zero).
+    pub fn control_spline(&self, k: Option<usize>, values: &[f64]) -> Spline {
         let mut all = Vec::with_capacity(self.knots.len());
-        all.push(0.0);
+        all.push(k.map_or(0.0, |k| self.start[k]));
         all.extend_from_slice(values);
         all.push(0.0);
         Spline::natural(&self.knots, &all)
@@ -186,6 +284,34 @@ mod tests {
             .map(|(w, v)| w * v)
             .sum();
         assert!((integral - spline.integral()).abs() < 1e-14);
+    }
+
+    #[test]
+    fn a_first_knot_value_is_the_spline_through_it() {
+        let basis = SplineBasis::new(&[0.0, 0.5, 1.5, 2.0, 3.0])
+            .unwrap()
+            .with_start([0.7, -0.4]);
+        let values = [0.3, -1.2, 0.8];
+        for k in 0..2 {
+            let spline = basis.control_spline(Some(k), &values);
+            assert!((spline.pieces()[0][0] - basis.start(k)).abs() < 1e-15);
+            for (i, p) in spline.pieces().iter().enumerate() {
+                let q = basis.control_piece(k, &values, i);
+                for c in 0..4 {
+                    assert!((p[c] - q[c]).abs() < 1e-13);
+                }
+            }
+            let energy = basis.control_energy(k, &values);
+            assert!((energy - spline.integral_of_square()).abs() < 1e-13);
+            let integral: f64 = basis
+                .weights()
+                .iter()
+                .zip(&values)
+                .map(|(w, v)| w * v)
+                .sum::<f64>()
+                + basis.start_integral(k);
+            assert!((integral - spline.integral()).abs() < 1e-14);
+        }
     }
 
     #[test]

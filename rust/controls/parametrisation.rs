@@ -92,7 +92,7 @@ impl Controls {
     /// Both controls, with values `v1` and `v2`, on breakpoint interval `interval`.
     #[inline]
     pub fn pair<'a>(&'a self, v1: &'a [f64], v2: &'a [f64], interval: usize) -> LocalPair<'a> {
-        LocalPair(self.local(v1, interval), self.local(v2, interval))
+        LocalPair(self.local(0, v1, interval), self.local(1, v2, interval))
     }
 
     /// Values per control.
@@ -132,11 +132,12 @@ impl Controls {
         }
     }
 
-    /// `values^T G values`, the energy of one control.
+    /// The energy of control `k` with values `values`: `values^T G values`, plus the terms of a spline's
+    /// first knot value.
     #[inline]
-    pub fn energy(&self, values: &[f64]) -> f64 {
+    pub fn energy(&self, k: usize, values: &[f64]) -> f64 {
         match self {
-            Controls::Spline(b) => b.energy(values),
+            Controls::Spline(b) => b.control_energy(k, values),
             Controls::Fourier { basis, .. } => values
                 .iter()
                 .zip(basis.gram().diagonal().iter())
@@ -145,12 +146,12 @@ impl Controls {
         }
     }
 
-    /// The control with values `values` on breakpoint interval `interval`.
+    /// Control `k` with values `values` on breakpoint interval `interval`.
     #[inline]
-    pub fn local<'a>(&'a self, values: &'a [f64], interval: usize) -> Local<'a> {
+    pub fn local<'a>(&'a self, k: usize, values: &'a [f64], interval: usize) -> Local<'a> {
         match self {
             Controls::Spline(b) => Local::Piece {
-                piece: b.piece(values, interval),
+                piece: b.control_piece(k, values, interval),
                 start: b.knots()[interval],
             },
             Controls::Fourier { basis, .. } => Local::Fourier { basis, values },

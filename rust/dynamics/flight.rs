@@ -136,7 +136,7 @@ fn final_state_body(
     let root = robot.leg_mass.sqrt();
     let mut q = start;
     for i in 0..n {
-        let (p1, p2) = (basis.piece(v1, i), basis.piece(v2, i));
+        let (p1, p2) = (basis.control_piece(0, v1, i), basis.control_piece(1, v2, i));
         let width = knots[i + 1] - knots[i];
         let here = crate::dynamics::ode::steps_in(steps, n, i);
         q.z += theta_change(robot, root, &p1, &p2, q.y, width, here);
@@ -253,7 +253,7 @@ pub fn final_state_built(
     // Per stage: psi, l, u1, u2, and the hip's projections p, q.
     let mut stage = [[[0.0; CHUNK]; 6]; 4];
     for i in 0..n {
-        let (p1, p2) = (basis.piece(v1, i), basis.piece(v2, i));
+        let (p1, p2) = (basis.control_piece(0, v1, i), basis.control_piece(1, v2, i));
         let width = knots[i + 1] - knots[i];
         let here = crate::dynamics::ode::steps_in(steps, n, i);
         let h = width / here as f64;

@@ -163,6 +163,19 @@ impl BodyRate {
         }
     }
 
+    /// `(J, a, b)` of the angular momentum `L = J theta' + a u1 + b u2` at `(psi, l)` (SPEC "The robot as
+    /// built"); for Eq. 3 `J = I + m (l + d)^2`, `a = m (l + d)^2`, `b = 0`.
+    pub fn coefficients(&self, psi: f64, l: f64) -> (f64, f64, f64) {
+        match self {
+            Self::Eq3(robot) => {
+                let r = l + robot.upper_leg;
+                let j = robot.leg_mass * r * r;
+                (robot.body_inertia + j, j, 0.0)
+            }
+            Self::Built(map) => map.coefficients(psi, l),
+        }
+    }
+
     /// `q' = (u1, u2, g)`.
     #[inline]
     pub fn velocity(&self, q: &Vector3<f64>, u: &Vector2<f64>) -> Vector3<f64> {

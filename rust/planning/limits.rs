@@ -197,6 +197,8 @@ enum Shape {
         widths: Vec<f64>,
         /// `cumulative[i * n + j] = integral_0^{t_i} phi_j`.
         cumulative: Vec<f64>,
+        /// `first_cumulative[i] = integral_0^{t_i} phi_0`, for a first knot value.
+        first_cumulative: Vec<f64>,
     },
     /// A Fourier series, free at both ends: over all of `[0, T]` the quantity is a trigonometric polynomial
     /// (plus `a_0 t` for a position). A point is the one span `[0, T]` and the time.
@@ -264,16 +266,20 @@ impl LimitSet {
                 let widths: Vec<f64> = knots.windows(2).map(|w| w[1] - w[0]).collect();
                 let n = basis.len();
                 let mut cumulative = vec![0.0; (widths.len() + 1) * n];
+                let mut first_cumulative = vec![0.0; widths.len() + 1];
                 for (i, h) in widths.iter().enumerate() {
                     for j in 0..n {
                         cumulative[(i + 1) * n + j] =
                             cumulative[i * n + j] + piece_integral(basis.cardinal_piece(j, i), *h);
                     }
+                    first_cumulative[i + 1] =
+                        first_cumulative[i] + piece_integral(basis.first_piece(i), *h);
                 }
                 Shape::Spline {
                     basis: basis.clone(),
                     widths,
                     cumulative,
+                    first_cumulative,
                 }
             }
             Controls::Fourier { basis, breakpoints } => Shape::Fourier {
@@ -312,13 +318,43 @@ impl LimitSet {
         }
     }
 
-    /// The limited quantity's value at `lambda = 0`: the start for a position, zero for the motors.
-    fn offset(&self, bound: &Bounded) -> f64 {
-        if bound.limit.order() == Order::Integral {
-            self.start[bound.limit.control()]
+    /// The first knot value of control `k`: zero but for a spline that starts from a moving motor.
+    fn start_control(&self, k: usize) -> f64 {
+        match &self.shape {
+            Shape::Spline { basis, .. } => basis.start(k),
+            Shape::Fourier { .. } => 0.0,
+        }
+    }
+
+    /// The limited quantity's value at `lambda = 0` at the point `s` of `span`: the start for a position,
+    /// zero for the motors, plus the part of a first knot value `s_k phi_0`.
+    fn offset(&self, bound: &Bounded, span: usize, s: f64) -> f64 {
+        let order = bound.limit.order();
+        let k = bound.limit.control();
+        let base = if order == Order::Integral {
+            self.start[k]
         } else {
             0.0
+        };
+        let start = self.start_control(k);
+        let Shape::Spline {
+            basis,
+            first_cumulative,
+            ..
+        } = &self.shape
+        else {
+            return base;
+        };
+        if start == 0.0 {
+            return base;
         }
+        let c = basis.first_piece(span);
+        base + start
+            * match order {
+                Order::Integral => first_cumulative[span] + piece_integral(c, s),
+                Order::Value => piece_value(c, s),
+                Order::Slope => piece_derivative(c, s),
+            }
     }
 
     /// Calls `visit(bound, span, s, f, f'')` at every point of the motion where a limited quantity `f`
@@ -336,7 +372,7 @@ impl LimitSet {
                     let order = bound.limit.order();
                     let mut position = self.start[k];
                     for (i, &h) in widths.iter().enumerate() {
-                        let p = basis.piece(values, i);
+                        let p = basis.control_piece(k, values, i);
                         let f = |s: f64| order.value(&p, position, s);
                         let slope = order.slope(&p);
                         if i > 0 || order == Order::Slope {
@@ -370,7 +406,7 @@ impl LimitSet {
                         Order::Value => control.derivative(),
                         Order::Slope => control.derivative().derivative(),
                     };
-                    let offset = self.offset(bound);
+                    let offset = self.offset(bound, 0, 0.0);
                     let times = std::iter::once(0.0)
                         .chain(slope.sign_changes(0.0, duration))
                         .chain(std::iter::once(duration));
@@ -431,7 +467,7 @@ impl LimitSet {
             if row.amax() == 0.0 {
                 continue;
             }
-            let offset = self.offset(&bound);
+            let offset = self.offset(&bound, i, s);
             for upper in [true, false] {
                 if interior && ((upper && curve > 0.0) || (!upper && curve < 0.0)) {
                     continue;
@@ -515,9 +551,27 @@ impl LimitSet {
             }
             let k = bound.limit.control();
             // The position at t_N is the start plus the control's integral, w . lambda_k.
-            let end = self.start[k] + self.integral(k, lambda);
+            let start = self.start_control(k);
+            let mut end = self.start[k] + self.integral(k, lambda);
+            // A control that starts from a first knot value moves the position by `s_k t` at once (it points
+            // inside, Problem says), and its fixed part turns the end's slope.
+            let mut fixed_slope = 0.0;
+            if let Shape::Spline { basis, widths, .. } = &self.shape {
+                if start != 0.0 {
+                    end += basis.start_integral(k);
+                    let last = widths.len() - 1;
+                    fixed_slope = start * piece_derivative(basis.first_piece(last), widths[last]);
+                }
+            }
             let [first, last] = self.end_slopes(k);
-            for ((span, s, slope), at) in [(first, self.start[k]), (last, end)] {
+            for (index, ((span, s, slope), at)) in [(first, self.start[k]), (last, end)]
+                .into_iter()
+                .enumerate()
+            {
+                if index == 0 && start != 0.0 {
+                    continue;
+                }
+                let c = if index == 1 { fixed_slope } else { 0.0 };
                 for upper in [true, false] {
                     let on_bound = if upper {
                         at >= bound.high
@@ -529,13 +583,21 @@ impl LimitSet {
                     }
                     // Upper bound: r <= 0; lower bound: r >= 0, as -r <= 0.
                     let row = if upper { slope.clone() } else { -&slope };
-                    let margin = -row.dot(&DVector::from_column_slice(lambda));
+                    let rhs = if c == 0.0 {
+                        0.0
+                    } else if upper {
+                        -c
+                    } else {
+                        c
+                    };
+                    let along = row.dot(&DVector::from_column_slice(lambda));
+                    let margin = if c == 0.0 { -along } else { rhs - along };
                     out.push(Constraint {
                         limit: b,
                         upper,
                         time: self.time(span, s),
                         row,
-                        rhs: 0.0,
+                        rhs,
                         margin,
                         turn: None,
                     });
@@ -569,7 +631,16 @@ impl LimitSet {
                         let q = self.start[bounded.limit.control()];
                         (q, q)
                     }
-                    (Shape::Spline { .. }, Order::Value | Order::Slope) => (0.0, 0.0),
+                    (Shape::Spline { .. }, Order::Value) => {
+                        let u = self.start_control(bounded.limit.control());
+                        (u, u)
+                    }
+                    (Shape::Spline { .. }, Order::Slope)
+                        if self.start_control(bounded.limit.control()) != 0.0 =>
+                    {
+                        (f64::INFINITY, f64::NEG_INFINITY)
+                    }
+                    (Shape::Spline { .. }, Order::Slope) => (0.0, 0.0),
                 };
                 Extent {
                     bounded,
@@ -604,11 +675,10 @@ impl LimitSet {
             if Some(b) == skip {
                 continue;
             }
-            let offset = self.offset(bound);
             let mut sample = |span: usize, s: f64| {
                 let (row, _) = self.rows(b, span, s);
                 if row.amax() > 0.0 {
-                    visit(b, row, offset);
+                    visit(b, row, self.offset(bound, span, s));
                 }
             };
             match &self.shape {

@@ -1,7 +1,7 @@
 //! The planning problem prepared for evaluation (paper Sec. 3): a cost of the knot values `lambda` (Eq. 6),
 //! `J(lambda) = integral_0^T |u|^2 dt + mu || q(T; lambda) - q_f ||^2`.
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{DVector, Vector2, Vector3};
 
 use crate::controls::basis::SplineBasis;
 use crate::controls::fourier::FourierBasis;
@@ -32,9 +32,10 @@ impl Planner {
     pub fn new(problem: Problem) -> Result<Self> {
         problem.validate()?;
         let controls = match problem.basis {
-            BasisKind::Spline => {
-                Controls::Spline(SplineBasis::uniform(problem.duration, problem.intervals)?)
-            }
+            BasisKind::Spline => Controls::Spline(
+                SplineBasis::uniform(problem.duration, problem.intervals)?
+                    .with_start(problem.start_controls.into()),
+            ),
             BasisKind::Fourier { harmonics } => Controls::Fourier {
                 basis: FourierBasis::new(problem.duration, harmonics)?,
                 breakpoints: (0..=problem.intervals)
@@ -102,7 +103,23 @@ impl Planner {
     #[inline]
     pub fn energy(&self, lambda: &[f64]) -> f64 {
         let (u1, u2) = self.split(lambda);
-        self.controls.energy(u1) + self.controls.energy(u2)
+        self.controls.energy(0, u1) + self.controls.energy(1, u2)
+    }
+
+    /// The energy's linear term `2 g_0 . lambda` where a control starts at a first knot value `s`: the
+    /// vector `2 s_k g_0` in each control's half, `None` where both start at zero.
+    pub fn energy_linear(&self) -> Option<DVector<f64>> {
+        let b = self.controls.spline()?;
+        if b.start(0) == 0.0 && b.start(1) == 0.0 {
+            return None;
+        }
+        let n = b.len();
+        let mut out = DVector::zeros(2 * n);
+        for k in 0..2 {
+            out.rows_mut(k * n, n)
+                .copy_from(&(b.first_gram() * (2.0 * b.start(k))));
+        }
+        Some(out)
     }
 
     /// Integrates Eq. 3 from `q_0` and returns `q(T)`, calling `observe(t, q, u)` at `t = 0` and after every

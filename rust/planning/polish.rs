@@ -146,7 +146,11 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
     let target = planner.problem().target;
     let limits = LimitSet::new(planner);
     let h = energy_matrix(planner);
-    let energy = |x: &DVector<f64>| x.dot(&(&h * x));
+    let linear = planner.energy_linear();
+    let energy = |x: &DVector<f64>| match &linear {
+        None => x.dot(&(&h * x)),
+        Some(_) => planner.energy(x.as_slice()),
+    };
     let residual = |x: &DVector<f64>| -> Result<Vector3<f64>> {
         Ok(planner.final_state(x.as_slice())? - target)
     };
@@ -166,7 +170,10 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
             theta_hessian,
         } = derivatives(planner, x.as_slice())?;
         let c = DVector::from_column_slice((q - target).as_slice());
-        let g = &h * &x * 2.0;
+        let mut g = &h * &x * 2.0;
+        if let Some(linear) = &linear {
+            g += linear;
+        }
         let constraints = limits
             .as_ref()
             .map_or_else(Vec::new, |l| l.constraints(x.as_slice()));

@@ -1,7 +1,7 @@
 //! The planning problem (paper Secs. 3 and 5): the robot, the horizon, the boundary configurations, the
 //! penalty, the integrator and the control basis, with their validation.
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 
 use crate::controls::fourier::FourierBasis;
 use crate::controls::BasisKind;
@@ -20,6 +20,9 @@ pub struct Problem {
     pub intervals: usize,
     /// `q_0 = (psi, l, theta)` at `t = 0`.
     pub start: Vector3<f64>,
+    /// `(u1(0), u2(0))`: the controls' first knot values, where the motors are when the plan starts (zero
+    /// for a plan from rest; a replan from mid-flight goes on from the current control).
+    pub start_controls: Vector2<f64>,
     /// `q_f`, the configuration to reach at `t = T`.
     pub target: Vector3<f64>,
     /// The penalty factor `mu` of Eq. 6.
@@ -38,6 +41,7 @@ impl Default for Problem {
             duration: 5.0,
             intervals: 5,
             start: Vector3::zeros(),
+            start_controls: Vector2::zeros(),
             target: Vector3::new(
                 -std::f64::consts::FRAC_PI_4,
                 0.25,
@@ -85,6 +89,49 @@ impl Problem {
         Ok(())
     }
 
+    /// Refuses first knot values that are not finite, above a speed limit, pointing out of a hip or leg
+    /// bound the start sits on, or given to a Fourier basis (which has no knots).
+    fn check_start_controls(&self) -> Result<()> {
+        let name = "Problem.start_controls";
+        finite_slice(name, self.start_controls.as_slice(), 2)?;
+        if self.start_controls == Vector2::zeros() {
+            return Ok(());
+        }
+        if let BasisKind::Fourier { .. } = self.basis {
+            return Err(HoprsError::invalid(
+                name,
+                "(0, 0) for basis \"fourier\" (a Fourier series has no first knot value)",
+                format!("{:?}", self.start_controls.as_slice()),
+            ));
+        }
+        let limits = &self.robot.limits;
+        for (k, position, unit) in [(0, limits.hip, "rad"), (1, limits.leg, "m")] {
+            let u = self.start_controls[k];
+            if let Some(max) = limits.speed.map(|s| [s.0, s.1][k]) {
+                if u.abs() > max {
+                    return Err(HoprsError::invalid(
+                        &format!("{name}[{k}]"),
+                        &format!("within Robot.limits.speed[{k}] = {max} {unit}/s in magnitude"),
+                        u,
+                    ));
+                }
+            }
+            if let Some((low, high)) = position {
+                let q = self.start[k];
+                if (q >= high && u > 0.0) || (q <= low && u < 0.0) {
+                    return Err(HoprsError::invalid(
+                        &format!("{name}[{k}]"),
+                        &format!(
+                            "pointing into [{low}, {high}] {unit} from Problem.start[{k}] = {q} on its bound"
+                        ),
+                        u,
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Checks every setting; called before any work starts.
     pub fn validate(&self) -> Result<()> {
         self.robot.validate()?;
@@ -120,6 +167,7 @@ impl Problem {
         }
         self.robot.limits.validate()?;
         self.check_within_limits()?;
+        self.check_start_controls()?;
         positive("Problem.penalty", self.penalty)?;
         match self.accuracy {
             Accuracy::Steps(steps) if steps < self.intervals || steps > MAX_STEPS => {

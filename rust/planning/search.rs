@@ -142,8 +142,11 @@ pub fn penalised_gradient(planner: &Planner, lambda: &[f64], gradient: &mut [f64
     let residual = q - planner.problem().target;
     let mu = planner.problem().penalty;
     let x = DVector::from_column_slice(lambda);
-    let g = energy_matrix(planner) * &x * 2.0
+    let mut g = energy_matrix(planner) * &x * 2.0
         + a.transpose() * DVector::from_column_slice(residual.as_slice()) * (2.0 * mu);
+    if let Some(linear) = planner.energy_linear() {
+        g += linear;
+    }
     gradient.copy_from_slice(g.as_slice());
     planner.cost_from(planner.energy(lambda), &q) + planner.limit_penalty(lambda, Some(gradient))
 }

@@ -28,7 +28,15 @@ impl Subspace {
         let w = planner.basis().weights();
         let n = w.len();
         let problem = planner.problem();
-        let change = problem.target - problem.start;
+        let mut change = problem.target - problem.start;
+        // A first knot value moves the integral by a fixed amount.
+        if let Some(b) = planner.basis().spline() {
+            for c in 0..2 {
+                if b.start(c) != 0.0 {
+                    change[c] -= b.start_integral(c);
+                }
+            }
+        }
         let norm2 = w.norm_squared();
         // A Householder reflector `I - 2 v v^T / v^T v` maps `w` to a multiple of `e_1`; its other columns
         // are an orthonormal basis of `w`'s orthogonal complement.

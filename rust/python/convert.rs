@@ -1,7 +1,7 @@
 //! Reading `hoprs.Robot`, `hoprs.Problem` and `hoprs.Swarm` objects into core settings. A wrong type raises
 //! `TypeError` naming the field; ranges are checked by the core's `validate`.
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
@@ -128,6 +128,10 @@ pub fn extract_problem(problem: &Bound<'_, PyAny>) -> PyResult<Problem> {
         duration: field(problem, "Problem", "duration", "a float")?,
         intervals,
         start: vector3(problem, "Problem", "start")?,
+        start_controls: {
+            let (u1, u2) = pair(problem, "Problem", "start_controls")?;
+            Vector2::new(u1, u2)
+        },
         target: vector3(problem, "Problem", "target")?,
         penalty: field(problem, "Problem", "penalty", "a float")?,
         accuracy,

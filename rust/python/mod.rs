@@ -30,6 +30,16 @@ fn check_robot(robot: &Bound<'_, PyAny>) -> PyResult<()> {
     })
 }
 
+/// `(J, a, b)` of the robot's angular momentum `L = J theta' + a u1 + b u2` at `(psi, l)`.
+#[pyfunction]
+fn momentum_coefficients(robot: &Bound<'_, PyAny>, psi: f64, l: f64) -> PyResult<(f64, f64, f64)> {
+    guard(|| {
+        let r = convert::extract_robot(robot)?;
+        r.validate()?;
+        Ok(r.rate_model().coefficients(psi, l))
+    })
+}
+
 /// Validates a `hoprs.Problem` (with its robot); raises `ValueError` naming the field.
 #[pyfunction]
 fn check_problem(problem: &Bound<'_, PyAny>) -> PyResult<()> {
@@ -294,12 +304,15 @@ fn trajectory_dict<'py>(
     let basis = planner.basis();
     out.set_item("knots", basis.breakpoints().to_vec().into_pyarray(py))?;
     let (v1, v2) = planner.split(params);
-    for (name, values) in [("u1_pieces", v1), ("u2_pieces", v2)] {
+    for (k, (name, values)) in [("u1_pieces", v1), ("u2_pieces", v2)]
+        .into_iter()
+        .enumerate()
+    {
         // Only splines are piecewise cubic; a Fourier basis has no pieces (zero rows).
         let pieces: Vec<f64> = basis
             .spline()
             .map(|b| {
-                b.spline(values)
+                b.control_spline(Some(k), values)
                     .pieces()
                     .iter()
                     .flatten()
@@ -326,6 +339,7 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
     m.add_function(wrap_pyfunction!(check_robot, m)?)?;
     m.add_function(wrap_pyfunction!(check_problem, m)?)?;
+    m.add_function(wrap_pyfunction!(momentum_coefficients, m)?)?;
     m.add_function(wrap_pyfunction!(check_swarm, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
