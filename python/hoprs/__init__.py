@@ -11,6 +11,7 @@ from .flight import shortest_duration
 from .hop import flight_time
 from .library import Library
 from .planning import PlanningError, jacobian, optimize, simulate
+from .replan import Replanner, Tick
 from .results import LimitReport, Result, Status, Trajectory
 from .sweeps import sweep
 
@@ -22,10 +23,12 @@ __all__ = [
     "Limits",
     "PlanningError",
     "Problem",
+    "Replanner",
     "Result",
     "Robot",
     "Status",
     "Swarm",
+    "Tick",
     "Trajectory",
     "__version__",
     "flight_time",

@@ -35,7 +35,7 @@ from .mjcf import Joints, joints, load_model, mujoco_module
 from .planning import simulate
 from .results import Trajectory
 
-__all__ = ["Replay", "replay"]
+__all__ = ["Flight", "Replay", "fly", "replay"]
 
 Array = npt.NDArray[np.float64]
 
@@ -238,6 +238,284 @@ def replay(
         target=_frozen(target),
         landing_error=_frozen(q[-1] - target),
         tracking_error=_frozen(np.abs(q[:, :2] - planned[:, :2]).max(axis=0)),
+        timestep=step,
+        wall_time=time.perf_counter() - began,
+    )
+
+
+@dataclass(frozen=True)
+class Flight:
+    """A flight flown in MuJoCo by a :class:`hoprs.Replanner` (the closed loop), beside the first plan flown
+    open loop under the same disturbances: at every simulation step ``t``, MuJoCo's ``q`` (``(n, 3)``) and the
+    servos' ``reference`` ``(n, 4)`` (``psi, l, u1, u2`` of the plan in force, before the servo lag), and the
+    same for ``open_loop_q``; ``planned`` is the first plan's ``q``. ``landing_error`` and
+    ``open_loop_error`` are ``q(T) - q_f`` (3,), ``tracking_error`` the servos' worst ``|psi - psi_ref|``,
+    ``|l - l_ref|`` of the closed loop, ``log`` the replanner's ticks, ``wall_time`` the seconds of both
+    flights."""
+
+    t: Array
+    q: Array
+    reference: Array
+    open_loop_q: Array
+    planned: Array
+    target: Array
+    landing_error: Array
+    open_loop_error: Array
+    tracking_error: Array
+    log: tuple[Any, ...]
+    timestep: float
+    wall_time: float
+
+    @property
+    def theta_error(self) -> float:
+        """The closed loop's ``theta(T) - theta_f`` [rad]."""
+        return float(self.landing_error[2])
+
+    @property
+    def open_loop_theta_error(self) -> float:
+        """The open loop's ``theta(T) - theta_f`` [rad]."""
+        return float(self.open_loop_error[2])
+
+    def describe(self) -> str:
+        """Three lines: the landing error of the open and the closed loop, and the replans."""
+        replans = sum(1 for tick in self.log if tick.status == "replanned")
+        times = [tick.replan_time for tick in self.log if tick.status == "replanned"]
+        median = float(np.median(times)) * 1e3 if times else math.nan
+
+        def line(name: str, e: Array) -> str:
+            return (
+                f"{name:11} landing error psi {e[0]:+.3e} rad, l {e[1]:+.3e} m, "
+                f"theta {e[2]:+.3e} rad ({math.degrees(e[2]):+.4f} deg)"
+            )
+
+        return "\n".join(
+            [
+                line("open loop", self.open_loop_error),
+                line("closed loop", self.landing_error),
+                f"{replans} replans of {len(self.log)} ticks, median {median:.3f} ms; servos tracked within "
+                f"{self.tracking_error[0]:.2e} rad, {self.tracking_error[1]:.2e} m",
+            ]
+        )
+
+
+def _nonnegative(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a float, got {type(value).__name__}")
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name} must be finite and >= 0, got {value}")
+    return float(value)
+
+
+def _measure(mujoco: Any, model: Any, data: Any, found: Joints, rest: Array, start_theta: float) -> Array:
+    """``psi, l, theta`` and their rates from MuJoCo's state."""
+    qpos = np.asarray(data.qpos, dtype=np.float64)
+    theta = float(_pitches(found, qpos[None, :], rest)[0])
+    theta += 2 * math.pi * round((start_theta - theta) / (2 * math.pi))
+    if found.root == "planar":
+        theta_rate = found.pitch_sign * float(data.qvel[found.root_dof[2]])
+    else:
+        at = found.root_dof[0] + 3
+        frame = np.asarray(data.xmat[found.root_body], dtype=np.float64).reshape(3, 3)
+        theta_rate = float((frame @ np.asarray(data.qvel[at : at + 3], dtype=np.float64))[1])
+    return np.array(
+        [
+            found.hip_sign * (qpos[found.hip_qpos] - found.hip_zero),
+            qpos[found.leg_qpos] - found.leg_zero,
+            theta,
+            found.hip_sign * float(data.qvel[found.hip_dof]),
+            float(data.qvel[found.leg_dof]),
+            theta_rate,
+        ]
+    )
+
+
+def _flown(
+    mujoco: Any,
+    base: Any,
+    found: Joints,
+    problem: Any,
+    reference: Any,
+    tick: Any,
+    *,
+    step: float,
+    steps: int,
+    every: int,
+    omega: float,
+    lag: float,
+    body_rate: float,
+) -> tuple[Array, Array]:
+    """One flight: MuJoCo's ``q`` at every step and the servos' references; ``reference(t)`` gives
+    ``(psi, l, u1, u2)``, ``tick(t, measured)`` is called every ``every`` steps before the flight's end."""
+    model = copy.copy(base)
+    data = mujoco.MjData(model)
+    start = problem.start
+    data.qpos[:] = model.qpos0
+    data.qpos[found.hip_qpos] = found.hip_zero + found.hip_sign * start[0]
+    data.qpos[found.leg_qpos] = found.leg_zero + start[1]
+    _set_pitch(mujoco, model, found, data.qpos, start[2])
+    _spin(mujoco, model, data, found, 1.0)
+    mujoco.mj_forward(model, data)
+    rest = np.array(model.qpos0, dtype=np.float64)
+    unit_rate = _measure(mujoco, model, data, found, rest, start[2])[5]
+    # The plan's momentum and the takeoff's body rate the plan was not told of, both at rest in the joints.
+    data.qvel[:] *= problem.robot.momentum + body_rate / unit_rate
+    mujoco.mj_forward(model, data)
+    servos = ((found.hip, found.hip_dof), (found.leg, found.leg_dof))
+    own = np.array([_own_inertia(mujoco, model, data, dof) for _, dof in servos])
+    kp, kv = omega**2 * own, 2.0 * omega * own
+    for (joint, dof), p, v in zip(servos, kp, kv, strict=True):
+        model.jnt_stiffness[joint] = p
+        model.dof_damping[dof] = v
+    signs = np.array([found.hip_sign, 1.0])
+    zeros = np.array([found.hip_zero, found.leg_zero])
+    lagged = np.array(start[:2], dtype=np.float64)
+    keep = math.exp(-step / lag) if lag > 0 else 0.0
+    positions = np.empty((steps + 1, model.nq))
+    refs = np.empty((steps + 1, 4))
+    positions[0] = data.qpos
+    refs[0] = reference(0.0)
+    for k in range(steps):
+        t = k * step
+        if k % every == 0 and k > 0:
+            tick(t, _measure(mujoco, model, data, found, rest, start[2]))
+        mid = t + 0.5 * step
+        psi, leg, u1, u2 = reference(mid)
+        if lag > 0:
+            # A first-order lag of the servos' reference, exact over the step for a reference held on it.
+            target = np.array([psi, leg])
+            lagged = target + keep * (lagged - target)
+            position, rate, accel = lagged, (target - lagged) / lag, np.zeros(2)
+        else:
+            before, after = reference(max(t, 0.0)), reference(min(t + step, problem.duration))
+            position = np.array([psi, leg])
+            rate = np.array([u1, u2])
+            accel = (np.array(after[2:]) - np.array(before[2:])) / step
+        ahead = (kv / kp) * rate + accel / omega**2
+        model.qpos_spring[found.hip_qpos], model.qpos_spring[found.leg_qpos] = zeros + signs * (position + ahead)
+        mujoco.mj_step(model, data)
+        positions[k + 1] = data.qpos
+        refs[k + 1] = (psi, leg, u1, u2)
+    refs[-1] = reference(problem.duration)
+    q = np.empty((steps + 1, 3))
+    q[:, 0] = found.hip_sign * (positions[:, found.hip_qpos] - found.hip_zero)
+    q[:, 1] = positions[:, found.leg_qpos] - found.leg_zero
+    q[:, 2] = np.unwrap(_pitches(found, positions, rest))
+    q[:, 2] += 2 * math.pi * round((start[2] - q[0, 2]) / (2 * math.pi))
+    return q, refs
+
+
+def fly(
+    model: Any,
+    replanner: Any,
+    *,
+    body_rate: float = 0.0,
+    servo_lag: float = 0.0,
+    noise: float = 0.0,
+    seed: int = 0,
+    hip: str | None = None,
+    leg: str | None = None,
+    timestep: float | None = None,
+    bandwidth: float | None = None,
+) -> Flight:
+    """Flies ``replanner``'s problem on the MJCF robot ``model`` (a path, MJCF text or a ``mujoco.MjModel``)
+    with the replanner in the loop, and its first plan open loop beside it.
+
+    The robot starts as :func:`replay` starts it, plus a body rate ``body_rate`` [rad/s] at takeoff that the
+    plans were not told of. Every ``1 / replanner.rate`` s the replanner sees MuJoCo's ``psi, l, theta`` and
+    their rates, each with Gaussian noise of standard deviation ``noise`` (rad, m, rad/s, m/s) drawn from
+    ``numpy.random.default_rng(seed)``; between ticks the servos track :meth:`hoprs.Replanner.reference`
+    through a first-order lag of time constant ``servo_lag`` [s] (0: none, velocity and acceleration fed
+    forward as in :func:`replay`). ``timestep`` and ``bandwidth`` are :func:`replay`'s; the step is made to
+    divide the tick as well. The replanner is stepped in place: its :attr:`~hoprs.Replanner.log` is the
+    flight's."""
+    from .replan import Replanner, _evaluate, _segment
+
+    if not isinstance(replanner, Replanner):
+        raise TypeError(f"replanner must be a hoprs.Replanner, got {type(replanner).__name__}")
+    if replanner.log:
+        raise ValueError("replanner must be fresh: it has stepped already (make a new one per flight)")
+    if isinstance(body_rate, bool) or not isinstance(body_rate, (int, float)) or not math.isfinite(body_rate):
+        raise ValueError(f"body_rate must be a finite float, got {body_rate!r}")
+    lag = _nonnegative("servo_lag", servo_lag)
+    sigma = _nonnegative("noise", noise)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+    began = time.perf_counter()
+    mujoco = mujoco_module()
+    base = copy.copy(load_model(model))
+    found = joints(base, hip=hip, leg=leg)
+    problem = replanner.problem
+    duration = problem.duration
+    tick_time = 1.0 / replanner.rate
+    step = _positive("timestep", timestep if timestep is not None else float(base.opt.timestep))
+    every = max(1, round(tick_time / step))
+    step = tick_time / every
+    steps = max(1, round(duration / step))
+    step = duration / steps
+    omega = _positive("bandwidth", bandwidth if bandwidth is not None else 0.1 / step)
+    base.opt.timestep = step
+    base.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
+    flags = mujoco.mjtDisableBit
+    base.opt.disableflags |= int(flags.mjDSBL_CONSTRAINT) | int(flags.mjDSBL_ACTUATION)
+    for passive in ("mjDSBL_PASSIVE", "mjDSBL_SPRING", "mjDSBL_DAMPER"):
+        if hasattr(flags, passive):
+            base.opt.disableflags &= ~int(getattr(flags, passive))
+
+    rng = np.random.default_rng(seed)
+
+    def tick(t: float, measured: Array) -> None:
+        seen = measured + rng.normal(0.0, sigma, size=6) if sigma > 0 else measured
+        if t < duration:
+            replanner.step(
+                t,
+                psi=seen[0],
+                l=seen[1],
+                theta=seen[2],
+                psi_rate=seen[3],
+                l_rate=seen[4],
+                theta_rate=seen[5],
+            )
+
+    opening = _segment(0.0, replanner.first_plan)
+
+    def open_reference(t: float) -> tuple[float, float, float, float]:
+        return _evaluate(opening, min(max(t, 0.0), duration))
+
+    def no_tick(t: float, measured: Array) -> None:
+        return None
+
+    flights = [
+        _flown(
+            mujoco,
+            base,
+            found,
+            problem,
+            reference,
+            on_tick,
+            step=step,
+            steps=steps,
+            every=every,
+            omega=omega,
+            lag=lag,
+            body_rate=body_rate,
+        )
+        for reference, on_tick in ((open_reference, no_tick), (replanner.reference, tick))
+    ]
+    (open_q, _), (q, refs) = flights
+    target = np.asarray(problem.target, dtype=np.float64)
+    t = np.linspace(0.0, duration, steps + 1)
+    planned = simulate(problem, replanner.first_plan.params, samples=steps + 1).q
+    return Flight(
+        t=_frozen(t),
+        q=_frozen(q),
+        reference=_frozen(refs),
+        open_loop_q=_frozen(open_q),
+        planned=_frozen(planned),
+        target=_frozen(target),
+        landing_error=_frozen(q[-1] - target),
+        open_loop_error=_frozen(open_q[-1] - target),
+        tracking_error=_frozen(np.abs(q[:, :2] - refs[:, :2]).max(axis=0)),
+        log=replanner.log,
         timestep=step,
         wall_time=time.perf_counter() - began,
     )
