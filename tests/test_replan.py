@@ -177,3 +177,18 @@ def test_fly_refuses_a_used_replanner_and_bad_disturbances(plan: hoprs.Result) -
     rp.step(1.0, **measured(rp, 1.0))
     with pytest.raises(ValueError, match=r"replanner must be fresh"):
         fly(path, rp)
+
+
+def test_the_fly_command_prints_both_landings_and_draws_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from hoprs.cli import main
+
+    path = str(EXAMPLES / "paper_20kg.xml")
+    args = ["fly", path, "--body-rate", "0.02", "--mass-error", "0.1", "--servo-lag", "0.01", "--noise", "1e-4"]
+    assert main([*args, "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "open loop    psi" in out and "closed loop  psi" in out and "replanned" in out
+    assert (tmp_path / "flight.png").stat().st_size > 10_000
+    assert main(["fly", path, "--mass-error", "-2"]) == 2
+    assert "--mass-error must be > -1" in capsys.readouterr().err

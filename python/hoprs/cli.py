@@ -10,15 +10,18 @@ result files), 1 failure while working, 130 interrupted. An error is one line ``
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+import numpy as np
+
 from . import configfile
 from ._hoprs import InfeasibleError, __version__
-from .config import Swarm
+from .config import Problem, Robot, Swarm
 from .configfile import Config
 from .planning import POLISHED_SWARM, optimize
 from .progress import Progress
@@ -241,6 +244,66 @@ def _replay(args: argparse.Namespace) -> int:
     return 1
 
 
+def _fly(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from . import mjcf
+    from .mujoco import fly
+    from .plotting import flight_figure, save
+    from .replan import Replanner
+
+    model = _inputs(lambda: mjcf.load_model(args.mjcf))
+    truth = _inputs(lambda: Robot.from_mjcf(model, hip=args.hip, leg=args.leg))
+    scale = 1.0 + args.mass_error
+    if scale <= 0:
+        raise UsageError(f"--mass-error must be > -1, got {args.mass_error}")
+    body = None if truth.body_mass is None else truth.body_mass * scale
+    planned_for = dataclasses.replace(truth, body_mass=body, thigh_mass=truth.thigh_mass * scale)
+    problem = _inputs(lambda: Problem(robot=planned_for, duration=args.duration, target=tuple(args.target)))
+    replanner = _inputs(lambda: Replanner(problem, rate=args.rate, budget=args.budget))
+    flight = _inputs(
+        lambda: fly(
+            model,
+            replanner,
+            body_rate=args.body_rate,
+            servo_lag=args.servo_lag,
+            noise=args.noise,
+            seed=args.seed,
+            hip=args.hip,
+            leg=args.leg,
+        )
+    )
+    steps = len(flight.t) - 1
+    print(
+        f"hoprs fly: {args.mjcf}, planned with body and thigh masses x {scale:g}, body rate {args.body_rate:g} "
+        f"rad/s at takeoff, servo lag {args.servo_lag:g} s, noise {args.noise:g} (MuJoCo, {steps} steps of "
+        f"{flight.timestep:.3g} s, replans at {args.rate:g} Hz, {flight.wall_time:.1f} s)"
+    )
+    for name, errors in (("open loop", flight.open_loop_error), ("closed loop", flight.landing_error)):
+        print(
+            f"{name:<12} psi {errors[0]:+.2e} rad  l {errors[1]:+.2e} m  theta {errors[2]:+.2e} rad "
+            f"({math.degrees(errors[2]):+.4f} deg)"
+        )
+    counts: dict[str, int] = {}
+    for tick in flight.log:
+        kind = tick.status.split(":")[0]
+        counts[kind] = counts.get(kind, 0) + 1
+    told = ", ".join(f"{n} {kind}" for kind, n in counts.items())
+    print(
+        f"{len(flight.log)} ticks: {told}; servos tracked within {flight.tracking_error[0]:.1e} rad, "
+        f"{flight.tracking_error[1]:.1e} m"
+    )
+    times = [tick.replan_time for tick in flight.log if tick.replanned]
+    if times:
+        print(f"wall time    replans median {1e3 * float(np.median(times)):.3f} ms, longest {1e3 * max(times):.3f} ms")
+    if args.out is not None:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        path = save(flight_figure(flight), out / "flight.png")
+        print(f"wrote {path}")
+    return 0
+
+
 def _grid(specs: list[str], target: tuple[float, float, float]) -> Any:
     """The targets of ``--grid AXIS=LOW:HIGH:COUNT`` options (the axes not named stay at the study's target),
     as an ``(M, 3)`` array of every combination."""
@@ -362,6 +425,28 @@ def _parser() -> argparse.ArgumentParser:
         metavar="TOL",
         help="largest landing error in any of psi, l, theta [rad, m] that counts as landed (default 1e-4)",
     )
+    flying = command(
+        "fly", _fly, "fly a plan in MuJoCo with a replanner in the loop, beside the same plan flown open loop"
+    )
+    flying.add_argument("mjcf", metavar="ROBOT.xml", help="the robot (see hoprs.Robot.from_mjcf)")
+    flying.add_argument(
+        "--target", type=float, nargs=3, metavar=("PSI", "L", "THETA"), default=[-math.pi / 4, 0.25, math.pi / 12]
+    )
+    flying.add_argument("--duration", type=_positive, default=5.0, metavar="S", help="the flight [s] (default 5)")
+    flying.add_argument("--body-rate", type=float, default=0.0, metavar="RAD/S", help="at takeoff, not planned for")
+    flying.add_argument(
+        "--mass-error", type=float, default=0.0, metavar="E", help="plan for body and thigh masses x (1 + E)"
+    )
+    flying.add_argument("--servo-lag", type=float, default=0.0, metavar="S", help="first-order lag of the servos")
+    flying.add_argument("--noise", type=float, default=0.0, metavar="SD", help="sensor noise (rad, m, per s)")
+    flying.add_argument("--seed", type=_nonnegative, default=0, help="the noise's seed")
+    flying.add_argument("--rate", type=_positive, default=200.0, metavar="HZ", help="replans per second")
+    flying.add_argument(
+        "--budget", type=_positive, metavar="S", help="time a replan may take (default: no limit in a simulation)"
+    )
+    flying.add_argument("--hip", metavar="JOINT", help="the hip's hinge (default: the only hinge below the root)")
+    flying.add_argument("--leg", metavar="JOINT", help="the leg's slide (default: the only slide below the root)")
+    flying.add_argument("--out", metavar="DIR", help="write the figure flight.png here")
     return parser
 
 

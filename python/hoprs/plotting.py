@@ -17,9 +17,18 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from .mujoco import Flight
     from .results import Result, Trajectory
 
-__all__ = ["MissingDependency", "configuration_figure", "controls_figure", "convergence_figure", "new_figure", "save"]
+__all__ = [
+    "MissingDependency",
+    "configuration_figure",
+    "controls_figure",
+    "convergence_figure",
+    "flight_figure",
+    "new_figure",
+    "save",
+]
 
 DPI = 110
 _LINE: dict[str, Any] = {"color": "C0", "linewidth": 1.8}
@@ -165,4 +174,35 @@ def convergence_figure(result: Result) -> Figure:
     ax.set_ylabel("J (Eq. 6)")
     ax.grid(alpha=0.3, which="both")
     figure.suptitle(f"Convergence: {result.evaluations} evaluations" + (" (stopped early)" if result.stopped else ""))
+    return figure
+
+
+def flight_figure(flight: Flight) -> Figure:
+    """A flight in MuJoCo (:func:`hoprs.mujoco.fly`): ``psi``, ``l`` and ``theta`` of the first plan, of that
+    plan flown open loop and of the closed loop, with the target; below, each flight's ``theta`` less the
+    first plan's, where the open loop drifts away and the closed loop is brought back."""
+    figure = new_figure(6.4, 7.6)
+    axes = figure.subplots(4, 1, sharex=True)
+    labels = (r"$\psi$ [rad]", r"$l$ [m]", r"$\theta$ [rad]")
+    for i, (ax, label) in enumerate(zip(axes[:3], labels, strict=True)):
+        ax.plot(flight.t, flight.planned[:, i], color="0.55", linewidth=2.6, label="planned")
+        ax.plot(flight.t, flight.open_loop_q[:, i], color="C1", linewidth=1.3, label="open loop (MuJoCo)")
+        ax.plot(flight.t, flight.q[:, i], color="C0", linewidth=1.3, label="closed loop (MuJoCo)")
+        ax.axhline(flight.target[i], **_TARGET, label="target")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[2].legend(loc="best", fontsize=8)
+    deviation = axes[3]
+    deviation.plot(flight.t, np.degrees(flight.open_loop_q[:, 2] - flight.planned[:, 2]), color="C1", label="open loop")
+    deviation.plot(flight.t, np.degrees(flight.q[:, 2] - flight.planned[:, 2]), color="C0", label="closed loop")
+    deviation.axhline(0.0, color="0.4", linewidth=0.8)
+    deviation.set_ylabel(r"$\theta - \theta_{plan}$ [deg]")
+    deviation.grid(alpha=0.3)
+    deviation.legend(loc="best", fontsize=8)
+    deviation.set_xlabel("t [s]")
+    deviation.set_xlim(0.0, float(flight.t[-1]))
+    figure.suptitle(
+        f"theta lands {np.degrees(flight.open_loop_theta_error):+.2f} deg off open loop, "
+        f"{np.degrees(flight.theta_error):+.3f} deg closed loop"
+    )
     return figure
