@@ -7,8 +7,12 @@ model (``L = J theta' + a psi' + b l'``, SPEC "The robot as built"; Eq. 3's ``J 
 ``a = m (l + d)^2``, ``b = 0``), and plans from there to the target in the time left, starting from the control
 of the plan in force (``Problem.start_controls``) so that the motors go on from where they are. The polish
 starts from the plan in force sampled at the new knots and runs alone, with no search: a replan that fails,
-or takes longer than its tick, leaves the plan in force, and the log says so. Near the end, where too little
-time is left to turn the body, the plan in force is held to the end.
+or takes longer than its tick, leaves the plan in force, and the log says so (a late plan is still the next
+replan's warm start, so a large change, such as the first measured momentum, converges over a few ticks).
+Near the end, where too little time is left to turn the body, the plan in force is held to the end.
+
+A replan is not interrupted: lateness is found when the polish returns (its SQP iterations are bounded), so a
+replan can overrun its tick by the polish's own time; its plan is then not put in force.
 """
 
 from __future__ import annotations
@@ -174,6 +178,7 @@ class Replanner:
         self._segments = [_segment(0.0, plan)]
         self._log: list[Tick] = []
         self._last: float | None = None
+        self._late: _Segment | None = None
 
     @property
     def end(self) -> float:
@@ -302,16 +307,24 @@ class Replanner:
         spent = time.perf_counter() - began
         if plan is not None and self.budget is not None and spent > self.budget:
             status = f"kept: the replan took {spent * 1e3:.3f} ms, over the budget of {self.budget * 1e3:.3f} ms"
+            # Too late to be in force, but the best guess there is: the next replan starts from it.
+            self._late = _segment(t, plan)
             plan = None
         if plan is not None:
             self._segments.append(_segment(t, plan))
+            self._late = None
         return self._record(t, state, momentum, spent, status)
 
     def _initial(self, t: float, left: float) -> Array:
-        """The plan in force at the new plan's interior knots: the warm start."""
+        """The warm start: the controls at the new plan's interior knots of the plan in force, or of a later
+        plan that came too late to be put in force."""
         n = self.problem.intervals
         times = t + left * np.arange(1, n) / n
-        values = np.array([self.reference(float(s))[2:] for s in times])
+        late = self._late
+        if late is not None:
+            values = np.array([_evaluate(late, float(s))[2:] for s in times])
+        else:
+            values = np.array([self.reference(float(s))[2:] for s in times])
         out: Array = np.concatenate([values[:, 0], values[:, 1]])
         return out
 

@@ -796,6 +796,47 @@ mod tests {
     }
 
     #[test]
+    fn a_first_knot_value_offsets_every_row_by_its_fixed_part() {
+        let limits = Limits {
+            leg: Some((0.0, 0.5)),
+            hip: Some((-0.9, 0.2)),
+            speed: Some((0.5, 0.3)),
+            acceleration: Some((1.0, 0.5)),
+        };
+        let planner = Planner::new(Problem {
+            robot: Robot {
+                limits,
+                ..Robot::default()
+            },
+            start: nalgebra::Vector3::new(0.2, 0.1, 0.0),
+            start_controls: nalgebra::Vector2::new(-0.3, 0.2),
+            ..Problem::default()
+        })
+        .unwrap();
+        let set = LimitSet::new(&planner).unwrap();
+        let lambda = [0.3, -0.2, 0.1, 0.25, 0.05, -0.1, 0.2, -0.15];
+        let x = DVector::from_column_slice(&lambda);
+        let constraints = set.constraints(&lambda);
+        // Each row's margin, found from the control with its fixed part, is rhs - row . lambda: the offset of
+        // every row is the fixed part's value at its point.
+        assert!(constraints.len() > 20);
+        for c in &constraints {
+            assert!((c.rhs - c.row.dot(&x) - c.margin).abs() < 1e-12, "{c:?}");
+        }
+        // And the extents start where the motion does: u(0) is the first knot value.
+        let extents = set.extents(&lambda);
+        let speed = extents
+            .iter()
+            .find(|e| e.bounded.limit == Limit::Speed(0))
+            .unwrap();
+        assert!(speed.lowest.0 <= -0.3 && speed.highest.0 >= -0.3);
+        for (limit, at) in [(Limit::Hip, 0.2), (Limit::Leg, 0.1)] {
+            let e = extents.iter().find(|e| e.bounded.limit == limit).unwrap();
+            assert!(e.lowest.0 <= at && e.highest.0 >= at);
+        }
+    }
+
+    #[test]
     fn a_fourier_series_is_limited_at_both_ends_and_between() {
         let limits = fourier(Limits {
             leg: Some((0.0, 0.5)),
