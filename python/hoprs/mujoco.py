@@ -1,5 +1,6 @@
-"""Replaying a plan in MuJoCo: stiff servos make the hip and the leg follow the planned ``psi(t)``, ``l(t)``,
-and the body turns as the physics of the whole robot says (SPEC, "The robot as built").
+"""Plans executed in MuJoCo: stiff servos make the hip and the leg follow the planned ``psi(t)``, ``l(t)``,
+and the body turns as the physics of the whole robot says (SPEC, "The robot as built"). :func:`replay` executes
+one plan; :func:`fly` executes the plans of a :class:`hoprs.Replanner` that sees MuJoCo's state every tick.
 
 Each servo is a spring-damper on its joint whose rest position moves along the plan: the joint feels
 ``kp (psi_ref - psi) + kv (u1_ref - dpsi/dt) + J du1_ref/dt`` (velocity and acceleration fed forward through the
