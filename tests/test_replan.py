@@ -192,3 +192,22 @@ def test_the_fly_command_prints_both_landings_and_draws_them(
     assert (tmp_path / "flight.png").stat().st_size > 10_000
     assert main(["fly", path, "--mass-error", "-2"]) == 2
     assert "--mass-error must be > -1" in capsys.readouterr().err
+
+
+def test_a_replan_starts_the_joints_on_the_reference_or_where_measured(plan: hoprs.Result) -> None:
+    off = {"psi": 0.01, "l": 0.002}
+    rp = hoprs.Replanner(hoprs.Problem(), plan=plan, budget=None)
+    ref = rp.reference(1.0)
+    seen = measured(rp, 1.0, psi=ref[0] + off["psi"], l=ref[1] + off["l"])
+    assert rp.step(1.0, **seen).replanned
+    start = rp.plan.problem.start
+    # On the reference, with the body turned as the joints' catching up will turn it (Eq. 3: b = 0).
+    robot = hoprs.Robot()
+    j = robot.body_inertia + robot.leg_mass * (seen["l"] + robot.upper_leg) ** 2
+    a = j - robot.body_inertia
+    assert start[:2] == pytest.approx(ref[:2], abs=1e-15)
+    assert start[2] == pytest.approx(seen["theta"] + a * off["psi"] / j, rel=1e-12)
+    measuring = hoprs.Replanner(hoprs.Problem(), plan=plan, budget=None, joints="measured")
+    assert measuring.step(1.0, **seen).replanned
+    assert measuring.plan.problem.start == pytest.approx((seen["psi"], seen["l"], seen["theta"]), abs=1e-15)
+    assert measuring.plan.problem.start_controls == pytest.approx(ref[2:], abs=1e-15)
