@@ -97,3 +97,18 @@ def test_zero_first_values_are_the_plan_from_rest_bit_for_bit() -> None:
 def test_bad_first_values_are_refused_by_name(fields: dict[str, object], error: type[Exception], match: str) -> None:
     with pytest.raises(error, match=match):
         hoprs.Problem(**fields)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("duration", [0.5, 5.0, 20.0])
+def test_a_moving_start_plans_at_any_duration(duration: float) -> None:
+    # The first values are speeds: a plan made in another time scale must carry them over as such.
+    speed = 5.0 / duration
+    problem = hoprs.Problem(duration=duration, start_controls=(0.3 * speed, 0.05 * speed))
+    res = hoprs.optimize(problem)
+    assert res.polish_converged and np.max(np.abs(res.terminal_residual)) <= 1e-10
+    np.testing.assert_allclose(res.u[0], problem.start_controls, rtol=1e-12)
+    for c, s in enumerate(splines(problem, res.params)):
+        np.testing.assert_allclose(res.u[:, c], s(res.t), atol=1e-12 * speed)
+    # The same motion as the 5 s plan, in its own time (SPEC: the problem is invariant under a time scale).
+    reference_plan = hoprs.optimize(MOVING)
+    assert res.energy * duration == pytest.approx(reference_plan.energy * 5.0, rel=1e-8)
