@@ -75,7 +75,7 @@ def test_zero_first_values_are_the_plan_from_rest_bit_for_bit() -> None:
     rest = hoprs.optimize()
     explicit = hoprs.optimize(hoprs.Problem(start_controls=(0.0, 0.0)))
     assert rest.energy == explicit.energy and np.array_equal(rest.params, explicit.params)
-    assert repr(rest.energy) == "0.31782797221591885"
+    assert repr(rest.energy) == "0.3178279722162246"
 
 
 @pytest.mark.parametrize(

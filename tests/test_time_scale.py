@@ -64,3 +64,12 @@ def test_a_light_robot_on_a_real_hop_is_refused_where_it_was() -> None:
         else:
             verdicts += "P" if res.ok else "?"
     assert verdicts == "RPPPRRRPRRPPRRPRPRPRRRRPPRRRPRPRPPPRRRRR"
+
+
+def test_a_moving_start_is_sped_up_with_the_flight() -> None:
+    # The first knot values are speeds: a flight of 0.5 s from (0.3, 0.05) at 5 s starts from ten times them.
+    slow = hoprs.optimize(hoprs.Problem(start_controls=(0.3, 0.05), target=(-0.5, 0.1, 0.2)))
+    fast = hoprs.optimize(hoprs.Problem(start_controls=(3.0, 0.5), target=(-0.5, 0.1, 0.2), duration=0.5))
+    assert slow.ok and fast.ok
+    np.testing.assert_allclose(fast.params, 10 * slow.params, rtol=1e-8, atol=1e-8)
+    assert fast.energy * 0.5 == pytest.approx(slow.energy * 5.0, rel=1e-10)

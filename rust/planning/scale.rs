@@ -2,8 +2,9 @@
 //! duration, so a flight of 0.2 s searches the landscape of one of 5 s.
 //!
 //! With `t' = s t` and `u' = u / s` every path in `(psi, l, theta)`, the start, the target and the position
-//! limits (leg, hip) stay the same; the knot values become `lambda / s`, the energy `E / s`, speed limits
-//! `v / s`, acceleration limits `a / s^2` and the momentum `L0 / s` (SPEC "Structure worth exploiting").
+//! limits (leg, hip) stay the same; the knot values (the given first ones too) become `lambda / s`, the energy
+//! `E / s`, speed limits `v / s`, acceleration limits `a / s^2` and the momentum `L0 / s` (SPEC "Structure
+//! worth exploiting").
 //! The planner takes `s = T_ref / T`, so the flight it plans always lasts [`REFERENCE_DURATION`], and maps
 //! what it found back to the user's units. Invariant under the change, so stated for the reference flight:
 //! the swarm's box and velocity clamp (knot values of `u'`), the penalty `mu` (weighing the reference
@@ -41,13 +42,14 @@ impl TimeScale {
         self.factor == 1.0
     }
 
-    /// `problem` seen in the reference flight's time: the duration `T_ref`, speed limits divided by `s`,
-    /// acceleration limits by `s^2` and the momentum by `s`.
+    /// `problem` seen in the reference flight's time: the duration `T_ref`, speed limits, the first knot
+    /// values (`start_controls`, speeds) and the momentum divided by `s`, acceleration limits by `s^2`.
     pub fn problem(self, problem: &Problem) -> Problem {
         let s = self.factor;
         let mut scaled = problem.clone();
         scaled.duration = REFERENCE_DURATION;
         scaled.robot.momentum = problem.robot.momentum / s;
+        scaled.start_controls = problem.start_controls / s;
         let limits = &mut scaled.robot.limits;
         limits.speed = limits.speed.map(|(a, b)| (a / s, b / s));
         limits.acceleration = limits.acceleration.map(|(a, b)| (a / (s * s), b / (s * s)));
