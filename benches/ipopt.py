@@ -54,7 +54,7 @@ def ipopt_solver(problem: hoprs.Problem, steps: int):  # type: ignore[no-untyped
         def u(p, s):  # type: ignore[no-untyped-def]
             return ((p[3] * s + p[2]) * s + p[1]) * s + p[0]
 
-        def rate(x, s):  # type: ignore[no-untyped-def]
+        def rate(x, s, p1=p1, p2=p2):  # type: ignore[no-untyped-def]
             a, b = u(p1, s), u(p2, s)
             j = robot.leg_mass * (x[1] + robot.upper_leg) ** 2
             return ca.vertcat(a, b, (robot.momentum - j * a) / (robot.body_inertia + j))
