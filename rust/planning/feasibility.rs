@@ -28,6 +28,13 @@ const MAX_CONTINUATION_STEPS: usize = 60;
 /// The shortest step of a continuation, as a fraction of the whole way.
 const MIN_STEP: f64 = 1e-4;
 
+/// The shortest step of the continuations that only lead on to something else where they stall: [`tighten`]
+/// (a stall falls back on [`reach_theta`]) and the first continuation of [`reach_theta`] (a stall goes on to
+/// [`extreme`] from its last motion). Past a stall the halving steps close in on where it lies, some 30
+/// polishes from a hundredth of the way to a ten-thousandth, and that spends most of a refusal's time for
+/// nothing the verdict needs.
+const LEAD_MIN_STEP: f64 = 1e-2;
+
 /// Sample times per knot interval of the first relaxation.
 const SAMPLES: usize = 8;
 
@@ -120,11 +127,12 @@ pub struct Homotopy {
 /// The one continuation of the plan: polishes the problems `at(s)` for `s` rising from 0 (the problem `start`
 /// solves) to 1 (`planner`'s own), each from the last one's motion. A step whose polish converges doubles the
 /// next; one whose polish fails is halved (a step already past `s = 1` halved until it falls short of it, as
-/// the same polish from the same motion would fail again), down to [`MIN_STEP`].
+/// the same polish from the same motion would fail again), down to `min_step`.
 pub fn homotopy(
     planner: &Planner,
     start: &[f64],
     settings: &PolishSettings,
+    min_step: f64,
     at: impl Fn(f64) -> Problem,
 ) -> Result<Homotopy> {
     let mut last = start.to_vec();
@@ -149,10 +157,10 @@ pub fn homotopy(
             step *= 2.0;
         } else {
             step *= 0.5;
-            while done + step >= 1.0 && next >= 1.0 && step >= MIN_STEP {
+            while done + step >= 1.0 && next >= 1.0 && step >= min_step {
                 step *= 0.5;
             }
-            if step < MIN_STEP {
+            if step < min_step {
                 break;
             }
         }
@@ -164,18 +172,19 @@ pub fn homotopy(
 }
 
 /// The continuation in `theta_f`: from `start` (a motion within the limits) the target's `theta` moves from
-/// the start's `theta(T)` to `goal`.
+/// the start's `theta(T)` to `goal`, in steps down to `min_step` of the way.
 pub fn continuation(
     planner: &Planner,
     start: &[f64],
     goal: f64,
     settings: &PolishSettings,
+    min_step: f64,
 ) -> Result<Homotopy> {
     let from = planner.final_state(start)?.z;
     let mut problem = planner.problem().clone();
     problem.target.z = goal;
     let toward = Planner::new(problem)?;
-    homotopy(&toward, start, settings, |s| {
+    homotopy(&toward, start, settings, min_step, |s| {
         let mut p = toward.problem().clone();
         p.target.z = from + s * (goal - from);
         p
@@ -240,7 +249,7 @@ pub fn tighten(
 ) -> Result<Option<Polished>> {
     let tight = planner.problem().robot.limits;
     let wide = holding(limits, &tight, free);
-    Ok(homotopy(planner, free, settings, |s| {
+    Ok(homotopy(planner, free, settings, LEAD_MIN_STEP, |s| {
         let mut p = planner.problem().clone();
         p.robot.limits = between(&wide, &tight, s);
         p
@@ -505,7 +514,7 @@ pub fn reach_theta(
     settings: &PolishSettings,
 ) -> Result<Polished> {
     let goal = planner.problem().target.z;
-    let toward = continuation(planner, within, goal, settings)?;
+    let toward = continuation(planner, within, goal, settings, LEAD_MIN_STEP)?;
     if let Some(polished) = toward.reached {
         return Ok(polished);
     }
@@ -517,7 +526,9 @@ pub fn reach_theta(
         near.theta <= goal
     };
     if beyond {
-        if let Some(polished) = continuation(planner, &near.params, goal, settings)?.reached {
+        if let Some(polished) =
+            continuation(planner, &near.params, goal, settings, MIN_STEP)?.reached
+        {
             return Ok(polished);
         }
     }
