@@ -1,4 +1,5 @@
-"""The hop's flight time, ``T = 2 v / g``: arithmetic only, so that every module may use it."""
+"""The hop's flight time, ``T = 2 v / g``, and the check of a positive number it needs: arithmetic only, so
+that every module may use it."""
 
 from __future__ import annotations
 

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .hop import checked_positive as _positive
 from .mjcf import Joints, joints, load_model, mujoco_module
 from .planning import simulate
 from .results import Trajectory
@@ -77,14 +78,6 @@ class Replay:
             f"({math.degrees(e[2]):+.4f} deg); tracking within {self.tracking_error[0]:.2e} rad, "
             f"{self.tracking_error[1]:.2e} m"
         )
-
-
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{name} must be a float, got {type(value).__name__}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be finite and > 0, got {value}")
-    return float(value)
 
 
 def _pitches(found: Joints, qpos: Array, rest: Array) -> Array:
@@ -156,6 +149,19 @@ def _root_slides(model: Any, found: Joints) -> list[int]:
     return [j for j in range(model.njnt) if int(model.jnt_dofadr[j]) in found.root_dof[:2]]
 
 
+def _servo_options(mujoco: Any, model: Any, step: float) -> None:
+    """``model``'s options for following a plan: the step, MuJoCo's RK4, constraints and the model's own
+    actuators off, and passive forces (the servos' springs and dampers) on."""
+    model.opt.timestep = step
+    model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
+    flags = mujoco.mjtDisableBit
+    model.opt.disableflags |= int(flags.mjDSBL_CONSTRAINT) | int(flags.mjDSBL_ACTUATION)
+    # The servos are passive forces: MuJoCo 3.2 switches them off as one flag, later versions as two.
+    for passive in ("mjDSBL_PASSIVE", "mjDSBL_SPRING", "mjDSBL_DAMPER"):
+        if hasattr(flags, passive):
+            model.opt.disableflags &= ~int(getattr(flags, passive))
+
+
 def replay(
     result: Trajectory,
     model: Any,
@@ -184,14 +190,7 @@ def replay(
     steps = max(1, round(duration / step))
     step = duration / steps
     omega = _positive("bandwidth", bandwidth if bandwidth is not None else 0.1 / step)
-    model.opt.timestep = step
-    model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
-    flags = mujoco.mjtDisableBit
-    model.opt.disableflags |= int(flags.mjDSBL_CONSTRAINT) | int(flags.mjDSBL_ACTUATION)
-    # The servos are passive forces: MuJoCo 3.2 switches them off as one flag, later versions as two.
-    for passive in ("mjDSBL_PASSIVE", "mjDSBL_SPRING", "mjDSBL_DAMPER"):
-        if hasattr(flags, passive):
-            model.opt.disableflags &= ~int(getattr(flags, passive))
+    _servo_options(mujoco, model, step)
 
     data = mujoco.MjData(model)
     start = problem.start
@@ -454,13 +453,7 @@ def fly(
     steps = max(1, round(duration / step))
     step = duration / steps
     omega = _positive("bandwidth", bandwidth if bandwidth is not None else 0.1 / step)
-    base.opt.timestep = step
-    base.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
-    flags = mujoco.mjtDisableBit
-    base.opt.disableflags |= int(flags.mjDSBL_CONSTRAINT) | int(flags.mjDSBL_ACTUATION)
-    for passive in ("mjDSBL_PASSIVE", "mjDSBL_SPRING", "mjDSBL_DAMPER"):
-        if hasattr(flags, passive):
-            base.opt.disableflags &= ~int(getattr(flags, passive))
+    _servo_options(mujoco, base, step)
 
     rng = np.random.default_rng(seed)
 

@@ -28,6 +28,7 @@ import numpy.typing as npt
 
 from . import _hoprs
 from .config import Problem, checked_int
+from .hop import checked_positive as _positive
 from .planning import POLISHED_SWARM, optimize, warm_only
 from .results import Result
 
@@ -89,14 +90,6 @@ def _evaluate(segment: _Segment, t: float) -> tuple[float, float, float, float]:
     u = a + s * (b + s * (c + s * d))
     q = segment.origin[:, i] + s * (a + s * (b / 2 + s * (c / 3 + s * d / 4)))
     return float(q[0]), float(q[1]), float(u[0]), float(u[1])
-
-
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{name} must be a float, got {type(value).__name__}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be finite and > 0, got {value}")
-    return float(value)
 
 
 def _measured(name: str, value: Any) -> float:

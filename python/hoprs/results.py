@@ -51,9 +51,9 @@ class Status(str, enum.Enum):
 class LimitReport:
     """One limit over a motion: its bounds ``low <= f(t) <= high``, the ``lowest`` and ``highest`` value of ``f``
     over ``[0, T]`` and when (exact extremes, for spline and Fourier controls alike; ``exact=False`` where they
-    come from the samples), and the multipliers the polish found for its lower and its upper bound (each the sum over the
-    instants where the motion is at that bound; 0 where it is not, or the run did not polish): relaxing the
-    bound by ``delta`` saves about ``multiplier * delta`` of energy."""
+    come from the samples), and the multipliers the polish found for its lower and its upper bound (each the
+    sum over the instants where the motion is at that bound; 0 where it is not, or the run did not polish):
+    relaxing the bound by ``delta`` saves about ``multiplier * delta`` of energy."""
 
     name: str
     low: float
