@@ -149,6 +149,14 @@ def _root_slides(model: Any, found: Joints) -> list[int]:
     return [j for j in range(model.njnt) if int(model.jnt_dofadr[j]) in found.root_dof[:2]]
 
 
+def _own_copy(model: Any, hip: str | None, leg: str | None) -> tuple[Any, Any, Joints]:
+    """The mujoco module, a copy of ``model`` (a path, XML text or an ``MjModel``) that a run may change, and
+    its hip and leg joints."""
+    mujoco = mujoco_module()
+    own = copy.copy(load_model(model))
+    return mujoco, own, joints(own, hip=hip, leg=leg)
+
+
 def _servo_options(mujoco: Any, model: Any, step: float) -> None:
     """``model``'s options for following a plan: the step, MuJoCo's RK4, constraints and the model's own
     actuators off, and passive forces (the servos' springs and dampers) on."""
@@ -181,9 +189,7 @@ def replay(
     if not isinstance(result, Trajectory):
         raise TypeError(f"result must be a hoprs.Result or hoprs.Trajectory, got {type(result).__name__}")
     began = time.perf_counter()
-    mujoco = mujoco_module()
-    model = copy.copy(load_model(model))
-    found = joints(model, hip=hip, leg=leg)
+    mujoco, model, found = _own_copy(model, hip, leg)
     problem = result.problem
     duration = problem.duration
     step = _positive("timestep", timestep if timestep is not None else float(model.opt.timestep))
@@ -441,9 +447,7 @@ def fly(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be an int >= 0, got {seed!r}")
     began = time.perf_counter()
-    mujoco = mujoco_module()
-    base = copy.copy(load_model(model))
-    found = joints(base, hip=hip, leg=leg)
+    mujoco, base, found = _own_copy(model, hip, leg)
     problem = replanner.problem
     duration = problem.duration
     tick_time = 1.0 / replanner.rate

@@ -17,7 +17,8 @@ use crate::planning::curvature::{derivatives, Derivatives};
 use crate::planning::limits::{Bounded, Constraint, Limit, LimitSet};
 use crate::planning::objective::Planner;
 use crate::planning::polish::{
-    multipliers, polish, range_and_null_space, working_set_step, PolishSettings, Polished, ACTIVE,
+    multipliers, polish, range_and_null_space, working_set, working_set_step, PolishSettings,
+    Polished, ACTIVE,
 };
 use crate::planning::problem::Problem;
 use crate::planning::subspace::Subspace;
@@ -385,12 +386,7 @@ pub fn extreme(
             break;
         };
         let mut p = &p_eq + &lift * shortest;
-        let working: Vec<&Constraint> = active
-            .iter()
-            .zip(mu.iter())
-            .filter(|(_, &m)| m > 0.0)
-            .map(|(r, _)| *r)
-            .collect();
+        let working = working_set(&active, &mu);
         if !working.is_empty() {
             if let Some(step) = working_set_step(&a, &c, &w, &g, &working) {
                 if linear

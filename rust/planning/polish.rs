@@ -287,12 +287,7 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         // least distance program's step, on a Hessian made convex over the larger null space of A alone, only
         // converges linearly. It is taken where that Hessian is positive definite and the step keeps every
         // other linearised limit.
-        let working: Vec<&Constraint> = active
-            .iter()
-            .zip(mu.iter())
-            .filter(|(_, &m)| m > 0.0)
-            .map(|(r, _)| *r)
-            .collect();
+        let working = working_set(&active, &mu);
         if !working.is_empty() {
             if let Some(step) = working_set_step(&a, &c, &w, &g, &working) {
                 if constraints
@@ -364,6 +359,16 @@ pub(crate) fn range_and_null_space(rows: &DMatrix<f64>) -> (DMatrix<f64>, DMatri
     };
     let m = rows.nrows();
     (columns(&order[..m]), columns(&order[m..]))
+}
+
+/// The limits of `active` whose multipliers in `mu` are positive: the working set of the Newton step.
+pub(crate) fn working_set<'a>(active: &[&'a Constraint], mu: &DVector<f64>) -> Vec<&'a Constraint> {
+    active
+        .iter()
+        .zip(mu.iter())
+        .filter(|(_, &m)| m > 0.0)
+        .map(|(r, _)| *r)
+        .collect()
 }
 
 /// The Newton step of `min g^T p + p^T W p / 2` subject to `A p = -c` and `row . p = margin` for every
