@@ -12,9 +12,11 @@ pub fn nnls(m: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
     let mut passive = vec![false; n];
     let scale = m.amax().max(b.amax()).max(1.0);
     let tolerance = 1e3 * f64::EPSILON * scale * scale * (m.nrows() + n) as f64;
+    // The transpose once: the gradient below is the same product every outer iteration.
+    let mt = m.transpose();
     // Each outer iteration frees one index for good; 3 n bounds it as in Lawson and Hanson.
     for _ in 0..3 * n.max(1) {
-        let w = m.transpose() * (b - m * &u);
+        let w = &mt * (b - m * &u);
         let Some(t) = (0..n)
             .filter(|&j| !passive[j] && w[j] > tolerance)
             .max_by(|&i, &j| w[i].total_cmp(&w[j]))

@@ -6,7 +6,8 @@
 //! set, so a program without solution proves that no motion exists, and one with a solution is refined by
 //! adding the exact extremes it breaks. `theta(T)` is then the one nonlinear condition, reached by
 //! continuation: polishes whose `theta` target moves step by step from a motion within the limits. Where it
-//! stalls, an SQP on `theta(T)` itself finds how far it can go: its local extremes within the limits.
+//! stalls, an SQP on `theta(T)` itself finds how far it can go: its local extremes within the limits. A
+//! request beyond the extreme toward its target is refused from that SQP alone.
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
@@ -44,6 +45,14 @@ const STEP_SAMPLES: usize = 32;
 
 /// How far beyond the largest violation a limit's row is left out of a least distance program.
 const FAR: f64 = 100.0;
+
+/// Rows per unknown that one least distance program of [`nearest`] holds before the rows its answer breaks
+/// are added.
+const ROUND_ROWS: usize = 4;
+
+/// Largest envelope of an active extreme in [`extreme`]'s Hessian, `mu |a|^2 / |f''|`, relative to the size of
+/// `theta(T)`'s own Hessian.
+const ENVELOPE_CAP: f64 = 1e4;
 
 /// A limit counts as held when broken by at most this much.
 const HELD: f64 = 1e-12;
@@ -344,10 +353,16 @@ pub fn extreme(
         iterations += 1;
         // The Lagrangian's Hessian: theta(T)'s and the envelopes of the active extremes (the terminal rows left
         // are linear).
+        // An envelope whose extreme barely turns (`f''` near zero, as just past a knot where the piece is nearly
+        // straight) is huge: the model it gives holds only while the extreme stays where it is, and the steps it
+        // allows shrink to nothing, so the iterations crawl. Such envelopes are left out.
         let mut w = theta_hessian * sign;
+        let cap = ENVELOPE_CAP * w.amax().max(1.0);
         for (k, r) in active.iter().enumerate() {
             if let Some((slope, scale)) = &r.turn {
-                w += slope * slope.transpose() * (mu[k] * scale);
+                if mu[k] * scale * slope.norm_squared() <= cap {
+                    w += slope * slope.transpose() * (mu[k] * scale);
+                }
             }
         }
         let (y, z) = range_and_null_space(&a);
@@ -441,6 +456,13 @@ pub fn extreme(
 /// by the largest violation at `z = 0`: the program is the same, and the NNLS inside it, whose tolerance grows
 /// with the size of its entries, sees them of one scale. A unit row whose `f` is beyond [`FAR`] times that
 /// cannot bind a shorter `z`: it is left out unless the answer breaks it.
+///
+/// The rows enter as the answer needs them: the first program holds the [`ROUND_ROWS`] nearest rows per
+/// unknown, and each round adds as many of the rows the last answer breaks, the most broken first. An answer
+/// that meets every row is the answer of them all (the program is convex), and a subset without one proves
+/// that the whole has none. The shortest `z` binds at most as many rows as it has entries, so a few small
+/// programs replace one over thousands of sample rows, most of which never bind, and each is solved to
+/// rounding (NNLS over thousands of nearly parallel columns stops short of that).
 fn nearest(mut e: DMatrix<f64>, mut f: DVector<f64>) -> Option<DVector<f64>> {
     for k in 0..e.nrows() {
         let size = e.row(k).norm();
@@ -454,17 +476,28 @@ fn nearest(mut e: DMatrix<f64>, mut f: DVector<f64>) -> Option<DVector<f64>> {
         return Some(DVector::zeros(e.ncols()));
     }
     f /= reach;
+    let round = ROUND_ROWS * e.ncols().max(1);
     let mut near: Vec<usize> = (0..f.len()).filter(|&k| f[k] <= FAR).collect();
+    near.sort_by(|&i, &j| f[i].total_cmp(&f[j]));
+    let mut held = vec![false; f.len()];
+    for &k in near.iter().take(round) {
+        held[k] = true;
+    }
     loop {
-        let z = least_distance(&e.select_rows(&near), &f.select_rows(&near))?.z;
-        let broken: Vec<usize> = (0..f.len())
-            .filter(|&k| f[k] > FAR && e.row(k).dot(&z.transpose()) > f[k])
-            .filter(|k| !near.contains(k))
+        // The rows in their given order: a program small enough for one round is solved as it is given.
+        let rows: Vec<usize> = (0..f.len()).filter(|&k| held[k]).collect();
+        let z = least_distance(&e.select_rows(&rows), &f.select_rows(&rows))?.z;
+        let excess = &e * &z - &f;
+        let mut broken: Vec<usize> = (0..f.len())
+            .filter(|&k| !held[k] && excess[k] > 0.0)
             .collect();
         if broken.is_empty() {
             return Some(z * reach);
         }
-        near.extend(broken);
+        broken.sort_by(|&i, &j| excess[j].total_cmp(&excess[i]));
+        for &k in broken.iter().take(round) {
+            held[k] = true;
+        }
     }
 }
 
@@ -500,9 +533,14 @@ fn restore(
 
 /// A polished motion of `planner`'s problem reached by continuation in `theta_f` from `within` (a motion within
 /// the limits), or, where none is, [`HoprsError::Infeasible`] with the local extremes of `theta(T)` within
-/// the limits: where the continuation stalls, [`extreme`] carries its last motion on to the extreme of
-/// `theta(T)` that way (and a target short of that extreme is continued to from there), and from `within`
-/// to the extreme the other way.
+/// the limits.
+///
+/// The extreme toward the target comes first, from `within` ([`extreme`]). Where it is a KKT point short of
+/// the target, the request is refused with it and the extreme the other way, without a continuation: most
+/// refusals end there, and the continuation's polishes toward a target out of reach are most of what a
+/// refusal would cost otherwise. Where it reaches the target, or stops without meeting the KKT conditions,
+/// the continuation runs from `within`; where that stalls, [`extreme`] carries its last motion on to the
+/// extreme that way (and a target short of that extreme is continued to from there).
 pub fn reach_theta(
     planner: &Planner,
     limits: &LimitSet,
@@ -510,24 +548,26 @@ pub fn reach_theta(
     settings: &PolishSettings,
 ) -> Result<Polished> {
     let goal = planner.problem().target.z;
-    let toward = continuation(planner, within, goal, settings, LEAD_MIN_STEP)?;
-    if let Some(polished) = toward.reached {
-        return Ok(polished);
-    }
     let up = goal > planner.final_state(within)?.z;
-    let near = extreme(planner, limits, &toward.last, up, settings)?;
-    let beyond = if up {
-        near.theta >= goal
+    let beyond = |e: &Extreme| if up { e.theta >= goal } else { e.theta <= goal };
+    let first = extreme(planner, limits, within, up, settings)?;
+    let near = if first.converged && !beyond(&first) {
+        first
     } else {
-        near.theta <= goal
-    };
-    if beyond {
-        if let Some(polished) =
-            continuation(planner, &near.params, goal, settings, MIN_STEP)?.reached
-        {
+        let toward = continuation(planner, within, goal, settings, LEAD_MIN_STEP)?;
+        if let Some(polished) = toward.reached {
             return Ok(polished);
         }
-    }
+        let near = extreme(planner, limits, &toward.last, up, settings)?;
+        if beyond(&near) {
+            if let Some(polished) =
+                continuation(planner, &near.params, goal, settings, MIN_STEP)?.reached
+            {
+                return Ok(polished);
+            }
+        }
+        near
+    };
     let far = extreme(planner, limits, within, !up, settings)?;
     Err(out_of_reach(
         planner,
@@ -608,6 +648,41 @@ mod tests {
             ..Problem::default()
         };
         Planner::new(problem).unwrap()
+    }
+
+    /// Many nearly parallel rows, as the sample rows of one limit at neighbouring times, a few of them broken
+    /// at `z = 0`: the rows entered as the answer needs them give the shortest `z` of all of them.
+    #[test]
+    fn the_rows_entered_as_needed_give_the_shortest_point_of_all_of_them() {
+        let (m, n) = (600, 6);
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let e = DMatrix::from_fn(m, n, |k, j| {
+            let t = k as f64 / m as f64;
+            (1.0 + j as f64 * t).sin() + 0.01 * (j as f64 + 1.0) * (7.0 * t).cos()
+        }) + DMatrix::from_fn(m, n, |_, _| 1e-3 * next());
+        let f = DVector::from_fn(m, |k, _| 0.2 + (k as f64 * 0.37).sin() + 0.05 * next());
+        assert!(f.iter().any(|&v| v < 0.0));
+        let z = nearest(e.clone(), f.clone()).unwrap();
+        assert!((&e * &z - &f).max() <= 1e-12, "a row is broken");
+        // The program over every row at once, as least_distance solves it: the same point.
+        let all = least_distance(&e, &f).unwrap().z;
+        assert!((&e * &all - &f).max() <= 1e-8);
+        assert!((&z - &all).amax() <= 1e-7 * all.amax(), "{z} against {all}");
+        assert!(z.norm() <= all.norm() * (1.0 + 1e-12));
+        // Contradictory rows among the far ones are found: z_0 >= 1 and z_0 <= -1.
+        let mut e2 = e.clone().insert_rows(m, 2, 0.0);
+        let mut f2 = f.clone().insert_rows(m, 2, 0.0);
+        e2[(m, 0)] = -1.0;
+        f2[m] = -1.0;
+        e2[(m + 1, 0)] = 1.0;
+        f2[m + 1] = -1.0;
+        assert!(nearest(e2, f2).is_none());
     }
 
     // tests/test_limits.py checks the same range against SLSQP, and that targets just inside it plan.
