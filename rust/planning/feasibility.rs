@@ -352,10 +352,9 @@ pub fn extreme(
         }
         iterations += 1;
         // The Lagrangian's Hessian: theta(T)'s and the envelopes of the active extremes (the terminal rows left
-        // are linear).
-        // An envelope whose extreme barely turns (`f''` near zero, as just past a knot where the piece is nearly
-        // straight) is huge: the model it gives holds only while the extreme stays where it is, and the steps it
-        // allows shrink to nothing, so the iterations crawl. Such envelopes are left out.
+        // are linear). An envelope whose extreme barely turns (`f''` near zero, as just past a knot where the
+        // piece is nearly straight) is huge: the model it gives holds only while the extreme stays where it is,
+        // and the steps it allows shrink to nothing, so the iterations crawl. Such envelopes are left out.
         let mut w = theta_hessian * sign;
         let cap = ENVELOPE_CAP * w.amax().max(1.0);
         for (k, r) in active.iter().enumerate() {
