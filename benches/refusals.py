@@ -1,7 +1,8 @@
 """Wall time of requests whose theta target is out of reach, and of plans that take the same fallback.
 
 A refusal runs the whole fallback: the search, the plan without limits and the continuation in the limits from
-it, the continuation in ``theta_f`` and the extremes of ``theta(T)`` within the limits. Each case runs
+it, then the extreme of ``theta(T)`` toward the target within the limits (and the continuation in ``theta_f``
+only where that extreme reaches the target or is not a KKT point) and the extreme the other way. Each case runs
 ``--repeats`` times; the script prints the median and the fastest (this machine's noise only ever adds time).
 Run: ``python benches/refusals.py [--repeats 5]``; to compare two builds, run it in each, interleaved.
 """
