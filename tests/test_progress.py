@@ -83,8 +83,11 @@ def test_progress_bar_is_silent_when_disabled() -> None:
     assert Progress(10, stream=io.StringIO()).enabled is False  # not a terminal
 
 
+# The child handles SIGINT as an interactive Python does even where it inherits SIGINT ignored (a CI job started
+# in the background of a non-interactive shell), which would leave Python without its handler.
 CHILD = """
-import sys, time, hoprs
+import signal, sys, time, hoprs
+signal.signal(signal.SIGINT, signal.default_int_handler)
 print("started", flush=True)
 try:
     {run}
