@@ -476,10 +476,9 @@ fn nearest(mut e: DMatrix<f64>, mut f: DVector<f64>) -> Option<DVector<f64>> {
     }
     f /= reach;
     let round = ROUND_ROWS * e.ncols().max(1);
-    let mut near: Vec<usize> = (0..f.len()).filter(|&k| f[k] <= FAR).collect();
-    near.sort_by(|&i, &j| f[i].total_cmp(&f[j]));
     let mut held = vec![false; f.len()];
-    for &k in near.iter().take(round) {
+    let near: Vec<usize> = (0..f.len()).filter(|&k| f[k] <= FAR).collect();
+    for k in fewest(near, round, |&i, &j| f[i].total_cmp(&f[j])) {
         held[k] = true;
     }
     loop {
@@ -487,17 +486,32 @@ fn nearest(mut e: DMatrix<f64>, mut f: DVector<f64>) -> Option<DVector<f64>> {
         let rows: Vec<usize> = (0..f.len()).filter(|&k| held[k]).collect();
         let z = least_distance(&e.select_rows(&rows), &f.select_rows(&rows))?.z;
         let excess = &e * &z - &f;
-        let mut broken: Vec<usize> = (0..f.len())
+        let broken: Vec<usize> = (0..f.len())
             .filter(|&k| !held[k] && excess[k] > 0.0)
             .collect();
         if broken.is_empty() {
             return Some(z * reach);
         }
-        broken.sort_by(|&i, &j| excess[j].total_cmp(&excess[i]));
-        for &k in broken.iter().take(round) {
+        for k in fewest(broken, round, |&i, &j| excess[j].total_cmp(&excess[i])) {
             held[k] = true;
         }
     }
+}
+
+/// The first `count` of `items` in the order `by`, in no particular order (a selection, not a sort: `items` may
+/// hold thousands of sample rows).
+fn fewest(
+    mut items: Vec<usize>,
+    count: usize,
+    by: impl FnMut(&usize, &usize) -> std::cmp::Ordering,
+) -> Vec<usize> {
+    if items.len() > count {
+        if let Some(last) = count.checked_sub(1) {
+            items.select_nth_unstable_by(last, by);
+        }
+        items.truncate(count);
+    }
+    items
 }
 
 /// The point nearest `x + d` to `x` that keeps the linear terminal rows `a` where they were meant to be
