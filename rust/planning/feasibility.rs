@@ -551,7 +551,8 @@ fn restore(
 /// The extreme toward the target comes first, from `within` ([`extreme`]). Where it is a KKT point short of
 /// the target, the request is refused with it and the extreme the other way, without a continuation: most
 /// refusals end there, and the continuation's polishes toward a target out of reach are most of what a
-/// refusal would cost otherwise. Where it reaches the target, or stops without meeting the KKT conditions,
+/// refusal would cost otherwise. Both are local extremes, those reached from `within`; the extreme from where
+/// a continuation stalls can lie further out. Where it reaches the target, or stops without meeting the KKT conditions,
 /// the continuation runs from `within`; where that stalls, [`extreme`] carries its last motion on to the
 /// extreme that way (and a target short of that extreme is continued to from there).
 pub fn reach_theta(
