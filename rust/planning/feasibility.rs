@@ -15,11 +15,11 @@ use crate::dynamics::limits::Limits;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::least_distance;
 use crate::planning::curvature::{derivatives, Derivatives};
-use crate::planning::limits::{Bounded, Constraint, Limit, LimitSet};
+use crate::planning::limits::{Bounded, Limit, LimitSet};
 use crate::planning::objective::Planner;
 use crate::planning::polish::{
-    multipliers, polish, range_and_null_space, working_set, working_set_step, PolishSettings,
-    Polished, ACTIVE,
+    first_order, polish, range_and_null_space, working_set, working_set_step, FirstOrder,
+    PolishSettings, Polished, ACTIVE,
 };
 use crate::planning::problem::Problem;
 use crate::planning::subspace::Subspace;
@@ -332,13 +332,13 @@ pub fn extreme(
         let a = jacobian.rows(0, 2).into_owned();
         let g = jacobian.row(2).transpose() * sign;
         let constraints = limits.constraints(x.as_slice());
-        let worst = constraints.iter().fold(0.0_f64, |w, r| w.max(-r.margin));
-        let active: Vec<&Constraint> = constraints.iter().filter(|r| r.margin <= ACTIVE).collect();
-        let (nu, mu) = multipliers(&a, &g, &active);
-        let mut stationarity = &g + a.transpose() * &nu;
-        for (k, r) in active.iter().enumerate() {
-            stationarity += &r.row * mu[k];
-        }
+        let FirstOrder {
+            worst,
+            active,
+            mu,
+            stationarity,
+            ..
+        } = first_order(&a, &g, &constraints);
         let converged = worst <= settings.constraint_tolerance
             && c.amax() <= settings.constraint_tolerance
             && stationarity.amax() <= settings.kkt_tolerance * g.amax().max(1.0);

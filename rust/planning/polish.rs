@@ -123,6 +123,43 @@ pub(crate) fn multipliers(
     (least_squares_multipliers(a, &pulled), mu)
 }
 
+/// The first-order conditions at a point, as both SQPs (the polish and [`extreme`](super::feasibility::extreme))
+/// check them.
+pub(crate) struct FirstOrder<'a> {
+    /// The largest amount by which a limit is broken (`0` where all hold).
+    pub worst: f64,
+    /// The limits at their bounds (margin within [`ACTIVE`]).
+    pub active: Vec<&'a Constraint>,
+    /// The multipliers of the terminal rows `A`.
+    pub nu: DVector<f64>,
+    /// The multipliers `mu >= 0` of `active`.
+    pub mu: DVector<f64>,
+    /// `g + A^T nu + sum_k mu_k row_k`.
+    pub stationarity: DVector<f64>,
+}
+
+/// [`FirstOrder`] for the gradient `g`, the terminal rows `a` and the limits' `constraints` at a point.
+pub(crate) fn first_order<'a>(
+    a: &DMatrix<f64>,
+    g: &DVector<f64>,
+    constraints: &'a [Constraint],
+) -> FirstOrder<'a> {
+    let worst = constraints.iter().fold(0.0_f64, |w, r| w.max(-r.margin));
+    let active: Vec<&Constraint> = constraints.iter().filter(|r| r.margin <= ACTIVE).collect();
+    let (nu, mu) = multipliers(a, g, &active);
+    let mut stationarity = g + a.transpose() * &nu;
+    for (k, r) in active.iter().enumerate() {
+        stationarity += &r.row * mu[k];
+    }
+    FirstOrder {
+        worst,
+        active,
+        nu,
+        mu,
+        stationarity,
+    }
+}
+
 /// `nu` minimising `|g + A^T nu|`.
 fn least_squares_multipliers(a: &DMatrix<f64>, g: &DVector<f64>) -> DVector<f64> {
     let normal = a * a.transpose();
@@ -177,13 +214,13 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         let constraints = limits
             .as_ref()
             .map_or_else(Vec::new, |l| l.constraints(x.as_slice()));
-        let worst = constraints.iter().fold(0.0_f64, |w, r| w.max(-r.margin));
-        let active: Vec<&Constraint> = constraints.iter().filter(|r| r.margin <= ACTIVE).collect();
-        let (nu, mu) = multipliers(&a, &g, &active);
-        let mut stationarity = &g + a.transpose() * &nu;
-        for (k, r) in active.iter().enumerate() {
-            stationarity += &r.row * mu[k];
-        }
+        let FirstOrder {
+            worst,
+            active,
+            nu,
+            mu,
+            stationarity,
+        } = first_order(&a, &g, &constraints);
         let kkt = stationarity.amax();
         let converged = c.amax() <= settings.constraint_tolerance
             && worst <= settings.constraint_tolerance
