@@ -148,6 +148,23 @@ pub fn bounded(limits: &Limits) -> Vec<Bounded> {
     out
 }
 
+/// How near a pinned end (relative to its knot interval) an interior extreme of a position is left to the
+/// pinned slope ([`LimitSet::beside_pinned_end`]): a dip of at most `|c| (h / 50)^4 / 24`, which the polish
+/// still sees in its exact violation and does not call converged.
+const NEAR_PINNED_END: f64 = 2e-2;
+
+/// True where a position `at` of an end of the motion is on `bound`'s upper (or lower) bound, to within the
+/// margin at which the polish counts a limit active (`1e-9`): the end position is the target's, met only as
+/// the polish converges.
+fn on_bound(bound: &Bounded, at: f64, upper: bool) -> bool {
+    let tolerance = 1e-9 * bound.low.abs().max(bound.high.abs()).max(1.0);
+    if upper {
+        at >= bound.high - tolerance
+    } else {
+        at <= bound.low + tolerance
+    }
+}
+
 /// One inequality `row . lambda <= rhs` at a point where a limit may be at its worst.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Constraint {
@@ -463,6 +480,9 @@ impl LimitSet {
         for (b, i, s, f, curve) in points {
             let bound = self.bounds[b];
             let interior = self.interior(i, s);
+            if interior && self.beside_pinned_end(b, i, s, lambda) {
+                continue;
+            }
             let (row, turn) = self.rows(b, i, s);
             if row.amax() == 0.0 {
                 continue;
@@ -544,25 +564,60 @@ impl LimitSet {
     /// control starts at zero), a Fourier series' `q_0 + u(0) t`, and likewise near `t_N`. Without these rows
     /// the extreme next to the end shrinks into it as the motion approaches the bound, and its row vanishes
     /// with it.
+    /// The position of control `k` at `t_N` and the slope there of a first knot value's fixed part.
+    fn end_position(&self, k: usize, lambda: &[f64]) -> (f64, f64) {
+        // The position at t_N is the start plus the control's integral, w . lambda_k.
+        let start = self.start_control(k);
+        let mut end = self.start[k] + self.integral(k, lambda);
+        // A control that starts from a first knot value moves the position by `s_k t` at once (it points
+        // inside, Problem says), and its fixed part turns the end's slope.
+        let mut fixed_slope = 0.0;
+        if let Shape::Spline { basis, widths, .. } = &self.shape {
+            if start != 0.0 {
+                end += basis.start_integral(k);
+                let last = widths.len() - 1;
+                fixed_slope = start * piece_derivative(basis.first_piece(last), widths[last]);
+            }
+        }
+        (end, fixed_slope)
+    }
+
+    /// True for an interior extreme of a spline's position within [`NEAR_PINNED_END`] of an end where the
+    /// control is pinned to zero and the position is on a bound. There the position is
+    /// `q_end + a tau^2 / 2 + c tau^4 / 24 + ...` (`a` the pinned slope of [`Self::pinned_slopes`], `s'' = 0`
+    /// at the ends): an extreme at a tiny `tau` exists only where `a` has the wrong sign, which the pinned
+    /// slope's own row already refuses, or dips below the bound by at most `|c| tau^4 / 24`. Its row is that
+    /// slope's times `tau^2 / 2` and its curvature vanishes with `tau`: kept, it draws the multiplier of the
+    /// slope onto a row a millionth its size, and the polish's merit penalty and envelope Hessian with it.
+    fn beside_pinned_end(&self, b: usize, span: usize, s: f64, lambda: &[f64]) -> bool {
+        let Shape::Spline { widths, .. } = &self.shape else {
+            return false;
+        };
+        let bound = self.bounds[b];
+        if bound.limit.order() != Order::Integral {
+            return false;
+        }
+        let k = bound.limit.control();
+        let on_bound = |at: f64| on_bound(&bound, at, false) || on_bound(&bound, at, true);
+        let h = widths[span];
+        let last = widths.len() - 1;
+        (span == 0
+            && s < NEAR_PINNED_END * h
+            && self.start_control(k) == 0.0
+            && on_bound(self.start[k]))
+            || (span == last
+                && h - s < NEAR_PINNED_END * h
+                && on_bound(self.end_position(k, lambda).0))
+    }
+
     fn pinned_slopes(&self, lambda: &[f64], out: &mut Vec<Constraint>) {
         for (b, bound) in self.bounds.iter().enumerate() {
             if bound.limit.order() != Order::Integral {
                 continue;
             }
             let k = bound.limit.control();
-            // The position at t_N is the start plus the control's integral, w . lambda_k.
             let start = self.start_control(k);
-            let mut end = self.start[k] + self.integral(k, lambda);
-            // A control that starts from a first knot value moves the position by `s_k t` at once (it points
-            // inside, Problem says), and its fixed part turns the end's slope.
-            let mut fixed_slope = 0.0;
-            if let Shape::Spline { basis, widths, .. } = &self.shape {
-                if start != 0.0 {
-                    end += basis.start_integral(k);
-                    let last = widths.len() - 1;
-                    fixed_slope = start * piece_derivative(basis.first_piece(last), widths[last]);
-                }
-            }
+            let (end, fixed_slope) = self.end_position(k, lambda);
             let [first, last] = self.end_slopes(k);
             for (index, ((span, s, slope), at)) in [(first, self.start[k]), (last, end)]
                 .into_iter()
@@ -573,12 +628,7 @@ impl LimitSet {
                 }
                 let c = if index == 1 { fixed_slope } else { 0.0 };
                 for upper in [true, false] {
-                    let on_bound = if upper {
-                        at >= bound.high
-                    } else {
-                        at <= bound.low
-                    };
-                    if !on_bound {
+                    if !on_bound(&bound, at, upper) {
                         continue;
                     }
                     // Upper bound: r <= 0; lower bound: r >= 0, as -r <= 0.
@@ -615,6 +665,16 @@ impl LimitSet {
             total += (f - bound.high).max(0.0) + (bound.low - f).max(0.0);
         });
         total
+    }
+
+    /// The total by which the pinned slopes at the ends are broken ([`Self::pinned_slopes`]): a position on
+    /// its bound at an end leaves it inward only where its first term points inward. The position itself
+    /// breaks the bound there by only the square of the time, so [`Self::violation`] barely sees it; a merit
+    /// function needs both.
+    pub fn end_slope_violation(&self, lambda: &[f64]) -> f64 {
+        let mut rows = Vec::new();
+        self.pinned_slopes(lambda, &mut rows);
+        rows.iter().map(|r| (-r.margin).max(0.0)).sum()
     }
 
     /// The lowest and highest value of each limited quantity over the whole motion at `lambda`.

@@ -191,7 +191,11 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
     let residual = |x: &DVector<f64>| -> Result<Vector3<f64>> {
         Ok(planner.final_state(x.as_slice())? - target)
     };
-    let violation = |x: &DVector<f64>| limits.as_ref().map_or(0.0, |l| l.violation(x.as_slice()));
+    let violation = |x: &DVector<f64>| {
+        limits.as_ref().map_or(0.0, |l| {
+            l.violation(x.as_slice()) + l.end_slope_violation(x.as_slice())
+        })
+    };
     let mut x = DVector::from_column_slice(start);
     let mut rho = 1.0;
     let mut iterations = 0;
@@ -222,6 +226,9 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
             stationarity,
         } = first_order(&a, &g, &constraints);
         let kkt = stationarity.amax();
+        // The rows leave out extremes beside a pinned end (`LimitSet::constraints`); the exact violation
+        // counts them, so that no motion is called converged while one breaks a limit.
+        let worst = worst.max(violation(&x));
         let converged = c.amax() <= settings.constraint_tolerance
             && worst <= settings.constraint_tolerance
             && kkt <= kkt_tolerance * g.amax().max(1.0);
@@ -335,8 +342,16 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
                 }
             }
         }
-        // The l1 merit function needs a penalty above the multipliers' size.
-        rho = f64::max(rho, 2.0 * nu.amax().max(mu.amax().max(step_mu)) + 1e-3);
+        // The l1 merit function needs a penalty above the multipliers' size. It grows as they do, and falls
+        // back once it is ten times what they need: a penalty left at the size of one early step's
+        // multipliers (a nearly dependent row's can be 1e7) turns the rounding of `q(T)` into a merit change
+        // larger than the energy's, and no step near the optimum passes the line search.
+        let needed = 2.0 * nu.amax().max(mu.amax().max(step_mu)) + 1e-3;
+        rho = if rho > 10.0 * needed {
+            needed
+        } else {
+            rho.max(needed)
+        };
         let merit =
             |x: &DVector<f64>, c: &DVector<f64>| energy(x) + rho * (c.lp_norm(1) + violation(x));
         let here = merit(&x, &c);
