@@ -112,6 +112,24 @@ fn distinct(points: &[Vec<f64>], known: &[Vec<f64>]) -> Vec<usize> {
     kept
 }
 
+/// Rounds of `starts` swarms each that search once more where the first two rounds disagree ([`disagree`]):
+/// with the paper's swarm, 56 more swarms beside the first 8. A swarm that lands in the best basin one time
+/// in eight (the hardest targets of `benches/reliability.py`) then misses it on all 64 about once in 5,000
+/// plans.
+pub const ESCALATION_ROUNDS: usize = 14;
+
+/// Converged optima this close in energy (relative) are one.
+const SAME_ENERGY: f64 = 1e-7;
+
+/// True where the polishes do not all reach one optimum: one failed, or two converged to energies apart.
+fn disagree(polished: &[Polished]) -> bool {
+    let mut energies = polished.iter().map(|p| p.converged.then_some(p.energy));
+    let Some(Some(first)) = energies.next() else {
+        return true;
+    };
+    energies.any(|e| e.is_none_or(|e| (e - first).abs() > SAME_ENERGY * first.abs().max(1e-300)))
+}
+
 /// A planned motion: the knot values and what they achieve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
@@ -384,7 +402,7 @@ fn planned(
     };
     let (mut bests, mut runs) = first?;
     phases.search = lap();
-    let (mut polished, polished_from) = match options.polish {
+    let (mut polished, mut polished_from) = match options.polish {
         Some(settings) => polish_all(&bests, &[], &settings)?,
         None => (Vec::new(), Vec::new()),
     };
@@ -400,9 +418,23 @@ fn planned(
                 Ok(done) => done?,
                 Err(streams) => round(streams, &mut watched)?,
             };
-            polished.extend(polish_all(&b, &polished_from, &settings)?.0);
+            let (more, from) = polish_all(&b, &polished_from, &settings)?;
+            polished.extend(more);
+            polished_from.extend(from);
             bests.extend(b);
             runs.extend(r);
+            // Where the two rounds disagree, the landscape has several basins within the limits (or none
+            // reached yet): a swarm then lands in the best with a probability that can be as low as a
+            // tenth, so many more independent swarms search, all at once, before the best is kept.
+            if disagree(&polished) && !runs.iter().any(|r| r.stopped) {
+                let streams = (0..ESCALATION_ROUNDS * options.starts)
+                    .map(|_| root.split())
+                    .collect();
+                let (b, r) = round(streams, &mut watched)?;
+                polished.extend(polish_all(&b, &polished_from, &settings)?.0);
+                bests.extend(b);
+                runs.extend(r);
+            }
         }
     }
     phases.second_round = lap();
