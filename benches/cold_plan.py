@@ -3,9 +3,9 @@ its parts (the core's set-up, the first round of swarms, their polishes, the sec
 the optimum, the fallback, the rest of the core's call, and Python around it), at T = 5 s and at T = 0.2 s, on
 the paper's problem, on random targets where the stroke shapes the optimum, and with all four limits active;
 then the refusal of requests that no motion within the limits meets, against a cold plan of the same robot and
-flight. Medians over interleaved runs. ``--baseline PYTHON`` times the paper's problem at T = 5 and 0.2 s in this
-build and in the one ``PYTHON`` imports, side by side (a worker process each, runs interleaved), and prints
-the ratios. Run:
+flight. Medians over interleaved runs. ``--baseline PYTHON`` times the paper's problem at T = 5 and 0.2 s and the
+stroke-active targets at 5 s in this build and in the one ``PYTHON`` imports, side by side (a worker process
+each, runs interleaved), on one core and with the default ``parallel=True``, and prints the ratios. Run:
 
     python benches/cold_plan.py [--runs 30] [--targets 20] [--refusals 40] [--baseline PYTHON]
 """
@@ -55,10 +55,12 @@ planning._hoprs = CORE  # type: ignore[assignment]
 WORKER = """
 import sys, time, hoprs
 for line in sys.stdin:
-    duration, seed = line.split()
+    duration, seed, parallel, *target = line.split()
     problem = hoprs.Problem(duration=float(duration))
+    if target:
+        problem = hoprs.Problem(duration=float(duration), target=tuple(float(v) for v in target))
     started = time.perf_counter()
-    hoprs.optimize(problem, seed=int(seed), parallel=False)
+    hoprs.optimize(problem, seed=int(seed), parallel=parallel == "1")
     print(time.perf_counter() - started, flush=True)
 """
 
@@ -140,28 +142,42 @@ def refusal_table(count: int) -> None:
     )
 
 
-def side_by_side(baseline: str, runs: int) -> None:
-    """The paper's problem in this build and in ``baseline``'s, one worker process each, interleaved."""
+def side_by_side(baseline: str, runs: int, targets: int) -> None:
+    """The paper's problem at 5 and 0.2 s and ``targets`` random stroke-active targets at 5 s, in this build and
+    in ``baseline``'s, one core (``parallel=False``) and by default (``parallel=True``), one worker process
+    per build, runs interleaved."""
     workers = {
         name: subprocess.Popen([python, "-c", WORKER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         for name, python in (("this build", sys.executable), ("baseline", baseline))
     }
-    times: dict[tuple[str, float], list[float]] = {}
+    stroke = [" ".join(f"{v!r}" for v in p.target) for p in cases(targets)[f"{targets} random targets, stroke active"]]
+    jobs = {
+        "paper's problem, T = 5 s": [("5.0", "")],
+        "paper's problem, T = 0.2 s": [("0.2", "")],
+        f"{targets} stroke-active targets, T = 5 s": [("5.0", t) for t in stroke],
+    }
+    times: dict[tuple[str, str, str], list[float]] = {}
     for seed in range(runs):
-        for duration in (5.0, 0.2):
-            for name, worker in workers.items():
-                assert worker.stdin is not None and worker.stdout is not None
-                worker.stdin.write(f"{duration} {seed}\n")
-                worker.stdin.flush()
-                times.setdefault((name, duration), []).append(float(worker.stdout.readline()))
+        for job, problems in jobs.items():
+            duration, target = problems[seed % len(problems)]
+            for parallel in ("0", "1"):
+                for name, worker in workers.items():
+                    assert worker.stdin is not None and worker.stdout is not None
+                    worker.stdin.write(f"{duration} {seed} {parallel} {target}\n")
+                    worker.stdin.flush()
+                    times.setdefault((name, job, parallel), []).append(float(worker.stdout.readline()))
     for worker in workers.values():
         assert worker.stdin is not None
         worker.stdin.close()
         worker.wait()
-    print(f"\npaper's problem, one core, medians of {runs} interleaved runs (ms): this build against {baseline}")
-    for duration in (5.0, 0.2):
-        new, old = (1e3 * np.median(times[(n, duration)]) for n in workers)
-        print(f"  T = {duration:<3} s: {new:.3f} against {old:.3f}, ratio {new / old:.2f}")
+    print(f"\nmedians of {runs} interleaved runs (ms): this build against {baseline}")
+    print(f"{'problem':<34} {'one core':>9} {'before':>9} {'ratio':>6} {'default':>9} {'before':>9} {'ratio':>6}")
+    for job in jobs:
+        cells = []
+        for parallel in ("0", "1"):
+            new, old = (1e3 * np.median(times[(n, job, parallel)]) for n in workers)
+            cells.append(f"{new:9.3f} {old:9.3f} {new / old:6.2f}")
+        print(f"{job:<34} " + " ".join(cells))
 
 
 def main() -> None:
@@ -177,7 +193,7 @@ def main() -> None:
     if args.refusals:
         refusal_table(args.refusals)
     if args.baseline:
-        side_by_side(args.baseline, args.runs)
+        side_by_side(args.baseline, args.runs, args.targets)
 
 
 if __name__ == "__main__":

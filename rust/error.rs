@@ -30,6 +30,10 @@ pub enum HoprsError {
     /// in the way.
     #[error("{0}")]
     Infeasible(String),
+    /// No motion found meets the request, yet the search for `theta(T)`'s reach within the limits cannot
+    /// refuse it: the target lies within the reach found, or an extreme of it did not converge.
+    #[error("{0}")]
+    Undecided(String),
     /// A computation could not produce a finite result (e.g. the adaptive integrator's step underflowed).
     #[error("{0}")]
     Numerical(String),

@@ -101,3 +101,29 @@ def assert_jacobian_matches_differences(problem: hoprs.Problem, lam: np.ndarray,
         e[k] = h
         fd = (hoprs.simulate(problem, lam + e).final_state - hoprs.simulate(problem, lam - e).final_state) / (2 * h)
         np.testing.assert_allclose(jac[:, k], fd, atol=atol)
+
+
+def scipy_limits(problem: hoprs.Problem, samples: int):  # type: ignore[no-untyped-def]
+    """Every limit of ``problem`` at ``samples`` times, as SciPy alone computes them: the controls and their
+    slopes from ``CubicSpline``, ``psi`` and ``l`` from its exact antiderivative. Returns ``g(lam) >= 0``."""
+    knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
+    n = problem.intervals - 1
+    t = np.linspace(0.0, problem.duration, samples)
+    limits = problem.robot.limits
+
+    def g(lam: np.ndarray) -> np.ndarray:
+        out = []
+        for c in range(2):
+            first = problem.start_controls[c]
+            s = CubicSpline(knots, np.concatenate([[first], lam[c * n : (c + 1) * n], [0.0]]), bc_type="natural")
+            position = problem.start[c] + s.antiderivative()(t)
+            bounds = limits.hip if c == 0 else limits.leg
+            if bounds is not None:
+                out += [position - bounds[0], bounds[1] - position]
+            if limits.speed is not None:
+                out += [limits.speed[c] - np.abs(s(t))]
+            if limits.acceleration is not None:
+                out += [limits.acceleration[c] - np.abs(s(t, 1))]
+        return np.concatenate(out)
+
+    return g

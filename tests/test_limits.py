@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from reference import reference
+from reference import reference, scipy_limits
 from scipy.integrate import simpson
 from scipy.interpolate import CubicSpline
 from scipy.optimize import minimize
@@ -47,32 +47,6 @@ CASES |= {
     ),
     "momentum, moving": (replace(CASES["momentum"][0], start_controls=(-0.15, 0.2)), ["leg"]),
 }
-
-
-def scipy_limits(problem: hoprs.Problem, samples: int):  # type: ignore[no-untyped-def]
-    """Every limit of ``problem`` at ``samples`` times, as SciPy alone computes them: the controls and their
-    slopes from ``CubicSpline``, ``psi`` and ``l`` from its exact antiderivative. Returns ``g(lam) >= 0``."""
-    knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
-    n = problem.intervals - 1
-    t = np.linspace(0.0, problem.duration, samples)
-    limits = problem.robot.limits
-
-    def g(lam: np.ndarray) -> np.ndarray:
-        out = []
-        for c in range(2):
-            first = problem.start_controls[c]
-            s = CubicSpline(knots, np.concatenate([[first], lam[c * n : (c + 1) * n], [0.0]]), bc_type="natural")
-            position = problem.start[c] + s.antiderivative()(t)
-            bounds = limits.hip if c == 0 else limits.leg
-            if bounds is not None:
-                out += [position - bounds[0], bounds[1] - position]
-            if limits.speed is not None:
-                out += [limits.speed[c] - np.abs(s(t))]
-            if limits.acceleration is not None:
-                out += [limits.acceleration[c] - np.abs(s(t, 1))]
-        return np.concatenate(out)
-
-    return g
 
 
 def scipy_energy(problem: hoprs.Problem):  # type: ignore[no-untyped-def]
@@ -269,9 +243,14 @@ def test_an_out_of_reach_theta_reports_the_extremes_slsqp_finds() -> None:
     low, high = reported_range(hop(0.0123))
     # SLSQP from motions within the limits near either end: plans of reachable targets, slightly disturbed.
     rng = np.random.default_rng(3)
-    for theta, sign, found in [(0.008, 1.0, high), (-0.48, -1.0, low)]:
+    for theta, sign, found in [(0.012, 1.0, high), (-0.48, -1.0, low)]:
         start = hoprs.optimize(hop(theta)).params + 1e-4 * rng.standard_normal(hop(theta).dimension)
         assert found == pytest.approx(slsqp_extreme(hop(0.0123), start, sign), abs=1e-6)
+    # theta(T) has a second, lower maximum (0.0083) that one SQP from the motion within the limits ends at:
+    # the reach is the higher one, and targets between them plan.
+    start = hoprs.optimize(hop(0.008)).params + 1e-4 * rng.standard_normal(hop(0.008).dimension)
+    assert slsqp_extreme(hop(0.0123), start, 1.0) < high - 3e-3
+    assert hoprs.optimize(hop(0.01)).ok
     # The range is where plans exist: just inside each end plans, just outside is refused with the same range.
     for inside, outside in [(high - 1e-5, high + 1e-5), (low + 1e-5, low - 1e-5)]:
         res = hoprs.optimize(hop(inside))

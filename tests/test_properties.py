@@ -73,6 +73,10 @@ def test_any_settings_plan_with_a_true_status_or_are_refused(
         res = hoprs.optimize(problem, swarm, seed=seed, polish=polish)
     except EXPECTED:
         return
+    except hoprs.UndecidedError as e:
+        # No motion found, and the reach of theta(T) found does not prove there is none: said, not refused.
+        assert "the search cannot refuse it" in str(e)
+        return
     assert np.all(np.isfinite(res.params)) and math.isfinite(res.energy) and math.isfinite(res.cost)
     assert res.ok == (res.status is hoprs.Status.CONVERGED) and (res.ok == (not res.problems))
     if res.ok:

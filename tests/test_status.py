@@ -46,14 +46,16 @@ def test_strict_raises_the_failed_plan() -> None:
         hoprs.optimize(strict="yes")  # type: ignore[arg-type]
 
 
-def test_a_far_target_is_refused_and_the_command_line_exits_1(tmp_path: Path) -> None:
+def test_a_far_target_is_undecided_not_refused_and_the_command_line_exits_1(tmp_path: Path) -> None:
+    # With the stroke alone the hip swings without bound and loops of any size turn the body: theta(T) has no
+    # extreme within the limits, so no search can prove 1e6 rad out of reach, and none is claimed.
     far = hoprs.Problem(target=(1e6, 0.2, 1e6))
-    with pytest.raises(hoprs.InfeasibleError, match="theta target 1000000 rad is out of reach"):
+    with pytest.raises(hoprs.UndecidedError, match="reaches theta target 1000000 rad, and the search cannot refuse"):
         hoprs.optimize(far)
     study = tmp_path / "far.toml"
     study.write_text(configfile.dumps(configfile.Config(far, hoprs.planning.POLISHED_SWARM)))
     done = subprocess.run([sys.executable, "-m", "hoprs", "run", str(study)], capture_output=True, text=True)
-    assert done.returncode == 1 and done.stderr.count("\n") == 1 and "out of reach" in done.stderr
+    assert done.returncode == 1 and done.stderr.count("\n") == 1 and "cannot refuse it" in done.stderr
 
 
 def test_the_command_line_exits_0_only_for_a_good_plan() -> None:

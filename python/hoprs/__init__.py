@@ -4,7 +4,7 @@ Spline-parametrised controls, zero at both ends, optimised by particle swarm opt
 of angular momentum; the hot loop is compiled Rust.
 """
 
-from ._hoprs import InfeasibleError, __version__
+from ._hoprs import InfeasibleError, UndecidedError, __version__
 from .batch import Batch, plan_many, row_seed
 from .config import Limits, Problem, Robot, Swarm
 from .flight import shortest_duration
@@ -30,6 +30,7 @@ __all__ = [
     "Swarm",
     "Tick",
     "Trajectory",
+    "UndecidedError",
     "__version__",
     "flight_time",
     "jacobian",

@@ -8,6 +8,7 @@ import numpy.typing as npt
 
 __all__ = [
     "InfeasibleError",
+    "UndecidedError",
     "__version__",
     "check_problem",
     "check_robot",
@@ -24,6 +25,10 @@ __version__: str
 
 class InfeasibleError(ValueError):
     """No motion within the robot's limits meets the request; the message names the limits in the way."""
+
+class UndecidedError(RuntimeError):
+    """No motion was found that meets the request, but the search cannot prove that none exists within the
+    robot's limits; the message says what it found."""
 
 def check_robot(robot: Any) -> None: ...
 def check_problem(problem: Any) -> None: ...

@@ -89,12 +89,15 @@ class Batch:
     @property
     def status(self) -> tuple[Status, ...]:
         """Per row, how its plan ended (see :class:`hoprs.Status`): ``infeasible`` where no motion within the
-        limits meets the row, ``not converged`` for any other failure."""
+        limits meets the row, ``undecided`` where none was found but the search cannot refuse it, ``not
+        converged`` for any other failure."""
         return tuple(
             Status.CONVERGED
             if ok
             else Status.INFEASIBLE
             if (error or "").startswith("InfeasibleError")
+            else Status.UNDECIDED
+            if (error or "").startswith("UndecidedError")
             else Status.NOT_CONVERGED
             for ok, error in zip(self.ok.tolist(), self.error, strict=True)
         )

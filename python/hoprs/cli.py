@@ -20,7 +20,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from . import configfile
-from ._hoprs import InfeasibleError, __version__
+from ._hoprs import InfeasibleError, UndecidedError, __version__
 from .config import Problem, Robot, Swarm
 from .configfile import Config
 from .planning import POLISHED_SWARM, optimize
@@ -101,8 +101,9 @@ def _solve(config: Config, progress: bool, source: str) -> Result:
     with Progress(config.swarm.iterations, enabled=None if progress else False) as bar:
         try:
             result = optimize(config.problem, config.swarm, callback=bar, **kwargs)
-        except InfeasibleError:
-            # A valid request that no motion within the robot's limits meets: a failure of the plan (exit 1).
+        except (InfeasibleError, UndecidedError):
+            # A valid request that no motion within the robot's limits meets, or none was found for: a failure
+            # of the plan (exit 1).
             raise
         except (ValueError, TypeError) as e:
             raise UsageError(f"{source}: [run] {e}") from e
@@ -463,7 +464,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = 2 if isinstance(e, (UsageError, configfile.ConfigError)) else 1
         if args.debug:
             traceback.print_exc()
-        plain = (UsageError, configfile.ConfigError, ImportError, OSError, InfeasibleError)
+        plain = (UsageError, configfile.ConfigError, ImportError, OSError, InfeasibleError, UndecidedError)
         message = str(e) if isinstance(e, plain) else f"{type(e).__name__}: {e}"
         print(f"hoprs: error: {message}", file=sys.stderr)
         return code

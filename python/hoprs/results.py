@@ -39,12 +39,14 @@ UNPOLISHED_TOLERANCE = 1e-3
 class Status(str, enum.Enum):
     """How a plan ended: ``converged`` (a good plan: the target met, every limit held, and for a polished run
     the KKT conditions), ``not converged``, ``stopped early`` (a callback stopped the swarms and the
-    plan is not good), or ``infeasible`` (a batch row no motion within the limits can meet)."""
+    plan is not good), ``infeasible`` (a batch row no motion within the limits can meet), or ``undecided`` (a
+    batch row no motion found meets, which the search for ``theta(T)``'s reach cannot refuse)."""
 
     CONVERGED = "converged"
     NOT_CONVERGED = "not converged"
     STOPPED = "stopped early"
     INFEASIBLE = "infeasible"
+    UNDECIDED = "undecided"
 
 
 @dataclass(frozen=True)

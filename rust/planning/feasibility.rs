@@ -6,8 +6,9 @@
 //! set, so a program without solution proves that no motion exists, and one with a solution is refined by
 //! adding the exact extremes it breaks. `theta(T)` is then the one nonlinear condition, reached by
 //! continuation: polishes whose `theta` target moves step by step from a motion within the limits. Where it
-//! stalls, an SQP on `theta(T)` itself finds how far it can go: its local extremes within the limits. A
-//! request beyond the extreme toward its target is refused from that SQP alone.
+//! stalls, an SQP on `theta(T)` itself finds how far it can go: its extremes within the limits, from as many
+//! starts as [`crate::planning::reach`] gives it. A request beyond the extreme toward its target is refused
+//! from those SQPs alone.
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
@@ -544,27 +545,36 @@ fn restore(
     None
 }
 
-/// A polished motion of `planner`'s problem reached by continuation in `theta_f` from `within` (a motion within
-/// the limits), or, where none is, [`HoprsError::Infeasible`] with the local extremes of `theta(T)` within
-/// the limits.
+/// A polished motion of `planner`'s problem reached by continuation in `theta_f`, or, where none is,
+/// [`HoprsError::Infeasible`] (or [`HoprsError::Undecided`], [`out_of_reach`]) with the extremes of `theta(T)`
+/// within the limits that `reach` finds each way (`reach(true)` the highest).
 ///
-/// The extreme toward the target comes first, from `within` ([`extreme`]). Where it is a KKT point short of
-/// the target, the request is refused with it and the extreme the other way, without a continuation: most
-/// refusals end there, and the continuation's polishes toward a target out of reach are most of what a
-/// refusal would cost otherwise. Both are local extremes, those reached from `within`; the extreme from where
-/// a continuation stalls can lie further out. Where it reaches the target, or stops without meeting the KKT conditions,
-/// the continuation runs from `within`; where that stalls, [`extreme`] carries its last motion on to the
-/// extreme that way (and a target short of that extreme is continued to from there).
+/// The extreme toward the target comes first. Where it passes the target, the continuation runs back from
+/// it. Where it is a KKT point short of the target, the request is refused with it and the extreme the other
+/// way, without a continuation: most refusals end there, and the continuation's polishes toward a target out
+/// of reach are most of what a refusal would cost otherwise. Where it stops without meeting the KKT
+/// conditions, the continuation runs from `within` (a motion within the limits); where that stalls,
+/// [`extreme`] carries its last motion on to the extreme that way (and a target short of that extreme is
+/// continued to from there).
 pub fn reach_theta(
     planner: &Planner,
     limits: &LimitSet,
     within: &[f64],
     settings: &PolishSettings,
+    mut reach: impl FnMut(bool) -> Result<Extreme>,
 ) -> Result<Polished> {
     let goal = planner.problem().target.z;
     let up = goal > planner.final_state(within)?.z;
     let beyond = |e: &Extreme| if up { e.theta >= goal } else { e.theta <= goal };
-    let first = extreme(planner, limits, within, up, settings)?;
+    let first = reach(up)?;
+    // A motion within the limits beyond the target: the continuation in theta_f runs back from it.
+    if first.converged && beyond(&first) {
+        if let Some(polished) =
+            continuation(planner, &first.params, goal, settings, MIN_STEP)?.reached
+        {
+            return Ok(polished);
+        }
+    }
     let near = if first.converged && !beyond(&first) {
         first
     } else {
@@ -582,7 +592,7 @@ pub fn reach_theta(
         }
         near
     };
-    let far = extreme(planner, limits, within, !up, settings)?;
+    let far = reach(!up)?;
     Err(out_of_reach(
         planner,
         limits,
@@ -602,9 +612,10 @@ pub(crate) fn short(x: f64) -> String {
     }
 }
 
-/// [`HoprsError::Infeasible`] for a `theta` target outside the `range` of `theta(T)` within the limits, its local
-/// extremes found by [`extreme`] (`certified` where both met the KKT conditions; otherwise the range is what
-/// motions within the limits were found to reach).
+/// [`HoprsError::Infeasible`] for a `theta` target outside the `range` of `theta(T)` within the limits, the
+/// extremes found by [`extreme`]; [`HoprsError::Undecided`] where that is no proof: the target lies within the
+/// range (no polish reached it), or an extreme did not meet the KKT conditions (not `certified`: the range is
+/// then what motions within the limits were found to reach).
 pub fn out_of_reach(
     planner: &Planner,
     limits: &LimitSet,
@@ -623,15 +634,36 @@ pub fn out_of_reach(
         format!("theta(T) could not be moved from {:.8} rad", range.0)
     };
     let inside = range.0 <= p.target.z && p.target.z <= range.1;
-    HoprsError::Infeasible(format!(
-        "theta target {} rad is out of reach: with {}, {found} for psi(T) = {} rad and l(T) = {} m in {} s \
-         (its local extremes from motions within the limits{})",
-        short(p.target.z),
-        limits.bounds.iter().map(Bounded::describe).collect::<Vec<_>>().join(" and "),
+    let request = format!(
+        "with {}, {found} for psi(T) = {} rad and l(T) = {} m in {} s",
+        limits
+            .bounds
+            .iter()
+            .map(Bounded::describe)
+            .collect::<Vec<_>>()
+            .join(" and "),
         short(p.target.x),
         short(p.target.y),
         short(p.duration),
-        if inside { ", yet no polish reached the target between them" } else { "" }
+    );
+    let how =
+        "the furthest extremes an SQP reached from the motion within the limits and from the most \
+               extreme bests of the swarms";
+    if inside || !certified {
+        return HoprsError::Undecided(format!(
+            "no motion was found that reaches theta target {} rad, and the search cannot refuse it: {request} \
+             ({how}; {})",
+            short(p.target.z),
+            if inside {
+                "the target lies between them, yet no polish reached it"
+            } else {
+                "an extreme did not meet the KKT conditions"
+            }
+        ));
+    }
+    HoprsError::Infeasible(format!(
+        "theta target {} rad is out of reach: {request} ({how})",
+        short(p.target.z),
     ))
 }
 
@@ -706,9 +738,11 @@ mod tests {
         let limits = LimitSet::new(&planner).unwrap();
         let settings = PolishSettings::default();
         let within = within_limits(&planner, &limits).unwrap();
-        let error = reach_theta(&planner, &limits, within.as_slice(), &settings)
-            .unwrap_err()
-            .to_string();
+        let error = reach_theta(&planner, &limits, within.as_slice(), &settings, |up| {
+            extreme(&planner, &limits, within.as_slice(), up, &settings)
+        })
+        .unwrap_err()
+        .to_string();
         // IPOPT on the same problem: max theta(T) = 0.0083, min -0.48835. The extremes are the same from the
         // motion within the limits as from where the continuation stalls.
         for (highest, expected) in [(true, 0.0083), (false, -0.48835)] {

@@ -628,7 +628,7 @@ impl LimitSet {
                 }
                 let c = if index == 1 { fixed_slope } else { 0.0 };
                 for upper in [true, false] {
-                    if !on_bound(&bound, at, upper) {
+                    if !on_bound(bound, at, upper) {
                         continue;
                     }
                     // Upper bound: r <= 0; lower bound: r >= 0, as -r <= 0.

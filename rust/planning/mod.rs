@@ -16,6 +16,7 @@ pub mod objective;
 pub mod plan;
 pub mod polish;
 pub mod problem;
+pub mod reach;
 pub mod scale;
 pub mod search;
 pub mod sensitivity;

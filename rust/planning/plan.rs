@@ -17,8 +17,9 @@ use crate::optim::Objective;
 use crate::planning::feasibility::{reach_theta, tighten, within_limits};
 use crate::planning::limits::LimitSet;
 use crate::planning::objective::Planner;
-use crate::planning::polish::{polish, PolishSettings, Polished};
+use crate::planning::polish::{polish, polish_until, Outcome, PolishSettings, Polished};
 use crate::planning::problem::{Problem, MAX_STEPS};
+use crate::planning::reach::ReachSearch;
 use crate::planning::scale::TimeScale;
 use crate::planning::search::{penalised_gradient, Method, Search};
 use crate::planning::subspace::{ReducedObjective, Subspace};
@@ -97,6 +98,53 @@ pub const SETTLE: Settle = Settle {
 /// about `1e-10`, distinct optima are apart by much more than this.
 const SAME_OPTIMUM: f64 = 1e-6;
 
+/// The polishes of one round of swarms' bests.
+#[derive(Debug, Default)]
+struct Round {
+    /// Those run to their end on the problem's integrator, then the coarse ones that failed.
+    polished: Vec<Polished>,
+    /// Per best, the energy of the (coarse) optimum its polish led to; `None` where it failed.
+    landed: Vec<Option<f64>>,
+}
+
+/// Stages of `2 x starts` swarms that search on where the first two rounds of a limited plan disagree
+/// ([`disagree`]): at most 56 more swarms beside the first 8 with the paper's swarm.
+pub const ESCALATION_STAGES: usize = 7;
+
+/// Swarms that must have reached the best optimum found before an escalated search stops ([`settled`]).
+const SETTLED_HITS: usize = 4;
+
+/// True where at least [`SETTLED_HITS`] swarms' polishes, among at least 16 swarms, led to the lowest energy
+/// found (to [`SAME_ENERGY`]): a basin that one swarm in three reaches is then missed by all 16 about once
+/// in 700 plans, and one that one in two reaches about once in 65,000.
+fn settled(landed: &[Option<f64>]) -> bool {
+    let energies: Vec<f64> = landed.iter().flatten().copied().collect();
+    let Some(best) = energies.iter().copied().reduce(f64::min) else {
+        return false;
+    };
+    let hits = energies
+        .iter()
+        .filter(|&&e| (e - best).abs() <= SAME_ENERGY * best.abs().max(1e-300))
+        .count();
+    landed.len() >= 16 && hits >= SETTLED_HITS
+}
+
+/// Bests polished on the coarse integrator at once, before the optima they found join the known ones: a fixed
+/// number, so that which polishes stop early does not depend on the thread count.
+const JOIN_CHUNK: usize = 8;
+
+/// How near (max-norm, relative to `1 + |optimum|`) an iterate of a coarse polish comes to a known optimum to
+/// join it: within Newton's reach, and far less than what separates two optima.
+const JOINS: f64 = 1e-3;
+
+/// True where `x` is within `radius` of `optimum` (max-norm, relative to `1 + |optimum|`).
+fn near(x: &[f64], optimum: &[f64], radius: f64) -> bool {
+    let scale = 1.0 + optimum.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    x.iter()
+        .zip(optimum)
+        .all(|(a, b)| (a - b).abs() <= radius * scale)
+}
+
 /// The points worth polishing, in their order: each one farther than [`SAME_OPTIMUM`] from every one kept
 /// before it and from every point of `known` (those of an earlier round).
 fn distinct(points: &[Vec<f64>], known: &[Vec<f64>]) -> Vec<usize> {
@@ -112,14 +160,18 @@ fn distinct(points: &[Vec<f64>], known: &[Vec<f64>]) -> Vec<usize> {
     kept
 }
 
-/// Rounds of `starts` swarms each that search once more where the first two rounds disagree ([`disagree`]):
-/// with the paper's swarm, 56 more swarms beside the first 8. A swarm that lands in the best basin one time
-/// in eight (the hardest targets of `benches/reliability.py`) then misses it on all 64 about once in 5,000
-/// plans.
-pub const ESCALATION_ROUNDS: usize = 14;
-
 /// Converged optima this close in energy (relative) are one.
 const SAME_ENERGY: f64 = 1e-7;
+
+/// True where the best converged polish presses on a limit (or none converged): the landscape may then hold
+/// several optima, and a second round searches.
+fn pressed(polished: &[Polished]) -> bool {
+    polished
+        .iter()
+        .filter(|p| p.converged)
+        .min_by(|a, b| a.energy.total_cmp(&b.energy))
+        .is_none_or(|p| !p.active.is_empty())
+}
 
 /// True where the polishes do not all reach one optimum: one failed, or two converged to energies apart.
 fn disagree(polished: &[Polished]) -> bool {
@@ -318,48 +370,84 @@ fn planned(
             Ok((runs.iter().map(|r| r.best.clone()).collect(), runs))
         }
     };
-    let polish_each = |planner: &Planner, starts: &[Vec<f64>], settings: &PolishSettings| {
+    let polish_each = |planner: &Planner,
+                       starts: &[Vec<f64>],
+                       settings: &PolishSettings,
+                       joins: &(dyn Fn(&[f64]) -> Option<usize> + Sync)| {
+        let one = |b: &Vec<f64>| polish_until(planner, b, settings, joins);
         if options.parallel {
-            starts
-                .par_iter()
-                .map(|b| polish(planner, b, settings))
-                .collect::<Result<Vec<_>>>()
+            starts.par_iter().map(one).collect::<Result<Vec<_>>>()
         } else {
-            starts
-                .iter()
-                .map(|b| polish(planner, b, settings))
-                .collect()
+            starts.iter().map(one).collect()
         }
+    };
+    let ran_to_end = |outcomes: Vec<Outcome>| {
+        outcomes
+            .into_iter()
+            .filter_map(|o| match o {
+                Outcome::Polished(p) => Some(p),
+                Outcome::Joined(_) => None,
+            })
+            .collect::<Vec<_>>()
     };
     // Each best is polished first on the search's coarse integrator, where an SQP iteration costs a fraction
     // of one on the problem's: the bests of one basin meet at its coarse optimum, so each optimum found (apart
-    // from those of `known`) is polished once on the problem's own integrator, a step or two away. With limits
-    // a coarse polish that fails is not repeated on the problem's integrator (it fails there too, after as
-    // many iterations): it stays as a failed polish, and where none converges the fallback takes over.
-    // Returns the polishes and the points polished on the problem's integrator.
+    // from those of `optima`, found before) is polished once on the problem's own integrator, a step or two
+    // away. A coarse polish stops once it comes within [`JOINS`] of an optimum found before its chunk of
+    // [`JOIN_CHUNK`] bests: it has then told which optimum it leads to, and the slow last iterations of a
+    // polish whose active limits settle one by one are spared. With limits a coarse polish that fails is not
+    // repeated on the problem's integrator (it fails there too, after as many iterations): it stays as a
+    // failed polish, and where none converges the fallback takes over. Returns the polishes and, per best,
+    // the energy of the coarse optimum it led to (none where its polish failed); `optima` gains the new
+    // coarse optima and their energies.
     let polish_all = |bests: &[Vec<f64>],
-                      known: &[Vec<f64>],
+                      optima: &mut Vec<(Vec<f64>, f64)>,
                       settings: &PolishSettings|
-     -> Result<(Vec<Polished>, Vec<Vec<f64>>)> {
+     -> Result<Round> {
         let Some(coarse) = &coarse else {
-            return Ok((polish_each(&planner, bests, settings)?, bests.to_vec()));
+            let polished = ran_to_end(polish_each(&planner, bests, settings, &|_| None)?);
+            let landed = polished
+                .iter()
+                .map(|p| p.converged.then_some(p.energy))
+                .collect();
+            return Ok(Round { polished, landed });
         };
+        let known: Vec<Vec<f64>> = optima.iter().map(|(x, _)| x.clone()).collect();
         let mut failed = Vec::new();
         let mut starts = Vec::new();
-        for (p, b) in polish_each(coarse, bests, settings)?.into_iter().zip(bests) {
-            match (p.converged, &limits) {
-                (true, _) => starts.push(p.params),
-                (false, Some(_)) => failed.push(p),
-                (false, None) => starts.push(b.clone()),
+        let mut landed = Vec::new();
+        for chunk in bests.chunks(JOIN_CHUNK) {
+            let found = optima.clone();
+            let joins = |x: &[f64]| found.iter().position(|(k, _)| near(x, k, JOINS));
+            for (outcome, b) in polish_each(coarse, chunk, settings, &joins)?
+                .into_iter()
+                .zip(chunk)
+            {
+                match (outcome, &limits) {
+                    (Outcome::Joined(k), _) => landed.push(Some(found[k].1)),
+                    (Outcome::Polished(p), _) if p.converged => {
+                        landed.push(Some(p.energy));
+                        optima.push((p.params.clone(), p.energy));
+                        starts.push(p.params);
+                    }
+                    (Outcome::Polished(p), Some(_)) => {
+                        landed.push(None);
+                        failed.push(p);
+                    }
+                    (Outcome::Polished(_), None) => {
+                        landed.push(None);
+                        starts.push(b.clone());
+                    }
+                }
             }
         }
-        let kept: Vec<Vec<f64>> = distinct(&starts, known)
+        let kept: Vec<Vec<f64>> = distinct(&starts, &known)
             .into_iter()
             .map(|k| starts[k].clone())
             .collect();
-        let mut polished = polish_each(&planner, &kept, settings)?;
+        let mut polished = ran_to_end(polish_each(&planner, &kept, settings, &|_| None)?);
         polished.extend(failed);
-        Ok((polished, kept))
+        Ok(Round { polished, landed })
     };
     let mut root = Stream::new(options.seed);
     let first: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
@@ -378,60 +466,82 @@ fn planned(
         }
         flow
     };
+    // The second round, where it runs beside the first, stops once the first's polishes show it is not needed.
+    let cancel = AtomicBool::new(false);
     let mut quiet = |_: Progress<'_>| {
-        if stop.load(Ordering::Relaxed) {
+        if stop.load(Ordering::Relaxed) || cancel.load(Ordering::Relaxed) {
             ControlFlow::Break(())
         } else {
             ControlFlow::Continue(())
         }
     };
+    let polish_first = |bests: &[Vec<f64>], optima: &mut Vec<(Vec<f64>, f64)>| match options.polish
+    {
+        Some(settings) => polish_all(bests, optima, &settings),
+        None => Ok(Round::default()),
+    };
     phases.setup = lap();
-    let (first, mut spare) = match second {
+    let (first, polished_first, mut spare) = match second {
         // The first round stays on this thread, where the observer may call back into Python; the second is
-        // handed to the thread pool.
+        // handed to the thread pool, and told to stop where the first round's best does not press on a limit.
         Some(streams) if options.parallel => {
             let mut spare = None;
-            let first = rayon::in_place_scope(|scope| {
+            let (first, polished) = rayon::in_place_scope(|scope| {
                 scope.spawn(|_| spare = Some(round(streams, &mut quiet)));
-                round(first, &mut watched)
+                let first = round(first, &mut watched);
+                let polished = first.as_ref().ok().map(|(bests, _)| {
+                    let mut optima = Vec::new();
+                    polish_first(bests, &mut optima).map(|round| (round, optima))
+                });
+                if matches!(&polished, Some(Ok((round, _))) if !pressed(&round.polished)) {
+                    cancel.store(true, Ordering::Relaxed);
+                }
+                (first, polished)
             });
-            (first, spare.map(Ok))
+            (first, polished, spare.map(Ok))
         }
-        Some(streams) => (round(first, &mut watched), Some(Err(streams))),
-        None => (round(first, &mut watched), None),
+        Some(streams) => (round(first, &mut watched), None, Some(Err(streams))),
+        None => (round(first, &mut watched), None, None),
     };
     let (mut bests, mut runs) = first?;
     phases.search = lap();
-    let (mut polished, mut polished_from) = match options.polish {
-        Some(settings) => polish_all(&bests, &[], &settings)?,
-        None => (Vec::new(), Vec::new()),
+    let (
+        Round {
+            mut polished,
+            mut landed,
+        },
+        mut optima,
+    ) = if let Some(done) = polished_first {
+        done?
+    } else {
+        let mut optima = Vec::new();
+        (polish_first(&bests, &mut optima)?, optima)
     };
     phases.polish = lap();
     if let (Some(settings), Some(second)) = (options.polish, spare.take()) {
-        let pressed = polished
-            .iter()
-            .filter(|p| p.converged)
-            .min_by(|a, b| a.energy.total_cmp(&b.energy))
-            .is_none_or(|p| !p.active.is_empty());
-        if pressed && !runs.iter().any(|r| r.stopped) {
+        if pressed(&polished) && !runs.iter().any(|r| r.stopped) {
             let (b, r) = match second {
                 Ok(done) => done?,
                 Err(streams) => round(streams, &mut watched)?,
             };
-            let (more, from) = polish_all(&b, &polished_from, &settings)?;
-            polished.extend(more);
-            polished_from.extend(from);
+            let more = polish_all(&b, &mut optima, &settings)?;
+            polished.extend(more.polished);
+            landed.extend(more.landed);
             bests.extend(b);
             runs.extend(r);
             // Where the two rounds disagree, the landscape has several basins within the limits (or none
-            // reached yet): a swarm then lands in the best with a probability that can be as low as a
-            // tenth, so many more independent swarms search, all at once, before the best is kept.
-            if disagree(&polished) && !runs.iter().any(|r| r.stopped) {
-                let streams = (0..ESCALATION_ROUNDS * options.starts)
-                    .map(|_| root.split())
-                    .collect();
+            // reached yet): stages of as many swarms again search on until the best optimum has been reached
+            // by several swarms ([`settled`]), or [`ESCALATION_STAGES`] have run.
+            let stage = 2 * options.starts;
+            for _ in 0..ESCALATION_STAGES {
+                if !disagree(&polished) || settled(&landed) || runs.iter().any(|r| r.stopped) {
+                    break;
+                }
+                let streams = (0..stage).map(|_| root.split()).collect();
                 let (b, r) = round(streams, &mut watched)?;
-                polished.extend(polish_all(&b, &polished_from, &settings)?.0);
+                let more = polish_all(&b, &mut optima, &settings)?;
+                polished.extend(more.polished);
+                landed.extend(more.landed);
                 bests.extend(b);
                 runs.extend(r);
             }
@@ -469,7 +579,16 @@ fn planned(
             };
             let mut kept = polished[k].clone();
             if let (false, Some(limits), Some(within)) = (kept.converged, &limits, &within) {
-                kept = fallback(&planner, swarm, options, limits, within, &settings)?;
+                let reach = ReachSearch {
+                    planner: &planner,
+                    searcher: &searcher,
+                    limits,
+                    swarm,
+                    settle: options.settle,
+                    parallel: options.parallel,
+                    settings: &settings,
+                };
+                kept = fallback(&planner, swarm, options, &reach, within, &bests, &mut root)?;
                 phases.fallback = lap();
             }
             (kept.params.clone(), Some(kept))
@@ -496,17 +615,20 @@ fn planned(
 const PENALTY_SAMPLES: usize = 4;
 
 /// Where no polish from the search converged: the continuation in the limits from the optimum without them
-/// (planned with the same swarms), then the continuation in `theta_f` from the motion `within` the limits;
-/// where both stall, [`HoprsError::Infeasible`] with the local extremes of `theta(T)` within the limits
+/// (planned with the same swarms), then the continuation in `theta_f` from a motion within the limits; where
+/// both stall, [`HoprsError::Infeasible`] with the extremes of `theta(T)` within the limits that `reach` finds
+/// from `within`, the search's `bests` and as many swarms each way as the search ran at its widest
 /// ([`reach_theta`]).
 fn fallback(
     planner: &Planner,
     swarm: &SwarmConfig,
     options: RunOptions,
-    limits: &LimitSet,
+    reach: &ReachSearch<'_>,
     within: &DVector<f64>,
-    settings: &PolishSettings,
+    bests: &[Vec<f64>],
+    root: &mut Stream,
 ) -> Result<Polished> {
+    let (limits, settings) = (reach.limits, reach.settings);
     let mut free = planner.problem().clone();
     free.robot.limits = Limits::NONE;
     let (unlimited, _) = planned(&free, swarm, options, |_| ControlFlow::Continue(()))?;
@@ -515,7 +637,12 @@ fn fallback(
             return Ok(polished);
         }
     }
-    reach_theta(planner, limits, within.as_slice(), settings)
+    // The reach searches as many swarms each way as the optimum's search at its widest.
+    let swarms = 2 * (1 + ESCALATION_STAGES) * options.starts;
+    reach_theta(planner, limits, within.as_slice(), settings, |highest| {
+        let streams = (0..swarms).map(|_| root.split()).collect();
+        reach.extreme(within.as_slice(), highest, streams, bests)
+    })
 }
 
 /// Plans `problem` from the knot values `initial` (a warm start, e.g. the plan of a nearby target): the
@@ -621,5 +748,53 @@ mod tests {
         assert_eq!(distinct(&points, &[]), vec![0, 2, 3]);
         // A point of an earlier round is not polished again.
         assert_eq!(distinct(&points, &[vec![-0.2, 0.4 + 1e-8]]), vec![0, 3]);
+    }
+
+    #[test]
+    fn an_escalated_search_settles_once_enough_swarms_reach_its_best() {
+        let mut landed = vec![
+            Some(7.5),
+            Some(7.3),
+            None,
+            Some(7.3 * (1.0 + 1e-9)),
+            Some(8.2),
+        ];
+        landed.extend([Some(7.5); 11]);
+        // 16 swarms, two at the best: not settled.
+        assert_eq!(landed.len(), 16);
+        assert!(!settled(&landed));
+        landed.extend([Some(7.3), Some(7.3)]);
+        assert!(settled(&landed));
+        // Four hits among fewer than 16 swarms are not enough.
+        assert!(!settled(&[Some(1.0); 8]));
+        assert!(!settled(&[None; 20]));
+    }
+
+    #[test]
+    fn polishes_disagree_where_one_fails_or_two_optima_differ() {
+        let polished = |energy: f64, converged: bool| Polished {
+            params: vec![0.0; 3],
+            energy,
+            final_state: nalgebra::Vector3::zeros(),
+            multipliers: nalgebra::Vector3::zeros(),
+            active: Vec::new(),
+            kkt_residual: 0.0,
+            violation: 0.0,
+            iterations: 1,
+            converged,
+        };
+        assert!(!disagree(&[
+            polished(2.0, true),
+            polished(2.0 + 1e-9, true)
+        ]));
+        assert!(disagree(&[polished(2.0, true), polished(2.1, true)]));
+        assert!(disagree(&[polished(2.0, true), polished(2.0, false)]));
+        assert!(disagree(&[]));
+    }
+
+    #[test]
+    fn an_iterate_joins_an_optimum_within_its_radius() {
+        assert!(near(&[1.0 + 1e-4, -2.0], &[1.0, -2.0], 1e-4));
+        assert!(!near(&[1.0 + 4e-4, -2.0], &[1.0, -2.0], 1e-4));
     }
 }

@@ -169,8 +169,32 @@ fn least_squares_multipliers(a: &DMatrix<f64>, g: &DVector<f64>) -> DVector<f64>
         .unwrap_or_else(|| DVector::zeros(a.nrows()))
 }
 
+/// How a polish that may join a known optimum ended ([`polish_until`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// It ran to its end.
+    Polished(Polished),
+    /// An iterate came within reach of the known optimum of this index.
+    Joined(usize),
+}
+
 /// Polishes `start` into the nearest constrained optimum of `planner`'s problem.
 pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Result<Polished> {
+    match polish_until(planner, start, settings, |_| None)? {
+        Outcome::Polished(polished) => Ok(polished),
+        Outcome::Joined(_) => unreachable!("a polish that joins nothing runs to its end"),
+    }
+}
+
+/// [`polish`], stopped as soon as an iterate `joins` a known optimum (the optimum's index): the polish of a
+/// search's best only has to tell which optimum it leads to, and once within Newton's reach of one it
+/// converges there.
+pub fn polish_until(
+    planner: &Planner,
+    start: &[f64],
+    settings: &PolishSettings,
+    joins: impl Fn(&[f64]) -> Option<usize>,
+) -> Result<Outcome> {
     planner.check_params(start)?;
     let d = start.len();
     if d < 3 {
@@ -205,6 +229,9 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
         Accuracy::Steps(_) => settings.kkt_tolerance,
     };
     loop {
+        if let Some(known) = joins(x.as_slice()).filter(|_| iterations > 0) {
+            return Ok(Outcome::Joined(known));
+        }
         let q = planner.final_state(x.as_slice())?;
         let Derivatives {
             jacobian: a,
@@ -234,7 +261,7 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
             && kkt <= kkt_tolerance * g.amax().max(1.0);
         if converged || stalled || iterations >= settings.max_iterations {
             let bounds = limits.as_ref().map_or(&[][..], |l| l.bounds.as_slice());
-            return Ok(Polished {
+            return Ok(Outcome::Polished(Polished {
                 energy: energy(&x),
                 final_state: q,
                 multipliers: Vector3::new(nu[0], nu[1], nu[2]),
@@ -254,7 +281,7 @@ pub fn polish(planner: &Planner, start: &[f64], settings: &PolishSettings) -> Re
                 iterations,
                 converged,
                 params: x.as_slice().to_vec(),
-            });
+            }));
         }
         iterations += 1;
         let (y, z) = range_and_null_space(&a);

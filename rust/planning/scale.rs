@@ -115,11 +115,13 @@ impl TimeScale {
         }
     }
 
-    /// An error of the reference flight's problem as the user's: an infeasible request names the user's
-    /// limits and duration (a refusal's verdict does not depend on the time scale; its words do).
+    /// An error of the reference flight's problem as the user's: an infeasible or undecided request names the
+    /// user's limits and duration (a refusal's verdict does not depend on the time scale; its words do).
     pub fn error_out(self, problem: &Problem, error: HoprsError) -> HoprsError {
-        let HoprsError::Infeasible(message) = error else {
-            return error;
+        let (message, undecided) = match error {
+            HoprsError::Infeasible(message) => (message, false),
+            HoprsError::Undecided(message) => (message, true),
+            other => return other,
         };
         let scaled = self.problem(problem);
         let mut message = message;
@@ -130,9 +132,12 @@ impl TimeScale {
             message = message.replace(&theirs.describe(), &ours.describe());
         }
         let duration = |t: f64| format!(" in {} s", short(t));
-        HoprsError::Infeasible(
-            message.replace(&duration(REFERENCE_DURATION), &duration(problem.duration)),
-        )
+        let message = message.replace(&duration(REFERENCE_DURATION), &duration(problem.duration));
+        if undecided {
+            HoprsError::Undecided(message)
+        } else {
+            HoprsError::Infeasible(message)
+        }
     }
 }
 

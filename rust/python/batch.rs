@@ -218,6 +218,7 @@ fn error_kind(error: &crate::HoprsError) -> &'static str {
     match error {
         crate::HoprsError::InvalidSetting { .. } | crate::HoprsError::Shape { .. } => "ValueError",
         crate::HoprsError::Infeasible(_) => "InfeasibleError",
+        crate::HoprsError::Undecided(_) => "UndecidedError",
         crate::HoprsError::Numerical(_) => "RuntimeError",
     }
 }

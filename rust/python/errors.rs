@@ -13,10 +13,18 @@ pyo3::create_exception!(
     "No motion within the robot's limits meets the request; the message names the limits in the way."
 );
 
+pyo3::create_exception!(
+    hoprs,
+    UndecidedError,
+    PyRuntimeError,
+    "No motion was found that meets the request, but the search cannot prove that none exists within the \
+     robot's limits; the message says what it found."
+);
+
 use crate::error::HoprsError;
 
 /// Invalid settings and shapes become `ValueError`, infeasible requests `InfeasibleError` (a `ValueError`),
-/// numerical failures `RuntimeError`.
+/// requests neither planned nor refused `UndecidedError` and numerical failures `RuntimeError`.
 impl From<HoprsError> for PyErr {
     fn from(error: HoprsError) -> Self {
         match error {
@@ -24,6 +32,7 @@ impl From<HoprsError> for PyErr {
                 PyValueError::new_err(error.to_string())
             }
             HoprsError::Infeasible(_) => InfeasibleError::new_err(error.to_string()),
+            HoprsError::Undecided(_) => UndecidedError::new_err(error.to_string()),
             HoprsError::Numerical(_) => PyRuntimeError::new_err(error.to_string()),
         }
     }

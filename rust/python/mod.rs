@@ -364,6 +364,10 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "InfeasibleError",
         m.py().get_type::<errors::InfeasibleError>(),
     )?;
+    m.add(
+        "UndecidedError",
+        m.py().get_type::<errors::UndecidedError>(),
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

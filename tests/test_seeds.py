@@ -1,0 +1,44 @@
+"""One verdict and one optimum on every seed where the limits shape the answer (issue: the same target refused
+on some seeds and planned on others, or planned in a dearer basin)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hoprs
+
+TIGHT = hoprs.Limits(leg=(0, 0.5), hip=(-1, 1), speed=(1.0, 0.4), acceleration=(2.0, 1.0))
+
+CASES = {
+    # Refused as out of reach on 5 of 16 seeds, and planned 9% dearer on 4, before the escalation.
+    "four limits": hoprs.Problem(
+        robot=hoprs.Robot(limits=TIGHT),
+        target=(-0.5779173353842149, 0.28796092457181954, -0.0261852790852119),
+    ),
+    # Planned 3.4% dearer on 6 of 12 seeds: the polish from the best basin's coarse optimum failed there.
+    "stroke": hoprs.Problem(target=(0.0, 0.0, 0.5)),
+}
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_every_seed_plans_the_same_optimum(name: str) -> None:
+    problem = CASES[name]
+    results = [hoprs.optimize(problem, seed=seed) for seed in range(16)]
+    energies = np.array([r.energy for r in results])
+    assert all(r.polish_converged for r in results)
+    assert energies.max() - energies.min() <= 1e-6 * energies.min(), energies
+    for r in results:
+        assert r.final_error < 1e-10
+        assert all(report.lowest >= report.low - 1e-12 and report.highest <= report.high + 1e-12 for report in r.limits)
+
+
+def test_the_optimum_is_a_local_minimum_no_perturbed_polish_beats() -> None:
+    """Warm starts from around the plan converge to no lower energy within the limits."""
+    problem = CASES["stroke"]
+    best = hoprs.optimize(problem, seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        start = best.params + 1e-3 * rng.standard_normal(best.params.shape)
+        warm = hoprs.optimize(problem, initial=start)
+        assert warm.energy >= best.energy * (1 - 1e-9)
