@@ -61,6 +61,10 @@ def test_a_bad_row_is_a_failed_row_not_a_crash() -> None:
     refused = hoprs.plan_many(infeasible, TARGETS[:1] * 0 + np.array([-0.785, 0.25, 0.26]), swarm=SWARM)
     assert refused.error[0] is not None and refused.error[0].startswith("InfeasibleError: ")
     assert refused.status == (hoprs.Status.INFEASIBLE,)
+    # theta(T) has no extreme within the stroke alone: a far target is undecided, not refused.
+    far = hoprs.plan_many(None, np.array([[1e6, 0.2, 1e6]]), swarm=SWARM)
+    assert far.error[0] is not None and far.error[0].startswith("UndecidedError: ")
+    assert far.status == (hoprs.Status.UNDECIDED,)
     converged, failed = hoprs.Status.CONVERGED, hoprs.Status.NOT_CONVERGED
     assert b.status == (converged, failed, failed, converged)
 

@@ -300,6 +300,20 @@ pub fn extreme(
     highest: bool,
     settings: &PolishSettings,
 ) -> Result<Extreme> {
+    extreme_sampled(planner, limits, start, highest, settings, STEP_SAMPLES)
+}
+
+/// [`extreme`] with the limits held at `samples` fixed times per knot interval in each step's program (beside
+/// the exact extremes): fewer rows where the extreme is only a start for another on the problem's
+/// integrator.
+pub fn extreme_sampled(
+    planner: &Planner,
+    limits: &LimitSet,
+    start: &[f64],
+    highest: bool,
+    settings: &PolishSettings,
+    samples: usize,
+) -> Result<Extreme> {
     planner.check_params(start)?;
     let target = planner.problem().target;
     let sign = if highest { -1.0 } else { 1.0 };
@@ -321,7 +335,7 @@ pub fn extreme(
     if let Some(restored) = restore(limits, &rows_at(&x)?, &c, &x) {
         x = restored;
     }
-    let samples = limits.sample_rows(STEP_SAMPLES, None);
+    let samples = limits.sample_rows(samples, None);
     let mut radius = 1.0 + x.amax();
     let mut iterations = 0;
     loop {

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use crate::error::Result;
 use crate::optim::pso::{first_min, rank, Settle, Stream, SwarmConfig};
 use crate::optim::Objective;
-use crate::planning::feasibility::{extreme, Extreme};
+use crate::planning::feasibility::{extreme, extreme_sampled, Extreme};
 use crate::planning::limits::LimitSet;
 use crate::planning::objective::Planner;
 use crate::planning::polish::PolishSettings;
@@ -25,6 +25,10 @@ use crate::planning::subspace::Subspace;
 /// goes furthest is run once more on the problem's. Where one start in three reaches the furthest extreme
 /// (the hop of `tests/test_limits.py`), all 24 miss it about once in 17,000 refusals.
 pub const REACH_STARTS: usize = 24;
+
+/// Sample times per knot interval of the limits in the steps of the SQPs from the starts, on the search's
+/// integrator: a quarter of the reported extreme's, which starts from the furthest of them.
+const START_SAMPLES: usize = 8;
 
 /// Where two extremes of `theta(T)` are one: their values this close (radians).
 const SAME_THETA: f64 = 1e-9;
@@ -118,7 +122,16 @@ impl ReachSearch<'_> {
         }
         let further = |e: &Extreme, than: &Extreme| sign * (e.theta - than.theta) < -SAME_THETA;
         let from_within = extreme(self.planner, self.limits, within, highest, self.settings)?;
-        let one = |s: &Vec<f64>| extreme(self.searcher, self.limits, s, highest, self.settings);
+        let one = |s: &Vec<f64>| {
+            extreme_sampled(
+                self.searcher,
+                self.limits,
+                s,
+                highest,
+                self.settings,
+                START_SAMPLES,
+            )
+        };
         let coarse: Vec<Extreme> = if self.parallel {
             starts.par_iter().map(one).collect::<Result<_>>()?
         } else {
