@@ -5,7 +5,8 @@ Random targets of a light robot on a hop (``Problem.from_hop(1.5)``, four limits
 ``psi(T) = psi_f``, ``l(T) = l_f`` and every limit at ``--samples`` times (``tests/reference.py``'s
 ``scipy_limits``: CubicSpline controls and their exact antiderivatives), from ``--starts`` random knot values
 each way. ``theta(T)`` in the SLSQP objective is ``hoprs.simulate``'s; the extreme it ends at is then checked
-by the SciPy-only DOP853 model and between the samples on a grid ten times finer. The table gives both
+by the SciPy-only DOP853 model and between the samples on a grid ten times finer (to ``1e-6``: SLSQP holds the
+limits at its samples only). The table gives both
 ranges and their largest difference; a refusal is right where SLSQP finds nothing further out. Run:
 
     python benches/reach.py [--targets 40] [--starts 30] [--samples 2001]
@@ -32,13 +33,16 @@ LIMITS = hoprs.Limits(leg=(0, 0.3), hip=(-1, 1), speed=(15, 3), acceleration=(30
 ROBOT = hoprs.Robot(body_inertia=0.5, leg_mass=1.5, upper_leg=0.3, limits=LIMITS)
 
 
-def reported(problem: hoprs.Problem) -> tuple[float, float] | None:
-    """The range of ``theta(T)`` a refusal reports, or ``None`` where the target plans."""
+def reported(problem: hoprs.Problem) -> tuple[float, float] | str | None:
+    """The range of ``theta(T)`` a refusal reports, ``"undecided"`` where hoprs neither plans nor refuses, or
+    ``None`` where the target plans."""
     try:
         hoprs.optimize(problem)
     except hoprs.InfeasibleError as e:
         low, high = str(e).split("spans [")[1].split("]")[0].split(",")
         return float(low), float(high)
+    except hoprs.UndecidedError:
+        return "undecided"
     return None
 
 
@@ -69,7 +73,8 @@ def slsqp_reach(
                 options={"ftol": 1e-12, "maxiter": 300},
             )
             q = final(run.x)
-            if run.success and np.abs(q[:2] - target[:2]).max() < 1e-8 and fine(run.x).min() >= -1e-8:
+            # SLSQP holds the limits at the samples; between them a motion may break one by a little.
+            if run.success and np.abs(q[:2] - target[:2]).max() < 1e-8 and fine(run.x).min() >= -1e-6:
                 # The extreme as the SciPy-only model integrates it.
                 found[sign].append(float(reference(problem, run.x, end)[-1, 2]))
     runs = len(found[1.0]) + len(found[-1.0])
@@ -92,12 +97,16 @@ def main() -> None:
     )
     rng = np.random.default_rng(0)
     worst = 0.0
-    refused = 0
+    refused = undecided = 0
     for _ in range(args.targets):
         target = (rng.uniform(-1, 1), rng.uniform(0, 0.3), rng.uniform(-0.5, 0.5))
         problem = hoprs.Problem.from_hop(1.5, 9.81, robot=ROBOT, target=target)
         reach = reported(problem)
         if reach is None:
+            continue
+        if isinstance(reach, str):
+            undecided += 1
+            print(f"{'(' + ', '.join(f'{v:.3f}' for v in target) + ')':>30} undecided")
             continue
         refused += 1
         started = time.perf_counter()
@@ -108,7 +117,7 @@ def main() -> None:
             f"{shown:>30} {reach[0]:11.7f} {low:11.7f} {reach[1]:11.7f} {high:11.7f} {runs:5d} "
             f"{time.perf_counter() - started:5.0f}"
         )
-    print(f"{refused} refused; largest difference between the ranges {worst:.1e} rad")
+    print(f"{refused} refused, {undecided} undecided; largest difference between the ranges {worst:.1e} rad")
 
 
 if __name__ == "__main__":
