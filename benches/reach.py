@@ -4,9 +4,11 @@ Random targets of a light robot on a hop (``Problem.from_hop(1.5)``, four limits
 ``hoprs.optimize``; for every refused one, SciPy's SLSQP maximises and minimises ``theta(T)`` subject to
 ``psi(T) = psi_f``, ``l(T) = l_f`` and every limit at ``--samples`` times (``tests/reference.py``'s
 ``scipy_limits``: CubicSpline controls and their exact antiderivatives), from ``--starts`` random knot values
-each way. ``theta(T)`` in the SLSQP objective is ``hoprs.simulate``'s; the extreme it ends at is then checked
-by the SciPy-only DOP853 model and between the samples on a grid ten times finer (to ``1e-6``: SLSQP holds the
-limits at its samples only). The table gives both
+each way (knot values within the motors' speeds, at a tenth, three tenths or all of them). ``theta(T)`` in
+the SLSQP objective is ``hoprs.simulate``'s; the extreme it ends at is then checked
+by the SciPy-only DOP853 model and between the samples on a grid ten times finer (to ``1e-3`` in each limit's
+unit: SLSQP holds the limits at its samples only, and the accelerations of 300 rad/s^2 break theirs by about
+``1e-4`` between them). The table gives both
 ranges and their largest difference; a refusal is right where SLSQP finds nothing further out. Run:
 
     python benches/reach.py [--targets 40] [--starts 30] [--samples 2001]
@@ -60,7 +62,9 @@ def slsqp_reach(
 
     found: dict[float, list[float]] = {1.0: [], -1.0: []}
     for _ in range(starts):
-        x0 = rng.uniform(-1, 1, problem.dimension) * rng.choice([1.0, 3.0, 10.0])
+        # Knot values within the motors' speeds, at one of three scales of them.
+        speed = np.repeat(np.asarray(problem.robot.limits.speed or (1.0, 1.0)), problem.dimension // 2)
+        x0 = rng.uniform(-1, 1, problem.dimension) * speed * rng.choice([0.1, 0.3, 1.0])
         for sign in found:
             run = minimize(
                 lambda lam, s=sign: -s * final(lam)[2],
@@ -73,8 +77,9 @@ def slsqp_reach(
                 options={"ftol": 1e-12, "maxiter": 300},
             )
             q = final(run.x)
-            # SLSQP holds the limits at the samples; between them a motion may break one by a little.
-            if run.success and np.abs(q[:2] - target[:2]).max() < 1e-8 and fine(run.x).min() >= -1e-6:
+            # SLSQP holds the limits at the samples; between them an acceleration of 300 rad/s^2 breaks its
+            # limit by about 1e-4.
+            if run.success and np.abs(q[:2] - target[:2]).max() < 1e-8 and fine(run.x).min() >= -1e-3:
                 # The extreme as the SciPy-only model integrates it.
                 found[sign].append(float(reference(problem, run.x, end)[-1, 2]))
     runs = len(found[1.0]) + len(found[-1.0])

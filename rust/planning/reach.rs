@@ -76,10 +76,10 @@ pub struct ReachSearch<'a> {
 
 impl ReachSearch<'_> {
     /// The highest (or lowest) `theta(T)` found within the limits: [`extreme`] from `within` (a motion within
-    /// them) on the problem's integrator, and on the search's from the [`REACH_STARTS`] most extreme (by
-    /// the swarms' cost) of `known` (the optimum search's bests: motions pushed toward the target) and of the
-    /// bests of one swarm per stream, the furthest of those polished once more on the problem's. Of the
-    /// converged extremes the furthest is kept (`within`'s where none converged).
+    /// them) on the problem's integrator, and on the search's from [`REACH_STARTS`] starts: the most extreme
+    /// (by the swarms' cost) half of `known` (the optimum search's bests: motions pushed toward the target),
+    /// then the most extreme bests of one swarm per stream; the furthest of those is polished once more on the
+    /// problem's. Of the converged extremes the furthest is kept (`within`'s where none converged).
     pub fn extreme(
         &self,
         within: &[f64],
@@ -103,16 +103,26 @@ impl ReachSearch<'_> {
         };
         let no_gradient = |_: &[f64], _: &mut [f64]| f64::INFINITY;
         let runs = search.run(&objective, &no_gradient, |_| ControlFlow::Continue(()))?;
-        let mut candidates: Vec<(f64, Vec<f64>)> = known
-            .iter()
-            .map(|lambda| (objective.cost(&subspace.project(lambda)), lambda.clone()))
-            .chain(runs.iter().map(|r| (r.best_cost, subspace.lift(&r.best))))
-            .collect();
-        // A stable sort: among equal costs the earlier candidate (the optimum's search, then stream order)
-        // comes first, whatever the thread count.
-        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // Half the starts from each source, the most extreme of each first (a stable sort: among equal costs
+        // the earlier one, whatever the thread count): the optimum's bests all lean toward the target and
+        // often into one basin, the reach's swarms spread wider.
+        let ranked = |mut candidates: Vec<(f64, Vec<f64>)>| {
+            candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+            candidates.into_iter().map(|(_, lambda)| lambda)
+        };
+        let from_known = ranked(
+            known
+                .iter()
+                .map(|lambda| (objective.cost(&subspace.project(lambda)), lambda.clone()))
+                .collect(),
+        );
+        let from_swarms = ranked(
+            runs.iter()
+                .map(|r| (r.best_cost, subspace.lift(&r.best)))
+                .collect(),
+        );
         let mut starts: Vec<Vec<f64>> = Vec::new();
-        for (_, lambda) in candidates {
+        for lambda in from_known.take(REACH_STARTS / 2).chain(from_swarms) {
             if starts.len() == REACH_STARTS {
                 break;
             }
