@@ -757,8 +757,9 @@ mod tests {
         })
         .unwrap_err()
         .to_string();
-        // IPOPT on the same problem: max theta(T) = 0.0083, min -0.48835. The extremes are the same from the
-        // motion within the limits as from where the continuation stalls.
+        // IPOPT from one start on the same problem: max theta(T) = 0.0083, min -0.48835, the extremes from the
+        // motion within the limits and from where the continuation stalls. 0.0083 is a local maximum: the
+        // reach's many starts (`reach.rs`, tests/test_limits.py) find 0.01217.
         for (highest, expected) in [(true, 0.0083), (false, -0.48835)] {
             let e = extreme(&planner, &limits, within.as_slice(), highest, &settings).unwrap();
             assert!(e.converged && (e.theta - expected).abs() < 1e-4, "{e:?}");
