@@ -51,7 +51,14 @@ def optimize(
     ``psi(T)`` and ``l(T)`` exactly (``subspace``), and each swarm's best is polished by SQP into the exact
     constrained optimum ``min E  s.t.  q(T) = q_f``; the lowest-energy converged one is returned.
     ``polish=False`` is the paper's pure PSO: one swarm (``starts=1``) over all of ``lambda`` against the full
-    penalty of Eq. 6 (``subspace=False``). ``starts`` and ``subspace`` can be set either way.
+    penalty of Eq. 6 (``subspace=False``). ``starts`` and ``subspace`` can be set either way. Where the best
+    motion presses on one of the robot's limits, ``starts`` more swarms search, then stages of ``2 * starts``
+    (one at least, more while their polishes reach different optima, at most 16 ``starts`` swarms in all); the
+    result's ``swarms`` says how many ran.
+
+    A request that no motion within the limits meets raises :class:`hoprs.InfeasibleError`, with the range of
+    ``theta(T)`` that SQPs from many starts reach within the limits; where no motion was found but that search
+    cannot prove there is none, :class:`hoprs.UndecidedError`.
 
     ``method`` chooses the search before the polish: ``"pso"``, the paper's swarm; ``"bfgs"``, quasi-Newton
     from a random start in ``swarm.bounds`` per start, with exact gradients from the sensitivities; ``"ga"``, a
