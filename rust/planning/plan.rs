@@ -5,7 +5,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use nalgebra::{DVector, Vector3};
-use rayon::prelude::*;
 
 use crate::dynamics::limits::Limits;
 use crate::dynamics::ode::Accuracy;
@@ -156,10 +155,6 @@ fn wider(swarm: &SwarmConfig) -> SwarmConfig {
     }
 }
 
-/// Bests polished on the coarse integrator at once, before the optima they found join the known ones: a fixed
-/// number, so that which polishes stop early does not depend on the thread count.
-const JOIN_CHUNK: usize = 8;
-
 /// How near (max-norm, relative to `1 + |optimum|`) an iterate of a coarse polish comes to a known optimum to
 /// join it: within Newton's reach, and far less than what separates two optima.
 const JOINS: f64 = 1e-3;
@@ -263,7 +258,7 @@ pub struct Phases {
     pub search: f64,
     /// The polishes of the first round's bests.
     pub polish: f64,
-    /// The second round where it ran: waiting for its swarms (or running them) and polishing their bests.
+    /// The second round and the escalation's stages where they ran: their swarms and their polishes.
     pub second_round: f64,
     /// Where no polish converged: the continuations to a plan, or to the refusal.
     pub fallback: f64,
@@ -401,32 +396,20 @@ fn planned(
     let round = |streams: Vec<Stream>, observe: &mut dyn FnMut(Progress<'_>) -> ControlFlow<()>| {
         round_in(swarm, streams, observe)
     };
-    let polish_each = |planner: &Planner,
-                       starts: &[Vec<f64>],
-                       settings: &PolishSettings,
-                       joins: &(dyn Fn(&[f64]) -> Option<usize> + Sync)| {
-        let one = |b: &Vec<f64>| polish_until(planner, b, settings, joins);
-        if options.parallel {
-            starts.par_iter().map(one).collect::<Result<Vec<_>>>()
-        } else {
-            starts.iter().map(one).collect()
-        }
-    };
-    let ran_to_end = |outcomes: Vec<Outcome>| {
-        outcomes
-            .into_iter()
-            .filter_map(|o| match o {
-                Outcome::Polished(p) => Some(p),
-                Outcome::Joined(_) => None,
-            })
-            .collect::<Vec<_>>()
+    let polish_each = |planner: &Planner, starts: &[Vec<f64>], settings: &PolishSettings| {
+        starts
+            .iter()
+            .map(|b| polish(planner, b, settings))
+            .collect::<Result<Vec<_>>>()
     };
     // Each best is polished first on the search's coarse integrator, where an SQP iteration costs a fraction
     // of one on the problem's: the bests of one basin meet at its coarse optimum, so each optimum found (apart
     // from those of `optima`, found before) is polished once on the problem's own integrator, a step or two
-    // away. A coarse polish stops once it comes within [`JOINS`] of an optimum found before its chunk of
-    // [`JOIN_CHUNK`] bests: it has then told which optimum it leads to, and the slow last iterations of a
-    // polish whose active limits settle one by one are spared. With limits a coarse polish that fails is not
+    // away. A coarse polish stops once it comes within [`JOINS`] of an optimum found before it: it has then
+    // told which optimum it leads to, and the slow last iterations of a polish whose active limits settle one
+    // by one are spared. The polishes of a plan run on the calling thread, in order: a coarse one costs about
+    // 0.1 ms, and four of them (a first round's) handed to the pool took longer on two threads than on one
+    // (the paper's problem, 150 interleaved runs), which made the default `parallel` the slower. With limits a coarse polish that fails is not
     // repeated on the problem's integrator (it fails there too, after as many iterations): it stays as a
     // failed polish, and where none converges the fallback takes over. Returns the polishes and, per best,
     // the energy of the coarse optimum it led to (none where its polish failed); `optima` gains the new
@@ -436,7 +419,7 @@ fn planned(
                       settings: &PolishSettings|
      -> Result<Round> {
         let Some(coarse) = &coarse else {
-            let polished = ran_to_end(polish_each(&planner, bests, settings, &|_| None)?);
+            let polished = polish_each(&planner, bests, settings)?;
             let landed = polished
                 .iter()
                 .map(|p| p.converged.then_some(p.energy))
@@ -447,28 +430,22 @@ fn planned(
         let mut failed = Vec::new();
         let mut starts = Vec::new();
         let mut landed = Vec::new();
-        for chunk in bests.chunks(JOIN_CHUNK) {
-            let found = optima.clone();
-            let joins = |x: &[f64]| found.iter().position(|(k, _)| near(x, k, JOINS));
-            for (outcome, b) in polish_each(coarse, chunk, settings, &joins)?
-                .into_iter()
-                .zip(chunk)
-            {
-                match (outcome, &limits) {
-                    (Outcome::Joined(k), _) => landed.push(Some(found[k].1)),
-                    (Outcome::Polished(p), _) if p.converged => {
-                        landed.push(Some(p.energy));
-                        optima.push((p.params.clone(), p.energy));
-                        starts.push(p.params);
-                    }
-                    (Outcome::Polished(p), Some(_)) => {
-                        landed.push(None);
-                        failed.push(p);
-                    }
-                    (Outcome::Polished(_), None) => {
-                        landed.push(None);
-                        starts.push(b.clone());
-                    }
+        for b in bests {
+            let joins = |x: &[f64]| optima.iter().position(|(k, _)| near(x, k, JOINS));
+            match (polish_until(coarse, b, settings, joins)?, &limits) {
+                (Outcome::Joined(k), _) => landed.push(Some(optima[k].1)),
+                (Outcome::Polished(p), _) if p.converged => {
+                    landed.push(Some(p.energy));
+                    optima.push((p.params.clone(), p.energy));
+                    starts.push(p.params);
+                }
+                (Outcome::Polished(p), Some(_)) => {
+                    landed.push(None);
+                    failed.push(p);
+                }
+                (Outcome::Polished(_), None) => {
+                    landed.push(None);
+                    starts.push(b.clone());
                 }
             }
         }
@@ -476,7 +453,7 @@ fn planned(
             .into_iter()
             .map(|k| starts[k].clone())
             .collect();
-        let mut polished = ran_to_end(polish_each(&planner, &kept, settings, &|_| None)?);
+        let mut polished = polish_each(&planner, &kept, settings)?;
         polished.extend(failed);
         Ok(Round { polished, landed })
     };
@@ -484,9 +461,9 @@ fn planned(
     let first: Vec<Stream> = (0..options.starts).map(|_| root.split()).collect();
     // A limit that shapes the optimum makes the landscape rougher (several local optima, far apart in
     // energy): where the first round's best motion presses on a limit, a second round of as many swarms, on
-    // the next streams of the seed, searches again. With `parallel` it runs beside the first on the thread
-    // pool (the swarms of the paper's size keep one core busy, not two) and is dropped where it is not
-    // needed; it stops when the observer stops the first.
+    // the next streams of the seed, searches again, after the first: run beside it on the thread pool it cost
+    // the plans it was not needed for more than it saved the others (the paper's problem took 1.2x as long by
+    // default as with `parallel=False`).
     let second: Option<Vec<Stream>> = (options.polish.is_some() && limits.is_some())
         .then(|| (0..options.starts).map(|_| root.split()).collect());
     let stop = AtomicBool::new(false);
@@ -497,64 +474,21 @@ fn planned(
         }
         flow
     };
-    // The second round, where it runs beside the first, stops once the first's polishes show it is not needed.
-    let cancel = AtomicBool::new(false);
-    let mut quiet = |_: Progress<'_>| {
-        if stop.load(Ordering::Relaxed) || cancel.load(Ordering::Relaxed) {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    };
-    let polish_first = |bests: &[Vec<f64>], optima: &mut Vec<(Vec<f64>, f64)>| match options.polish
-    {
-        Some(settings) => polish_all(bests, optima, &settings),
-        None => Ok(Round::default()),
-    };
     phases.setup = lap();
-    let (first, polished_first, mut spare) = match second {
-        // The first round stays on this thread, where the observer may call back into Python; the second is
-        // handed to the thread pool, and told to stop where the first round's best does not press on a limit.
-        Some(streams) if options.parallel => {
-            let mut spare = None;
-            let (first, polished) = rayon::in_place_scope(|scope| {
-                scope.spawn(|_| spare = Some(round(streams, &mut quiet)));
-                let first = round(first, &mut watched);
-                let polished = first.as_ref().ok().map(|(bests, _)| {
-                    let mut optima = Vec::new();
-                    polish_first(bests, &mut optima).map(|round| (round, optima))
-                });
-                if matches!(&polished, Some(Ok((round, _))) if !pressed(&round.polished)) {
-                    cancel.store(true, Ordering::Relaxed);
-                }
-                (first, polished)
-            });
-            (first, polished, spare.map(Ok))
-        }
-        Some(streams) => (round(first, &mut watched), None, Some(Err(streams))),
-        None => (round(first, &mut watched), None, None),
-    };
-    let (mut bests, mut runs) = first?;
+    let (mut bests, mut runs) = round(first, &mut watched)?;
     phases.search = lap();
-    let (
-        Round {
-            mut polished,
-            mut landed,
-        },
-        mut optima,
-    ) = if let Some(done) = polished_first {
-        done?
-    } else {
-        let mut optima = Vec::new();
-        (polish_first(&bests, &mut optima)?, optima)
+    let mut optima = Vec::new();
+    let Round {
+        mut polished,
+        mut landed,
+    } = match options.polish {
+        Some(settings) => polish_all(&bests, &mut optima, &settings)?,
+        None => Round::default(),
     };
     phases.polish = lap();
-    if let (Some(settings), Some(second)) = (options.polish, spare.take()) {
+    if let (Some(settings), Some(second)) = (options.polish, second) {
         if pressed(&polished) && !runs.iter().any(|r| r.stopped) {
-            let (b, r) = match second {
-                Ok(done) => done?,
-                Err(streams) => round(streams, &mut watched)?,
-            };
+            let (b, r) = round(second, &mut watched)?;
             let more = polish_all(&b, &mut optima, &settings)?;
             polished.extend(more.polished);
             landed.extend(more.landed);
