@@ -1,7 +1,6 @@
 //! Planning a motion end to end: validate, search with one or several swarms, polish, report.
 
 use std::ops::ControlFlow;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use nalgebra::{DVector, Vector3};
@@ -409,11 +408,11 @@ fn planned(
     // told which optimum it leads to, and the slow last iterations of a polish whose active limits settle one
     // by one are spared. The polishes of a plan run on the calling thread, in order: a coarse one costs about
     // 0.1 ms, and four of them (a first round's) handed to the pool took longer on two threads than on one
-    // (the paper's problem, 150 interleaved runs), which made the default `parallel` the slower. With limits a coarse polish that fails is not
-    // repeated on the problem's integrator (it fails there too, after as many iterations): it stays as a
-    // failed polish, and where none converges the fallback takes over. Returns the polishes and, per best,
-    // the energy of the coarse optimum it led to (none where its polish failed); `optima` gains the new
-    // coarse optima and their energies.
+    // (the paper's problem, 150 interleaved runs), which made the default `parallel` the slower. With limits
+    // a coarse polish that fails is not repeated on the problem's integrator (it fails there too, after as
+    // many iterations): it stays as a failed polish, and where none converges the fallback takes over.
+    // Returns the polishes and, per best, the energy of the coarse optimum it led to (none where its polish
+    // failed); `optima` gains the new coarse optima and their energies.
     let polish_all = |bests: &[Vec<f64>],
                       optima: &mut Vec<(Vec<f64>, f64)>,
                       settings: &PolishSettings|
@@ -466,16 +465,8 @@ fn planned(
     // default as with `parallel=False`).
     let second: Option<Vec<Stream>> = (options.polish.is_some() && limits.is_some())
         .then(|| (0..options.starts).map(|_| root.split()).collect());
-    let stop = AtomicBool::new(false);
-    let mut watched = |p: Progress<'_>| {
-        let flow = observe(p);
-        if flow.is_break() {
-            stop.store(true, Ordering::Relaxed);
-        }
-        flow
-    };
     phases.setup = lap();
-    let (mut bests, mut runs) = round(first, &mut watched)?;
+    let (mut bests, mut runs) = round(first, &mut observe)?;
     phases.search = lap();
     let mut optima = Vec::new();
     let Round {
@@ -488,7 +479,7 @@ fn planned(
     phases.polish = lap();
     if let (Some(settings), Some(second)) = (options.polish, second) {
         if pressed(&polished) && !runs.iter().any(|r| r.stopped) {
-            let (b, r) = round(second, &mut watched)?;
+            let (b, r) = round(second, &mut observe)?;
             let more = polish_all(&b, &mut optima, &settings)?;
             polished.extend(more.polished);
             landed.extend(more.landed);
@@ -509,7 +500,7 @@ fn planned(
                 }
                 let streams = (0..stage).map(|_| root.split()).collect();
                 let box_of_stage = if k % 2 == 0 { &wide } else { swarm };
-                let (b, r) = round_in(box_of_stage, streams, &mut watched)?;
+                let (b, r) = round_in(box_of_stage, streams, &mut observe)?;
                 let more = polish_all(&b, &mut optima, &settings)?;
                 polished.extend(more.polished);
                 landed.extend(more.landed);
