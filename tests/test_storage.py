@@ -114,6 +114,18 @@ def test_foreign_and_newer_files_are_refused(tmp_path: Path, result: hoprs.Resul
         hoprs.Result.load(tmp_path / "missing.npz")
 
 
+def test_an_archive_of_an_unreadable_zip_version_is_refused(tmp_path: Path, result: hoprs.Result) -> None:
+    # One flipped byte of a central directory entry's "version needed to extract" makes zipfile raise
+    # NotImplementedError (found by the property test of damaged files).
+    path = result.save(tmp_path / "version.npz")
+    data = bytearray(path.read_bytes())
+    entry = data.index(b"PK\x01\x02")
+    data[entry + 6] = 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match=r"not a hoprs result .*zip file version"):
+        hoprs.Result.load(path)
+
+
 def test_the_file_is_numpy_without_pickle(tmp_path: Path, result: hoprs.Result) -> None:
     path = result.save(tmp_path / "r.npz")
     with zipfile.ZipFile(path) as archive:

@@ -12,6 +12,7 @@ import dataclasses
 import json
 import os
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -112,7 +113,9 @@ def read(path: str | Path, cls: type[T]) -> T:
         with np.load(path, allow_pickle=False) as archive:
             meta = json.loads(str(archive[_META][()])) if _META in archive.files else {}
             arrays = {name: archive[name] for name in meta.get("arrays", [])}
-    except (zipfile.BadZipFile, EOFError, KeyError, ValueError, AttributeError) as e:
+    # A damaged archive can also claim a zip version or a compression that zipfile does not read
+    # (NotImplementedError) or hold a broken deflate stream (zlib.error).
+    except (zipfile.BadZipFile, EOFError, KeyError, ValueError, AttributeError, NotImplementedError, zlib.error) as e:
         raise ValueError(f"{path}: not a hoprs result ({e})") from None
     if meta.get("format") != FORMAT or not isinstance(meta.get("format_version"), int):
         raise ValueError(f"{path}: not a hoprs result (no {_META} entry of format {FORMAT})")
