@@ -47,12 +47,11 @@ impl Objective for SignedTheta<'_> {
     }
 
     fn cost(&self, y: &[f64]) -> f64 {
-        let lambda = self.subspace.lift(y);
-        self.planner
-            .final_state(&lambda)
-            .map_or(f64::INFINITY, |q| {
-                rank(self.sign * q.z + self.planner.limit_penalty(&lambda, None))
+        self.subspace.with_lifted(y, |lambda| {
+            self.planner.final_state(lambda).map_or(f64::INFINITY, |q| {
+                rank(self.sign * q.z + self.planner.limit_penalty(lambda, None))
             })
+        })
     }
 }
 

@@ -103,6 +103,16 @@ impl Subspace {
         }
     }
 
+    /// `f` of `lambda = origin + Z y`, lifted into this thread's buffer: an objective over the subspace
+    /// allocates nothing per evaluation.
+    pub fn with_lifted<R>(&self, y: &[f64], f: impl FnOnce(&[f64]) -> R) -> R {
+        LAMBDA.with_borrow_mut(|lambda| {
+            lambda.resize(self.origin.len(), 0.0);
+            self.lift_into(y, lambda);
+            f(lambda)
+        })
+    }
+
     /// The `y` whose `lambda` is nearest to `lambda` (an orthogonal projection).
     pub fn project(&self, lambda: &[f64]) -> Vec<f64> {
         let offset = DVector::from_column_slice(lambda) - &self.origin;
@@ -129,11 +139,8 @@ impl Objective for ReducedObjective<'_> {
     }
 
     fn cost(&self, y: &[f64]) -> f64 {
-        LAMBDA.with_borrow_mut(|lambda| {
-            lambda.resize(self.planner.dimension(), 0.0);
-            self.subspace.lift_into(y, lambda);
-            self.planner.cost(lambda)
-        })
+        self.subspace
+            .with_lifted(y, |lambda| self.planner.cost(lambda))
     }
 }
 
