@@ -8,7 +8,7 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import hoprs
@@ -132,6 +132,7 @@ def test_any_toml_text_loads_or_is_refused_in_one_line(entries: list[tuple[str, 
 
 @examples(15)
 @given(seed=st.integers(0, 2**32), polish=st.booleans(), cut=st.floats(0.05, 0.95), flip=st.integers(0, 10**6))
+@example(seed=0, polish=False, cut=0.5, flip=126)  # an array header numpy cannot parse (SyntaxError)
 def test_results_round_trip_bit_for_bit_and_damaged_files_are_refused(
     tmp_path_factory, seed: int, polish: bool, cut: float, flip: int
 ) -> None:  # type: ignore[no-untyped-def]

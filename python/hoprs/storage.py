@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import tokenize
 import zipfile
 import zlib
 from pathlib import Path
@@ -114,8 +115,19 @@ def read(path: str | Path, cls: type[T]) -> T:
             meta = json.loads(str(archive[_META][()])) if _META in archive.files else {}
             arrays = {name: archive[name] for name in meta.get("arrays", [])}
     # A damaged archive can also claim a zip version or a compression that zipfile does not read
-    # (NotImplementedError) or hold a broken deflate stream (zlib.error).
-    except (zipfile.BadZipFile, EOFError, KeyError, ValueError, AttributeError, NotImplementedError, zlib.error) as e:
+    # (NotImplementedError), hold a broken deflate stream (zlib.error), or an array header numpy cannot parse
+    # (SyntaxError, tokenize.TokenError).
+    except (
+        zipfile.BadZipFile,
+        EOFError,
+        KeyError,
+        ValueError,
+        AttributeError,
+        NotImplementedError,
+        zlib.error,
+        SyntaxError,
+        tokenize.TokenError,
+    ) as e:
         raise ValueError(f"{path}: not a hoprs result ({e})") from None
     if meta.get("format") != FORMAT or not isinstance(meta.get("format_version"), int):
         raise ValueError(f"{path}: not a hoprs result (no {_META} entry of format {FORMAT})")
