@@ -3,6 +3,8 @@ on some seeds and planned on others, or planned in a dearer basin)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -18,6 +20,11 @@ CASES = {
     ),
     # Planned 3.4% dearer on 6 of 12 seeds: the polish from the best basin's coarse optimum failed there.
     "stroke": hoprs.Problem(target=(0.0, 0.0, 0.5)),
+    # 10 of 16 seeds 2.8% dearer: a swarm within the stroke reaches the best basin about once in fifty,
+    # the limited polish from the optimum without the stroke does.
+    "stroke, a basin the swarms rarely reach": hoprs.Problem(
+        target=(-0.9522223720423766, 0.029503418588288966, 0.46446134016035734)
+    ),
 }
 
 
@@ -42,3 +49,13 @@ def test_the_optimum_is_a_local_minimum_no_perturbed_polish_beats() -> None:
         start = best.params + 1e-3 * rng.standard_normal(best.params.shape)
         warm = hoprs.optimize(problem, initial=start)
         assert warm.energy >= best.energy * (1 - 1e-9)
+
+
+def test_no_seed_ends_above_the_polish_from_the_optimum_without_the_limits() -> None:
+    """The continuation a user would try by hand, a warm start from the free optimum, finds no cheaper motion."""
+    problem = CASES["stroke, a basin the swarms rarely reach"]
+    free = hoprs.optimize(dataclasses.replace(problem, robot=hoprs.Robot(limits=hoprs.Limits.none())))
+    warm = hoprs.optimize(problem, initial=free.params)
+    assert warm.warm_start == "polished"
+    for seed in range(4):
+        assert hoprs.optimize(problem, seed=seed).energy <= warm.energy * (1 + 1e-9)

@@ -155,8 +155,10 @@ fn wider(swarm: &SwarmConfig) -> SwarmConfig {
 }
 
 /// How near (max-norm, relative to `1 + |optimum|`) an iterate of a coarse polish comes to a known optimum to
-/// join it: within Newton's reach, and far less than what separates two optima.
-const JOINS: f64 = 1e-3;
+/// join it: within Newton's reach, and far less than what separates two optima. On the 100 stroke-active
+/// targets of `benches/reliability.py`, 16 seeds each, `1e-2` left as many runs at the best as `1e-3` (1599
+/// of 1600) in 14% less time (8.7 against 10.1 ms a run, two runs one after the other); `5e-2` saved no more.
+const JOINS: f64 = 1e-2;
 
 /// True where `x` is within `radius` of `optimum` (max-norm, relative to `1 + |optimum|`).
 fn near(x: &[f64], optimum: &[f64], radius: f64) -> bool {
@@ -479,7 +481,16 @@ fn planned(
     phases.polish = lap();
     if let (Some(settings), Some(second)) = (options.polish, second) {
         if pressed(&polished) && !runs.iter().any(|r| r.stopped) {
-            let (b, r) = round(second, &mut observe)?;
+            let (mut b, r) = round(second, &mut observe)?;
+            // Beside the second round's bests, the optimum without the limits: the limited polish from
+            // there keeps the way the free motion reaches the target, a basin the swarms, searching within
+            // the limits, may reach one time in fifty.
+            let search_best = &bests[first_min(runs.iter().map(|r| r.best_cost))];
+            b.extend(free_optimum(
+                coarse.as_ref().unwrap_or(&planner),
+                search_best,
+                &settings,
+            )?);
             let more = polish_all(&b, &mut optima, &settings)?;
             polished.extend(more.polished);
             landed.extend(more.landed);
@@ -570,6 +581,19 @@ fn planned(
         polish: polished,
     };
     Ok((plan, phases))
+}
+
+/// The optimum of `planner`'s problem without its limits, polished from `start`; `None` where that polish
+/// does not converge.
+fn free_optimum(
+    planner: &Planner,
+    start: &[f64],
+    settings: &PolishSettings,
+) -> Result<Option<Vec<f64>>> {
+    let mut free = planner.problem().clone();
+    free.robot.limits = Limits::NONE;
+    let polished = polish(&Planner::new(free)?, start, settings)?;
+    Ok(polished.converged.then_some(polished.params))
 }
 
 /// Sample times per knot interval of the search's limit penalty: enough for the search to pick a basin
