@@ -14,6 +14,7 @@ from .planning import PlanningError, jacobian, optimize, simulate
 from .replan import Replanner, Tick
 from .results import LimitReport, Result, Status, Trajectory
 from .sweeps import sweep
+from .tree import PlanarTree
 
 __all__ = [
     "Batch",
@@ -21,6 +22,7 @@ __all__ = [
     "Library",
     "LimitReport",
     "Limits",
+    "PlanarTree",
     "PlanningError",
     "Problem",
     "Replanner",

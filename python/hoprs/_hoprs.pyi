@@ -19,6 +19,9 @@ __all__ = [
     "plan_many",
     "row_seed",
     "simulate",
+    "tree_momentum",
+    "tree_momentum_derivatives",
+    "tree_rate_jet",
     "trigger_internal_error",
 ]
 __version__: str
@@ -72,3 +75,17 @@ def plan_many(
 ) -> dict[str, Any]: ...
 def row_seed(seed: int, index: int) -> int: ...
 def trigger_internal_error(*, worker: bool = False) -> None: ...
+def tree_momentum(tree: Any, r: npt.NDArray[np.float64]) -> tuple[float, npt.NDArray[np.float64]]: ...
+def tree_momentum_derivatives(
+    tree: Any, r: npt.NDArray[np.float64]
+) -> tuple[
+    float,
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+]: ...
+def tree_rate_jet(
+    tree: Any, r: npt.NDArray[np.float64], u: npt.NDArray[np.float64], momentum: float
+) -> tuple[float, npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...

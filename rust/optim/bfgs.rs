@@ -157,7 +157,11 @@ impl<'a, O: Objective> Oracle<'a, O> {
         let shifted = |j: usize| {
             let mut z = x.to_vec();
             let i = j / 2;
-            z[i] += if j % 2 == 0 { steps[i] } else { -steps[i] };
+            z[i] += if j.is_multiple_of(2) {
+                steps[i]
+            } else {
+                -steps[i]
+            };
             objective.cost(&z)
         };
         let mut costs = vec![0.0; 2 * x.len()];

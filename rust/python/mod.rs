@@ -4,6 +4,7 @@
 mod batch;
 mod convert;
 mod errors;
+mod tree;
 mod watch;
 
 use numpy::ndarray::Array2;
@@ -360,6 +361,9 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::plan_many, m)?)?;
     m.add_function(wrap_pyfunction!(batch::row_seed, m)?)?;
     m.add_function(wrap_pyfunction!(errors::trigger_internal_error, m)?)?;
+    m.add_function(wrap_pyfunction!(tree::tree_momentum, m)?)?;
+    m.add_function(wrap_pyfunction!(tree::tree_momentum_derivatives, m)?)?;
+    m.add_function(wrap_pyfunction!(tree::tree_rate_jet, m)?)?;
     m.add(
         "InfeasibleError",
         m.py().get_type::<errors::InfeasibleError>(),

@@ -40,7 +40,7 @@ impl Watch {
         if self.stopped {
             return ControlFlow::Break(());
         }
-        let call = self.callback.is_some() && iteration % self.every == 0;
+        let call = self.callback.is_some() && iteration.is_multiple_of(self.every);
         if !call && self.last_check.elapsed() < SIGNAL_INTERVAL {
             return ControlFlow::Continue(());
         }

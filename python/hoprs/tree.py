@@ -1,0 +1,78 @@
+"""A planar tree of rigid bodies (SPEC, "Any planar tree"): a base and ``k`` joints, each a hinge about the
+plane's normal or a slide along a direction of the plane, each carrying the link below it; and its angular
+momentum about the centre of mass, ``L = J(r) theta' + a(r) . u``, with exact derivatives from the core."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _hoprs
+
+__all__ = ["PlanarTree"]
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PlanarTree:
+    """A planar tree at its reference configuration (every joint at ``r_j = 0``, the base's frame the plane's),
+    in the plane's coordinates ``(z, x)`` of MuJoCo's x-z plane (a positive angle turns about +y).
+
+    ``joints``: the joints' names, in order; ``parents[j]``: the index of the joint that carries joint ``j``
+    (smaller than ``j``), or ``None`` where the base does; ``kinds[j]``: ``"hinge"`` (a turn by
+    ``signs[j] * r_j`` about the point ``axes[j]`` [m]) or ``"slide"`` (a shift by ``r_j * axes[j]``, a unit
+    vector); ``masses``, ``inertias`` and ``centres``: per link, the base first and then the link joint ``j``
+    carries, the mass [kg] (the base's may be ``inf``: an infinitely heavy body), the inertia about the plane's
+    normal through the link's centre of mass [kg m^2], and that centre of mass [m]; ``ranges[j]``: joint ``j``'s
+    range ``(low, high)`` in ``r_j`` (rad or m), or ``None``. Every field is checked by the core when a map is
+    evaluated: a bad one raises ``ValueError`` naming it."""
+
+    joints: tuple[str, ...]
+    parents: tuple[int | None, ...]
+    kinds: tuple[str, ...]
+    axes: tuple[tuple[float, float], ...]
+    signs: tuple[float, ...]
+    masses: tuple[float, ...]
+    inertias: tuple[float, ...]
+    centres: tuple[tuple[float, float], ...]
+    ranges: tuple[tuple[float, float] | None, ...] = ()
+
+    @classmethod
+    def from_mjcf(cls, model: Any) -> PlanarTree:
+        """The tree of an MJCF model (a path, MJCF text or a ``mujoco.MjModel``) as MuJoCo compiles it, read at
+        ``qpos0``: the root (free, or planar: slide x, slide z, hinge y) is the base, every other joint, in the
+        file's order and named as there, a hinge about y or a slide in the x-z plane; ``r_j`` is
+        ``qpos_j - qpos0_j``. A model that could leave the plane raises ``ValueError`` saying what was found.
+        Needs MuJoCo (``pip install 'hoprs[mujoco]'``)."""
+        from . import mjcf_tree
+
+        fields = mjcf_tree.tree_fields(model)
+        return cls(**{name: fields[name] for name in cls.__dataclass_fields__})
+
+    def _state(self, name: str, values: npt.ArrayLike) -> Array:
+        array = np.ascontiguousarray(values, dtype=np.float64)
+        if array.shape != (len(self.joints),):
+            raise ValueError(f"{name} must have one value per joint, shape ({len(self.joints)},), got {array.shape}")
+        return array
+
+    def momentum_map(self, r: npt.ArrayLike) -> tuple[float, Array]:
+        """``(J, a)`` at the joint positions ``r``: ``L = J theta' + a . u`` about the centre of mass [kg m^2]."""
+        return _hoprs.tree_momentum(self, self._state("r", r))
+
+    def momentum_derivatives(self, r: npt.ArrayLike) -> tuple[float, Array, Array, Array, Array, Array]:
+        """``J``, ``dJ/dr`` ``(k,)``, ``d2J/dr2`` ``(k, k)``, ``a`` ``(k,)``, ``da/dr`` ``(k, k)`` (row ``j`` the
+        gradient of ``a_j``) and ``d2a/dr2`` ``(k, k, k)`` (``[j]`` the Hessian of ``a_j``), exact (forward-mode
+        dual numbers in the core)."""
+        return _hoprs.tree_momentum_derivatives(self, self._state("r", r))
+
+    def rate(self, r: npt.ArrayLike, u: npt.ArrayLike, momentum: float = 0.0) -> float:
+        """The body's rate ``theta' = (L0 - a(r) . u) / J(r)`` [rad/s] at joint rates ``u``."""
+        return self.rate_derivatives(r, u, momentum)[0]
+
+    def rate_derivatives(self, r: npt.ArrayLike, u: npt.ArrayLike, momentum: float = 0.0) -> tuple[float, Array, Array]:
+        """The body's rate, its gradient ``(2k,)`` and Hessian ``(2k, 2k)`` in ``(r, u)``, exact."""
+        return _hoprs.tree_rate_jet(self, self._state("r", r), self._state("u", u), float(momentum))

@@ -1,0 +1,669 @@
+//! Any planar tree of rigid bodies (beyond the paper; SPEC "Any planar tree"): a base and `k` actuated joints,
+//! each a hinge about the plane's normal or a slide along a direction in the plane, each carrying the link
+//! below it.
+//!
+//! With zero linear momentum the angular momentum about the centre of mass is
+//!
+//! ```text
+//! L = J(r) theta' + sum_j a_j(r) r_j'
+//! J   = sum_i (I_i + m_i |p_i - c|^2)
+//! a_j = sum_i (I_i dphi_i/dr_j + m_i (p_i - c) x dp_i/dr_j)
+//! theta' = g(r, u) = (L0 - a(r) . u) / J(r),   u = r'
+//! ```
+//!
+//! in the base's frame, `p_i` and `phi_i` link `i`'s centre of mass and angle, `c` the centre of mass of all
+//! (the `dc/dr_j` terms cancel since `sum_i m_i (p_i - c) = 0`). The tree is given at its reference
+//! configuration (`r = 0`, the base's frame the plane's), and each joint moves what it carries by a rigid motion
+//! of the plane written in those reference coordinates: a hinge turns by `s_j r_j` about its anchor `w_j`, a
+//! slide shifts by `r_j d_j`. A link's pose is the composition of its path's motions from the base down (the
+//! product of exponentials), so `dp_i/dr_j = s_j (p_i - w_j(r))^perp` for a hinge `j` on `i`'s path, with
+//! `w_j(r)` the anchor where the joints above put it, and `R(phi_j's parent) d_j` for a slide. `J` and `a`
+//! are written once, generic in the number type: with `f64` they are the map, with second-order dual numbers
+//! (`num-dual`) its exact gradient and Hessian, and so are those of `g` in `(r, u)`.
+
+use nalgebra::{DMatrix, DVector, Dyn};
+use num_dual::{hessian, Dual2Vec, DualNum};
+
+use crate::error::{number, HoprsError, Result};
+
+/// How a joint moves the link it carries, in the tree's reference coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum JointKind {
+    /// A turn by `sign * r` about `anchor`; `sign` is `+1` for a hinge about the plane's normal, `-1` against.
+    Hinge {
+        /// The axis's point in the plane.
+        anchor: [f64; 2],
+        /// `+1` or `-1`.
+        sign: f64,
+    },
+    /// A shift by `r * direction`, a unit vector of the plane.
+    Slide {
+        /// The unit direction.
+        direction: [f64; 2],
+    },
+}
+
+/// A joint: what it moves, and which joint carries it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TreeJoint {
+    /// The joint above (its index, smaller than this joint's), or `None` where the base carries it.
+    pub parent: Option<usize>,
+    /// How it moves.
+    pub kind: JointKind,
+}
+
+/// A rigid link at the reference configuration: its mass, its inertia about the plane's normal through its
+/// centre of mass, and that centre of mass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Link {
+    /// In kg; the base's may be `f64::INFINITY` (the paper's infinitely heavy body).
+    pub mass: f64,
+    /// In kg m^2.
+    pub inertia: f64,
+    /// In m, in the plane.
+    pub centre: [f64; 2],
+}
+
+/// A planar tree: the base (link 0) and link `j + 1` carried by joint `j`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanarTree {
+    joints: Vec<TreeJoint>,
+    links: Vec<Link>,
+    /// `on_path[i][j]`: joint `j` moves link `i`.
+    on_path: Vec<Vec<bool>>,
+}
+
+/// Most joints of a tree: far beyond a robot's, and small enough that a Hessian of `2k x 2k` is cheap.
+pub const MAX_JOINTS: usize = 64;
+
+/// A planar rigid motion `x -> R(angle) x + shift`, with `R`'s cosine and sine kept.
+#[derive(Debug, Clone)]
+struct Pose<T> {
+    cos: T,
+    sin: T,
+    angle: T,
+    shift: [T; 2],
+}
+
+impl<T: DualNum<Primitive = f64>> Pose<T> {
+    fn identity() -> Self {
+        Self {
+            cos: T::from(1.0),
+            sin: T::from(0.0),
+            angle: T::from(0.0),
+            shift: [T::from(0.0), T::from(0.0)],
+        }
+    }
+
+    /// `R(angle) v`.
+    fn turn(&self, v: [T; 2]) -> [T; 2] {
+        let [x, y] = v;
+        [
+            self.cos.clone() * x.clone() - self.sin.clone() * y.clone(),
+            self.sin.clone() * x + self.cos.clone() * y,
+        ]
+    }
+
+    /// The motion applied to the point `x`.
+    fn apply(&self, x: [T; 2]) -> [T; 2] {
+        let [a, b] = self.turn(x);
+        [a + self.shift[0].clone(), b + self.shift[1].clone()]
+    }
+
+    /// `self` after `inner`: `x -> self(inner(x))`.
+    fn then(&self, inner: &Self) -> Self {
+        Self {
+            cos: self.cos.clone() * inner.cos.clone() - self.sin.clone() * inner.sin.clone(),
+            sin: self.sin.clone() * inner.cos.clone() + self.cos.clone() * inner.sin.clone(),
+            angle: self.angle.clone() + inner.angle.clone(),
+            shift: self.apply(inner.shift.clone()),
+        }
+    }
+}
+
+fn constant<T: DualNum<Primitive = f64>>(v: [f64; 2]) -> [T; 2] {
+    [T::from(v[0]), T::from(v[1])]
+}
+
+fn cross<T: DualNum<Primitive = f64>>(a: &[T; 2], b: &[T; 2]) -> T {
+    a[0].clone() * b[1].clone() - a[1].clone() * b[0].clone()
+}
+
+impl PlanarTree {
+    /// The tree of `joints` and `links` (`links[0]` the base, `links[j + 1]` carried by `joints[j]`), checked:
+    /// a joint's parent comes before it; masses and inertias are finite and `>= 0` (the base's mass `> 0`, or
+    /// infinite); a hinge's sign is `+-1`; a slide's direction is a unit vector; the whole tree has mass.
+    pub fn new(joints: Vec<TreeJoint>, links: Vec<Link>) -> Result<Self> {
+        let k = joints.len();
+        if !(1..=MAX_JOINTS).contains(&k) {
+            return Err(HoprsError::invalid(
+                "PlanarTree.joints",
+                &format!("between 1 and {MAX_JOINTS} joints"),
+                k,
+            ));
+        }
+        if links.len() != k + 1 {
+            return Err(HoprsError::Shape {
+                field: "PlanarTree.links".into(),
+                expected: k + 1,
+                got: links.len(),
+            });
+        }
+        for (j, joint) in joints.iter().enumerate() {
+            validate_joint(j, joint)?;
+        }
+        for (i, link) in links.iter().enumerate() {
+            validate_link(i, link)?;
+        }
+        if links.iter().map(|l| l.mass).sum::<f64>() <= 0.0 {
+            return Err(HoprsError::invalid(
+                "PlanarTree.links mass",
+                "a tree with mass: a sum of the links' masses > 0",
+                0.0,
+            ));
+        }
+        let mut on_path = vec![vec![false; k]; k + 1];
+        for j in 0..k {
+            let mut row = joints[j]
+                .parent
+                .map_or(vec![false; k], |p| on_path[p + 1].clone());
+            row[j] = true;
+            on_path[j + 1] = row;
+        }
+        Ok(Self {
+            joints,
+            links,
+            on_path,
+        })
+    }
+
+    /// The number of joints `k`.
+    pub fn joints(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// `J(r)` and `a(r)`: the body's and the joints' weights in the angular momentum about the centre of mass.
+    pub fn momentum_map(&self, r: &[f64]) -> (f64, Vec<f64>) {
+        self.map_in(r)
+    }
+
+    /// `J`, `a` and their exact gradients and Hessians in `r`: `(J, dJ (k), d2J (k x k), a (k), da (k x k, row
+    /// j the gradient of a_j), d2a (k matrices k x k))`.
+    pub fn momentum_derivatives(&self, r: &[f64]) -> MapDerivatives {
+        let x = DVector::from_column_slice(r);
+        let (value, gradient, hessian_j) = hessian(
+            |v: DVector<Dual2Vec<f64, Dyn>>| self.map_in(v.as_slice()).0,
+            &x,
+        );
+        let k = r.len();
+        let mut a = Vec::with_capacity(k);
+        let mut da = DMatrix::zeros(k, k);
+        let mut d2a = Vec::with_capacity(k);
+        for j in 0..k {
+            let (aj, gj, hj) = hessian(
+                |v: DVector<Dual2Vec<f64, Dyn>>| self.map_in(v.as_slice()).1[j].clone(),
+                &x,
+            );
+            a.push(aj);
+            da.set_row(j, &gj.transpose());
+            d2a.push(hj);
+        }
+        MapDerivatives {
+            inertia: value,
+            inertia_gradient: gradient,
+            inertia_hessian: hessian_j,
+            coupling: DVector::from_vec(a),
+            coupling_jacobian: da,
+            coupling_hessians: d2a,
+        }
+    }
+
+    /// `g(r, u) = (L0 - a(r) . u) / J(r)`, the body's rate.
+    pub fn rate(&self, r: &[f64], u: &[f64], momentum: f64) -> f64 {
+        let (inertia, coupling) = self.map_in(r);
+        let transfer: f64 = coupling.iter().zip(u).map(|(a, u)| a * u).sum();
+        (momentum - transfer) / inertia
+    }
+
+    /// `g` and its exact gradient and Hessian in `(r, u)` (the `2k` variables `r` then `u`).
+    pub fn rate_jet(
+        &self,
+        r: &[f64],
+        u: &[f64],
+        momentum: f64,
+    ) -> (f64, DVector<f64>, DMatrix<f64>) {
+        let k = r.len();
+        let x = DVector::from_iterator(2 * k, r.iter().chain(u).copied());
+        hessian(
+            |v: DVector<Dual2Vec<f64, Dyn>>| {
+                let (inertia, coupling) = self.map_in(&v.as_slice()[..k]);
+                let mut transfer = Dual2Vec::from(0.0);
+                for (a, u) in coupling.into_iter().zip(&v.as_slice()[k..]) {
+                    transfer += a * u.clone();
+                }
+                (Dual2Vec::from(momentum) - transfer) / inertia
+            },
+            &x,
+        )
+    }
+
+    /// Checks `r` and `u` for the joints: `k` finite values each.
+    pub fn check_state(&self, r: &[f64], u: &[f64]) -> Result<()> {
+        crate::error::finite_slice("r", r, self.joints())?;
+        crate::error::finite_slice("u", u, self.joints())
+    }
+
+    /// `J` and `a` at `r`, in any number type (`r.len()` must be `k`).
+    fn map_in<T: DualNum<Primitive = f64>>(&self, r: &[T]) -> (T, Vec<T>) {
+        let k = self.joints.len();
+        // Poses of the links (index 0 the base), each joint's anchor or direction where the joints above put it.
+        let mut poses: Vec<Pose<T>> = Vec::with_capacity(k + 1);
+        poses.push(Pose::identity());
+        let mut moved: Vec<[T; 2]> = Vec::with_capacity(k);
+        for (j, joint) in self.joints.iter().enumerate() {
+            let above = poses[joint.parent.map_or(0, |p| p + 1)].clone();
+            let own = match joint.kind {
+                JointKind::Hinge { anchor, sign } => {
+                    let angle = r[j].clone() * sign;
+                    let (sin, cos) = angle.sin_cos();
+                    let turn = Pose {
+                        cos,
+                        sin,
+                        angle,
+                        shift: [T::from(0.0), T::from(0.0)],
+                    };
+                    let a = constant(anchor);
+                    let [ta, tb] = turn.turn(a.clone());
+                    moved.push(above.apply(a.clone()));
+                    Pose {
+                        shift: [a[0].clone() - ta, a[1].clone() - tb],
+                        ..turn
+                    }
+                }
+                JointKind::Slide { direction } => {
+                    let d = constant(direction);
+                    moved.push(above.turn(d.clone()));
+                    Pose {
+                        shift: [r[j].clone() * direction[0], r[j].clone() * direction[1]],
+                        ..Pose::identity()
+                    }
+                }
+            };
+            poses.push(above.then(&own));
+        }
+        let centres: Vec<[T; 2]> = self
+            .links
+            .iter()
+            .zip(&poses)
+            .map(|(link, pose)| pose.apply(constant(link.centre)))
+            .collect();
+        let centre = self.centre_of_mass(&centres);
+        let mut inertia = T::from(0.0);
+        let mut coupling = vec![T::from(0.0); k];
+        for (i, link) in self.links.iter().enumerate() {
+            let m = if link.mass.is_finite() {
+                link.mass
+            } else {
+                0.0
+            };
+            let arm = [
+                centres[i][0].clone() - centre[0].clone(),
+                centres[i][1].clone() - centre[1].clone(),
+            ];
+            inertia += T::from(link.inertia)
+                + (arm[0].clone() * arm[0].clone() + arm[1].clone() * arm[1].clone()) * m;
+            for j in (0..k).filter(|&j| self.on_path[i][j]) {
+                let velocity = match self.joints[j].kind {
+                    JointKind::Hinge { sign, .. } => {
+                        coupling[j] += T::from(link.inertia * sign);
+                        let w = &moved[j];
+                        [
+                            -(centres[i][1].clone() - w[1].clone()) * sign,
+                            (centres[i][0].clone() - w[0].clone()) * sign,
+                        ]
+                    }
+                    JointKind::Slide { .. } => moved[j].clone(),
+                };
+                coupling[j] += cross(&arm, &velocity) * m;
+            }
+        }
+        (inertia, coupling)
+    }
+
+    /// `c`, the centre of mass of all links; an infinitely heavy base's own.
+    fn centre_of_mass<T: DualNum<Primitive = f64>>(&self, centres: &[[T; 2]]) -> [T; 2] {
+        if !self.links[0].mass.is_finite() {
+            return centres[0].clone();
+        }
+        let total: f64 = self.links.iter().map(|l| l.mass).sum();
+        let mut c = [T::from(0.0), T::from(0.0)];
+        for (link, p) in self.links.iter().zip(centres) {
+            c[0] += p[0].clone() * (link.mass / total);
+            c[1] += p[1].clone() * (link.mass / total);
+        }
+        c
+    }
+}
+
+/// `J`, `a` and their exact derivatives in `r` ([`PlanarTree::momentum_derivatives`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapDerivatives {
+    /// `J(r)`.
+    pub inertia: f64,
+    /// `dJ/dr`.
+    pub inertia_gradient: DVector<f64>,
+    /// `d2J/dr2`.
+    pub inertia_hessian: DMatrix<f64>,
+    /// `a(r)`.
+    pub coupling: DVector<f64>,
+    /// `da_j/dr_l` at row `j`, column `l`.
+    pub coupling_jacobian: DMatrix<f64>,
+    /// `d2a_j/dr2`, one matrix per joint.
+    pub coupling_hessians: Vec<DMatrix<f64>>,
+}
+
+fn validate_joint(j: usize, joint: &TreeJoint) -> Result<()> {
+    if joint.parent.is_some_and(|p| p >= j) {
+        return Err(HoprsError::invalid(
+            &format!("PlanarTree joint {j} parent"),
+            &format!("None (the base) or a joint before it, in [0, {j})"),
+            joint.parent.unwrap_or(0),
+        ));
+    }
+    match joint.kind {
+        JointKind::Hinge { anchor, sign } => {
+            if anchor.iter().any(|v| !v.is_finite()) {
+                return Err(HoprsError::invalid(
+                    &format!("PlanarTree joint {j} anchor"),
+                    "finite",
+                    format!("{anchor:?}"),
+                ));
+            }
+            if (sign.abs() - 1.0).abs() > 0.0 || sign.is_nan() {
+                return Err(HoprsError::invalid(
+                    &format!("PlanarTree joint {j} sign"),
+                    "1 or -1",
+                    number(sign),
+                ));
+            }
+        }
+        JointKind::Slide { direction } => {
+            let norm = direction[0].hypot(direction[1]);
+            if (norm - 1.0).abs() > 1e-9 || norm.is_nan() {
+                return Err(HoprsError::invalid(
+                    &format!("PlanarTree joint {j} direction"),
+                    "a unit vector of the plane",
+                    format!("{direction:?}"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn validate_link(i: usize, link: &Link) -> Result<()> {
+    let heavy_base = i == 0 && link.mass == f64::INFINITY;
+    if !(heavy_base || (link.mass.is_finite() && link.mass >= 0.0)) || (i == 0 && link.mass <= 0.0)
+    {
+        let allowed = if i == 0 {
+            "a float > 0, or infinite (an infinitely heavy base)"
+        } else {
+            "finite and >= 0"
+        };
+        return Err(HoprsError::invalid(
+            &format!("PlanarTree link {i} mass"),
+            allowed,
+            number(link.mass),
+        ));
+    }
+    if !(link.inertia.is_finite() && link.inertia >= 0.0) {
+        return Err(HoprsError::invalid(
+            &format!("PlanarTree link {i} inertia"),
+            "finite and >= 0",
+            number(link.inertia),
+        ));
+    }
+    if link.centre.iter().any(|v| !v.is_finite()) {
+        return Err(HoprsError::invalid(
+            &format!("PlanarTree link {i} centre"),
+            "finite",
+            format!("{:?}", link.centre),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::model::Robot;
+    use crate::dynamics::multibody::Links;
+
+    /// The paper's robot as a tree: an infinitely heavy body of inertia I, the hip at its centre, the foot a
+    /// point mass at `(l_0 + l) e` (SPEC Eq. 3's `J = I + m (l_0 + l)^2`, `a = m (l_0 + l)^2`, `b = 0`).
+    fn paper_tree(robot: &Robot) -> PlanarTree {
+        PlanarTree::new(
+            vec![
+                TreeJoint {
+                    parent: None,
+                    kind: JointKind::Hinge {
+                        anchor: [0.0, 0.0],
+                        sign: 1.0,
+                    },
+                },
+                TreeJoint {
+                    parent: Some(0),
+                    kind: JointKind::Slide {
+                        direction: [1.0, 0.0],
+                    },
+                },
+            ],
+            vec![
+                Link {
+                    mass: f64::INFINITY,
+                    inertia: robot.body_inertia,
+                    centre: [0.0, 0.0],
+                },
+                Link {
+                    mass: 0.0,
+                    inertia: 0.0,
+                    centre: [0.0, 0.0],
+                },
+                Link {
+                    mass: robot.leg_mass,
+                    inertia: 0.0,
+                    centre: [robot.upper_leg, 0.0],
+                },
+            ],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn the_paper_robot_is_the_two_joint_tree() {
+        let robot = Robot::default();
+        assert_eq!(robot.links, Links::PAPER);
+        let tree = paper_tree(&robot);
+        for (psi, l) in [(0.0, 0.0), (0.7, 0.3), (-1.2, 0.45)] {
+            let (inertia, coupling) = tree.momentum_map(&[psi, l]);
+            let (j, a, b) = robot.rate_model().coefficients(psi, l);
+            assert!((inertia - j).abs() <= 1e-13 * j, "{inertia} {j}");
+            assert!((coupling[0] - a).abs() <= 1e-13 * j.max(1.0));
+            assert!((coupling[1] - b).abs() <= 1e-13 * j.max(1.0));
+        }
+    }
+
+    #[test]
+    fn the_robot_as_built_is_the_two_joint_tree() {
+        let links = Links {
+            body_mass: 7.0,
+            hip: [0.05, -0.02],
+            thigh_mass: 1.2,
+            thigh_inertia: 0.03,
+            thigh_com: [0.12, 0.01],
+            foot_inertia: 0.002,
+        };
+        let robot = Robot {
+            links,
+            ..Robot::default()
+        };
+        let hip = links.hip;
+        let tree = PlanarTree::new(
+            vec![
+                TreeJoint {
+                    parent: None,
+                    kind: JointKind::Hinge {
+                        anchor: hip,
+                        sign: 1.0,
+                    },
+                },
+                TreeJoint {
+                    parent: Some(0),
+                    kind: JointKind::Slide {
+                        direction: [1.0, 0.0],
+                    },
+                },
+            ],
+            vec![
+                Link {
+                    mass: links.body_mass,
+                    inertia: robot.body_inertia,
+                    centre: [0.0, 0.0],
+                },
+                Link {
+                    mass: links.thigh_mass,
+                    inertia: links.thigh_inertia,
+                    centre: [hip[0] + links.thigh_com[0], hip[1] + links.thigh_com[1]],
+                },
+                Link {
+                    mass: robot.leg_mass,
+                    inertia: links.foot_inertia,
+                    centre: [hip[0] + robot.upper_leg, hip[1]],
+                },
+            ],
+        )
+        .unwrap();
+        for (psi, l) in [(0.0, 0.0), (0.7, 0.3), (-1.2, 0.45)] {
+            let (inertia, coupling) = tree.momentum_map(&[psi, l]);
+            let (j, a, b) = robot.rate_model().coefficients(psi, l);
+            assert!((inertia - j).abs() <= 1e-12 * j, "{inertia} {j}");
+            assert!((coupling[0] - a).abs() <= 1e-12 * j, "{} {a}", coupling[0]);
+            assert!((coupling[1] - b).abs() <= 1e-12 * j, "{} {b}", coupling[1]);
+        }
+    }
+
+    #[test]
+    fn derivatives_match_central_differences() {
+        // A hinge, a slide below it, and a second hinge on the base (a tail).
+        let tree = PlanarTree::new(
+            vec![
+                TreeJoint {
+                    parent: None,
+                    kind: JointKind::Hinge {
+                        anchor: [0.1, -0.05],
+                        sign: 1.0,
+                    },
+                },
+                TreeJoint {
+                    parent: Some(0),
+                    kind: JointKind::Slide {
+                        direction: [0.6, 0.8],
+                    },
+                },
+                TreeJoint {
+                    parent: None,
+                    kind: JointKind::Hinge {
+                        anchor: [-0.2, 0.0],
+                        sign: -1.0,
+                    },
+                },
+            ],
+            vec![
+                Link {
+                    mass: 3.0,
+                    inertia: 0.2,
+                    centre: [0.0, 0.01],
+                },
+                Link {
+                    mass: 0.5,
+                    inertia: 0.01,
+                    centre: [0.2, 0.1],
+                },
+                Link {
+                    mass: 0.3,
+                    inertia: 0.002,
+                    centre: [0.5, 0.3],
+                },
+                Link {
+                    mass: 0.4,
+                    inertia: 0.004,
+                    centre: [-0.4, 0.05],
+                },
+            ],
+        )
+        .unwrap();
+        let r = [0.4, 0.12, -0.7];
+        let u = [0.3, -0.2, 0.9];
+        let (g, gradient, hessian) = tree.rate_jet(&r, &u, 0.25);
+        assert!((g - tree.rate(&r, &u, 0.25)).abs() < 1e-14);
+        let h = 1e-5;
+        let x: Vec<f64> = r.iter().chain(&u).copied().collect();
+        let at = |x: &[f64]| tree.rate_jet(&x[..3], &x[3..], 0.25);
+        for i in 0..6 {
+            let (mut up, mut down) = (x.clone(), x.clone());
+            up[i] += h;
+            down[i] -= h;
+            let (gu, grad_u, _) = at(&up);
+            let (gd, grad_d, _) = at(&down);
+            assert!(((gu - gd) / (2.0 * h) - gradient[i]).abs() < 1e-8);
+            for l in 0..6 {
+                assert!(((grad_u[l] - grad_d[l]) / (2.0 * h) - hessian[(l, i)]).abs() < 1e-7);
+            }
+        }
+        let d = tree.momentum_derivatives(&r);
+        for l in 0..3 {
+            let (mut up, mut down) = (r, r);
+            up[l] += h;
+            down[l] -= h;
+            let (ju, au) = tree.momentum_map(&up);
+            let (jd, ad) = tree.momentum_map(&down);
+            assert!(((ju - jd) / (2.0 * h) - d.inertia_gradient[l]).abs() < 1e-8);
+            for j in 0..3 {
+                assert!(((au[j] - ad[j]) / (2.0 * h) - d.coupling_jacobian[(j, l)]).abs() < 1e-8);
+            }
+        }
+    }
+
+    #[test]
+    fn a_tree_out_of_order_or_without_mass_is_refused() {
+        let hinge = TreeJoint {
+            parent: Some(0),
+            kind: JointKind::Hinge {
+                anchor: [0.0, 0.0],
+                sign: 1.0,
+            },
+        };
+        let link = Link {
+            mass: 1.0,
+            inertia: 0.1,
+            centre: [0.0, 0.0],
+        };
+        let e = PlanarTree::new(vec![hinge], vec![link, link]).unwrap_err();
+        assert!(e.to_string().contains("joint 0 parent"), "{e}");
+        let massless = Link { mass: 0.0, ..link };
+        let base = TreeJoint {
+            parent: None,
+            ..hinge
+        };
+        let e = PlanarTree::new(vec![base], vec![massless, link]).unwrap_err();
+        assert!(e.to_string().contains("link 0 mass"), "{e}");
+        let slanted = TreeJoint {
+            parent: None,
+            kind: JointKind::Slide {
+                direction: [1.0, 1.0],
+            },
+        };
+        let e = PlanarTree::new(vec![slanted], vec![link, link]).unwrap_err();
+        assert!(e.to_string().contains("direction"), "{e}");
+    }
+}

@@ -1,0 +1,167 @@
+//! `hoprs.PlanarTree` across the binding: the tree's fields to a core [`PlanarTree`], its momentum map and
+//! the body rate's derivatives back as numpy arrays.
+
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+
+use super::errors::guard;
+use crate::dynamics::tree::{JointKind, Link, PlanarTree, TreeJoint};
+
+/// One field of a `hoprs.PlanarTree`, with a `TypeError` naming it when it has the wrong type.
+fn field<'py, T: FromPyObjectOwned<'py>>(
+    tree: &Bound<'py, PyAny>,
+    name: &str,
+    kind: &str,
+) -> PyResult<T> {
+    tree.getattr(name)?
+        .extract()
+        .map_err(|_| PyTypeError::new_err(format!("PlanarTree.{name} must be {kind}")))
+}
+
+/// A `hoprs.PlanarTree` as the core's tree, validated.
+fn extract_tree(tree: &Bound<'_, PyAny>) -> PyResult<PlanarTree> {
+    let parents: Vec<Option<usize>> =
+        field(tree, "parents", "a sequence of joint indices or None")?;
+    let kinds: Vec<String> = field(tree, "kinds", "a sequence of 'hinge' or 'slide'")?;
+    let axes: Vec<[f64; 2]> = field(tree, "axes", "a sequence of (z, x) pairs")?;
+    let signs: Vec<f64> = field(tree, "signs", "a sequence of floats")?;
+    let masses: Vec<f64> = field(tree, "masses", "a sequence of floats")?;
+    let inertias: Vec<f64> = field(tree, "inertias", "a sequence of floats")?;
+    let centres: Vec<[f64; 2]> = field(tree, "centres", "a sequence of (z, x) pairs")?;
+    let k = kinds.len();
+    for (name, len) in [
+        ("parents", parents.len()),
+        ("axes", axes.len()),
+        ("signs", signs.len()),
+    ] {
+        if len != k {
+            return Err(PyValueError::new_err(format!(
+                "PlanarTree.{name} must have one entry per joint ({k}), got {len}"
+            )));
+        }
+    }
+    let links = masses
+        .iter()
+        .zip(&inertias)
+        .zip(&centres)
+        .map(|((&mass, &inertia), &centre)| Link {
+            mass,
+            inertia,
+            centre,
+        })
+        .collect::<Vec<_>>();
+    if inertias.len() != masses.len() || centres.len() != masses.len() {
+        return Err(PyValueError::new_err(
+            "PlanarTree.masses, inertias and centres must have one entry per link (the base, then one per joint)",
+        ));
+    }
+    let joints = kinds
+        .iter()
+        .enumerate()
+        .map(|(j, kind)| {
+            let kind = match kind.as_str() {
+                "hinge" => JointKind::Hinge {
+                    anchor: axes[j],
+                    sign: signs[j],
+                },
+                "slide" => JointKind::Slide { direction: axes[j] },
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "PlanarTree.kinds[{j}] must be 'hinge' or 'slide', got {other:?}"
+                    )))
+                }
+            };
+            Ok(TreeJoint {
+                parent: parents[j],
+                kind,
+            })
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    Ok(PlanarTree::new(joints, links)?)
+}
+
+/// `(J, a)` of the tree's angular momentum `L = J theta' + a . u` at the joint positions `r`.
+#[pyfunction]
+#[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
+pub fn tree_momentum<'py>(
+    py: Python<'py>,
+    tree: &Bound<'py, PyAny>,
+    r: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+    guard(|| {
+        let tree = extract_tree(tree)?;
+        let r = r.as_slice()?;
+        tree.check_state(r, r)?;
+        let (inertia, coupling) = tree.momentum_map(r);
+        Ok((inertia, Array1::from(coupling).into_pyarray(py)))
+    })
+}
+
+/// `J`, `dJ/dr`, `d2J/dr2`, `a`, `da/dr` (row j: a_j's gradient) and `d2a/dr2` (one matrix per joint).
+#[pyfunction]
+#[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
+#[allow(clippy::type_complexity)]
+pub fn tree_momentum_derivatives<'py>(
+    py: Python<'py>,
+    tree: &Bound<'py, PyAny>,
+    r: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(
+    f64,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray3<f64>>,
+)> {
+    guard(|| {
+        let tree = extract_tree(tree)?;
+        let r = r.as_slice()?;
+        tree.check_state(r, r)?;
+        let d = tree.momentum_derivatives(r);
+        let k = r.len();
+        let matrix = |m: &nalgebra::DMatrix<f64>| Array2::from_shape_fn((k, k), |(i, j)| m[(i, j)]);
+        let hessians = Array3::from_shape_fn((k, k, k), |(j, i, l)| d.coupling_hessians[j][(i, l)]);
+        Ok((
+            d.inertia,
+            Array1::from(d.inertia_gradient.as_slice().to_vec()).into_pyarray(py),
+            matrix(&d.inertia_hessian).into_pyarray(py),
+            Array1::from(d.coupling.as_slice().to_vec()).into_pyarray(py),
+            matrix(&d.coupling_jacobian).into_pyarray(py),
+            hessians.into_pyarray(py),
+        ))
+    })
+}
+
+/// A value, its gradient and its Hessian.
+type Jet<'py> = (f64, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
+
+/// The body rate `g(r, u) = (L0 - a(r) . u) / J(r)` and its exact gradient and Hessian in `(r, u)`.
+#[pyfunction]
+#[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
+pub fn tree_rate_jet<'py>(
+    py: Python<'py>,
+    tree: &Bound<'py, PyAny>,
+    r: PyReadonlyArray1<'py, f64>,
+    u: PyReadonlyArray1<'py, f64>,
+    momentum: f64,
+) -> PyResult<Jet<'py>> {
+    guard(|| {
+        let tree = extract_tree(tree)?;
+        let (r, u) = (r.as_slice()?, u.as_slice()?);
+        tree.check_state(r, u)?;
+        if !momentum.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "momentum must be finite, got {momentum}"
+            )));
+        }
+        let (g, gradient, hessian) = tree.rate_jet(r, u, momentum);
+        let n = 2 * r.len();
+        Ok((
+            g,
+            Array1::from(gradient.as_slice().to_vec()).into_pyarray(py),
+            Array2::from_shape_fn((n, n), |(i, j)| hessian[(i, j)]).into_pyarray(py),
+        ))
+    })
+}

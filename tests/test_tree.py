@@ -1,0 +1,145 @@
+"""Any planar tree from MJCF: its momentum map against MuJoCo's own angular momentum, against the two-joint
+robot of ``Robot.from_mjcf``, and its exact derivatives against differences of it."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+import hoprs
+from hoprs import mjcf_tree
+
+mujoco = pytest.importorskip("mujoco")
+
+EXAMPLES = os.path.join(os.path.dirname(__file__), "..", "examples")
+MODELS = ["tailed_hopper", "knee_leg", "quadruped", "diver", "heavy_thigh", "paper_20kg_planar"]
+
+
+def path(name: str) -> str:
+    return os.path.join(EXAMPLES, f"{name}.xml")
+
+
+def mujoco_momentum(
+    name: str, r: np.ndarray, u: np.ndarray, theta: float, rate: float, rng: np.random.Generator
+) -> float:
+    """The angular momentum about +y of the whole robot about its centre of mass, as MuJoCo computes it
+    (``mj_angmomMat`` of the root body's subtree), at joint positions ``r`` and rates ``u``, the base turned by
+    ``theta`` and turning at ``rate``, moving at a random linear velocity."""
+    model = mujoco.MjModel.from_xml_path(path(name))
+    fields = mjcf_tree.tree_fields(model)
+    data = mujoco.MjData(model)
+    qpos, qvel = model.qpos0.copy(), np.zeros(model.nv)
+    if fields["root"] == "free":
+        q, v = fields["root_qpos"][0], fields["root_dof"][0]
+        qpos[q : q + 3] = rng.normal(size=3)
+        qpos[q + 3 : q + 7] = (np.cos(theta / 2), 0.0, np.sin(theta / 2), 0.0)
+        qvel[v : v + 3] = rng.normal(size=3)
+        qvel[v + 3 : v + 6] = (0.0, rate, 0.0)
+    else:
+        x, z, pitch = fields["root_dof"]
+        qx, qz, qpitch = fields["root_qpos"]
+        qpos[[qx, qz]] = rng.normal(size=2)
+        qpos[qpitch] = fields["pitch_sign"] * theta
+        qvel[[x, z]] = rng.normal(size=2)
+        qvel[pitch] = fields["pitch_sign"] * rate
+    qpos[list(fields["qpos"])] += r
+    qvel[list(fields["qvel"])] = u
+    data.qpos[:], data.qvel[:] = qpos, qvel
+    mujoco.mj_forward(model, data)
+    matrix = np.zeros((3, model.nv))
+    mujoco.mj_angmomMat(model, data, matrix, fields["root_body"])
+    return float((matrix @ qvel)[1])
+
+
+def random_state(tree: hoprs.PlanarTree, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    r = np.array([rng.uniform(*(span or (-1.0, 1.0))) for span in tree.ranges])
+    return r, rng.normal(size=len(tree.joints))
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_the_momentum_map_is_mujocos_angular_momentum(name: str) -> None:
+    tree = hoprs.PlanarTree.from_mjcf(path(name))
+    rng = np.random.default_rng(len(name))
+    for _ in range(20):
+        r, u = random_state(tree, rng)
+        theta, rate = rng.uniform(-np.pi, np.pi), rng.normal()
+        inertia, coupling = tree.momentum_map(r)
+        ours = inertia * rate + coupling @ u
+        theirs = mujoco_momentum(name, r, u, theta, rate, rng)
+        assert abs(ours - theirs) <= 1e-10 * max(1.0, abs(theirs)), (r, u, ours, theirs)
+
+
+@pytest.mark.parametrize("name", ["heavy_thigh", "paper_20kg_planar"])
+def test_a_two_joint_robot_is_the_tree_of_its_model(name: str) -> None:
+    """``Robot.from_mjcf``'s ``(J, a, b)`` is the tree's ``(J, a_hip, a_leg)`` at ``(psi, l)``."""
+    robot = hoprs.Robot.from_mjcf(path(name))
+    tree = hoprs.PlanarTree.from_mjcf(path(name))
+    for psi, leg in [(0.0, 0.0), (0.6, 0.2), (-0.9, 0.45)]:
+        j, a, b = hoprs._hoprs.momentum_coefficients(robot, psi, leg)
+        inertia, coupling = tree.momentum_map([psi, leg])
+        np.testing.assert_allclose([inertia, *coupling], [j, a, b], rtol=1e-12, atol=1e-12 * j)
+
+
+@pytest.mark.parametrize("name", ["tailed_hopper", "quadruped"])
+def test_exact_derivatives_equal_differences(name: str) -> None:
+    tree = hoprs.PlanarTree.from_mjcf(path(name))
+    rng = np.random.default_rng(7)
+    r, u = random_state(tree, rng)
+    k, h = len(r), 1e-5
+    inertia, d_inertia, dd_inertia, coupling, d_coupling, dd_coupling = tree.momentum_derivatives(r)
+    value, map_coupling = tree.momentum_map(r)
+    assert inertia == pytest.approx(value, rel=1e-14)
+    np.testing.assert_allclose(coupling, map_coupling, rtol=1e-14, atol=1e-15)
+    for i in range(k):
+        step = h * np.eye(k)[i]
+        (ju, au), (jd, ad) = tree.momentum_map(r + step), tree.momentum_map(r - step)
+        assert abs((ju - jd) / (2 * h) - d_inertia[i]) < 1e-8
+        np.testing.assert_allclose((au - ad) / (2 * h), d_coupling[:, i], atol=1e-8)
+        up, down = tree.momentum_derivatives(r + step), tree.momentum_derivatives(r - step)
+        np.testing.assert_allclose((up[1] - down[1]) / (2 * h), dd_inertia[:, i], atol=1e-7)
+        np.testing.assert_allclose((up[4] - down[4]) / (2 * h), dd_coupling[:, :, i], atol=1e-7)
+    x = np.concatenate([r, u])
+    g, gradient, hessian = tree.rate_derivatives(r, u, momentum=0.3)
+    assert g == pytest.approx((0.3 - coupling @ u) / inertia, rel=1e-14)
+    for i in range(2 * k):
+        step = h * np.eye(2 * k)[i]
+        gu, grad_u, _ = tree.rate_derivatives((x + step)[:k], (x + step)[k:], momentum=0.3)
+        gd, grad_d, _ = tree.rate_derivatives((x - step)[:k], (x - step)[k:], momentum=0.3)
+        assert abs((gu - gd) / (2 * h) - gradient[i]) < 1e-8
+        np.testing.assert_allclose((grad_u - grad_d) / (2 * h), hessian[:, i], atol=1e-7)
+    np.testing.assert_allclose(hessian, hessian.T, atol=1e-12)
+
+
+def test_a_model_that_could_leave_the_plane_is_refused() -> None:
+    text = (
+        open(path("tailed_hopper"))
+        .read()
+        .replace('name="tail" type="hinge" axis="0 1 0"', 'name="tail" type="hinge" axis="1 0 0"')
+    )
+    with pytest.raises(ValueError, match=r"tail.*not along y"):
+        hoprs.PlanarTree.from_mjcf(text)
+    ball = (
+        open(path("knee_leg"))
+        .read()
+        .replace('<joint name="knee" type="hinge" axis="0 1 0" range="-2.2 0"/>', '<joint name="knee" type="ball"/>')
+    )
+    with pytest.raises(ValueError, match="ball 'knee' below the root"):
+        hoprs.PlanarTree.from_mjcf(ball)
+
+
+def test_bad_states_and_trees_raise_value_errors_naming_the_field() -> None:
+    tree = hoprs.PlanarTree.from_mjcf(path("knee_leg"))
+    with pytest.raises(ValueError, match="r must have one value per joint"):
+        tree.momentum_map([0.1])
+    with pytest.raises(ValueError, match="u"):
+        tree.rate([0.1, 0.2], [np.nan, 0.0])
+    broken = hoprs.PlanarTree(**{**tree.__dict__, "masses": (-1.0, *tree.masses[1:])})
+    with pytest.raises(ValueError, match="link 0 mass"):
+        broken.momentum_map([0.0, 0.0])
+    crossed = hoprs.PlanarTree(**{**tree.__dict__, "parents": (1, 0)})
+    with pytest.raises(ValueError, match="joint 0 parent"):
+        crossed.momentum_map([0.0, 0.0])
+    with pytest.raises(ValueError, match="kinds"):
+        hoprs.PlanarTree(**{**tree.__dict__, "kinds": ("hinge", "ball")}).momentum_map([0.0, 0.0])
