@@ -1,0 +1,107 @@
+//! Criterion benches of the planar tree's momentum map (rust/dynamics/tree.rs) beside the closed forms of the
+//! two-joint robots: `(J, a)` and the body rate's exact gradient and Hessian, for the paper's robot as a tree
+//! and a sagittal quadruped of four hinges.
+#![allow(missing_docs)] // criterion_group! generates undocumented items
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use hoprs::dynamics::tree::{JointKind, Link, PlanarTree, TreeJoint};
+use hoprs::Robot;
+
+fn hinge(parent: Option<usize>, anchor: [f64; 2]) -> TreeJoint {
+    TreeJoint {
+        parent,
+        kind: JointKind::Hinge { anchor, sign: 1.0 },
+    }
+}
+
+fn link(mass: f64, inertia: f64, centre: [f64; 2]) -> Link {
+    Link {
+        mass,
+        inertia,
+        centre,
+    }
+}
+
+/// The paper's robot: an infinitely heavy body, the hip at its centre, a 10 kg point foot at `0.5 + l`.
+fn paper() -> PlanarTree {
+    let slide = TreeJoint {
+        parent: Some(0),
+        kind: JointKind::Slide {
+            direction: [1.0, 0.0],
+        },
+    };
+    PlanarTree::new(
+        vec![hinge(None, [0.0, 0.0]), slide],
+        vec![
+            link(f64::INFINITY, 16.66, [0.0, 0.0]),
+            link(0.0, 0.0, [0.0, 0.0]),
+            link(10.0, 0.0, [0.5, 0.0]),
+        ],
+    )
+    .unwrap()
+}
+
+/// A quadruped shaped like `examples/quadruped.xml`, in the plane's `(z, x)`: a torso, two hips, two knees.
+fn quadruped() -> PlanarTree {
+    PlanarTree::new(
+        vec![
+            hinge(None, [-0.05, 0.22]),
+            hinge(Some(0), [-0.25, 0.22]),
+            hinge(None, [-0.05, -0.22]),
+            hinge(Some(2), [-0.25, -0.22]),
+        ],
+        vec![
+            link(10.0, 0.22, [0.0, 0.0]),
+            link(1.2, 0.005, [-0.15, 0.22]),
+            link(0.4, 0.0014, [-0.35, 0.22]),
+            link(1.2, 0.005, [-0.15, -0.22]),
+            link(0.4, 0.0014, [-0.35, -0.22]),
+        ],
+    )
+    .unwrap()
+}
+
+fn momentum(c: &mut Criterion) {
+    let robot = Robot::default().rate_model();
+    let (paper, quadruped) = (paper(), quadruped());
+    let mut group = c.benchmark_group("momentum map");
+    group.bench_function("paper, closed form", |b| {
+        b.iter(|| robot.coefficients(black_box(0.3), black_box(0.2)));
+    });
+    group.bench_function("paper, tree", |b| {
+        b.iter(|| paper.momentum_map(black_box(&[0.3, 0.2])));
+    });
+    group.bench_function("quadruped, tree", |b| {
+        b.iter(|| quadruped.momentum_map(black_box(&[0.3, -0.8, -0.2, 0.9])));
+    });
+    group.finish();
+    let mut group = c.benchmark_group("rate jet");
+    group.bench_function("paper, closed form", |b| {
+        b.iter(|| {
+            robot.jet(
+                black_box(0.3),
+                black_box(0.2),
+                black_box(0.5),
+                black_box(-0.1),
+            )
+        });
+    });
+    group.bench_function("paper, tree", |b| {
+        b.iter(|| paper.rate_jet(black_box(&[0.3, 0.2]), black_box(&[0.5, -0.1]), 0.0));
+    });
+    group.bench_function("quadruped, tree", |b| {
+        b.iter(|| {
+            quadruped.rate_jet(
+                black_box(&[0.3, -0.8, -0.2, 0.9]),
+                black_box(&[1.0, -2.0, 0.5, 1.5]),
+                0.0,
+            )
+        });
+    });
+    group.finish();
+}
+
+criterion_group!(benches, momentum);
+criterion_main!(benches);
