@@ -108,18 +108,22 @@ LONG_RUNS = {
 }
 
 
-def _interrupt(run: str, reraise: bool) -> tuple[subprocess.Popen[str], float, float]:
+def _interrupt(run: str, reraise: bool) -> tuple[subprocess.Popen[bytes], float, float]:
     """Starts a long run in a child, waits until it is inside optimize(), sends SIGINT; returns the child, the
-    time the signal was sent and the time the child caught KeyboardInterrupt (both CLOCK_MONOTONIC)."""
+    time the signal was sent and the time the child caught KeyboardInterrupt (both CLOCK_MONOTONIC).
+
+    The child's stdout is unbuffered here (``bufsize=0``: its ``readline`` reads byte by byte): a buffered
+    reader could take the lines after the one asked for into its buffer, where ``communicate`` (which reads the
+    pipe itself) never sees them; on a loaded machine "usable" came in one read with "interrupted"."""
     code = CHILD.format(run=LONG_RUNS[run], reraise=reraise)
-    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0)
     assert child.stdout is not None
-    assert child.stdout.readline().strip() == "started"
+    assert child.stdout.readline().decode().strip() == "started"
     time.sleep(0.5)  # well inside the Rust run by now
     assert child.poll() is None
     sent = time.monotonic()
     child.send_signal(signal.SIGINT)
-    word, caught = child.stdout.readline().split()
+    word, caught = child.stdout.readline().decode().split()
     assert word == "interrupted"
     return child, sent, float(caught)
 
@@ -132,12 +136,13 @@ def test_ctrl_c_raises_keyboard_interrupt_quickly_and_leaves_python_usable(run: 
     print(f"Ctrl-C latency ({run}): {latency * 1e3:.1f} ms")
     assert latency < 2.0  # the issue asks < 100 ms; generous here for a loaded CI machine
     out, _ = child.communicate(timeout=30)
-    assert out.startswith("usable ") and child.returncode == 0
+    assert out.decode().startswith("usable ") and child.returncode == 0
 
 
 @pytest.mark.skipif(os.name != "posix", reason="SIGINT to a child process")
 def test_an_uncaught_ctrl_c_ends_the_process_with_keyboard_interrupt() -> None:
     child, sent, _ = _interrupt("pure-pso", reraise=True)
-    _, err = child.communicate(timeout=10)
+    _, raw = child.communicate(timeout=10)
+    err = raw.decode()
     assert time.monotonic() - sent < 10
     assert "KeyboardInterrupt" in err and child.returncode == -signal.SIGINT
