@@ -1,6 +1,7 @@
 //! Criterion benches of the planar tree's momentum map (rust/dynamics/tree.rs) beside the closed forms of the
 //! two-joint robots: `(J, a)` and the body rate's exact gradient and Hessian, for the paper's robot as a tree
-//! and a sagittal quadruped of four hinges.
+//! and a sagittal quadruped of four hinges (the closed form, and for the quadruped the dual numbers it is
+//! checked against).
 #![allow(missing_docs)] // criterion_group! generates undocumented items
 
 use std::hint::black_box;
@@ -94,6 +95,15 @@ fn momentum(c: &mut Criterion) {
     group.bench_function("quadruped, tree", |b| {
         b.iter(|| {
             quadruped.rate_jet(
+                black_box(&[0.3, -0.8, -0.2, 0.9]),
+                black_box(&[1.0, -2.0, 0.5, 1.5]),
+                0.0,
+            )
+        });
+    });
+    group.bench_function("quadruped, tree by dual numbers", |b| {
+        b.iter(|| {
+            quadruped.dual_rate_jet(
                 black_box(&[0.3, -0.8, -0.2, 0.9]),
                 black_box(&[1.0, -2.0, 0.5, 1.5]),
                 0.0,

@@ -21,6 +21,8 @@
 //! are written once, generic in the number type: with `f64` they are the map, with second-order dual numbers
 //! (`num-dual`) its exact gradient and Hessian, and so are those of `g` in `(r, u)`.
 
+mod closed;
+
 use nalgebra::{DMatrix, DVector, Dyn};
 use num_dual::{hessian, Dual2Vec, DualNum};
 
@@ -71,6 +73,10 @@ pub struct PlanarTree {
     links: Vec<Link>,
     /// `on_path[i][j]`: joint `j` moves link `i`.
     on_path: Vec<Vec<bool>>,
+    /// `paths[i]`: the joints that move link `i`, from the base down.
+    paths: Vec<Vec<usize>>,
+    /// `depths[i][j]`: joint `j`'s position on `paths[i]` (1-based), 0 where it does not move link `i`.
+    depths: Vec<Vec<usize>>,
 }
 
 /// Most joints of a tree: far beyond a robot's, and small enough that a Hessian of `2k x 2k` is cheap.
@@ -170,10 +176,26 @@ impl PlanarTree {
             row[j] = true;
             on_path[j + 1] = row;
         }
+        let paths: Vec<Vec<usize>> = on_path
+            .iter()
+            .map(|row| (0..k).filter(|&j| row[j]).collect())
+            .collect();
+        let depths = paths
+            .iter()
+            .map(|path| {
+                let mut depth = vec![0; k];
+                for (m, &j) in path.iter().enumerate() {
+                    depth[j] = m + 1;
+                }
+                depth
+            })
+            .collect();
         Ok(Self {
             joints,
             links,
             on_path,
+            paths,
+            depths,
         })
     }
 
@@ -182,14 +204,9 @@ impl PlanarTree {
         self.joints.len()
     }
 
-    /// `J(r)` and `a(r)`: the body's and the joints' weights in the angular momentum about the centre of mass.
-    pub fn momentum_map(&self, r: &[f64]) -> (f64, Vec<f64>) {
-        self.map_in(r)
-    }
-
-    /// `J`, `a` and their exact gradients and Hessians in `r`: `(J, dJ (k), d2J (k x k), a (k), da (k x k, row
-    /// j the gradient of a_j), d2a (k matrices k x k))`.
-    pub fn momentum_derivatives(&self, r: &[f64]) -> MapDerivatives {
+    /// [`PlanarTree::momentum_derivatives`] by forward-mode second-order dual numbers through the generic map:
+    /// the reference the closed form is checked against, at about a hundred times its cost.
+    pub fn dual_momentum_derivatives(&self, r: &[f64]) -> MapDerivatives {
         let x = DVector::from_column_slice(r);
         let (value, gradient, hessian_j) = hessian(
             |v: DVector<Dual2Vec<f64, Dyn>>| self.map_in(v.as_slice()).0,
@@ -220,13 +237,13 @@ impl PlanarTree {
 
     /// `g(r, u) = (L0 - a(r) . u) / J(r)`, the body's rate.
     pub fn rate(&self, r: &[f64], u: &[f64], momentum: f64) -> f64 {
-        let (inertia, coupling) = self.map_in(r);
+        let (inertia, coupling) = self.momentum_map(r);
         let transfer: f64 = coupling.iter().zip(u).map(|(a, u)| a * u).sum();
         (momentum - transfer) / inertia
     }
 
-    /// `g` and its exact gradient and Hessian in `(r, u)` (the `2k` variables `r` then `u`).
-    pub fn rate_jet(
+    /// [`PlanarTree::rate_jet`] by dual numbers (the reference of the closed form).
+    pub fn dual_rate_jet(
         &self,
         r: &[f64],
         u: &[f64],
@@ -631,6 +648,72 @@ mod tests {
             for j in 0..3 {
                 assert!(((au[j] - ad[j]) / (2.0 * h) - d.coupling_jacobian[(j, l)]).abs() < 1e-8);
             }
+        }
+    }
+
+    /// A tree of every kind of joint: a slide on the base, a hinge on it, a slide and a hinge below that, a
+    /// hinge on the base beside them (a tail), links of every mass including a massless one.
+    fn mixed_tree(base_mass: f64) -> PlanarTree {
+        let joint = |parent, kind| TreeJoint { parent, kind };
+        let hinge = |anchor, sign| JointKind::Hinge { anchor, sign };
+        let slide = |direction| JointKind::Slide { direction };
+        let link = |mass, inertia, centre| Link {
+            mass,
+            inertia,
+            centre,
+        };
+        PlanarTree::new(
+            vec![
+                joint(None, slide([0.6, -0.8])),
+                joint(Some(0), hinge([0.1, 0.2], 1.0)),
+                joint(Some(1), slide([0.0, 1.0])),
+                joint(Some(2), hinge([0.3, -0.1], -1.0)),
+                joint(None, hinge([-0.2, 0.05], 1.0)),
+            ],
+            vec![
+                link(base_mass, 0.3, [0.01, -0.02]),
+                link(0.0, 0.0, [0.0, 0.0]),
+                link(0.7, 0.02, [0.2, 0.25]),
+                link(0.4, 0.01, [0.25, 0.4]),
+                link(0.3, 0.004, [0.5, -0.2]),
+                link(0.2, 0.003, [-0.45, 0.1]),
+            ],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn the_closed_form_is_the_dual_numbers_map() {
+        let r = [0.13, -0.6, 0.21, 1.1, -0.4];
+        let u = [0.2, -1.0, 0.5, 0.3, 2.0];
+        for base_mass in [4.0, f64::INFINITY] {
+            let tree = mixed_tree(base_mass);
+            let dual = tree.dual_momentum_derivatives(&r);
+            let closed = tree.momentum_derivatives(&r);
+            let scale = dual.inertia.abs().max(1.0);
+            let close = |a: &DMatrix<f64>, b: &DMatrix<f64>| (a - b).amax() <= 1e-13 * scale;
+            assert!((dual.inertia - closed.inertia).abs() <= 1e-14 * scale);
+            assert!((&dual.inertia_gradient - &closed.inertia_gradient).amax() <= 1e-13 * scale);
+            assert!(close(&dual.inertia_hessian, &closed.inertia_hessian));
+            assert!((&dual.coupling - &closed.coupling).amax() <= 1e-13 * scale);
+            assert!(close(&dual.coupling_jacobian, &closed.coupling_jacobian));
+            for (a, b) in dual.coupling_hessians.iter().zip(&closed.coupling_hessians) {
+                assert!(close(a, b), "{a} {b}");
+            }
+            let (g, gradient, hessian) = tree.dual_rate_jet(&r, &u, 0.2);
+            let (gc, gradient_c, hessian_c) = tree.rate_jet(&r, &u, 0.2);
+            assert!((g - gc).abs() <= 1e-13 * g.abs().max(1.0));
+            assert!((&gradient - &gradient_c).amax() <= 1e-12);
+            assert!(
+                (&hessian - &hessian_c).amax() <= 1e-11,
+                "{hessian} {hessian_c}"
+            );
+            let (j, a) = tree.map_in(&r);
+            assert!((j - dual.inertia).abs() <= 1e-14 * scale);
+            assert!(a
+                .iter()
+                .zip(dual.coupling.iter())
+                .all(|(x, y)| (x - y).abs() <= 1e-13 * scale));
         }
     }
 
