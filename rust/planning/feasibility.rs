@@ -684,7 +684,6 @@ pub fn out_of_reach(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planning::limits::LimitSet;
     use nalgebra::Vector3;
 
     /// A hop's flight (`T = 2 x 1.5 / 9.81` s) with every limit set.
@@ -749,7 +748,7 @@ mod tests {
     #[test]
     fn a_target_out_of_reach_reports_the_extremes_of_theta() {
         let planner = hop(0.0123);
-        let limits = LimitSet::new(&planner).unwrap();
+        let limits = planner.limit_set().unwrap();
         let settings = PolishSettings::default();
         let within = within_limits(&planner, &limits).unwrap();
         let error = reach_theta(&planner, &limits, within.as_slice(), &settings, |up| {

@@ -18,7 +18,7 @@ use crate::controls::spline::{piece_derivative, piece_integral, piece_value, Pie
 use crate::controls::trigonometric::Trigonometric;
 use crate::controls::Controls;
 use crate::dynamics::limits::Limits;
-use crate::planning::objective::Planner;
+use crate::planning::problem::Problem;
 
 /// One limit of the robot on one control.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -270,14 +270,14 @@ pub struct LimitSet {
 }
 
 impl LimitSet {
-    /// The limits of `planner`'s robot; `None` where none is set.
-    pub fn new(planner: &Planner) -> Option<Self> {
-        let problem = planner.problem();
+    /// The limits of `problem`'s robot over the knot values of `controls`, its control basis; `None` where
+    /// none is set.
+    pub fn new(problem: &Problem, controls: &Controls) -> Option<Self> {
         let bounds = bounded(&problem.robot.limits);
         if bounds.is_empty() {
             return None;
         }
-        let shape = match planner.basis() {
+        let shape = match controls {
             Controls::Spline(basis) => {
                 let knots = basis.knots();
                 let widths: Vec<f64> = knots.windows(2).map(|w| w[1] - w[0]).collect();
@@ -840,8 +840,13 @@ impl SampledLimits {
 mod tests {
     use super::*;
     use crate::controls::BasisKind;
-    use crate::planning::problem::Problem;
     use crate::Robot;
+
+    /// The limits of a valid problem, over the knot values of its own basis.
+    fn limit_set(problem: &Problem) -> LimitSet {
+        problem.validate().unwrap();
+        LimitSet::new(problem, &problem.controls().unwrap()).unwrap()
+    }
 
     fn fourier(limits: Limits) -> LimitSet {
         let problem = Problem {
@@ -852,7 +857,7 @@ mod tests {
             basis: BasisKind::Fourier { harmonics: 2 },
             ..Problem::default()
         };
-        LimitSet::new(&Planner::new(problem).unwrap()).unwrap()
+        limit_set(&problem)
     }
 
     #[test]
@@ -863,7 +868,7 @@ mod tests {
             speed: Some((0.5, 0.3)),
             acceleration: Some((1.0, 0.5)),
         };
-        let planner = Planner::new(Problem {
+        let set = limit_set(&Problem {
             robot: Robot {
                 limits,
                 ..Robot::default()
@@ -871,9 +876,7 @@ mod tests {
             start: nalgebra::Vector3::new(0.2, 0.1, 0.0),
             start_controls: nalgebra::Vector2::new(-0.3, 0.2),
             ..Problem::default()
-        })
-        .unwrap();
-        let set = LimitSet::new(&planner).unwrap();
+        });
         let lambda = [0.3, -0.2, 0.1, 0.25, 0.05, -0.1, 0.2, -0.15];
         let x = DVector::from_column_slice(&lambda);
         let constraints = set.constraints(&lambda);

@@ -1,11 +1,9 @@
 //! The planning problem prepared for evaluation (paper Sec. 3): a cost of the knot values `lambda` (Eq. 6),
 //! `J(lambda) = integral_0^T |u|^2 dt + mu || q(T; lambda) - q_f ||^2`.
 
-use nalgebra::{DVector, Vector2, Vector3};
+use nalgebra::{DMatrix, DVector, Vector2, Vector3};
 
-use crate::controls::basis::SplineBasis;
-use crate::controls::fourier::FourierBasis;
-use crate::controls::{BasisKind, Controls};
+use crate::controls::Controls;
 use crate::dynamics::flight;
 use crate::dynamics::model::BodyRate;
 use crate::dynamics::ode::{self, Adaptive};
@@ -31,18 +29,7 @@ impl Planner {
     /// Validates `problem` and precomputes its basis.
     pub fn new(problem: Problem) -> Result<Self> {
         problem.validate()?;
-        let controls = match problem.basis {
-            BasisKind::Spline => Controls::Spline(
-                SplineBasis::uniform(problem.duration, problem.intervals)?
-                    .with_start(problem.start_controls.into()),
-            ),
-            BasisKind::Fourier { harmonics } => Controls::Fourier {
-                basis: FourierBasis::new(problem.duration, harmonics)?,
-                breakpoints: (0..=problem.intervals)
-                    .map(|i| problem.duration * i as f64 / problem.intervals as f64)
-                    .collect(),
-            },
-        };
+        let controls = problem.controls()?;
         Ok(Self {
             rate: problem.robot.rate_model(),
             problem,
@@ -56,8 +43,13 @@ impl Planner {
     /// uses it: the polish enforces the limits exactly, and the paper's pure PSO keeps Eq. 6 as it is.
     #[must_use]
     pub fn with_limit_penalty(mut self, per_interval: usize) -> Self {
-        self.limit_penalty = LimitSet::new(&self).map(|l| l.sampled(per_interval));
+        self.limit_penalty = self.limit_set().map(|l| l.sampled(per_interval));
         self
+    }
+
+    /// The robot's limits as exact inequalities over this planner's knot values; `None` where none is set.
+    pub fn limit_set(&self) -> Option<LimitSet> {
+        LimitSet::new(&self.problem, &self.controls)
     }
 
     /// The search's penalty on the sampled limits at `lambda` (0 without one), its gradient added into
@@ -120,6 +112,16 @@ impl Planner {
                 .copy_from(&(b.first_gram() * (2.0 * b.start(k))));
         }
         Some(out)
+    }
+
+    /// The block-diagonal Hessian half `H` of the energy `lambda^T H lambda`.
+    pub fn energy_matrix(&self) -> DMatrix<f64> {
+        let g = self.controls.gram();
+        let n = g.nrows();
+        let mut h = DMatrix::zeros(2 * n, 2 * n);
+        h.view_mut((0, 0), (n, n)).copy_from(g);
+        h.view_mut((n, n), (n, n)).copy_from(g);
+        h
     }
 
     /// Integrates Eq. 3 from `q_0` and returns `q(T)`, calling `observe(t, q, u)` at `t = 0` and after every

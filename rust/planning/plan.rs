@@ -13,7 +13,6 @@ use crate::optim::pso::{
 };
 use crate::optim::Objective;
 use crate::planning::feasibility::{reach_theta, tighten, within_limits};
-use crate::planning::limits::LimitSet;
 use crate::planning::objective::Planner;
 use crate::planning::polish::{polish, polish_until, Outcome, PolishSettings, Polished};
 use crate::planning::problem::{Problem, MAX_STEPS};
@@ -302,7 +301,7 @@ fn rescaled(problem: &Problem) -> Result<Option<(Planner, TimeScale, Problem)>> 
 /// A plan of the reference flight in the user's units, its motion's figures recomputed on the user's
 /// problem.
 fn in_units(user: &Planner, scale: TimeScale, plan: Plan) -> Result<Plan> {
-    let limits = LimitSet::new(user);
+    let limits = user.limit_set();
     let polished = plan.polish.clone().map(|p| {
         let violation = limits
             .as_ref()
@@ -343,7 +342,7 @@ fn planned(
     // With the polish the limits are enforced: a request no motion within them meets (but for theta(T)) is
     // refused before the search, and the search prefers motions within them.
     let limits = match options.polish {
-        Some(_) => LimitSet::new(&planner),
+        Some(_) => planner.limit_set(),
         None => None,
     };
     let within = limits
@@ -658,7 +657,7 @@ fn warm_started(
 ) -> Result<Option<Plan>> {
     let planner = Planner::new(problem.clone())?;
     finite_slice("initial", initial, planner.dimension())?;
-    if let Some(limits) = LimitSet::new(&planner) {
+    if let Some(limits) = planner.limit_set() {
         within_limits(&planner, &limits)?;
     }
     let polished = polish(&planner, initial, settings)?;

@@ -2,15 +2,16 @@
 //! `min E(lambda)  s.t.  q(T; lambda) = q_f` and every limit of the robot at every instant, by sequential
 //! quadratic programming.
 //!
-//! Each iteration linearises the terminal condition with the exact derivatives of the RK4 map and takes the limits as
-//! the exact linear inequalities at the current extremes ([`LimitSet`]). The step is a null-space Newton
-//! step on the KKT system (the energy's Hessian is the exact `2 H`, `theta(T)`'s the exact one of
-//! [`derivatives`], and an active extreme adds the curvature of its envelope); where it breaks a
-//! linearised limit, the quadratic program with the inequalities is solved exactly as a least distance
-//! program ([`least_distance`]), and near the solution the active limits are kept as equalities. A backtracking line
-//! search on the l1 merit function `E + rho (||c||_1 + violation)`, with a second-order correction against
-//! the Maratos effect, globalises it. It stops when the terminal residual, the limits' violation and the KKT
-//! residual `|| grad E + A^T nu + G^T mu ||` (`mu >= 0` on the active limits) are all at the tolerance.
+//! Each iteration linearises the terminal condition with the exact derivatives of the RK4 map and takes the
+//! limits as the exact linear inequalities at the current extremes
+//! ([`LimitSet`](crate::planning::limits::LimitSet)). The step is a null-space Newton step on the KKT system
+//! (the energy's Hessian is the exact `2 H`, `theta(T)`'s the exact one of [`derivatives`], and an active
+//! extreme adds the curvature of its envelope); where it breaks a linearised limit, the quadratic program with
+//! the inequalities is solved exactly as a least distance program ([`least_distance`]), and near the solution
+//! the active limits are kept as equalities. A backtracking line search on the l1 merit function
+//! `E + rho (||c||_1 + violation)`, with a second-order correction against the Maratos effect, globalises it.
+//! It stops when the terminal residual, the limits' violation and the KKT residual
+//! `|| grad E + A^T nu + G^T mu ||` (`mu >= 0` on the active limits) are all at the tolerance.
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 
@@ -18,7 +19,7 @@ use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::{least_distance, nnls};
 use crate::planning::curvature::{derivatives, Derivatives};
-use crate::planning::limits::{Constraint, Limit, LimitSet};
+use crate::planning::limits::{Constraint, Limit};
 use crate::planning::objective::Planner;
 
 /// Stopping rule of the polish.
@@ -82,16 +83,6 @@ pub struct ActiveLimit {
 
 /// A limit counts as active at a margin this small; the iterates reach the bound to rounding.
 pub(crate) const ACTIVE: f64 = 1e-9;
-
-/// The block-diagonal Hessian half `H` of the energy `lambda^T H lambda`.
-pub(crate) fn energy_matrix(planner: &Planner) -> DMatrix<f64> {
-    let g = planner.basis().gram();
-    let n = g.nrows();
-    let mut h = DMatrix::zeros(2 * n, 2 * n);
-    h.view_mut((0, 0), (n, n)).copy_from(g);
-    h.view_mut((n, n), (n, n)).copy_from(g);
-    h
-}
 
 /// The multipliers at a point: `nu` free and `mu >= 0` on the active limits `rows`, minimising
 /// `|g + A^T nu + G^T mu|`: non-negative least squares on the null space of `A`, then `nu` by least squares.
@@ -205,8 +196,8 @@ pub fn polish_until(
         ));
     }
     let target = planner.problem().target;
-    let limits = LimitSet::new(planner);
-    let h = energy_matrix(planner);
+    let limits = planner.limit_set();
+    let h = planner.energy_matrix();
     let linear = planner.energy_linear();
     let energy = |x: &DVector<f64>| match &linear {
         None => x.dot(&(&h * x)),

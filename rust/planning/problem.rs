@@ -3,8 +3,9 @@
 
 use nalgebra::{Vector2, Vector3};
 
+use crate::controls::basis::SplineBasis;
 use crate::controls::fourier::FourierBasis;
-use crate::controls::BasisKind;
+use crate::controls::{BasisKind, Controls};
 use crate::dynamics::model::Robot;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{finite_slice, positive, HoprsError, Result};
@@ -189,5 +190,22 @@ impl Problem {
             FourierBasis::new(self.duration, harmonics)?;
         }
         Ok(())
+    }
+
+    /// The control basis of a validated problem: its splines (from the first knot values) or its Fourier
+    /// series (with the knot intervals as the integrator's breakpoints).
+    pub fn controls(&self) -> Result<Controls> {
+        Ok(match self.basis {
+            BasisKind::Spline => Controls::Spline(
+                SplineBasis::uniform(self.duration, self.intervals)?
+                    .with_start(self.start_controls.into()),
+            ),
+            BasisKind::Fourier { harmonics } => Controls::Fourier {
+                basis: FourierBasis::new(self.duration, harmonics)?,
+                breakpoints: (0..=self.intervals)
+                    .map(|i| self.duration * i as f64 / self.intervals as f64)
+                    .collect(),
+            },
+        })
     }
 }

@@ -10,7 +10,6 @@ use crate::optim::pso::{self, Progress, Settle, Stream, SwarmConfig, SwarmResult
 use crate::optim::Objective;
 use crate::optim::{self, BfgsSettings, GaConfig, Gradient};
 use crate::planning::objective::Planner;
-use crate::planning::polish::energy_matrix;
 use crate::planning::sensitivity::linearize;
 
 /// The optimiser of the search.
@@ -151,7 +150,7 @@ pub fn penalised_gradient(planner: &Planner, lambda: &[f64], gradient: &mut [f64
     let residual = q - planner.problem().target;
     let mu = planner.problem().penalty;
     let x = DVector::from_column_slice(lambda);
-    let mut g = energy_matrix(planner) * &x * 2.0
+    let mut g = planner.energy_matrix() * &x * 2.0
         + a.transpose() * DVector::from_column_slice(residual.as_slice()) * (2.0 * mu);
     if let Some(linear) = planner.energy_linear() {
         g += linear;

@@ -14,7 +14,7 @@ use pyo3::types::PyDict;
 use super::errors::guard;
 use super::{prepare, run_options};
 use crate::planning::batch::{self, Row};
-use crate::planning::limits::{bounded, LimitSet};
+use crate::planning::limits::bounded;
 use crate::planning::objective::Planner;
 
 /// How often the driving thread checks signals and calls the progress callback.
@@ -181,7 +181,7 @@ pub fn plan_many<'py>(
                         kkt[i] = p.kkt_residual;
                     }
                     let row_planner = Planner::new(rows[i].apply(&problem))?;
-                    if let Some(limits) = LimitSet::new(&row_planner) {
+                    if let Some(limits) = row_planner.limit_set() {
                         for (j, e) in limits.extents(&plan.params).iter().enumerate() {
                             margins[i * names.len() + j] = e.margin();
                         }

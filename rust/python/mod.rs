@@ -11,7 +11,6 @@ use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::planning::limits::LimitSet;
 use crate::planning::objective::Planner;
 use crate::planning::plan::{self, RunOptions};
 use crate::planning::polish::PolishSettings;
@@ -295,7 +294,7 @@ fn trajectory_dict<'py>(
     out.set_item("q", shaped(q, n, 3)?.into_pyarray(py))?;
     out.set_item("u", shaped(u, n, 2)?.into_pyarray(py))?;
     // The exact extremes of every limited quantity (spline controls only; Python samples a Fourier basis).
-    if let Some(limits) = LimitSet::new(planner) {
+    if let Some(limits) = planner.limit_set() {
         let extents: Vec<(String, f64, f64, f64, f64, f64, f64)> = limits
             .extents(params)
             .iter()
