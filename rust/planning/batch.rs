@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use crate::error::{HoprsError, Result};
 use crate::optim::pso::SwarmConfig;
 use crate::planning::plan::{optimize, Plan, RunOptions};
-use crate::planning::problem::Problem;
+use crate::planning::problem::definition::Problem;
 
 /// What one row changes in the batch's problem.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -14,7 +14,7 @@ use nalgebra::{DMatrix, Vector2};
 use crate::dynamics::model::BodyRate;
 
 use crate::error::Result;
-use crate::planning::objective::Planner;
+use crate::planning::problem::objective::Planner;
 use crate::planning::sensitivity::grid;
 
 /// One RK4 stage of `theta`: `(phi(t_s), u(t_s), the stage's (psi, l) offset from the step's start, the
@@ -161,7 +161,7 @@ pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
 pub(crate) mod tests {
     use super::*;
     use crate::dynamics::ode::Accuracy;
-    use crate::planning::problem::Problem;
+    use crate::planning::problem::definition::Problem;
     use crate::planning::sensitivity::jacobian;
 
     /// A robot with every part of the whole robot's momentum map at work.

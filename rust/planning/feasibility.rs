@@ -16,14 +16,14 @@ use crate::dynamics::limits::Limits;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::least_distance;
 use crate::planning::curvature::{derivatives, Derivatives};
-use crate::planning::limits::{Bounded, Limit, LimitSet};
-use crate::planning::objective::Planner;
 use crate::planning::polish::{
     first_order, polish, range_and_null_space, working_set, working_set_step, FirstOrder,
     PolishSettings, Polished, ACTIVE,
 };
-use crate::planning::problem::Problem;
-use crate::planning::subspace::Subspace;
+use crate::planning::problem::definition::Problem;
+use crate::planning::problem::limits::{Bounded, Limit, LimitSet};
+use crate::planning::problem::objective::Planner;
+use crate::planning::problem::subspace::Subspace;
 
 /// Most polishes of one continuation.
 const MAX_CONTINUATION_STEPS: usize = 60;

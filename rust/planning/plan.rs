@@ -13,13 +13,13 @@ use crate::optim::pso::{
 };
 use crate::optim::Objective;
 use crate::planning::feasibility::{reach_theta, tighten, within_limits};
-use crate::planning::objective::Planner;
 use crate::planning::polish::{polish, polish_until, Outcome, PolishSettings, Polished};
-use crate::planning::problem::{Problem, MAX_STEPS};
+use crate::planning::problem::definition::{Problem, MAX_STEPS};
+use crate::planning::problem::objective::Planner;
+use crate::planning::problem::subspace::{ReducedObjective, Subspace};
 use crate::planning::reach::ReachSearch;
 use crate::planning::scale::TimeScale;
 use crate::planning::search::{penalised_gradient, Method, Search};
-use crate::planning::subspace::{ReducedObjective, Subspace};
 
 /// How a run is carried out, beyond the problem and the swarm.
 #[derive(Debug, Clone, Copy, PartialEq)]

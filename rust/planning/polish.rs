@@ -4,7 +4,7 @@
 //!
 //! Each iteration linearises the terminal condition with the exact derivatives of the RK4 map and takes the
 //! limits as the exact linear inequalities at the current extremes
-//! ([`LimitSet`](crate::planning::limits::LimitSet)). The step is a null-space Newton step on the KKT system
+//! ([`LimitSet`](crate::planning::problem::limits::LimitSet)). The step is a null-space Newton step on the KKT system
 //! (the energy's Hessian is the exact `2 H`, `theta(T)`'s the exact one of [`derivatives`], and an active
 //! extreme adds the curvature of its envelope); where it breaks a linearised limit, the quadratic program with
 //! the inequalities is solved exactly as a least distance program ([`least_distance`]), and near the solution
@@ -19,8 +19,8 @@ use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::{least_distance, nnls};
 use crate::planning::curvature::{derivatives, Derivatives};
-use crate::planning::limits::{Constraint, Limit};
-use crate::planning::objective::Planner;
+use crate::planning::problem::limits::{Constraint, Limit};
+use crate::planning::problem::objective::Planner;
 
 /// Stopping rule of the polish.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -480,7 +480,7 @@ pub(crate) fn working_set_step(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planning::problem::Problem;
+    use crate::planning::problem::definition::Problem;
 
     #[test]
     fn reaches_the_target_and_a_kkt_point() {

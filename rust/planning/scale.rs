@@ -13,10 +13,10 @@
 
 use crate::error::HoprsError;
 use crate::planning::feasibility::short;
-use crate::planning::limits::{bounded, Limit};
 use crate::planning::plan::Plan;
 use crate::planning::polish::Polished;
-use crate::planning::problem::Problem;
+use crate::planning::problem::definition::Problem;
+use crate::planning::problem::limits::{bounded, Limit};
 
 /// The duration every problem is planned at: the paper's Sec. 5 flight, in s.
 pub const REFERENCE_DURATION: f64 = 5.0;

@@ -9,7 +9,7 @@ use nalgebra::{DMatrix, Vector3};
 
 use crate::dynamics::ode::{steps_in, Accuracy};
 use crate::error::Result;
-use crate::planning::objective::Planner;
+use crate::planning::problem::objective::Planner;
 
 /// The step boundaries of each knot interval used by `planner` at `lambda`.
 pub(crate) fn grid(planner: &Planner, lambda: &[f64]) -> Result<Vec<Vec<f64>>> {
@@ -128,7 +128,7 @@ pub fn linearize(planner: &Planner, lambda: &[f64]) -> Result<(Vector3<f64>, DMa
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planning::problem::Problem;
+    use crate::planning::problem::definition::Problem;
 
     fn check(problem: Problem, tolerance: f64) {
         let planner = Planner::new(problem).unwrap();

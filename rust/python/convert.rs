@@ -11,7 +11,7 @@ use crate::dynamics::model::Robot;
 use crate::dynamics::multibody::Links;
 use crate::dynamics::ode::Accuracy;
 use crate::optim::pso::SwarmConfig;
-use crate::planning::problem::Problem;
+use crate::planning::problem::definition::Problem;
 
 /// The default fixed RK4 steps when neither `rk4_steps` nor `rk4_tolerance` is given (at least one per knot
 /// interval).

@@ -11,9 +11,9 @@ use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::planning::objective::Planner;
 use crate::planning::plan::{self, RunOptions};
 use crate::planning::polish::PolishSettings;
+use crate::planning::problem::objective::Planner;
 use crate::planning::search::Method;
 use convert::{extract_problem, extract_swarm};
 use errors::guard;

@@ -13,7 +13,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::error::Result;
 use crate::optim::Objective;
-use crate::planning::objective::Planner;
+use crate::planning::problem::objective::Planner;
 
 /// `lambda = origin + basis * y`, meeting the linear terminal conditions for every `y`.
 #[derive(Debug, Clone)]
@@ -147,7 +147,7 @@ impl Objective for ReducedObjective<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planning::problem::Problem;
+    use crate::planning::problem::definition::Problem;
 
     #[test]
     fn every_point_meets_the_linear_conditions() {

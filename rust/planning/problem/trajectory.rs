@@ -3,7 +3,7 @@
 use nalgebra::{Vector2, Vector3};
 
 use crate::error::{HoprsError, Result};
-use crate::planning::objective::Planner;
+use crate::planning::problem::objective::Planner;
 
 /// A sampled motion: times, configurations and controls.
 #[derive(Debug, Clone, Default, PartialEq)]

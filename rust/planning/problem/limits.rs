@@ -18,7 +18,7 @@ use crate::controls::spline::{piece_derivative, piece_integral, piece_value, Pie
 use crate::controls::trigonometric::Trigonometric;
 use crate::controls::Controls;
 use crate::dynamics::limits::Limits;
-use crate::planning::problem::Problem;
+use crate::planning::problem::definition::Problem;
 
 /// One limit of the robot on one control.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -10,8 +10,8 @@ use crate::dynamics::ode::{self, Adaptive};
 use crate::dynamics::ode::{steps_in, Accuracy};
 use crate::error::{finite_slice, Result};
 use crate::optim::Objective;
-use crate::planning::limits::{LimitSet, SampledLimits};
-use crate::planning::problem::Problem;
+use crate::planning::problem::definition::Problem;
+use crate::planning::problem::limits::{LimitSet, SampledLimits};
 
 /// The planning problem prepared for evaluation: the problem and its control basis.
 #[derive(Debug, Clone)]
