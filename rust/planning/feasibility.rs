@@ -15,7 +15,7 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use crate::dynamics::limits::Limits;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::least_distance;
-use crate::planning::curvature::{derivatives, Derivatives};
+use crate::planning::derivatives::curvature::{derivatives, Derivatives};
 use crate::planning::polish::{
     first_order, polish, range_and_null_space, working_set, working_set_step, FirstOrder,
     PolishSettings, Polished, ACTIVE,

@@ -1,6 +1,6 @@
 //! The planner: the problem and its exact parts ([`problem`]: the problem, the robot's limits as exact linear
 //! inequalities, the cost of Eq. 6, the exact linear part of the terminal condition and the sampled motion),
-//! forward sensitivities ([`sensitivity`]) and the one-pass Hessian of `theta(T)` ([`curvature`]), the SQP
+//! the exact derivatives ([`derivatives`]: forward sensitivities and the one-pass Hessian of `theta(T)`), the SQP
 //! polish ([`polish`]), infeasible requests and continuations ([`feasibility`]), the search before the polish
 //! ([`search`]), the flight's own time scale ([`scale`]), a run end to end ([`plan`]) and many rows of targets
 //! planned in parallel ([`batch`]).
@@ -9,7 +9,7 @@
 //! [`crate::error`]; nothing below uses it.
 
 pub mod batch;
-pub mod curvature;
+pub mod derivatives;
 pub mod feasibility;
 pub mod plan;
 pub mod polish;
@@ -17,4 +17,3 @@ pub mod problem;
 pub mod reach;
 pub mod scale;
 pub mod search;
-pub mod sensitivity;

@@ -18,7 +18,7 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::{least_distance, nnls};
-use crate::planning::curvature::{derivatives, Derivatives};
+use crate::planning::derivatives::curvature::{derivatives, Derivatives};
 use crate::planning::problem::limits::{Constraint, Limit};
 use crate::planning::problem::objective::Planner;
 

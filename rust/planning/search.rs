@@ -9,8 +9,8 @@ use crate::error::{HoprsError, Result};
 use crate::optim::pso::{self, Progress, Settle, Stream, SwarmConfig, SwarmResult};
 use crate::optim::Objective;
 use crate::optim::{self, BfgsSettings, GaConfig, Gradient};
+use crate::planning::derivatives::sensitivity::linearize;
 use crate::planning::problem::objective::Planner;
-use crate::planning::sensitivity::linearize;
 
 /// The optimiser of the search.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

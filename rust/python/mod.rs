@@ -261,7 +261,8 @@ fn jacobian<'py>(
     guard(|| {
         let planner = Planner::new(extract_problem(problem)?)?;
         let params = contiguous(&params)?;
-        let matrix = py.detach(|| crate::planning::sensitivity::jacobian(&planner, &params));
+        let matrix =
+            py.detach(|| crate::planning::derivatives::sensitivity::jacobian(&planner, &params));
         py.check_signals()?;
         let matrix = matrix?;
         let rows: Vec<f64> = matrix.transpose().as_slice().to_vec();

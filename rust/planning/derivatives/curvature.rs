@@ -14,8 +14,8 @@ use nalgebra::{DMatrix, Vector2};
 use crate::dynamics::model::BodyRate;
 
 use crate::error::Result;
+use crate::planning::derivatives::sensitivity::grid;
 use crate::planning::problem::objective::Planner;
-use crate::planning::sensitivity::grid;
 
 /// One RK4 stage of `theta`: `(phi(t_s), u(t_s), the stage's (psi, l) offset from the step's start, the
 /// basis of that offset, its factor, weight)`.
@@ -33,7 +33,7 @@ type Stage<'a> = (
 pub struct Derivatives {
     /// `dq(T) / dlambda`, `3 x D`, rows `(psi, l, theta)`: the forward sensitivities of [`jacobian`].
     ///
-    /// [`jacobian`]: crate::planning::sensitivity::jacobian
+    /// [`jacobian`]: crate::planning::derivatives::sensitivity::jacobian
     pub jacobian: DMatrix<f64>,
     /// `d^2 theta(T) / dlambda^2`, `D x D`.
     pub theta_hessian: DMatrix<f64>,
@@ -158,28 +158,12 @@ pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use super::*;
     use crate::dynamics::ode::Accuracy;
+    use crate::planning::derivatives::sensitivity::jacobian;
+    use crate::planning::derivatives::sensitivity::tests::built_robot;
     use crate::planning::problem::definition::Problem;
-    use crate::planning::sensitivity::jacobian;
-
-    /// A robot with every part of the whole robot's momentum map at work.
-    pub(crate) fn built_robot() -> crate::Robot {
-        crate::Robot {
-            momentum: 0.2,
-            links: crate::dynamics::multibody::Links {
-                body_mass: 20.0,
-                hip: [0.1, -0.04],
-                thigh_mass: 3.0,
-                thigh_inertia: 0.05,
-                thigh_com: [0.25, 0.02],
-                foot_inertia: 0.01,
-            },
-            limits: crate::dynamics::limits::Limits::NONE,
-            ..crate::Robot::default()
-        }
-    }
 
     fn check(problem: Problem, tolerance: f64) {
         let planner = Planner::new(problem).unwrap();

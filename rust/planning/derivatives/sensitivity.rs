@@ -126,9 +126,26 @@ pub fn linearize(planner: &Planner, lambda: &[f64]) -> Result<(Vector3<f64>, DMa
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::planning::problem::definition::Problem;
+
+    /// A robot with every part of the whole robot's momentum map at work.
+    pub(crate) fn built_robot() -> crate::Robot {
+        crate::Robot {
+            momentum: 0.2,
+            links: crate::dynamics::multibody::Links {
+                body_mass: 20.0,
+                hip: [0.1, -0.04],
+                thigh_mass: 3.0,
+                thigh_inertia: 0.05,
+                thigh_com: [0.25, 0.02],
+                foot_inertia: 0.01,
+            },
+            limits: crate::dynamics::limits::Limits::NONE,
+            ..crate::Robot::default()
+        }
+    }
 
     fn check(problem: Problem, tolerance: f64) {
         let planner = Planner::new(problem).unwrap();
@@ -171,7 +188,7 @@ mod tests {
     fn matches_central_differences_for_the_whole_robot() {
         check(
             Problem {
-                robot: crate::planning::curvature::tests::built_robot(),
+                robot: built_robot(),
                 ..Problem::default()
             },
             1e-8,
