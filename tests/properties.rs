@@ -9,7 +9,7 @@ use std::ops::ControlFlow;
 use hoprs::dynamics::limits::Limits;
 use hoprs::dynamics::multibody::Links;
 use hoprs::optim::pso::run;
-use hoprs::planning::polish::polish;
+use hoprs::planning::solvers::polish::polish;
 use hoprs::{
     jacobian, Accuracy, Objective, Planner, PolishSettings, Problem, Robot, Spline, Stream,
     SwarmConfig,

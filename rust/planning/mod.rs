@@ -1,8 +1,8 @@
 //! The planner: the problem and its exact parts ([`problem`]: the problem, the robot's limits as exact linear
 //! inequalities, the cost of Eq. 6, the exact linear part of the terminal condition and the sampled motion),
-//! the exact derivatives ([`derivatives`]: forward sensitivities and the one-pass Hessian of `theta(T)`), the SQP
-//! polish ([`polish`]), infeasible requests and continuations ([`feasibility`]), the search before the polish
-//! ([`search`]), the flight's own time scale ([`scale`]), a run end to end ([`plan`]) and many rows of targets
+//! the exact derivatives ([`derivatives`]: forward sensitivities and the one-pass Hessian of `theta(T)`), the
+//! solvers ([`solvers`]: the SQP polish, infeasible requests and continuations, the search before the polish
+//! and the reach of `theta(T)`), the flight's own time scale ([`scale`]), a run end to end ([`plan`]) and many rows of targets
 //! planned in parallel ([`batch`]).
 //!
 //! The top layer of the core: uses [`crate::controls`], [`crate::dynamics`], [`crate::optim`] and
@@ -10,10 +10,7 @@
 
 pub mod batch;
 pub mod derivatives;
-pub mod feasibility;
 pub mod plan;
-pub mod polish;
 pub mod problem;
-pub mod reach;
 pub mod scale;
-pub mod search;
+pub mod solvers;

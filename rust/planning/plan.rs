@@ -12,14 +12,14 @@ use crate::optim::pso::{
     first_min, Progress, Settle, Stream, SwarmConfig, SwarmResult, MAX_SWARMS,
 };
 use crate::optim::Objective;
-use crate::planning::feasibility::{reach_theta, tighten, within_limits};
-use crate::planning::polish::{polish, polish_until, Outcome, PolishSettings, Polished};
 use crate::planning::problem::definition::{Problem, MAX_STEPS};
 use crate::planning::problem::objective::Planner;
 use crate::planning::problem::subspace::{ReducedObjective, Subspace};
-use crate::planning::reach::ReachSearch;
 use crate::planning::scale::TimeScale;
-use crate::planning::search::{penalised_gradient, Method, Search};
+use crate::planning::solvers::feasibility::{reach_theta, tighten, within_limits};
+use crate::planning::solvers::polish::{polish, polish_until, Outcome, PolishSettings, Polished};
+use crate::planning::solvers::reach::ReachSearch;
+use crate::planning::solvers::search::{penalised_gradient, Method, Search};
 
 /// How a run is carried out, beyond the problem and the swarm.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -12,11 +12,11 @@
 //! tolerance (the paths are the same). At `T = T_ref`, `s = 1` and nothing is changed at all.
 
 use crate::error::HoprsError;
-use crate::planning::feasibility::short;
 use crate::planning::plan::Plan;
-use crate::planning::polish::Polished;
 use crate::planning::problem::definition::Problem;
 use crate::planning::problem::limits::{bounded, Limit};
+use crate::planning::solvers::feasibility::short;
+use crate::planning::solvers::polish::Polished;
 
 /// The duration every problem is planned at: the paper's Sec. 5 flight, in s.
 pub const REFERENCE_DURATION: f64 = 5.0;

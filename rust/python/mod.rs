@@ -12,9 +12,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::planning::plan::{self, RunOptions};
-use crate::planning::polish::PolishSettings;
 use crate::planning::problem::objective::Planner;
-use crate::planning::search::Method;
+use crate::planning::solvers::polish::PolishSettings;
+use crate::planning::solvers::search::Method;
 use convert::{extract_problem, extract_swarm};
 use errors::guard;
 use watch::Watch;

@@ -4,11 +4,11 @@
 //!
 //! Each iteration linearises the terminal condition with the exact derivatives of the RK4 map and takes the
 //! limits as the exact linear inequalities at the current extremes
-//! ([`LimitSet`](crate::planning::problem::limits::LimitSet)). The step is a null-space Newton step on the KKT system
-//! (the energy's Hessian is the exact `2 H`, `theta(T)`'s the exact one of [`derivatives`], and an active
-//! extreme adds the curvature of its envelope); where it breaks a linearised limit, the quadratic program with
-//! the inequalities is solved exactly as a least distance program ([`least_distance`]), and near the solution
-//! the active limits are kept as equalities. A backtracking line search on the l1 merit function
+//! ([`LimitSet`](crate::planning::problem::limits::LimitSet)). The step is a null-space Newton step on the KKT
+//! system (the energy's Hessian is the exact `2 H`, `theta(T)`'s the exact one of [`derivatives`], and an
+//! active extreme adds the curvature of its envelope); where it breaks a linearised limit, the quadratic program
+//! with the inequalities is solved exactly as a least distance program ([`least_distance`]), and near the
+//! solution the active limits are kept as equalities. A backtracking line search on the l1 merit function
 //! `E + rho (||c||_1 + violation)`, with a second-order correction against the Maratos effect, globalises it.
 //! It stops when the terminal residual, the limits' violation and the KKT residual
 //! `|| grad E + A^T nu + G^T mu ||` (`mu >= 0` on the active limits) are all at the tolerance.
@@ -114,7 +114,7 @@ pub(crate) fn multipliers(
     (least_squares_multipliers(a, &pulled), mu)
 }
 
-/// The first-order conditions at a point, as both SQPs (the polish and [`extreme`](super::feasibility::extreme))
+/// The first-order conditions at a point, as both SQPs (the polish and [`extreme`](crate::planning::solvers::feasibility::extreme))
 /// check them.
 pub(crate) struct FirstOrder<'a> {
     /// The largest amount by which a limit is broken (`0` where all hold).

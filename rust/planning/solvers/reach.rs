@@ -14,12 +14,12 @@ use rayon::prelude::*;
 use crate::error::Result;
 use crate::optim::pso::{first_min, rank, Settle, Stream, SwarmConfig};
 use crate::optim::Objective;
-use crate::planning::feasibility::{extreme, extreme_sampled, Extreme};
-use crate::planning::polish::PolishSettings;
 use crate::planning::problem::limits::LimitSet;
 use crate::planning::problem::objective::Planner;
 use crate::planning::problem::subspace::Subspace;
-use crate::planning::search::{Method, Search};
+use crate::planning::solvers::feasibility::{extreme, extreme_sampled, Extreme};
+use crate::planning::solvers::polish::PolishSettings;
+use crate::planning::solvers::search::{Method, Search};
 
 /// Most starts, the most extreme first, from which [`extreme`] runs on the search's integrator; the one that
 /// goes furthest is run once more on the problem's. Where one start in three reaches the furthest extreme

@@ -7,7 +7,7 @@
 //! adding the exact extremes it breaks. `theta(T)` is then the one nonlinear condition, reached by
 //! continuation: polishes whose `theta` target moves step by step from a motion within the limits. Where it
 //! stalls, an SQP on `theta(T)` itself finds how far it can go: its extremes within the limits, from as many
-//! starts as [`crate::planning::reach`] gives it. A request beyond the extreme toward its target is refused
+//! starts as [`crate::planning::solvers::reach`] gives it. A request beyond the extreme toward its target is refused
 //! from those SQPs alone.
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
@@ -16,14 +16,14 @@ use crate::dynamics::limits::Limits;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::least_distance;
 use crate::planning::derivatives::curvature::{derivatives, Derivatives};
-use crate::planning::polish::{
-    first_order, polish, range_and_null_space, working_set, working_set_step, FirstOrder,
-    PolishSettings, Polished, ACTIVE,
-};
 use crate::planning::problem::definition::Problem;
 use crate::planning::problem::limits::{Bounded, Limit, LimitSet};
 use crate::planning::problem::objective::Planner;
 use crate::planning::problem::subspace::Subspace;
+use crate::planning::solvers::polish::{
+    first_order, polish, range_and_null_space, working_set, working_set_step, FirstOrder,
+    PolishSettings, Polished, ACTIVE,
+};
 
 /// Most polishes of one continuation.
 const MAX_CONTINUATION_STEPS: usize = 60;
