@@ -13,9 +13,9 @@ use pyo3::types::PyDict;
 
 use super::errors::guard;
 use super::{prepare, run_options};
-use crate::planning::batch::{self, Row};
 use crate::planning::problem::limits::bounded;
 use crate::planning::problem::objective::Planner;
+use crate::planning::run::batch::{self, Row};
 
 /// How often the driving thread checks signals and calls the progress callback.
 const POLL: Duration = Duration::from_millis(20);

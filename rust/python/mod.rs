@@ -11,8 +11,10 @@ use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::planning::plan::{self, RunOptions};
 use crate::planning::problem::objective::Planner;
+use crate::planning::run::optimize::{optimize_timed, warm_start};
+use crate::planning::run::options::{self, search_dimension, RunOptions};
+use crate::planning::run::plan::Phases;
 use crate::planning::solvers::polish::PolishSettings;
 use crate::planning::solvers::search::Method;
 use convert::{extract_problem, extract_swarm};
@@ -96,15 +98,15 @@ fn optimize<'py>(
         let outcome = py.detach(|| {
             // A warm start polishes `initial`; where that does not converge, the search runs as without one.
             let warm = match (&initial, options.polish) {
-                (Some(start), Some(settings)) => plan::warm_start(&problem, start, &settings)?,
+                (Some(start), Some(settings)) => warm_start(&problem, start, &settings)?,
                 _ => None,
             };
             let warmed = warm.is_some();
             let (plan, phases) = match warm {
-                Some(plan) => (plan, plan::Phases::default()),
+                Some(plan) => (plan, Phases::default()),
                 // Without the fallback (a motion library's cells) a warm start that fails is no plan.
                 None if initial.is_some() && !fallback => return Ok(None),
-                None => plan::optimize_timed(&problem, &swarm, options, |p| {
+                None => optimize_timed(&problem, &swarm, options, |p| {
                     watch.observe(p.iteration, p.best_cost)
                 })?,
             };
@@ -178,7 +180,7 @@ fn prepare(
 ) -> PyResult<(crate::Problem, Planner, RunOptions, crate::SwarmConfig)> {
     let problem = extract_problem(problem)?;
     let planner = Planner::new(problem.clone())?;
-    let dimension = plan::search_dimension(&planner, &options);
+    let dimension = search_dimension(&planner, &options);
     let swarm = extract_swarm(swarm, dimension)?;
     swarm.validate(dimension)?;
     Ok((problem, planner, options, swarm))
@@ -213,7 +215,7 @@ fn run_options(
         polish: polish.then(PolishSettings::default),
         search_steps,
         // The polish needs only the basin; the paper's pure PSO runs every iteration.
-        settle: polish.then_some(plan::SETTLE),
+        settle: polish.then_some(options::SETTLE),
     })
 }
 

@@ -14,8 +14,10 @@ use rayon::prelude::*;
 
 use crate::error::{HoprsError, Result};
 use crate::optim::pso::SwarmConfig;
-use crate::planning::plan::{optimize, Plan, RunOptions};
 use crate::planning::problem::definition::Problem;
+use crate::planning::run::optimize::optimize;
+use crate::planning::run::options::RunOptions;
+use crate::planning::run::plan::Plan;
 
 /// What one row changes in the batch's problem.
 #[derive(Debug, Clone, Copy, PartialEq)]

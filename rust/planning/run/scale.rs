@@ -12,9 +12,9 @@
 //! tolerance (the paths are the same). At `T = T_ref`, `s = 1` and nothing is changed at all.
 
 use crate::error::HoprsError;
-use crate::planning::plan::Plan;
 use crate::planning::problem::definition::Problem;
 use crate::planning::problem::limits::{bounded, Limit};
+use crate::planning::run::plan::Plan;
 use crate::planning::solvers::feasibility::short;
 use crate::planning::solvers::polish::Polished;
 
@@ -138,90 +138,5 @@ impl TimeScale {
         } else {
             HoprsError::Infeasible(message)
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use std::ops::ControlFlow;
-
-    use super::*;
-    use crate::dynamics::limits::Limits;
-    use crate::optim::pso::SwarmConfig;
-    use crate::planning::plan::{optimize, RunOptions};
-    use nalgebra::Vector3;
-
-    fn plan(problem: &Problem) -> crate::error::Result<Plan> {
-        optimize(
-            problem,
-            &SwarmConfig {
-                iterations: 100,
-                ..SwarmConfig::paper(6, 0.5, 0.1)
-            },
-            RunOptions {
-                parallel: false,
-                ..RunOptions::default()
-            },
-            |_| ControlFlow::Continue(()),
-        )
-    }
-
-    /// A robot whose every limit shapes the motion at `T = 5`, with a momentum; `k = 5 / T` scales its
-    /// motors' limits and its momentum to a flight of `T`.
-    fn problem(duration: f64) -> Problem {
-        let k = REFERENCE_DURATION / duration;
-        let mut p = Problem {
-            duration,
-            target: Vector3::new(-0.6, 0.2, 0.2),
-            ..Problem::default()
-        };
-        p.robot.momentum = 0.1 * k;
-        p.robot.limits = Limits {
-            leg: Some((0.0, 0.5)),
-            hip: Some((-1.2, 1.2)),
-            speed: Some((0.4 * k, 0.2 * k)),
-            acceleration: Some((1.0 * k * k, 0.3 * k * k)),
-        };
-        p
-    }
-
-    #[test]
-    fn a_short_flight_is_the_reference_flight_sped_up() {
-        let reference = plan(&problem(REFERENCE_DURATION)).unwrap();
-        let duration = 0.204;
-        let s = REFERENCE_DURATION / duration;
-        let short = plan(&problem(duration)).unwrap();
-        for (a, b) in short.params.iter().zip(&reference.params) {
-            assert!((a - s * b).abs() < 1e-9 * s, "{a} against {}", s * b);
-        }
-        assert!((short.energy * duration / (reference.energy * 5.0) - 1.0).abs() < 1e-12);
-        let (p, r) = (short.polish.unwrap(), reference.polish.unwrap());
-        assert!(p.converged && r.converged && r.active.len() >= 2);
-        assert!((p.multipliers - r.multipliers * s).norm() < 1e-8 * s * r.multipliers.norm());
-        assert_eq!(p.active.len(), r.active.len());
-        for (a, b) in p.active.iter().zip(&r.active) {
-            let unit = match a.limit {
-                Limit::Hip | Limit::Leg => s,
-                Limit::Speed(_) => 1.0,
-                Limit::Acceleration(_) => 1.0 / s,
-            };
-            assert_eq!(a.limit, b.limit);
-            assert!((a.time - b.time / s).abs() < 1e-9);
-            assert!(
-                (a.multiplier - b.multiplier * unit).abs() < 1e-7 * (1.0 + b.multiplier * unit)
-            );
-        }
-        assert_eq!(short.history.len(), reference.history.len());
-    }
-
-    #[test]
-    fn a_refusal_names_the_users_limits_and_duration() {
-        // At most 1 rad/s for 0.5 s: psi cannot travel 0.9 rad.
-        let mut p = problem(0.5);
-        p.robot.limits.speed = Some((1.0, 6.0));
-        p.target.x = 0.9;
-        let message = plan(&p).unwrap_err().to_string();
-        assert!(message.contains("in 0.5 s:"), "{message}");
-        assert!(message.contains("speed |u1| <= 1 rad/s"), "{message}");
     }
 }

@@ -3,92 +3,23 @@
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::DVector;
 
 use crate::dynamics::limits::Limits;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{finite_slice, HoprsError, Result};
-use crate::optim::pso::{
-    first_min, Progress, Settle, Stream, SwarmConfig, SwarmResult, MAX_SWARMS,
-};
+use crate::optim::pso::{first_min, Progress, Stream, SwarmConfig, SwarmResult, MAX_SWARMS};
 use crate::optim::Objective;
-use crate::planning::problem::definition::{Problem, MAX_STEPS};
+use crate::planning::problem::definition::Problem;
 use crate::planning::problem::objective::Planner;
 use crate::planning::problem::subspace::{ReducedObjective, Subspace};
-use crate::planning::scale::TimeScale;
+use crate::planning::run::options::{validate, RunOptions};
+use crate::planning::run::plan::{Phases, Plan};
+use crate::planning::run::scale::TimeScale;
 use crate::planning::solvers::feasibility::{reach_theta, tighten, within_limits};
 use crate::planning::solvers::polish::{polish, polish_until, Outcome, PolishSettings, Polished};
 use crate::planning::solvers::reach::ReachSearch;
-use crate::planning::solvers::search::{penalised_gradient, Method, Search};
-
-/// How a run is carried out, beyond the problem and the swarm.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RunOptions {
-    /// The seed of the random streams; the same seed gives the same result at any thread count.
-    pub seed: u64,
-    /// Evaluate the swarms' particles in parallel (rayon).
-    pub parallel: bool,
-    /// What searches before the polish: the paper's swarm, or an earlier optimiser of its ref. \[8\].
-    pub method: Method,
-    /// Independent swarms, each on its own stream split from the seed; the best is kept.
-    pub starts: usize,
-    /// Search only the knot values that meet `psi(T)` and `l(T)` exactly ([`Subspace`]); `false` searches
-    /// all of `lambda` against the full penalty of Eq. 6, as the paper does.
-    pub subspace: bool,
-    /// Polish each swarm's best into the exact constrained optimum; `None` keeps the swarm's answer.
-    pub polish: Option<PolishSettings>,
-    /// Fixed RK4 steps per knot interval for the swarms' evaluations, when they may be coarser than the
-    /// problem's own integrator: the swarms only pick a basin, and the polish and the reported motion use the
-    /// problem's accuracy. `None` searches at the problem's accuracy.
-    pub search_steps: Option<usize>,
-    /// Stop each swarm once its best has settled, when the polish only needs the basin; `None` runs every
-    /// iteration.
-    pub settle: Option<Settle>,
-}
-
-impl Default for RunOptions {
-    /// hoprs's defaults: four polished swarms over the exact subspace.
-    fn default() -> Self {
-        Self {
-            seed: 0,
-            parallel: true,
-            method: Method::Pso,
-            starts: 4,
-            subspace: true,
-            polish: Some(PolishSettings::default()),
-            search_steps: Some(SEARCH_STEPS_PER_INTERVAL),
-            settle: Some(SETTLE),
-        }
-    }
-}
-
-impl RunOptions {
-    /// The paper's method: one swarm over all of `lambda`, no polish.
-    pub fn paper(seed: u64) -> Self {
-        Self {
-            seed,
-            parallel: true,
-            method: Method::Pso,
-            starts: 1,
-            subspace: false,
-            polish: None,
-            search_steps: None,
-            settle: None,
-        }
-    }
-}
-
-/// The default coarse search: RK4 steps per knot interval for the swarms of a polished run. At 5 per
-/// interval the error in `q(T)` is about `1e-7` (SPEC), far below what separates two basins.
-pub const SEARCH_STEPS_PER_INTERVAL: usize = 5;
-
-/// When a swarm of a polished run has settled: its best fell by at most `1e-3` (relative) over 5 iterations.
-/// The polish needs only the basin: on the random targets of `benches/reliability.py` at 5, 0.5 and 0.2 s
-/// every run still reaches the best motion found, with about a sixth of the evaluations of 100 iterations.
-pub const SETTLE: Settle = Settle {
-    patience: 5,
-    tolerance: 1e-3,
-};
+use crate::planning::solvers::search::{penalised_gradient, Search};
 
 /// Polished motions of the coarse integrator this close (Euclidean, in the knot values of the reference
 /// flight) are one optimum, polished once more on the problem's own: the optima of one basin agree to
@@ -204,39 +135,12 @@ fn disagree(polished: &[Polished]) -> bool {
     energies.any(|e| e.is_none_or(|e| (e - first).abs() > SAME_ENERGY * first.abs().max(1e-300)))
 }
 
-/// A planned motion: the knot values and what they achieve.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Plan {
-    /// `lambda`, the knot values of `u1` then `u2`.
-    pub params: Vec<f64>,
-    /// `J(lambda)` (Eq. 6).
-    pub cost: f64,
-    /// `integral_0^T |u|^2 dt`.
-    pub energy: f64,
-    /// `q(T; lambda)`.
-    pub final_state: Vector3<f64>,
-    /// Best cost over all swarms after each iteration.
-    pub history: Vec<f64>,
-    /// Objective evaluations spent by the swarms.
-    pub evaluations: usize,
-    /// True when the observer stopped the swarms early.
-    pub stopped: bool,
-    /// Swarms whose bests were polished or compared: `starts`, or twice that where a second round ran.
-    pub swarms: usize,
-    /// The polish of the kept motion, when the run polished.
-    pub polish: Option<Polished>,
-}
-
-/// The length of the vector the swarm searches: `D`, or `D - 2` over the subspace.
-pub fn search_dimension(planner: &Planner, options: &RunOptions) -> usize {
-    planner.dimension() - if options.subspace { 2 } else { 0 }
-}
-
-/// Plans `problem`; `swarm` must have [`search_dimension`] dimensions. `observe` sees each iteration on the
-/// calling thread and may stop the swarms; the polish still runs on what they found.
+/// Plans `problem`; `swarm` must have [`search_dimension`](crate::planning::run::options::search_dimension)
+/// dimensions. `observe` sees each iteration on the calling thread and may stop the swarms; the polish still
+/// runs on what they found.
 ///
 /// The search and the polish see the flight in its own time scale ([`TimeScale`]): the problem stretched to
-/// [`REFERENCE_DURATION`](crate::planning::scale::REFERENCE_DURATION), so the swarm's box, its velocity
+/// [`REFERENCE_DURATION`](crate::planning::run::scale::REFERENCE_DURATION), so the swarm's box, its velocity
 /// clamp and the penalty are those of the reference flight. The plan is in the user's units: its knot
 /// values, motion, energy, multipliers and active limits, and its history (the search's cost times `s`, as
 /// `observe` sees it; `Progress::best` stays in the search's coordinates of the reference flight).
@@ -247,21 +151,6 @@ pub fn optimize(
     observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
 ) -> Result<Plan> {
     optimize_timed(problem, swarm, options, observe).map(|(plan, _)| plan)
-}
-
-/// Where a run's wall time went, in seconds, for the benches (`benches/cold_plan.py`).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Phases {
-    /// Before the search: the planners, the limits and the check that a motion within them exists.
-    pub setup: f64,
-    /// The first round of swarms.
-    pub search: f64,
-    /// The polishes of the first round's bests.
-    pub polish: f64,
-    /// The second round and the escalation's stages where they ran: their swarms and their polishes.
-    pub second_round: f64,
-    /// Where no polish converged: the continuations to a plan, or to the refusal.
-    pub fallback: f64,
 }
 
 /// [`optimize`], with where its time went.
@@ -679,48 +568,12 @@ fn warm_started(
     }))
 }
 
-/// Settings that only make sense together, checked before any work starts.
-fn validate(planner: &Planner, swarm: &SwarmConfig, options: &RunOptions) -> Result<()> {
-    let dimension = search_dimension(planner, options);
-    if dimension == 0 || (options.polish.is_some() && planner.dimension() < 3) {
-        return Err(HoprsError::invalid(
-            "Problem.intervals",
-            "at least 3 with polish or subspace (the terminal condition has 3 components)",
-            planner.problem().intervals,
-        ));
-    }
-    swarm.validate(dimension)?;
-    // Memory for the positions, velocities and bests of every swarm: refuse what cannot be allocated.
-    let size = options
-        .starts
-        .saturating_mul(swarm.particles)
-        .saturating_mul(dimension);
-    if size > MAX_SWARM_SIZE {
-        return Err(HoprsError::invalid(
-            "Swarm.particles",
-            &format!("such that starts x particles x D <= {MAX_SWARM_SIZE}"),
-            format!("{} x {} x {dimension}", options.starts, swarm.particles),
-        ));
-    }
-    if let Some(per_interval) = options.search_steps {
-        let total = per_interval.saturating_mul(planner.problem().intervals);
-        if per_interval == 0 || total > MAX_STEPS {
-            return Err(HoprsError::invalid(
-                "search_steps",
-                &format!("an integer >= 1 with search_steps x intervals <= {MAX_STEPS}"),
-                per_interval,
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Largest `starts x particles x D` accepted: three such arrays of `f64` take 2.4 GB.
-pub const MAX_SWARM_SIZE: usize = 100_000_000;
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::planning::problem::limits::Limit;
+    use crate::planning::run::scale::REFERENCE_DURATION;
+    use nalgebra::Vector3;
 
     #[test]
     fn one_polish_per_optimum() {
@@ -781,5 +634,79 @@ mod tests {
     fn an_iterate_joins_an_optimum_within_its_radius() {
         assert!(near(&[1.0 + 1e-4, -2.0], &[1.0, -2.0], 1e-4));
         assert!(!near(&[1.0 + 4e-4, -2.0], &[1.0, -2.0], 1e-4));
+    }
+
+    fn plan(problem: &Problem) -> crate::error::Result<Plan> {
+        optimize(
+            problem,
+            &SwarmConfig {
+                iterations: 100,
+                ..SwarmConfig::paper(6, 0.5, 0.1)
+            },
+            RunOptions {
+                parallel: false,
+                ..RunOptions::default()
+            },
+            |_| ControlFlow::Continue(()),
+        )
+    }
+
+    /// A robot whose every limit shapes the motion at `T = 5`, with a momentum; `k = 5 / T` scales its
+    /// motors' limits and its momentum to a flight of `T`.
+    fn problem(duration: f64) -> Problem {
+        let k = REFERENCE_DURATION / duration;
+        let mut p = Problem {
+            duration,
+            target: Vector3::new(-0.6, 0.2, 0.2),
+            ..Problem::default()
+        };
+        p.robot.momentum = 0.1 * k;
+        p.robot.limits = Limits {
+            leg: Some((0.0, 0.5)),
+            hip: Some((-1.2, 1.2)),
+            speed: Some((0.4 * k, 0.2 * k)),
+            acceleration: Some((1.0 * k * k, 0.3 * k * k)),
+        };
+        p
+    }
+
+    #[test]
+    fn a_short_flight_is_the_reference_flight_sped_up() {
+        let reference = plan(&problem(REFERENCE_DURATION)).unwrap();
+        let duration = 0.204;
+        let s = REFERENCE_DURATION / duration;
+        let short = plan(&problem(duration)).unwrap();
+        for (a, b) in short.params.iter().zip(&reference.params) {
+            assert!((a - s * b).abs() < 1e-9 * s, "{a} against {}", s * b);
+        }
+        assert!((short.energy * duration / (reference.energy * 5.0) - 1.0).abs() < 1e-12);
+        let (p, r) = (short.polish.unwrap(), reference.polish.unwrap());
+        assert!(p.converged && r.converged && r.active.len() >= 2);
+        assert!((p.multipliers - r.multipliers * s).norm() < 1e-8 * s * r.multipliers.norm());
+        assert_eq!(p.active.len(), r.active.len());
+        for (a, b) in p.active.iter().zip(&r.active) {
+            let unit = match a.limit {
+                Limit::Hip | Limit::Leg => s,
+                Limit::Speed(_) => 1.0,
+                Limit::Acceleration(_) => 1.0 / s,
+            };
+            assert_eq!(a.limit, b.limit);
+            assert!((a.time - b.time / s).abs() < 1e-9);
+            assert!(
+                (a.multiplier - b.multiplier * unit).abs() < 1e-7 * (1.0 + b.multiplier * unit)
+            );
+        }
+        assert_eq!(short.history.len(), reference.history.len());
+    }
+
+    #[test]
+    fn a_refusal_names_the_users_limits_and_duration() {
+        // At most 1 rad/s for 0.5 s: psi cannot travel 0.9 rad.
+        let mut p = problem(0.5);
+        p.robot.limits.speed = Some((1.0, 6.0));
+        p.target.x = 0.9;
+        let message = plan(&p).unwrap_err().to_string();
+        assert!(message.contains("in 0.5 s:"), "{message}");
+        assert!(message.contains("speed |u1| <= 1 rad/s"), "{message}");
     }
 }

@@ -1,0 +1,12 @@
+//! A run end to end: its options and their checks ([`options`]), what it returns ([`plan`]), the flight's
+//! own time scale ([`scale`]), the run itself ([`optimize`]) and many rows of targets planned in parallel
+//! ([`batch`]).
+//!
+//! The top layer of [`crate::planning`]: uses [`crate::planning::solvers`], [`crate::planning::derivatives`]
+//! and [`crate::planning::problem`], [`crate::optim`], [`crate::dynamics`] and [`crate::error`].
+
+pub mod batch;
+pub mod optimize;
+pub mod options;
+pub mod plan;
+pub mod scale;
