@@ -16,9 +16,11 @@ use crate::planning::problem::subspace::{ReducedObjective, Subspace};
 use crate::planning::run::options::{validate, RunOptions};
 use crate::planning::run::plan::{Phases, Plan};
 use crate::planning::run::scale::TimeScale;
-use crate::planning::solvers::feasibility::{reach_theta, tighten, within_limits};
+use crate::planning::solvers::continuation::tighten;
+use crate::planning::solvers::feasibility::within_limits;
 use crate::planning::solvers::polish::{polish, polish_until, Outcome, PolishSettings, Polished};
 use crate::planning::solvers::reach::ReachSearch;
+use crate::planning::solvers::refusal::reach_theta;
 use crate::planning::solvers::search::{penalised_gradient, Search};
 
 /// Polished motions of the coarse integrator this close (Euclidean, in the knot values of the reference

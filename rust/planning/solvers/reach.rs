@@ -17,7 +17,7 @@ use crate::optim::Objective;
 use crate::planning::problem::limits::LimitSet;
 use crate::planning::problem::objective::Planner;
 use crate::planning::problem::subspace::Subspace;
-use crate::planning::solvers::feasibility::{extreme, extreme_sampled, Extreme};
+use crate::planning::solvers::extreme::{extreme, extreme_sampled, Extreme};
 use crate::planning::solvers::polish::PolishSettings;
 use crate::planning::solvers::search::{Method, Search};
 

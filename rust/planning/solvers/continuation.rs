@@ -1,0 +1,171 @@
+//! The continuations: polishes whose problem moves step by step from one that a known motion solves to the
+//! plan's own.
+//!
+//! `theta(T)` is the one nonlinear condition of a request, reached by continuation: polishes whose `theta`
+//! target moves step by step from a motion within the limits ([`continuation`]). The limits themselves are
+//! reached so from the optimum without them ([`tighten`]).
+
+use crate::dynamics::limits::Limits;
+use crate::error::Result;
+use crate::planning::problem::definition::Problem;
+use crate::planning::problem::limits::{Limit, LimitSet};
+use crate::planning::problem::objective::Planner;
+use crate::planning::solvers::polish::{polish, PolishSettings, Polished};
+
+/// Most polishes of one continuation.
+const MAX_CONTINUATION_STEPS: usize = 60;
+
+/// The shortest step of a continuation, as a fraction of the whole way.
+pub(crate) const MIN_STEP: f64 = 1e-4;
+
+/// The shortest step of the continuations that only lead on to something else where they stall: [`tighten`]
+/// (a stall falls back on [`reach_theta`]) and the first continuation of [`reach_theta`] (a stall goes on to
+/// [`extreme`] from its last motion). Past a stall the halving steps close in on where it lies, some 30
+/// polishes from a hundredth of the way to a ten-thousandth, and that spends most of a refusal's time for
+/// nothing the verdict needs.
+///
+/// [`reach_theta`]: crate::planning::solvers::refusal::reach_theta
+/// [`extreme`]: crate::planning::solvers::extreme::extreme
+pub(crate) const LEAD_MIN_STEP: f64 = 1e-2;
+
+/// How far a [`homotopy`] got.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Homotopy {
+    /// The polished motion of the problem itself, where the homotopy got there.
+    pub reached: Option<Polished>,
+    /// The last motion polished on the way (the start where none was).
+    pub last: Vec<f64>,
+}
+
+/// The one continuation of the plan: polishes the problems `at(s)` for `s` rising from 0 (the problem `start`
+/// solves) to 1 (`planner`'s own), each from the last one's motion. A step whose polish converges doubles the
+/// next; one whose polish fails is halved (a step already past `s = 1` halved until it falls short of it, as
+/// the same polish from the same motion would fail again), down to `min_step`.
+pub fn homotopy(
+    planner: &Planner,
+    start: &[f64],
+    settings: &PolishSettings,
+    min_step: f64,
+    at: impl Fn(f64) -> Problem,
+) -> Result<Homotopy> {
+    let mut last = start.to_vec();
+    let (mut done, mut step) = (0.0_f64, 1.0_f64);
+    for _ in 0..MAX_CONTINUATION_STEPS {
+        let next = (done + step).min(1.0);
+        let problem = if next >= 1.0 {
+            planner.problem().clone()
+        } else {
+            at(next)
+        };
+        let polished = polish(&Planner::new(problem)?, &last, settings)?;
+        if polished.converged {
+            if next >= 1.0 {
+                return Ok(Homotopy {
+                    reached: Some(polished),
+                    last,
+                });
+            }
+            last = polished.params;
+            done = next;
+            step *= 2.0;
+        } else {
+            step *= 0.5;
+            while done + step >= 1.0 && next >= 1.0 && step >= min_step {
+                step *= 0.5;
+            }
+            if step < min_step {
+                break;
+            }
+        }
+    }
+    Ok(Homotopy {
+        reached: None,
+        last,
+    })
+}
+
+/// The continuation in `theta_f`: from `start` (a motion within the limits) the target's `theta` moves from
+/// the start's `theta(T)` to `goal`, in steps down to `min_step` of the way.
+pub fn continuation(
+    planner: &Planner,
+    start: &[f64],
+    goal: f64,
+    settings: &PolishSettings,
+    min_step: f64,
+) -> Result<Homotopy> {
+    let from = planner.final_state(start)?.z;
+    let mut problem = planner.problem().clone();
+    problem.target.z = goal;
+    let toward = Planner::new(problem)?;
+    homotopy(&toward, start, settings, min_step, |s| {
+        let mut p = toward.problem().clone();
+        p.target.z = from + s * (goal - from);
+        p
+    })
+}
+
+/// The limits `wide` moved a `fraction` of the way to `tight`, range by range.
+fn between(wide: &Limits, tight: &Limits, fraction: f64) -> Limits {
+    let mix = |w: Option<(f64, f64)>, t: Option<(f64, f64)>| {
+        w.zip(t)
+            .map(|(w, t)| (w.0 + fraction * (t.0 - w.0), w.1 + fraction * (t.1 - w.1)))
+    };
+    Limits {
+        leg: mix(wide.leg, tight.leg),
+        hip: mix(wide.hip, tight.hip),
+        speed: mix(wide.speed, tight.speed),
+        acceleration: mix(wide.acceleration, tight.acceleration),
+    }
+}
+
+/// The robot's limits widened just enough to hold the motion `lambda` (with a small margin).
+fn holding(limits: &LimitSet, tight: &Limits, lambda: &[f64]) -> Limits {
+    let mut wide = *tight;
+    for e in limits.extents(lambda) {
+        let margin = 1e-3 * (1.0 + e.bounded.high - e.bounded.low);
+        let (low, high) = (
+            e.bounded.low.min(e.lowest.0 - margin),
+            e.bounded.high.max(e.highest.0 + margin),
+        );
+        match e.bounded.limit {
+            Limit::Hip => wide.hip = Some((low, high)),
+            Limit::Leg => wide.leg = Some((low, high)),
+            Limit::Speed(k) | Limit::Acceleration(k) => {
+                let bounds = if matches!(e.bounded.limit, Limit::Speed(_)) {
+                    &mut wide.speed
+                } else {
+                    &mut wide.acceleration
+                };
+                if let Some(b) = bounds.as_mut() {
+                    let reach = (-low).max(high);
+                    if k == 0 {
+                        b.0 = reach;
+                    } else {
+                        b.1 = reach;
+                    }
+                }
+            }
+        }
+    }
+    wide
+}
+
+/// The continuation in the limits: from `free`, the optimum of the same problem without them, the limits
+/// start widened to hold `free` and tighten to the robot's. The motion keeps the way `free` reaches the target
+/// (how it swings and pumps the leg) while the limits close in, which a search within the limits may never
+/// find. `None` where it stalls.
+pub fn tighten(
+    planner: &Planner,
+    limits: &LimitSet,
+    free: &[f64],
+    settings: &PolishSettings,
+) -> Result<Option<Polished>> {
+    let tight = planner.problem().robot.limits;
+    let wide = holding(limits, &tight, free);
+    Ok(homotopy(planner, free, settings, LEAD_MIN_STEP, |s| {
+        let mut p = planner.problem().clone();
+        p.robot.limits = between(&wide, &tight, s);
+        p
+    })?
+    .reached)
+}
