@@ -6,7 +6,9 @@
 //! and [`crate::planning::problem`], [`crate::optim`], [`crate::dynamics`] and [`crate::error`].
 
 pub mod batch;
+mod escalation;
 pub mod optimize;
 pub mod options;
 pub mod plan;
+mod rounds;
 pub mod scale;

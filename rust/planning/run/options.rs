@@ -2,7 +2,7 @@
 //! check of the settings that only make sense together.
 
 use crate::error::{HoprsError, Result};
-use crate::optim::pso::{Settle, SwarmConfig};
+use crate::optim::pso::{Settle, SwarmConfig, MAX_SWARMS};
 use crate::planning::problem::definition::MAX_STEPS;
 use crate::planning::problem::objective::Planner;
 use crate::planning::solvers::polish::PolishSettings;
@@ -85,6 +85,13 @@ pub fn search_dimension(planner: &Planner, options: &RunOptions) -> usize {
 
 /// Settings that only make sense together, checked before any work starts.
 pub(super) fn validate(planner: &Planner, swarm: &SwarmConfig, options: &RunOptions) -> Result<()> {
+    if !(1..=MAX_SWARMS).contains(&options.starts) {
+        return Err(HoprsError::invalid(
+            "starts",
+            &format!("an integer in [1, {MAX_SWARMS}]"),
+            options.starts,
+        ));
+    }
     let dimension = search_dimension(planner, options);
     if dimension == 0 || (options.polish.is_some() && planner.dimension() < 3) {
         return Err(HoprsError::invalid(
