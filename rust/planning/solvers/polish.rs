@@ -13,13 +13,13 @@
 //! It stops when the terminal residual, the limits' violation and the KKT residual
 //! `|| grad E + A^T nu + G^T mu ||` (`mu >= 0` on the active limits) are all at the tolerance.
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
+use nalgebra::{DMatrix, DVector, Dyn, SymmetricEigen, Vector3};
 
 use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
 use crate::optim::nnls::least_distance;
 use crate::planning::derivatives::curvature::{derivatives, Derivatives};
-use crate::planning::problem::limits::Limit;
+use crate::planning::problem::limits::{Constraint, Limit, LimitSet};
 use crate::planning::problem::objective::Planner;
 use crate::planning::solvers::sqp::{
     first_order, range_and_null_space, working_set, working_set_step, FirstOrder, ACTIVE,
@@ -119,30 +119,11 @@ pub fn polish_until(
             planner.problem().intervals,
         ));
     }
-    let target = planner.problem().target;
-    let limits = planner.limit_set();
-    let h = planner.energy_matrix();
-    let linear = planner.energy_linear();
-    let energy = |x: &DVector<f64>| match &linear {
-        None => x.dot(&(&h * x)),
-        Some(_) => planner.energy(x.as_slice()),
-    };
-    let residual = |x: &DVector<f64>| -> Result<Vector3<f64>> {
-        Ok(planner.final_state(x.as_slice())? - target)
-    };
-    let violation = |x: &DVector<f64>| {
-        limits.as_ref().map_or(0.0, |l| {
-            l.violation(x.as_slice()) + l.end_slope_violation(x.as_slice())
-        })
-    };
+    let polisher = Polisher::new(planner, settings);
     let mut x = DVector::from_column_slice(start);
     let mut rho = 1.0;
     let mut iterations = 0;
     let mut stalled = false;
-    let kkt_tolerance = match planner.problem().accuracy {
-        Accuracy::Tolerance(tol) => settings.kkt_tolerance.max(100.0 * tol),
-        Accuracy::Steps(_) => settings.kkt_tolerance,
-    };
     loop {
         if let Some(known) = joins(x.as_slice()).filter(|_| iterations > 0) {
             return Ok(Outcome::Joined(known));
@@ -152,130 +133,201 @@ pub fn polish_until(
             jacobian: a,
             theta_hessian,
         } = derivatives(planner, x.as_slice())?;
-        let c = DVector::from_column_slice((q - target).as_slice());
-        let mut g = &h * &x * 2.0;
-        if let Some(linear) = &linear {
-            g += linear;
-        }
-        let constraints = limits
-            .as_ref()
-            .map_or_else(Vec::new, |l| l.constraints(x.as_slice()));
-        let FirstOrder {
-            worst,
-            active,
-            nu,
-            mu,
-            stationarity,
-        } = first_order(&a, &g, &constraints);
-        let kkt = stationarity.amax();
-        // The rows leave out extremes beside a pinned end (`LimitSet::constraints`); the exact violation
-        // counts them, so that no motion is called converged while one breaks a limit.
-        let worst = worst.max(violation(&x));
-        let converged = c.amax() <= settings.constraint_tolerance
-            && worst <= settings.constraint_tolerance
-            && kkt <= kkt_tolerance * g.amax().max(1.0);
-        if converged || stalled || iterations >= settings.max_iterations {
-            let bounds = limits.as_ref().map_or(&[][..], |l| l.bounds.as_slice());
-            return Ok(Outcome::Polished(Polished {
-                energy: energy(&x),
-                final_state: q,
-                multipliers: Vector3::new(nu[0], nu[1], nu[2]),
-                active: active
-                    .iter()
-                    .zip(mu.iter())
-                    .filter(|(_, &m)| m > 0.0)
-                    .map(|(r, &m)| ActiveLimit {
-                        limit: bounds[r.limit].limit,
-                        upper: r.upper,
-                        time: r.time,
-                        multiplier: m,
-                    })
-                    .collect(),
-                kkt_residual: kkt,
-                violation: worst,
-                iterations,
-                converged,
-                params: x.as_slice().to_vec(),
-            }));
+        let c = DVector::from_column_slice((q - polisher.target).as_slice());
+        let g = polisher.gradient(&x);
+        let constraints = polisher.constraints(&x);
+        let first = first_order(&a, &g, &constraints);
+        let check = polisher.check(&x, &c, &g, &first);
+        if check.converged || stalled || iterations >= settings.max_iterations {
+            return Ok(Outcome::Polished(
+                polisher.polished(&x, q, &first, &check, iterations),
+            ));
         }
         iterations += 1;
-        let (y, z) = range_and_null_space(&a);
-        let ay = (&a * &y).lu();
-        // Where the terminal condition's Jacobian is rank deficient (theta(T)'s gradient a combination of the
-        // linear rows) there is no Newton step: the polish stops there, not converged, and the plan moves on.
-        let range_step = |c: &DVector<f64>| ay.solve(&(-c)).map(|py| &y * py);
-        let Some(p_range) = range_step(&c) else {
+        let Some((p, step_mu)) = polisher.step(&a, &c, &g, theta_hessian, &first, &constraints)
+        else {
             stalled = true;
             continue;
         };
-        // The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T) + the active extremes' envelopes: only
-        // theta(T) is nonlinear in lambda, and an extreme's time moves with lambda.
-        let mut w = &h * 2.0 + theta_hessian * nu[2];
-        for (k, r) in active.iter().enumerate() {
-            if let Some((slope, scale)) = &r.turn {
-                w += slope * slope.transpose() * (mu[k] * scale);
-            }
+        rho = merit_penalty(rho, &first, step_mu);
+        match polisher.line_search(&x, &p, &a, &c, &g, rho)? {
+            Some(next) => x = next,
+            None => stalled = true,
         }
-        let zwz = z.transpose() * &w * &z;
-        // Modified Newton on the null space: the reduced Hessian's eigenvalues are floored at a small positive
-        // value, so the step is a descent direction even away from a minimum.
-        let reduced = SymmetricEigen::new((&zwz + zwz.transpose()) * 0.5);
-        let floor = 1e-8 * reduced.eigenvalues.amax().max(1.0);
-        let clamped = reduced.eigenvalues.map(|e| e.abs().max(floor));
-        let newton = |p_range: &DVector<f64>| -> DVector<f64> {
-            let rhs = -(z.transpose() * (&g + &w * p_range));
-            let pz = &reduced.eigenvectors
-                * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e))
-                * reduced.eigenvectors.transpose()
-                * rhs;
-            p_range + &z * pz
+    }
+}
+
+/// The polish of `planner`'s problem: its energy, its terminal condition and its limits, and the
+/// tolerances it stops at.
+struct Polisher<'a> {
+    planner: &'a Planner,
+    settings: &'a PolishSettings,
+    target: Vector3<f64>,
+    limits: Option<LimitSet>,
+    /// The energy's Hessian half `H`.
+    h: DMatrix<f64>,
+    /// The energy's linear term, where a control starts at a first knot value.
+    linear: Option<DVector<f64>>,
+    /// The KKT residual accepted: the settings', or what adaptive RK4 can certify.
+    kkt_tolerance: f64,
+}
+
+/// How near an iterate is to the optimum.
+struct Check {
+    /// `max |grad E + A^T nu + G^T mu|`.
+    kkt: f64,
+    /// The largest amount by which a limit is broken.
+    worst: f64,
+    /// True when the residuals meet their tolerances.
+    converged: bool,
+}
+
+impl<'a> Polisher<'a> {
+    fn new(planner: &'a Planner, settings: &'a PolishSettings) -> Self {
+        let kkt_tolerance = match planner.problem().accuracy {
+            Accuracy::Tolerance(tol) => settings.kkt_tolerance.max(100.0 * tol),
+            Accuracy::Steps(_) => settings.kkt_tolerance,
         };
-        let mut p = newton(&p_range);
+        Self {
+            planner,
+            settings,
+            target: planner.problem().target,
+            limits: planner.limit_set(),
+            h: planner.energy_matrix(),
+            linear: planner.energy_linear(),
+            kkt_tolerance,
+        }
+    }
+
+    /// The energy at `x`.
+    fn energy(&self, x: &DVector<f64>) -> f64 {
+        match &self.linear {
+            None => x.dot(&(&self.h * x)),
+            Some(_) => self.planner.energy(x.as_slice()),
+        }
+    }
+
+    /// `q(T) - q_f` at `x`.
+    fn residual(&self, x: &DVector<f64>) -> Result<Vector3<f64>> {
+        Ok(self.planner.final_state(x.as_slice())? - self.target)
+    }
+
+    /// The limits' exact violation at `x`, the pinned slopes at the ends included.
+    fn violation(&self, x: &DVector<f64>) -> f64 {
+        self.limits.as_ref().map_or(0.0, |l| {
+            l.violation(x.as_slice()) + l.end_slope_violation(x.as_slice())
+        })
+    }
+
+    /// The energy's gradient at `x`.
+    fn gradient(&self, x: &DVector<f64>) -> DVector<f64> {
+        let mut g = &self.h * x * 2.0;
+        if let Some(linear) = &self.linear {
+            g += linear;
+        }
+        g
+    }
+
+    /// The limits' inequalities at `x`.
+    fn constraints(&self, x: &DVector<f64>) -> Vec<Constraint> {
+        self.limits
+            .as_ref()
+            .map_or_else(Vec::new, |l| l.constraints(x.as_slice()))
+    }
+
+    /// The residuals at `x`, where the terminal residual is `c`, the gradient `g` and the first-order
+    /// conditions `first`.
+    fn check(
+        &self,
+        x: &DVector<f64>,
+        c: &DVector<f64>,
+        g: &DVector<f64>,
+        first: &FirstOrder<'_>,
+    ) -> Check {
+        let kkt = first.stationarity.amax();
+        // The rows leave out extremes beside a pinned end (`LimitSet::constraints`); the exact violation
+        // counts them, so that no motion is called converged while one breaks a limit.
+        let worst = first.worst.max(self.violation(x));
+        let converged = c.amax() <= self.settings.constraint_tolerance
+            && worst <= self.settings.constraint_tolerance
+            && kkt <= self.kkt_tolerance * g.amax().max(1.0);
+        Check {
+            kkt,
+            worst,
+            converged,
+        }
+    }
+
+    /// The polished motion `x`, whose final state is `q`.
+    fn polished(
+        &self,
+        x: &DVector<f64>,
+        q: Vector3<f64>,
+        first: &FirstOrder<'_>,
+        check: &Check,
+        iterations: usize,
+    ) -> Polished {
+        let FirstOrder { active, nu, mu, .. } = first;
+        let bounds = self
+            .limits
+            .as_ref()
+            .map_or(&[][..], |l| l.bounds.as_slice());
+        Polished {
+            energy: self.energy(x),
+            final_state: q,
+            multipliers: Vector3::new(nu[0], nu[1], nu[2]),
+            active: active
+                .iter()
+                .zip(mu.iter())
+                .filter(|(_, &m)| m > 0.0)
+                .map(|(r, &m)| ActiveLimit {
+                    limit: bounds[r.limit].limit,
+                    upper: r.upper,
+                    time: r.time,
+                    multiplier: m,
+                })
+                .collect(),
+            kkt_residual: check.kkt,
+            violation: check.worst,
+            iterations,
+            converged: check.converged,
+            params: x.as_slice().to_vec(),
+        }
+    }
+
+    /// The step of one iteration from a point where the terminal rows are `a`, the residual `c` and the
+    /// gradient `g`, and the largest multiplier of its least distance program (0 where none ran); `None`
+    /// where there is none and the polish stops.
+    fn step(
+        &self,
+        a: &DMatrix<f64>,
+        c: &DVector<f64>,
+        g: &DVector<f64>,
+        theta_hessian: DMatrix<f64>,
+        first: &FirstOrder<'_>,
+        constraints: &[Constraint],
+    ) -> Option<(DVector<f64>, f64)> {
+        let (y, z) = range_and_null_space(a);
+        let ay = (a * &y).lu();
+        // Where the terminal condition's Jacobian is rank deficient (theta(T)'s gradient a combination of the
+        // linear rows) there is no Newton step: the polish stops there, not converged, and the plan moves on.
+        let range_step = |c: &DVector<f64>| ay.solve(&(-c)).map(|py| &y * py);
+        let p_range = range_step(c)?;
+        let w = self.lagrangian_hessian(theta_hessian, first);
+        let newton = Newton::new(z, &w, g);
+        let mut p = newton.step(&p_range);
         let mut step_mu = 0.0_f64;
         if !constraints.is_empty() {
-            // The quadratic program with the linearised limits, exactly: with p = p_eq + Z R^-1 z, where
-            // Z^T W Z = R^T R, it is the least distance program min |z| s.t. G Z R^-1 z <= margin - G p_eq.
-            // Where even that has no solution the theta part of the terminal step is shortened until it does.
-            let inverse_root =
-                &reduced.eigenvectors * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e.sqrt()));
-            let lift = &z * &inverse_root;
-            let rows = DMatrix::from_rows(
-                &constraints
-                    .iter()
-                    .map(|r| r.row.transpose())
-                    .collect::<Vec<_>>(),
-            );
-            let margins =
-                DVector::from_iterator(constraints.len(), constraints.iter().map(|r| r.margin));
-            let e = &rows * &lift;
-            let mut shortened = c.clone();
-            let mut solved = None;
-            for _ in 0..30 {
-                let Some(p_range) = range_step(&shortened) else {
-                    break;
-                };
-                let p_eq = newton(&p_range);
-                if let Some(ld) = least_distance(&e, &(&margins - &rows * &p_eq)) {
-                    solved = Some((p_eq + &lift * ld.z, ld.multipliers.amax()));
-                    break;
-                }
-                shortened[2] *= 0.5;
-            }
-            let Some((step, m)) = solved else {
-                stalled = true;
-                continue;
-            };
-            p = step;
-            step_mu = m;
+            (p, step_mu) = limited_step(&newton, &range_step, c, constraints)?;
         }
         // Near the solution the limits with positive multipliers are the active set: the Newton step with them
         // as equalities, on the true Hessian over their common null space, converges quadratically where the
         // least distance program's step, on a Hessian made convex over the larger null space of A alone, only
         // converges linearly. It is taken where that Hessian is positive definite and the step keeps every
         // other linearised limit.
-        let working = working_set(&active, &mu);
+        let working = working_set(&first.active, &first.mu);
         if !working.is_empty() {
-            if let Some(step) = working_set_step(&a, &c, &w, &g, &working) {
+            if let Some(step) = working_set_step(a, c, &w, g, &working) {
                 if constraints
                     .iter()
                     .all(|r| r.row.dot(&step) <= r.margin + ACTIVE)
@@ -284,28 +336,50 @@ pub fn polish_until(
                 }
             }
         }
-        // The l1 merit function needs a penalty above the multipliers' size. It grows as they do, and falls
-        // back once it is ten times what they need: a penalty left at the size of one early step's
-        // multipliers (a nearly dependent row's can be 1e7) turns the rounding of `q(T)` into a merit change
-        // larger than the energy's, and no step near the optimum passes the line search.
-        let needed = 2.0 * nu.amax().max(mu.amax().max(step_mu)) + 1e-3;
-        rho = if rho > 10.0 * needed {
-            needed
-        } else {
-            rho.max(needed)
+        Some((p, step_mu))
+    }
+
+    /// The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T) + the active extremes' envelopes: only
+    /// theta(T) is nonlinear in lambda, and an extreme's time moves with lambda.
+    fn lagrangian_hessian(
+        &self,
+        theta_hessian: DMatrix<f64>,
+        first: &FirstOrder<'_>,
+    ) -> DMatrix<f64> {
+        let mut w = &self.h * 2.0 + theta_hessian * first.nu[2];
+        for (k, r) in first.active.iter().enumerate() {
+            if let Some((slope, scale)) = &r.turn {
+                w += slope * slope.transpose() * (first.mu[k] * scale);
+            }
+        }
+        w
+    }
+
+    /// The point of the backtracking line search on the l1 merit function with penalty `rho` along `p` from
+    /// `x`, where the terminal rows are `a`, the residual `c` and the gradient `g`; `None` where no step
+    /// moves `x`.
+    fn line_search(
+        &self,
+        x: &DVector<f64>,
+        p: &DVector<f64>,
+        a: &DMatrix<f64>,
+        c: &DVector<f64>,
+        g: &DVector<f64>,
+        rho: f64,
+    ) -> Result<Option<DVector<f64>>> {
+        let merit = |x: &DVector<f64>, c: &DVector<f64>| {
+            self.energy(x) + rho * (c.lp_norm(1) + self.violation(x))
         };
-        let merit =
-            |x: &DVector<f64>, c: &DVector<f64>| energy(x) + rho * (c.lp_norm(1) + violation(x));
-        let here = merit(&x, &c);
-        let slope = g.dot(&p) - rho * (c.lp_norm(1) + violation(&x));
+        let here = merit(x, c);
+        let slope = g.dot(p) - rho * (c.lp_norm(1) + self.violation(x));
         // Where the predicted decrease is below the merit's rounding, the line search cannot tell a good step
         // from a bad one: take the Newton step as it is (it is then tiny, and Newton converges there).
         let below_rounding = slope.abs() <= 1e-13 * here.abs().max(1.0);
         let mut alpha = 1.0;
         let mut accepted = None;
         for attempt in 0..40 {
-            let trial = &x + &p * alpha;
-            let ct = DVector::from_column_slice(residual(&trial)?.as_slice());
+            let trial = x + p * alpha;
+            let ct = DVector::from_column_slice(self.residual(&trial)?.as_slice());
             if below_rounding || merit(&trial, &ct) <= here + 1e-4 * alpha * slope {
                 accepted = Some(trial);
                 break;
@@ -313,12 +387,12 @@ pub fn polish_until(
             if attempt == 0 {
                 // Second-order correction: pull the full step back onto the linearised constraint.
                 let correction = a.transpose()
-                    * (&a * a.transpose())
+                    * (a * a.transpose())
                         .lu()
                         .solve(&ct)
                         .unwrap_or_else(|| ct.clone());
                 let corrected = &trial - correction;
-                let cc = DVector::from_column_slice(residual(&corrected)?.as_slice());
+                let cc = DVector::from_column_slice(self.residual(&corrected)?.as_slice());
                 if merit(&corrected, &cc) <= here + 1e-4 * slope {
                     accepted = Some(corrected);
                     break;
@@ -329,11 +403,97 @@ pub fn polish_until(
         // A step that does not move `x` (halved into rounding) is no step: the point is then as good as the
         // linearisation can tell, so the polish stops there.
         let floor = f64::EPSILON * (1.0 + x.amax());
-        match accepted.filter(|t| (t - &x).amax() > floor) {
-            Some(next) => x = next,
-            None => stalled = true,
+        Ok(accepted.filter(|t| (t - x).amax() > floor))
+    }
+}
+
+/// The l1 merit function needs a penalty above the multipliers' size. It grows as they do, and falls
+/// back once it is ten times what they need: a penalty left at the size of one early step's
+/// multipliers (a nearly dependent row's can be 1e7) turns the rounding of `q(T)` into a merit change
+/// larger than the energy's, and no step near the optimum passes the line search.
+fn merit_penalty(rho: f64, first: &FirstOrder<'_>, step_mu: f64) -> f64 {
+    let needed = 2.0 * first.nu.amax().max(first.mu.amax().max(step_mu)) + 1e-3;
+    if rho > 10.0 * needed {
+        needed
+    } else {
+        rho.max(needed)
+    }
+}
+
+/// Modified Newton on the null space `z` of the terminal rows, for the Lagrangian's Hessian `w` and the
+/// gradient `g`.
+struct Newton<'a> {
+    z: DMatrix<f64>,
+    w: &'a DMatrix<f64>,
+    g: &'a DVector<f64>,
+    reduced: SymmetricEigen<f64, Dyn>,
+    clamped: DVector<f64>,
+}
+
+impl<'a> Newton<'a> {
+    fn new(z: DMatrix<f64>, w: &'a DMatrix<f64>, g: &'a DVector<f64>) -> Self {
+        let zwz = z.transpose() * w * &z;
+        // Modified Newton on the null space: the reduced Hessian's eigenvalues are floored at a small positive
+        // value, so the step is a descent direction even away from a minimum.
+        let reduced = SymmetricEigen::new((&zwz + zwz.transpose()) * 0.5);
+        let floor = 1e-8 * reduced.eigenvalues.amax().max(1.0);
+        let clamped = reduced.eigenvalues.map(|e| e.abs().max(floor));
+        Self {
+            z,
+            w,
+            g,
+            reduced,
+            clamped,
         }
     }
+
+    /// The Newton step from the range step `p_range`.
+    fn step(&self, p_range: &DVector<f64>) -> DVector<f64> {
+        let rhs = -(self.z.transpose() * (self.g + self.w * p_range));
+        let pz = &self.reduced.eigenvectors
+            * DMatrix::from_diagonal(&self.clamped.map(|e| 1.0 / e))
+            * self.reduced.eigenvectors.transpose()
+            * rhs;
+        p_range + &self.z * pz
+    }
+}
+
+/// The step with the linearised limits `constraints` at a point whose terminal residual is `c`, and the
+/// largest multiplier of its least distance program; `None` where even the shortened steps have none.
+fn limited_step(
+    newton: &Newton<'_>,
+    range_step: &impl Fn(&DVector<f64>) -> Option<DVector<f64>>,
+    c: &DVector<f64>,
+    constraints: &[Constraint],
+) -> Option<(DVector<f64>, f64)> {
+    // The quadratic program with the linearised limits, exactly: with p = p_eq + Z R^-1 z, where
+    // Z^T W Z = R^T R, it is the least distance program min |z| s.t. G Z R^-1 z <= margin - G p_eq.
+    // Where even that has no solution the theta part of the terminal step is shortened until it does.
+    let inverse_root = &newton.reduced.eigenvectors
+        * DMatrix::from_diagonal(&newton.clamped.map(|e| 1.0 / e.sqrt()));
+    let lift = &newton.z * &inverse_root;
+    let rows = DMatrix::from_rows(
+        &constraints
+            .iter()
+            .map(|r| r.row.transpose())
+            .collect::<Vec<_>>(),
+    );
+    let margins = DVector::from_iterator(constraints.len(), constraints.iter().map(|r| r.margin));
+    let e = &rows * &lift;
+    let mut shortened = c.clone();
+    let mut solved = None;
+    for _ in 0..30 {
+        let Some(p_range) = range_step(&shortened) else {
+            break;
+        };
+        let p_eq = newton.step(&p_range);
+        if let Some(ld) = least_distance(&e, &(&margins - &rows * &p_eq)) {
+            solved = Some((p_eq + &lift * ld.z, ld.multipliers.amax()));
+            break;
+        }
+        shortened[2] *= 0.5;
+    }
+    solved
 }
 
 #[cfg(test)]
