@@ -3,12 +3,12 @@
 //! Where the continuation in `theta_f` stalls, an SQP on `theta(T)` itself finds how far it can go: its
 //! extremes within the limits, from as many starts as [`crate::planning::solvers::reach`] gives it.
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 
 use crate::error::Result;
 use crate::optim::nnls::least_distance;
 use crate::planning::derivatives::curvature::{derivatives, Derivatives};
-use crate::planning::problem::limits::LimitSet;
+use crate::planning::problem::limits::{Constraint, LimitSet};
 use crate::planning::problem::objective::Planner;
 use crate::planning::solvers::feasibility::HELD;
 use crate::planning::solvers::polish::PolishSettings;
@@ -77,31 +77,24 @@ pub fn extreme_sampled(
     samples: usize,
 ) -> Result<Extreme> {
     planner.check_params(start)?;
-    let target = planner.problem().target;
-    let sign = if highest { -1.0 } else { 1.0 };
-    let terminal = |x: &DVector<f64>| -> Result<(f64, DVector<f64>)> {
-        let q = planner.final_state(x.as_slice())?;
-        Ok((
-            q.z,
-            DVector::from_column_slice(&[q.x - target.x, q.y - target.y]),
-        ))
-    };
-    let rows_at = |x: &DVector<f64>| -> Result<DMatrix<f64>> {
-        Ok(derivatives(planner, x.as_slice())?
-            .jacobian
-            .rows(0, 2)
-            .into_owned())
+    let mut climb = Climb {
+        planner,
+        limits,
+        target: planner.problem().target,
+        sign: if highest { -1.0 } else { 1.0 },
+        samples: Vec::new(),
     };
     let mut x = DVector::from_column_slice(start);
-    let (_, c) = terminal(&x)?;
-    if let Some(restored) = restore(limits, &rows_at(&x)?, &c, &x) {
+    let (_, c) = climb.terminal(&x)?;
+    if let Some(restored) = restore(limits, &climb.rows_at(&x)?, &c, &x) {
         x = restored;
     }
-    let samples = limits.sample_rows(samples, None);
+    climb.samples = limits.sample_rows(samples, None);
+    let sign = climb.sign;
     let mut radius = 1.0 + x.amax();
     let mut iterations = 0;
     loop {
-        let (theta, c) = terminal(&x)?;
+        let (theta, c) = climb.terminal(&x)?;
         let Derivatives {
             jacobian,
             theta_hessian,
@@ -109,16 +102,10 @@ pub fn extreme_sampled(
         let a = jacobian.rows(0, 2).into_owned();
         let g = jacobian.row(2).transpose() * sign;
         let constraints = limits.constraints(x.as_slice());
-        let FirstOrder {
-            worst,
-            active,
-            mu,
-            stationarity,
-            ..
-        } = first_order(&a, &g, &constraints);
-        let converged = worst <= settings.constraint_tolerance
+        let first = first_order(&a, &g, &constraints);
+        let converged = first.worst <= settings.constraint_tolerance
             && c.amax() <= settings.constraint_tolerance
-            && stationarity.amax() <= settings.kkt_tolerance * g.amax().max(1.0);
+            && first.stationarity.amax() <= settings.kkt_tolerance * g.amax().max(1.0);
         if converged || iterations >= settings.max_iterations {
             return Ok(Extreme {
                 theta,
@@ -128,83 +115,11 @@ pub fn extreme_sampled(
             });
         }
         iterations += 1;
-        // The Lagrangian's Hessian: theta(T)'s and the envelopes of the active extremes (the terminal rows left
-        // are linear). An envelope whose extreme barely turns (`f''` near zero, as just past a knot where the
-        // piece is nearly straight) is huge: the model it gives holds only while the extreme stays where it is,
-        // and the steps it allows shrink to nothing, so the iterations crawl. Such envelopes are left out.
-        let mut w = theta_hessian * sign;
-        let cap = ENVELOPE_CAP * w.amax().max(1.0);
-        for (k, r) in active.iter().enumerate() {
-            if let Some((slope, scale)) = &r.turn {
-                if mu[k] * scale * slope.norm_squared() <= cap {
-                    w += slope * slope.transpose() * (mu[k] * scale);
-                }
-            }
-        }
-        let (y, z) = range_and_null_space(&a);
-        let Some(p_range) = (&a * &y).lu().solve(&(-&c)).map(|py| &y * py) else {
+        let w = climb.hessian(theta_hessian, &first);
+        let Some(p) = climb.step(&x, &a, &c, &g, &w, radius, &constraints, &first) else {
             break;
         };
-        let zwz = z.transpose() * &w * &z;
-        let reduced = SymmetricEigen::new((&zwz + zwz.transpose()) * 0.5);
-        let rhs = -(z.transpose() * (&g + &w * &p_range));
-        let floor = (1e-8 * reduced.eigenvalues.amax()).max(rhs.norm() / radius);
-        let clamped = reduced.eigenvalues.map(|e| e.abs().max(floor));
-        let p_eq = &p_range
-            + &z * (&reduced.eigenvectors
-                * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e))
-                * reduced.eigenvectors.transpose()
-                * rhs);
-        let lift =
-            &z * &reduced.eigenvectors * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e.sqrt()));
-        let mut linear: Vec<(DVector<f64>, f64)> = constraints
-            .iter()
-            .map(|r| (r.row.clone(), r.margin))
-            .collect();
-        linear.extend(
-            samples
-                .iter()
-                .map(|(row, rhs)| (row.clone(), rhs - row.dot(&x))),
-        );
-        let rows = DMatrix::from_rows(
-            &linear
-                .iter()
-                .map(|(r, _)| r.transpose())
-                .collect::<Vec<_>>(),
-        );
-        let margins = DVector::from_iterator(linear.len(), linear.iter().map(|(_, m)| m.max(0.0)));
-        let Some(shortest) = nearest(&rows * &lift, &margins - &rows * &p_eq) else {
-            break;
-        };
-        let mut p = &p_eq + &lift * shortest;
-        let working = working_set(&active, &mu);
-        if !working.is_empty() {
-            if let Some(step) = working_set_step(&a, &c, &w, &g, &working) {
-                if linear
-                    .iter()
-                    .all(|(r, m)| r.dot(&step) <= m.max(0.0) + ACTIVE)
-                {
-                    p = step;
-                }
-            }
-        }
-        let here = sign * theta;
-        let slope = g.dot(&p).min(0.0);
-        let below_rounding = slope.abs() <= 1e-13 * here.abs().max(1.0);
-        let mut alpha = 1.0;
-        let mut accepted = None;
-        for _ in 0..40 {
-            let trial = &x + &p * alpha;
-            let (_, ct) = terminal(&trial)?;
-            if let Some(trial) = restore(limits, &a, &ct, &trial) {
-                let (tt, _) = terminal(&trial)?;
-                if below_rounding || sign * tt <= here + 1e-4 * alpha * slope {
-                    accepted = Some(trial);
-                    break;
-                }
-            }
-            alpha *= 0.5;
-        }
+        let (accepted, alpha) = climb.line_search(&x, &p, &a, theta, &g)?;
         let floor = f64::EPSILON * (1.0 + x.amax());
         match accepted.filter(|t| (t - &x).amax() > floor) {
             Some(next) => {
@@ -219,13 +134,160 @@ pub fn extreme_sampled(
             None => break,
         }
     }
-    let (theta, _) = terminal(&x)?;
+    let (theta, _) = climb.terminal(&x)?;
     Ok(Extreme {
         theta,
         params: x.as_slice().to_vec(),
         converged: false,
         iterations,
     })
+}
+
+/// The SQP of [`extreme`]: `sign theta(T)` minimised over the motions that meet `psi(T) = psi_f`,
+/// `l(T) = l_f` and the limits.
+struct Climb<'a> {
+    planner: &'a Planner,
+    limits: &'a LimitSet,
+    target: Vector3<f64>,
+    /// `-1` for the highest `theta(T)`, `1` for the lowest.
+    sign: f64,
+    /// The limits at fixed sample times, held in each step's program.
+    samples: Vec<(DVector<f64>, f64)>,
+}
+
+impl Climb<'_> {
+    /// `theta(T)` at `x`, and the residual of the linear terminal rows.
+    fn terminal(&self, x: &DVector<f64>) -> Result<(f64, DVector<f64>)> {
+        let q = self.planner.final_state(x.as_slice())?;
+        Ok((
+            q.z,
+            DVector::from_column_slice(&[q.x - self.target.x, q.y - self.target.y]),
+        ))
+    }
+
+    /// The linear terminal rows at `x`.
+    fn rows_at(&self, x: &DVector<f64>) -> Result<DMatrix<f64>> {
+        Ok(derivatives(self.planner, x.as_slice())?
+            .jacobian
+            .rows(0, 2)
+            .into_owned())
+    }
+
+    /// The Lagrangian's Hessian: theta(T)'s and the envelopes of the active extremes (the terminal rows left
+    /// are linear). An envelope whose extreme barely turns (`f''` near zero, as just past a knot where the
+    /// piece is nearly straight) is huge: the model it gives holds only while the extreme stays where it is,
+    /// and the steps it allows shrink to nothing, so the iterations crawl. Such envelopes are left out.
+    fn hessian(&self, theta_hessian: DMatrix<f64>, first: &FirstOrder<'_>) -> DMatrix<f64> {
+        let mut w = theta_hessian * self.sign;
+        let cap = ENVELOPE_CAP * w.amax().max(1.0);
+        for (k, r) in first.active.iter().enumerate() {
+            if let Some((slope, scale)) = &r.turn {
+                if first.mu[k] * scale * slope.norm_squared() <= cap {
+                    w += slope * slope.transpose() * (first.mu[k] * scale);
+                }
+            }
+        }
+        w
+    }
+
+    /// The step from `x` within the trust `radius`, where the terminal rows are `a`, their residual `c`, the
+    /// gradient `g` and the Lagrangian's Hessian `w`: the least distance program on the linearised limits
+    /// from the convexified Newton step, or the working set's Newton step where it keeps them; `None` where
+    /// there is none.
+    fn step(
+        &self,
+        x: &DVector<f64>,
+        a: &DMatrix<f64>,
+        c: &DVector<f64>,
+        g: &DVector<f64>,
+        w: &DMatrix<f64>,
+        radius: f64,
+        constraints: &[Constraint],
+        first: &FirstOrder<'_>,
+    ) -> Option<DVector<f64>> {
+        let (y, z) = range_and_null_space(a);
+        let p_range = (a * &y).lu().solve(&(-c)).map(|py| &y * py)?;
+        let zwz = z.transpose() * w * &z;
+        let reduced = SymmetricEigen::new((&zwz + zwz.transpose()) * 0.5);
+        let rhs = -(z.transpose() * (g + w * &p_range));
+        let floor = (1e-8 * reduced.eigenvalues.amax()).max(rhs.norm() / radius);
+        let clamped = reduced.eigenvalues.map(|e| e.abs().max(floor));
+        let p_eq = &p_range
+            + &z * (&reduced.eigenvectors
+                * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e))
+                * reduced.eigenvectors.transpose()
+                * rhs);
+        let lift =
+            &z * &reduced.eigenvectors * DMatrix::from_diagonal(&clamped.map(|e| 1.0 / e.sqrt()));
+        let linear = self.linearised(x, constraints);
+        let rows = DMatrix::from_rows(
+            &linear
+                .iter()
+                .map(|(r, _)| r.transpose())
+                .collect::<Vec<_>>(),
+        );
+        let margins = DVector::from_iterator(linear.len(), linear.iter().map(|(_, m)| m.max(0.0)));
+        let shortest = nearest(&rows * &lift, &margins - &rows * &p_eq)?;
+        let mut p = &p_eq + &lift * shortest;
+        let working = working_set(&first.active, &first.mu);
+        if !working.is_empty() {
+            if let Some(step) = working_set_step(a, c, w, g, &working) {
+                if linear
+                    .iter()
+                    .all(|(r, m)| r.dot(&step) <= m.max(0.0) + ACTIVE)
+                {
+                    p = step;
+                }
+            }
+        }
+        Some(p)
+    }
+
+    /// The rows of a step's program at `x`, each with its margin: the exact extremes' `constraints`, then the
+    /// limits at the sample times.
+    fn linearised(&self, x: &DVector<f64>, constraints: &[Constraint]) -> Vec<(DVector<f64>, f64)> {
+        let mut linear: Vec<(DVector<f64>, f64)> = constraints
+            .iter()
+            .map(|r| (r.row.clone(), r.margin))
+            .collect();
+        linear.extend(
+            self.samples
+                .iter()
+                .map(|(row, rhs)| (row.clone(), rhs - row.dot(x))),
+        );
+        linear
+    }
+
+    /// The backtracking line search on `sign theta(T)` along `p` from `x` (where `theta(T)` is `theta`, the
+    /// terminal rows `a` and the gradient `g`), each trial point restored onto the limits: the point accepted,
+    /// if any, and the last step length tried.
+    fn line_search(
+        &self,
+        x: &DVector<f64>,
+        p: &DVector<f64>,
+        a: &DMatrix<f64>,
+        theta: f64,
+        g: &DVector<f64>,
+    ) -> Result<(Option<DVector<f64>>, f64)> {
+        let here = self.sign * theta;
+        let slope = g.dot(p).min(0.0);
+        let below_rounding = slope.abs() <= 1e-13 * here.abs().max(1.0);
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..40 {
+            let trial = x + p * alpha;
+            let (_, ct) = self.terminal(&trial)?;
+            if let Some(trial) = restore(self.limits, a, &ct, &trial) {
+                let (tt, _) = self.terminal(&trial)?;
+                if below_rounding || self.sign * tt <= here + 1e-4 * alpha * slope {
+                    accepted = Some(trial);
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        Ok((accepted, alpha))
+    }
 }
 
 /// The shortest `z` with `e z <= f` ([`least_distance`]), with each row scaled to unit length and `f` and `z`
