@@ -12,6 +12,7 @@
 use nalgebra::{DMatrix, Vector2};
 
 use crate::dynamics::model::BodyRate;
+use crate::dynamics::multibody::RateJet;
 
 use crate::error::Result;
 use crate::planning::derivatives::sensitivity::grid;
@@ -61,15 +62,11 @@ pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
     let basis = planner.basis();
     let n = basis.len();
     let (v1, v2) = planner.split(lambda);
-    // The u2-u2 block (g_ll), the u1-u2 block (g_lu) and, for the whole robot, the u1-u1 block.
-    let mut hll = DMatrix::zeros(n, n);
-    let mut hul = DMatrix::zeros(n, n);
-    let mut huu = DMatrix::zeros(n, n);
-    // psi and l and their gradients at the current step's start; theta's gradient in u1 and u2.
+    let mut sums = Sums::new(n);
+    // psi and l and their gradients at the current step's start.
     let mut position = planner.problem().start.xy();
     let mut a = vec![0.0; n];
     let mut psi = vec![0.0; n];
-    let (mut theta_u1, mut theta_u2) = (vec![0.0; n], vec![0.0; n]);
     let (mut phi0, mut phi_half, mut phi1) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let (mut a_s, mut b_s, mut p_s) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     for (i, times) in grid.iter().enumerate() {
@@ -97,38 +94,7 @@ pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
                     b_s[j] = phi_u[j];
                 }
                 let jet = rate.jet(here.x, here.y, speed.x, speed.y);
-                let [g_psi, g_l, g_u, g_u2] = jet.gradient;
-                let g = jet.hessian;
-                let (g_ll, g_lu) = (g[1][1], g[1][2]);
-                let w = h / 6.0 * weight;
-                for j in 0..n {
-                    theta_u2[j] += w * g_l * a_s[j];
-                    theta_u1[j] += w * g_u * b_s[j];
-                }
-                for p in 0..n {
-                    for q in 0..n {
-                        hll[(p, q)] += w * g_ll * a_s[p] * a_s[q];
-                        hul[(p, q)] += w * g_lu * b_s[p] * a_s[q];
-                    }
-                }
-                if built {
-                    // u1 = phi and u2 = phi at the stage: b_s serves both halves.
-                    for j in 0..n {
-                        theta_u1[j] += w * g_psi * p_s[j];
-                        theta_u2[j] += w * g_u2 * b_s[j];
-                    }
-                    for p in 0..n {
-                        for q in 0..n {
-                            huu[(p, q)] += w * g[0][0] * p_s[p] * p_s[q];
-                            hul[(p, q)] += w
-                                * (g[0][1] * p_s[p] * a_s[q]
-                                    + g[0][3] * p_s[p] * b_s[q]
-                                    + g[2][3] * b_s[p] * b_s[q]);
-                        }
-                    }
-                    add_symmetric(&mut huu, w * g[0][2], &p_s, &b_s);
-                    add_symmetric(&mut hll, w * g[1][3], &a_s, &b_s);
-                }
+                sums.add(&jet, h / 6.0 * weight, (&a_s, &b_s, &p_s), built);
             }
             // Simpson's rule on u: RK4's psi and l at the next step's start, and their gradients.
             position += h / 6.0 * (u0 + 4.0 * uh + u1);
@@ -139,22 +105,98 @@ pub fn derivatives(planner: &Planner, lambda: &[f64]) -> Result<Derivatives> {
             }
         }
     }
-    let mut hessian = DMatrix::zeros(2 * n, 2 * n);
-    hessian.view_mut((0, 0), (n, n)).copy_from(&huu);
-    hessian.view_mut((n, n), (n, n)).copy_from(&hll);
-    hessian.view_mut((0, n), (n, n)).copy_from(&hul);
-    hessian.view_mut((n, 0), (n, n)).copy_from(&hul.transpose());
-    let mut jacobian = DMatrix::zeros(3, 2 * n);
-    for j in 0..n {
-        jacobian[(0, j)] = psi[j];
-        jacobian[(1, n + j)] = a[j];
-        jacobian[(2, j)] = theta_u1[j];
-        jacobian[(2, n + j)] = theta_u2[j];
+    Ok(sums.derivatives(&psi, &a))
+}
+
+/// What [`derivatives`] sums over RK4's stages: `theta(T)`'s gradient and the blocks of its Hessian.
+struct Sums {
+    /// The u2-u2 block (g_ll), the u1-u2 block (g_lu) and, for the whole robot, the u1-u1 block.
+    hll: DMatrix<f64>,
+    hul: DMatrix<f64>,
+    huu: DMatrix<f64>,
+    /// theta's gradient in u1 and u2.
+    theta_u1: Vec<f64>,
+    theta_u2: Vec<f64>,
+}
+
+impl Sums {
+    /// Nothing summed yet, for `n` values per control.
+    fn new(n: usize) -> Self {
+        Self {
+            hll: DMatrix::zeros(n, n),
+            hul: DMatrix::zeros(n, n),
+            huu: DMatrix::zeros(n, n),
+            theta_u1: vec![0.0; n],
+            theta_u2: vec![0.0; n],
+        }
     }
-    Ok(Derivatives {
-        jacobian,
-        theta_hessian: hessian,
-    })
+
+    /// Adds one stage of weight `w`, where the rate's jet is `jet` and the gradients of `l`, `u` and `psi` at
+    /// the stage are `(a_s, b_s, p_s)`; `built` for the whole robot's map, whose terms in `psi` and `u2` Eq. 3
+    /// lacks.
+    fn add(
+        &mut self,
+        jet: &RateJet,
+        w: f64,
+        (a_s, b_s, p_s): (&[f64], &[f64], &[f64]),
+        built: bool,
+    ) {
+        let n = a_s.len();
+        let [g_psi, g_l, g_u, g_u2] = jet.gradient;
+        let g = jet.hessian;
+        let (g_ll, g_lu) = (g[1][1], g[1][2]);
+        for j in 0..n {
+            self.theta_u2[j] += w * g_l * a_s[j];
+            self.theta_u1[j] += w * g_u * b_s[j];
+        }
+        for p in 0..n {
+            for q in 0..n {
+                self.hll[(p, q)] += w * g_ll * a_s[p] * a_s[q];
+                self.hul[(p, q)] += w * g_lu * b_s[p] * a_s[q];
+            }
+        }
+        if built {
+            // u1 = phi and u2 = phi at the stage: b_s serves both halves.
+            for j in 0..n {
+                self.theta_u1[j] += w * g_psi * p_s[j];
+                self.theta_u2[j] += w * g_u2 * b_s[j];
+            }
+            for p in 0..n {
+                for q in 0..n {
+                    self.huu[(p, q)] += w * g[0][0] * p_s[p] * p_s[q];
+                    self.hul[(p, q)] += w
+                        * (g[0][1] * p_s[p] * a_s[q]
+                            + g[0][3] * p_s[p] * b_s[q]
+                            + g[2][3] * b_s[p] * b_s[q]);
+                }
+            }
+            add_symmetric(&mut self.huu, w * g[0][2], p_s, b_s);
+            add_symmetric(&mut self.hll, w * g[1][3], a_s, b_s);
+        }
+    }
+
+    /// The derivatives summed, with `psi`'s and `l`'s rows (`psi`, `a`) of the Jacobian.
+    fn derivatives(self, psi: &[f64], a: &[f64]) -> Derivatives {
+        let n = psi.len();
+        let mut hessian = DMatrix::zeros(2 * n, 2 * n);
+        hessian.view_mut((0, 0), (n, n)).copy_from(&self.huu);
+        hessian.view_mut((n, n), (n, n)).copy_from(&self.hll);
+        hessian.view_mut((0, n), (n, n)).copy_from(&self.hul);
+        hessian
+            .view_mut((n, 0), (n, n))
+            .copy_from(&self.hul.transpose());
+        let mut jacobian = DMatrix::zeros(3, 2 * n);
+        for j in 0..n {
+            jacobian[(0, j)] = psi[j];
+            jacobian[(1, n + j)] = a[j];
+            jacobian[(2, j)] = self.theta_u1[j];
+            jacobian[(2, n + j)] = self.theta_u2[j];
+        }
+        Derivatives {
+            jacobian,
+            theta_hessian: hessian,
+        }
+    }
 }
 
 #[cfg(test)]
