@@ -93,42 +93,7 @@ impl ReachSearch<'_> {
             subspace: &subspace,
             sign,
         };
-        let search = Search {
-            method: Method::Pso,
-            swarm: self.swarm,
-            settle: self.settle,
-            streams,
-            parallel: self.parallel,
-        };
-        let no_gradient = |_: &[f64], _: &mut [f64]| f64::INFINITY;
-        let runs = search.run(&objective, &no_gradient, |_| ControlFlow::Continue(()))?;
-        // Half the starts from each source, the most extreme of each first (a stable sort: among equal costs
-        // the earlier one, whatever the thread count): the optimum's bests all lean toward the target and
-        // often into one basin, the reach's swarms spread wider.
-        let ranked = |mut candidates: Vec<(f64, Vec<f64>)>| {
-            candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
-            candidates.into_iter().map(|(_, lambda)| lambda)
-        };
-        let from_known = ranked(
-            known
-                .iter()
-                .map(|lambda| (objective.cost(&subspace.project(lambda)), lambda.clone()))
-                .collect(),
-        );
-        let from_swarms = ranked(
-            runs.iter()
-                .map(|r| (r.best_cost, subspace.lift(&r.best)))
-                .collect(),
-        );
-        let mut starts: Vec<Vec<f64>> = Vec::new();
-        for lambda in from_known.take(REACH_STARTS / 2).chain(from_swarms) {
-            if starts.len() == REACH_STARTS {
-                break;
-            }
-            if !starts.contains(&lambda) {
-                starts.push(lambda);
-            }
-        }
+        let starts = self.starts(&objective, &subspace, streams, known)?;
         let further = |e: &Extreme, than: &Extreme| sign * (e.theta - than.theta) < -SAME_THETA;
         let from_within = extreme(self.planner, self.limits, within, highest, self.settings)?;
         let one = |s: &Vec<f64>| {
@@ -162,5 +127,53 @@ impl ReachSearch<'_> {
             }
         }
         Ok(kept)
+    }
+
+    /// Up to [`REACH_STARTS`] distinct starts for the SQPs: half the most extreme of `known` by `objective`'s
+    /// cost, then the bests of one swarm on `objective` per stream, the most extreme first.
+    fn starts(
+        &self,
+        objective: &SignedTheta<'_>,
+        subspace: &Subspace,
+        streams: Vec<Stream>,
+        known: &[Vec<f64>],
+    ) -> Result<Vec<Vec<f64>>> {
+        let search = Search {
+            method: Method::Pso,
+            swarm: self.swarm,
+            settle: self.settle,
+            streams,
+            parallel: self.parallel,
+        };
+        let no_gradient = |_: &[f64], _: &mut [f64]| f64::INFINITY;
+        let runs = search.run(objective, &no_gradient, |_| ControlFlow::Continue(()))?;
+        // Half the starts from each source, the most extreme of each first (a stable sort: among equal costs
+        // the earlier one, whatever the thread count): the optimum's bests all lean toward the target and
+        // often into one basin, the reach's swarms spread wider.
+        let ranked = |mut candidates: Vec<(f64, Vec<f64>)>| {
+            candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+            candidates.into_iter().map(|(_, lambda)| lambda)
+        };
+        let from_known = ranked(
+            known
+                .iter()
+                .map(|lambda| (objective.cost(&subspace.project(lambda)), lambda.clone()))
+                .collect(),
+        );
+        let from_swarms = ranked(
+            runs.iter()
+                .map(|r| (r.best_cost, subspace.lift(&r.best)))
+                .collect(),
+        );
+        let mut starts: Vec<Vec<f64>> = Vec::new();
+        for lambda in from_known.take(REACH_STARTS / 2).chain(from_swarms) {
+            if starts.len() == REACH_STARTS {
+                break;
+            }
+            if !starts.contains(&lambda) {
+                starts.push(lambda);
+            }
+        }
+        Ok(starts)
     }
 }

@@ -43,100 +43,116 @@ impl Search<'_> {
         self,
         objective: &impl Objective,
         gradient: &Gradient<'_>,
-        mut observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
+        observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
     ) -> Result<Vec<SwarmResult>> {
-        let swarm = self.swarm;
         match self.method {
             Method::Pso => pso::run_many_until(
                 objective,
-                swarm,
+                self.swarm,
                 self.streams,
                 self.parallel,
                 self.settle,
                 observe,
             ),
-            Method::Ga => {
-                // The swarm's box, and about its evaluation budget: particles x (iterations + 1).
-                let mut config = GaConfig {
-                    lower: swarm.lower.clone(),
-                    upper: swarm.upper.clone(),
-                    ..GaConfig::new(swarm.dimension(), 1.0)
-                };
-                let budget = swarm.particles * (swarm.iterations + 1);
-                config.generations = (budget.saturating_sub(config.population)
-                    / (config.population - config.elites))
-                    .max(1);
-                if config.generations > optim::MAX_GENERATIONS {
-                    return Err(HoprsError::invalid(
-                        "Swarm.iterations",
-                        &format!(
-                            "with method \"ga\", such that the budget gives <= {} generations",
-                            optim::MAX_GENERATIONS
-                        ),
-                        swarm.iterations,
-                    ));
-                }
-                self.streams
-                    .iter()
-                    .map(|s| optim::ga(objective, &config, s, self.parallel, &mut observe))
-                    .collect()
-            }
-            Method::Bfgs => self
-                .streams
-                .into_iter()
-                .enumerate()
-                .map(|(k, mut stream)| {
-                    // A start drawn uniformly in the swarm's box, as a swarm's particle would be.
-                    let x0: Vec<f64> = swarm
-                        .lower
-                        .iter()
-                        .zip(&swarm.upper)
-                        .map(|(&lo, &hi)| stream.between(lo, hi))
-                        .collect();
-                    let found = optim::bfgs(
-                        objective,
-                        &x0,
-                        Some(gradient),
-                        &BfgsSettings::default(),
-                        self.parallel,
-                    )
-                    .map_err(|e| match e {
-                        // The start is drawn in the swarm's box: that is what the user can change.
-                        HoprsError::Numerical(_) => HoprsError::invalid(
-                            "Swarm.bounds",
-                            "a box where the cost of a random start is finite (method \"bfgs\")",
-                            format!("({:e}, {:e})", swarm.lower[0], swarm.upper[0]),
-                        ),
-                        other => other,
-                    })?;
-                    // The observer sees each finished start as an iteration, so Ctrl-C and a callback
-                    // can stop a long multi-start between starts.
-                    let stop = observe(Progress {
-                        iteration: k + 1,
-                        best_cost: found.cost,
-                        best: &found.x,
-                    });
-                    Ok((
-                        SwarmResult {
-                            best_cost: found.cost,
-                            history: vec![found.cost],
-                            evaluations: found.evaluations,
-                            stopped: stop.is_break(),
-                            best: found.x,
-                        },
-                        stop,
-                    ))
-                })
-                // A start that stopped is the last one run.
-                .scan(false, |done, r| {
-                    if *done {
-                        return None;
-                    }
-                    *done = r.as_ref().map_or(true, |(_, stop)| stop.is_break());
-                    Some(r.map(|(run, _)| run))
-                })
-                .collect(),
+            Method::Ga => self.run_ga(objective, observe),
+            Method::Bfgs => self.run_bfgs(objective, gradient, observe),
         }
+    }
+
+    /// The genetic algorithm from every stream.
+    fn run_ga(
+        self,
+        objective: &impl Objective,
+        mut observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
+    ) -> Result<Vec<SwarmResult>> {
+        let swarm = self.swarm;
+        // The swarm's box, and about its evaluation budget: particles x (iterations + 1).
+        let mut config = GaConfig {
+            lower: swarm.lower.clone(),
+            upper: swarm.upper.clone(),
+            ..GaConfig::new(swarm.dimension(), 1.0)
+        };
+        let budget = swarm.particles * (swarm.iterations + 1);
+        config.generations =
+            (budget.saturating_sub(config.population) / (config.population - config.elites)).max(1);
+        if config.generations > optim::MAX_GENERATIONS {
+            return Err(HoprsError::invalid(
+                "Swarm.iterations",
+                &format!(
+                    "with method \"ga\", such that the budget gives <= {} generations",
+                    optim::MAX_GENERATIONS
+                ),
+                swarm.iterations,
+            ));
+        }
+        self.streams
+            .iter()
+            .map(|s| optim::ga(objective, &config, s, self.parallel, &mut observe))
+            .collect()
+    }
+
+    /// BFGS from a random start per stream, until the observer stops it.
+    fn run_bfgs(
+        self,
+        objective: &impl Objective,
+        gradient: &Gradient<'_>,
+        mut observe: impl FnMut(Progress<'_>) -> ControlFlow<()>,
+    ) -> Result<Vec<SwarmResult>> {
+        let swarm = self.swarm;
+        self.streams
+            .into_iter()
+            .enumerate()
+            .map(|(k, mut stream)| {
+                // A start drawn uniformly in the swarm's box, as a swarm's particle would be.
+                let x0: Vec<f64> = swarm
+                    .lower
+                    .iter()
+                    .zip(&swarm.upper)
+                    .map(|(&lo, &hi)| stream.between(lo, hi))
+                    .collect();
+                let found = optim::bfgs(
+                    objective,
+                    &x0,
+                    Some(gradient),
+                    &BfgsSettings::default(),
+                    self.parallel,
+                )
+                .map_err(|e| match e {
+                    // The start is drawn in the swarm's box: that is what the user can change.
+                    HoprsError::Numerical(_) => HoprsError::invalid(
+                        "Swarm.bounds",
+                        "a box where the cost of a random start is finite (method \"bfgs\")",
+                        format!("({:e}, {:e})", swarm.lower[0], swarm.upper[0]),
+                    ),
+                    other => other,
+                })?;
+                // The observer sees each finished start as an iteration, so Ctrl-C and a callback
+                // can stop a long multi-start between starts.
+                let stop = observe(Progress {
+                    iteration: k + 1,
+                    best_cost: found.cost,
+                    best: &found.x,
+                });
+                Ok((
+                    SwarmResult {
+                        best_cost: found.cost,
+                        history: vec![found.cost],
+                        evaluations: found.evaluations,
+                        stopped: stop.is_break(),
+                        best: found.x,
+                    },
+                    stop,
+                ))
+            })
+            // A start that stopped is the last one run.
+            .scan(false, |done, r| {
+                if *done {
+                    return None;
+                }
+                *done = r.as_ref().map_or(true, |(_, stop)| stop.is_break());
+                Some(r.map(|(run, _)| run))
+            })
+            .collect()
     }
 }
 
