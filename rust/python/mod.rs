@@ -12,9 +12,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::planning::problem::objective::Planner;
+use crate::planning::problem::trajectory::Trajectory;
 use crate::planning::run::optimize::{optimize_timed, warm_start};
 use crate::planning::run::options::{self, search_dimension, RunOptions};
-use crate::planning::run::plan::Phases;
+use crate::planning::run::plan::{Phases, Plan};
 use crate::planning::solvers::polish::PolishSettings;
 use crate::planning::solvers::search::Method;
 use convert::{extract_problem, extract_swarm};
@@ -119,56 +120,76 @@ fn optimize<'py>(
             out.set_item("warm_start", "not converged")?;
             return Ok(out);
         };
-        let out = trajectory_dict(py, &planner, &plan.params, trajectory)?;
-        out.set_item("cost", plan.cost)?;
-        out.set_item("energy", plan.energy)?;
-        out.set_item(
-            "final_state",
-            plan.final_state.as_slice().to_vec().into_pyarray(py),
-        )?;
-        out.set_item("history", plan.history.into_pyarray(py))?;
-        out.set_item("evaluations", plan.evaluations)?;
-        out.set_item("stopped", plan.stopped)?;
-        out.set_item("swarms", plan.swarms)?;
-        // Where the core's time went, for benches/cold_plan.py; no part of the result.
-        out.set_item(
-            "phases",
-            (
-                phases.setup,
-                phases.search,
-                phases.polish,
-                phases.second_round,
-                phases.fallback,
-            ),
-        )?;
-        if initial.is_some() {
-            out.set_item(
-                "warm_start",
-                if warmed {
-                    "polished"
-                } else {
-                    "fell back to the search"
-                },
-            )?;
-        }
-        if let Some(p) = &plan.polish {
-            out.set_item("polish_converged", p.converged)?;
-            out.set_item("polish_iterations", p.iterations)?;
-            out.set_item("kkt_residual", p.kkt_residual)?;
-            out.set_item(
-                "multipliers",
-                p.multipliers.as_slice().to_vec().into_pyarray(py),
-            )?;
-            out.set_item("violation", p.violation)?;
-            let active: Vec<(String, bool, f64, f64)> = p
-                .active
-                .iter()
-                .map(|a| (a.limit.name(), a.upper, a.time, a.multiplier))
-                .collect();
-            out.set_item("active_limits", active)?;
-        }
-        Ok(out)
+        plan_dict(
+            py,
+            &planner,
+            plan,
+            phases,
+            trajectory,
+            initial.is_some().then_some(warmed),
+        )
     })
+}
+
+/// The result of a run as a dict: the sampled motion, the plan's figures, where its time went and, where
+/// the run had a warm start, whether its polish converged (`warmed`).
+fn plan_dict<'py>(
+    py: Python<'py>,
+    planner: &Planner,
+    plan: Plan,
+    phases: Phases,
+    trajectory: Trajectory,
+    warmed: Option<bool>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = trajectory_dict(py, planner, &plan.params, trajectory)?;
+    out.set_item("cost", plan.cost)?;
+    out.set_item("energy", plan.energy)?;
+    out.set_item(
+        "final_state",
+        plan.final_state.as_slice().to_vec().into_pyarray(py),
+    )?;
+    out.set_item("history", plan.history.into_pyarray(py))?;
+    out.set_item("evaluations", plan.evaluations)?;
+    out.set_item("stopped", plan.stopped)?;
+    out.set_item("swarms", plan.swarms)?;
+    // Where the core's time went, for benches/cold_plan.py; no part of the result.
+    out.set_item(
+        "phases",
+        (
+            phases.setup,
+            phases.search,
+            phases.polish,
+            phases.second_round,
+            phases.fallback,
+        ),
+    )?;
+    if let Some(warmed) = warmed {
+        out.set_item(
+            "warm_start",
+            if warmed {
+                "polished"
+            } else {
+                "fell back to the search"
+            },
+        )?;
+    }
+    if let Some(p) = &plan.polish {
+        out.set_item("polish_converged", p.converged)?;
+        out.set_item("polish_iterations", p.iterations)?;
+        out.set_item("kkt_residual", p.kkt_residual)?;
+        out.set_item(
+            "multipliers",
+            p.multipliers.as_slice().to_vec().into_pyarray(py),
+        )?;
+        out.set_item("violation", p.violation)?;
+        let active: Vec<(String, bool, f64, f64)> = p
+            .active
+            .iter()
+            .map(|a| (a.limit.name(), a.upper, a.time, a.multiplier))
+            .collect();
+        out.set_item("active_limits", active)?;
+    }
+    Ok(out)
 }
 
 /// The problem, its planner, the options and the swarm of a run, extracted and checked together (the
@@ -285,9 +306,9 @@ fn trajectory_dict<'py>(
     py: Python<'py>,
     planner: &Planner,
     params: &[f64],
-    trajectory: crate::Trajectory,
+    trajectory: Trajectory,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let crate::Trajectory { t, q, u } = trajectory;
+    let Trajectory { t, q, u } = trajectory;
     let out = PyDict::new(py);
     let n = t.len();
     let q: Vec<f64> = q.iter().flat_map(|q| [q.x, q.y, q.z]).collect();
