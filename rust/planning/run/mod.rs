@@ -1,6 +1,7 @@
 //! A run end to end: its options and their checks ([`options`]), what it returns ([`plan`]), the flight's
-//! own time scale ([`scale`]), the run itself ([`optimize`]) and many rows of targets planned in parallel
-//! ([`batch`]).
+//! own time scale ([`scale`]), its planners and its rounds of swarms and polishes (`rounds.rs`), the second
+//! round and the escalation of a limited run (`escalation.rs`), the run itself ([`optimize`]) and many rows of
+//! targets planned in parallel ([`batch`]).
 //!
 //! The top layer of [`crate::planning`]: uses [`crate::planning::solvers`], [`crate::planning::derivatives`]
 //! and [`crate::planning::problem`], [`crate::optim`], [`crate::dynamics`] and [`crate::error`].

@@ -2,16 +2,15 @@
 //! `min E(lambda)  s.t.  q(T; lambda) = q_f` and every limit of the robot at every instant, by sequential
 //! quadratic programming.
 //!
-//! Each iteration linearises the terminal condition with the exact derivatives of the RK4 map and takes the
-//! limits as the exact linear inequalities at the current extremes
-//! ([`LimitSet`](crate::planning::problem::limits::LimitSet)). The step is a null-space Newton step on the KKT
-//! system (the energy's Hessian is the exact `2 H`, `theta(T)`'s the exact one of [`derivatives`], and an
-//! active extreme adds the curvature of its envelope); where it breaks a linearised limit, the quadratic program
-//! with the inequalities is solved exactly as a least distance program ([`least_distance`]), and near the
-//! solution the active limits are kept as equalities. A backtracking line search on the l1 merit function
-//! `E + rho (||c||_1 + violation)`, with a second-order correction against the Maratos effect, globalises it.
-//! It stops when the terminal residual, the limits' violation and the KKT residual
-//! `|| grad E + A^T nu + G^T mu ||` (`mu >= 0` on the active limits) are all at the tolerance.
+//! Each iteration linearises the terminal condition with the exact derivatives of the RK4 map and takes the limits as
+//! the exact linear inequalities at the current extremes ([`LimitSet`]). The step is a null-space Newton
+//! step on the KKT system (the energy's Hessian is the exact `2 H`, `theta(T)`'s the exact one of
+//! [`derivatives`], and an active extreme adds the curvature of its envelope); where it breaks a
+//! linearised limit, the quadratic program with the inequalities is solved exactly as a least distance
+//! program ([`least_distance`]), and near the solution the active limits are kept as equalities. A backtracking line
+//! search on the l1 merit function `E + rho (||c||_1 + violation)`, with a second-order correction against
+//! the Maratos effect, globalises it. It stops when the terminal residual, the limits' violation and the KKT
+//! residual `|| grad E + A^T nu + G^T mu ||` (`mu >= 0` on the active limits) are all at the tolerance.
 
 use nalgebra::{DMatrix, DVector, Dyn, SymmetricEigen, Vector3};
 
