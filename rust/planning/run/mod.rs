@@ -1,13 +1,13 @@
 //! A run end to end: its options and their checks ([`options`]), what it returns ([`plan`]), the flight's
 //! own time scale ([`scale`]), its planners and its rounds of swarms and polishes (`rounds.rs`), the second
-//! round and the escalation of a limited run (`escalation.rs`), the run itself ([`optimize`]) and many rows of
+//! round and the escalation of a limited run ([`escalation`]), the run itself ([`optimize`]) and many rows of
 //! targets planned in parallel ([`batch`]).
 //!
 //! The top layer of [`crate::planning`]: uses [`crate::planning::solvers`], [`crate::planning::derivatives`]
 //! and [`crate::planning::problem`], [`crate::optim`], [`crate::dynamics`] and [`crate::error`].
 
 pub mod batch;
-mod escalation;
+pub mod escalation;
 pub mod optimize;
 pub mod options;
 pub mod plan;
