@@ -143,10 +143,10 @@ def cycle_from(start: pathlib.Path) -> list[pathlib.Path] | None:
         here, chain = stack.pop()
         for there in sorted(edges.get(here, ())):
             if there == start:
-                return chain + [start]
+                return [*chain, start]
             if there not in seen:
                 seen.add(there)
-                stack.append((there, chain + [there]))
+                stack.append((there, [*chain, there]))
     return None
 
 
