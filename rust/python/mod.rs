@@ -12,11 +12,13 @@ use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::planning::limits::LimitSet;
-use crate::planning::objective::Planner;
-use crate::planning::plan::{self, RunOptions};
-use crate::planning::polish::PolishSettings;
-use crate::planning::search::Method;
+use crate::planning::problem::objective::Planner;
+use crate::planning::problem::trajectory::Trajectory;
+use crate::planning::run::optimize::{optimize_timed, warm_start};
+use crate::planning::run::options::{self, search_dimension, RunOptions};
+use crate::planning::run::plan::{Phases, Plan};
+use crate::planning::solvers::polish::PolishSettings;
+use crate::planning::solvers::search::Method;
 use convert::{extract_problem, extract_swarm};
 use errors::guard;
 use watch::Watch;
@@ -98,15 +100,15 @@ fn optimize<'py>(
         let outcome = py.detach(|| {
             // A warm start polishes `initial`; where that does not converge, the search runs as without one.
             let warm = match (&initial, options.polish) {
-                (Some(start), Some(settings)) => plan::warm_start(&problem, start, &settings)?,
+                (Some(start), Some(settings)) => warm_start(&problem, start, &settings)?,
                 _ => None,
             };
             let warmed = warm.is_some();
             let (plan, phases) = match warm {
-                Some(plan) => (plan, plan::Phases::default()),
+                Some(plan) => (plan, Phases::default()),
                 // Without the fallback (a motion library's cells) a warm start that fails is no plan.
                 None if initial.is_some() && !fallback => return Ok(None),
-                None => plan::optimize_timed(&problem, &swarm, options, |p| {
+                None => optimize_timed(&problem, &swarm, options, |p| {
                     watch.observe(p.iteration, p.best_cost)
                 })?,
             };
@@ -119,56 +121,76 @@ fn optimize<'py>(
             out.set_item("warm_start", "not converged")?;
             return Ok(out);
         };
-        let out = trajectory_dict(py, &planner, &plan.params, trajectory)?;
-        out.set_item("cost", plan.cost)?;
-        out.set_item("energy", plan.energy)?;
-        out.set_item(
-            "final_state",
-            plan.final_state.as_slice().to_vec().into_pyarray(py),
-        )?;
-        out.set_item("history", plan.history.into_pyarray(py))?;
-        out.set_item("evaluations", plan.evaluations)?;
-        out.set_item("stopped", plan.stopped)?;
-        out.set_item("swarms", plan.swarms)?;
-        // Where the core's time went, for benches/cold_plan.py; no part of the result.
-        out.set_item(
-            "phases",
-            (
-                phases.setup,
-                phases.search,
-                phases.polish,
-                phases.second_round,
-                phases.fallback,
-            ),
-        )?;
-        if initial.is_some() {
-            out.set_item(
-                "warm_start",
-                if warmed {
-                    "polished"
-                } else {
-                    "fell back to the search"
-                },
-            )?;
-        }
-        if let Some(p) = &plan.polish {
-            out.set_item("polish_converged", p.converged)?;
-            out.set_item("polish_iterations", p.iterations)?;
-            out.set_item("kkt_residual", p.kkt_residual)?;
-            out.set_item(
-                "multipliers",
-                p.multipliers.as_slice().to_vec().into_pyarray(py),
-            )?;
-            out.set_item("violation", p.violation)?;
-            let active: Vec<(String, bool, f64, f64)> = p
-                .active
-                .iter()
-                .map(|a| (a.limit.name(), a.upper, a.time, a.multiplier))
-                .collect();
-            out.set_item("active_limits", active)?;
-        }
-        Ok(out)
+        plan_dict(
+            py,
+            &planner,
+            plan,
+            phases,
+            trajectory,
+            initial.is_some().then_some(warmed),
+        )
     })
+}
+
+/// The result of a run as a dict: the sampled motion, the plan's figures, where its time went and, where
+/// the run had a warm start, whether its polish converged (`warmed`).
+fn plan_dict<'py>(
+    py: Python<'py>,
+    planner: &Planner,
+    plan: Plan,
+    phases: Phases,
+    trajectory: Trajectory,
+    warmed: Option<bool>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = trajectory_dict(py, planner, &plan.params, trajectory)?;
+    out.set_item("cost", plan.cost)?;
+    out.set_item("energy", plan.energy)?;
+    out.set_item(
+        "final_state",
+        plan.final_state.as_slice().to_vec().into_pyarray(py),
+    )?;
+    out.set_item("history", plan.history.into_pyarray(py))?;
+    out.set_item("evaluations", plan.evaluations)?;
+    out.set_item("stopped", plan.stopped)?;
+    out.set_item("swarms", plan.swarms)?;
+    // Where the core's time went, for benches/cold_plan.py; no part of the result.
+    out.set_item(
+        "phases",
+        (
+            phases.setup,
+            phases.search,
+            phases.polish,
+            phases.second_round,
+            phases.fallback,
+        ),
+    )?;
+    if let Some(warmed) = warmed {
+        out.set_item(
+            "warm_start",
+            if warmed {
+                "polished"
+            } else {
+                "fell back to the search"
+            },
+        )?;
+    }
+    if let Some(p) = &plan.polish {
+        out.set_item("polish_converged", p.converged)?;
+        out.set_item("polish_iterations", p.iterations)?;
+        out.set_item("kkt_residual", p.kkt_residual)?;
+        out.set_item(
+            "multipliers",
+            p.multipliers.as_slice().to_vec().into_pyarray(py),
+        )?;
+        out.set_item("violation", p.violation)?;
+        let active: Vec<(String, bool, f64, f64)> = p
+            .active
+            .iter()
+            .map(|a| (a.limit.name(), a.upper, a.time, a.multiplier))
+            .collect();
+        out.set_item("active_limits", active)?;
+    }
+    Ok(out)
 }
 
 /// The problem, its planner, the options and the swarm of a run, extracted and checked together (the
@@ -180,7 +202,7 @@ fn prepare(
 ) -> PyResult<(crate::Problem, Planner, RunOptions, crate::SwarmConfig)> {
     let problem = extract_problem(problem)?;
     let planner = Planner::new(problem.clone())?;
-    let dimension = plan::search_dimension(&planner, &options);
+    let dimension = search_dimension(&planner, &options);
     let swarm = extract_swarm(swarm, dimension)?;
     swarm.validate(dimension)?;
     Ok((problem, planner, options, swarm))
@@ -215,7 +237,7 @@ fn run_options(
         polish: polish.then(PolishSettings::default),
         search_steps,
         // The polish needs only the basin; the paper's pure PSO runs every iteration.
-        settle: polish.then_some(plan::SETTLE),
+        settle: polish.then_some(options::SETTLE),
     })
 }
 
@@ -263,7 +285,8 @@ fn jacobian<'py>(
     guard(|| {
         let planner = Planner::new(extract_problem(problem)?)?;
         let params = contiguous(&params)?;
-        let matrix = py.detach(|| crate::planning::sensitivity::jacobian(&planner, &params));
+        let matrix =
+            py.detach(|| crate::planning::derivatives::sensitivity::jacobian(&planner, &params));
         py.check_signals()?;
         let matrix = matrix?;
         let rows: Vec<f64> = matrix.transpose().as_slice().to_vec();
@@ -284,9 +307,9 @@ fn trajectory_dict<'py>(
     py: Python<'py>,
     planner: &Planner,
     params: &[f64],
-    trajectory: crate::Trajectory,
+    trajectory: Trajectory,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let crate::Trajectory { t, q, u } = trajectory;
+    let Trajectory { t, q, u } = trajectory;
     let out = PyDict::new(py);
     let n = t.len();
     let q: Vec<f64> = q.iter().flat_map(|q| [q.x, q.y, q.z]).collect();
@@ -296,7 +319,7 @@ fn trajectory_dict<'py>(
     out.set_item("q", shaped(q, n, 3)?.into_pyarray(py))?;
     out.set_item("u", shaped(u, n, 2)?.into_pyarray(py))?;
     // The exact extremes of every limited quantity (spline controls only; Python samples a Fourier basis).
-    if let Some(limits) = LimitSet::new(planner) {
+    if let Some(limits) = planner.limit_set() {
         let extents: Vec<(String, f64, f64, f64, f64, f64, f64)> = limits
             .extents(params)
             .iter()

@@ -1,0 +1,15 @@
+//! A run end to end: its options and their checks ([`options`]), what it returns ([`plan`]), the flight's
+//! own time scale ([`scale`]), its planners and its rounds of swarms and polishes (`rounds.rs`), the second
+//! round and the escalation of a limited run ([`escalation`]), the run itself ([`optimize`]) and many rows of
+//! targets planned in parallel ([`batch`]).
+//!
+//! The top layer of [`crate::planning`]: uses [`crate::planning::solvers`], [`crate::planning::derivatives`]
+//! and [`crate::planning::problem`], [`crate::optim`], [`crate::dynamics`] and [`crate::error`].
+
+pub mod batch;
+pub mod escalation;
+pub mod optimize;
+pub mod options;
+pub mod plan;
+mod rounds;
+pub mod scale;
