@@ -143,3 +143,64 @@ def test_bad_states_and_trees_raise_value_errors_naming_the_field() -> None:
         crossed.momentum_map([0.0, 0.0])
     with pytest.raises(ValueError, match="kinds"):
         hoprs.PlanarTree(**{**tree.__dict__, "kinds": ("hinge", "ball")}).momentum_map([0.0, 0.0])
+
+
+def test_a_two_joint_tree_flies_as_the_robot_of_its_model() -> None:
+    """The tree's RK4 flight is hoprs.simulate's for the same robot, controls and steps."""
+    robot = hoprs.Robot.from_mjcf(path("heavy_thigh"))
+    tree = hoprs.PlanarTree.from_mjcf(path("heavy_thigh"))
+    params = np.array([-0.05, -0.23, -0.26, -0.22, 0.30, 0.12, 0.03, -0.21])
+    problem = hoprs.Problem(robot=hoprs.Robot(**{**robot.__dict__, "limits": hoprs.Limits.none()}))
+    theirs = hoprs.simulate(problem, params, samples=11)
+    ours = tree.simulate(params, problem.duration, samples=11)
+    np.testing.assert_allclose(ours.q, theirs.q, atol=1e-12)
+    np.testing.assert_allclose(ours.u, theirs.u, atol=1e-13)
+    assert ours.energy == pytest.approx(theirs.energy, rel=1e-13)
+
+
+def test_the_flight_matches_scipy_and_its_theta_derivatives_are_exact() -> None:
+    """theta(T) against DOP853 on SciPy's natural cubic splines, and its gradient and Hessian against
+    differences."""
+    from scipy.integrate import solve_ivp
+    from scipy.interpolate import CubicSpline
+
+    tree = hoprs.PlanarTree.from_mjcf(path("quadruped"))
+    rng = np.random.default_rng(3)
+    k, intervals, duration, momentum = 4, 5, 0.5, 0.03
+    params = 0.4 * rng.normal(size=k * (intervals - 1))
+    start = np.array([0.1, -0.4, 0.05, 0.6, 0.2])
+    motion = tree.simulate(params, duration, start=start, momentum=momentum, steps=400)
+    knots = np.linspace(0.0, duration, intervals + 1)
+    splines = [CubicSpline(knots, np.r_[0.0, row, 0.0], bc_type="natural") for row in params.reshape(k, -1)]
+
+    def rhs(t: float, q: np.ndarray) -> np.ndarray:
+        u = np.array([s(t) for s in splines])
+        inertia, coupling = tree.momentum_map(q[:k])
+        return np.r_[u, (momentum - coupling @ u) / inertia]
+
+    exact = solve_ivp(rhs, (0.0, duration), start, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
+    np.testing.assert_allclose(motion.final_state, exact, atol=1e-10)
+    h = 1e-5
+    for i in range(params.size):
+        step = h * np.eye(params.size)[i]
+        up = tree.simulate(params + step, duration, start=start, momentum=momentum, steps=400)
+        down = tree.simulate(params - step, duration, start=start, momentum=momentum, steps=400)
+        slope = (up.final_state[-1] - down.final_state[-1]) / (2 * h)
+        assert abs(slope - motion.theta_gradient[i]) < 1e-8
+        curve = (up.theta_gradient - down.theta_gradient) / (2 * h)
+        np.testing.assert_allclose(curve, motion.theta_hessian[:, i], atol=1e-7)
+
+
+@pytest.mark.parametrize("name", ["tailed_hopper", "knee_leg", "quadruped", "diver"])
+def test_mujoco_flies_a_motion_where_the_core_says_it_lands(name: str) -> None:
+    """Servos on every joint follow a motion of a 0.4 s flight; the body turns as MuJoCo's physics says and
+    lands where hoprs's flight does."""
+    from hoprs.mujoco_tree import replay_tree
+
+    tree = hoprs.PlanarTree.from_mjcf(path(name))
+    rng = np.random.default_rng(1)
+    motion = tree.simulate(0.3 * rng.normal(size=4 * len(tree.joints)), 0.4, momentum=0.02)
+    assert abs(motion.final_state[-1] - motion.q[0, -1]) > 1e-3  # the body does turn
+    flown = replay_tree(motion, path(name), timestep=5e-5)
+    assert np.abs(flown.landing_error).max() < 1e-5, flown.landing_error
+    assert flown.tracking_error.max() < 1e-5

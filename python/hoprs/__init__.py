@@ -14,7 +14,7 @@ from .planning import PlanningError, jacobian, optimize, simulate
 from .replan import Replanner, Tick
 from .results import LimitReport, Result, Status, Trajectory
 from .sweeps import sweep
-from .tree import PlanarTree
+from .tree import PlanarTree, TreeMotion
 
 __all__ = [
     "Batch",
@@ -32,6 +32,7 @@ __all__ = [
     "Swarm",
     "Tick",
     "Trajectory",
+    "TreeMotion",
     "UndecidedError",
     "__version__",
     "flight_time",

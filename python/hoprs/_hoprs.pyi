@@ -19,6 +19,7 @@ __all__ = [
     "plan_many",
     "row_seed",
     "simulate",
+    "tree_flight",
     "tree_momentum",
     "tree_momentum_derivatives",
     "tree_rate_jet",
@@ -89,3 +90,14 @@ def tree_momentum_derivatives(
 def tree_rate_jet(
     tree: Any, r: npt.NDArray[np.float64], u: npt.NDArray[np.float64], momentum: float
 ) -> tuple[float, npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+def tree_flight(
+    tree: Any,
+    params: npt.NDArray[np.float64],
+    *,
+    duration: float,
+    intervals: int,
+    start: npt.NDArray[np.float64],
+    momentum: float,
+    steps: int,
+    samples: int,
+) -> dict[str, Any]: ...

@@ -126,6 +126,7 @@ def tree_fields(source: Any) -> dict[str, Any]:
         "inertias": tuple(0.0 if link is None else float(link.inertia[1, 1]) for link in links),
         "centres": tuple((0.0, 0.0) if link is None else _plane(link.com) for link in links),
         "ranges": tuple(span for *_, span in read),
+        "ids": tuple(joints),
         "qpos": tuple(int(model.jnt_qposadr[j]) for j in joints),
         "qvel": tuple(int(model.jnt_dofadr[j]) for j in joints),
         "root": root,

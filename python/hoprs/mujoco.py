@@ -27,7 +27,7 @@ import copy
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -40,6 +40,22 @@ from .results import Trajectory
 __all__ = ["Flight", "Replay", "fly", "replay"]
 
 Array = npt.NDArray[np.float64]
+
+
+class _Root(Protocol):
+    """What the helpers below read of a robot's root: :class:`hoprs.mjcf.Joints` has it, and so does the root of
+    a planar tree (:mod:`hoprs.mujoco_tree`)."""
+
+    @property
+    def root(self) -> str: ...
+    @property
+    def root_body(self) -> int: ...
+    @property
+    def root_qpos(self) -> tuple[int, ...]: ...
+    @property
+    def root_dof(self) -> tuple[int, ...]: ...
+    @property
+    def pitch_sign(self) -> float: ...
 
 
 def _frozen(a: Any) -> Array:
@@ -80,7 +96,7 @@ class Replay:
         )
 
 
-def _pitches(found: Joints, qpos: Array, rest: Array) -> Array:
+def _pitches(found: _Root, qpos: Array, rest: Array) -> Array:
     """The body's angle about +y relative to its orientation at ``qpos0``, for every row of ``qpos``."""
     if found.root == "planar":
         at = found.root_qpos[2]
@@ -99,7 +115,7 @@ def _pitches(found: Joints, qpos: Array, rest: Array) -> Array:
     return out
 
 
-def _set_pitch(mujoco: Any, model: Any, found: Joints, qpos: Array, theta: float) -> None:
+def _set_pitch(mujoco: Any, model: Any, found: _Root, qpos: Array, theta: float) -> None:
     if found.root == "planar":
         qpos[found.root_qpos[2]] = model.qpos0[found.root_qpos[2]] + found.pitch_sign * theta
         return
@@ -110,7 +126,7 @@ def _set_pitch(mujoco: Any, model: Any, found: Joints, qpos: Array, theta: float
     qpos[start : start + 4] = out
 
 
-def _spin(mujoco: Any, model: Any, data: Any, found: Joints, momentum: float) -> None:
+def _spin(mujoco: Any, model: Any, data: Any, found: _Root, momentum: float) -> None:
     """Sets the root's velocity so that the robot, at rest in its joints, has zero linear momentum and the
     angular momentum ``momentum`` about +y through its centre of mass."""
     root = found.root_body
@@ -145,7 +161,7 @@ def _own_inertia(mujoco: Any, model: Any, data: Any, dof: int) -> float:
     return float(column[dof])
 
 
-def _root_slides(model: Any, found: Joints) -> list[int]:
+def _root_slides(model: Any, found: _Root) -> list[int]:
     return [j for j in range(model.njnt) if int(model.jnt_dofadr[j]) in found.root_dof[:2]]
 
 

@@ -12,9 +12,30 @@ import numpy.typing as npt
 
 from . import _hoprs
 
-__all__ = ["PlanarTree"]
+__all__ = ["PlanarTree", "TreeMotion"]
 
 Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class TreeMotion:
+    """A tree's flight under spline controls (:meth:`PlanarTree.simulate`): ``t`` ``(samples,)`` [s], ``q``
+    ``(samples, k + 1)`` (the joints' positions in ``tree.joints`` order, then ``theta`` [rad]), ``u``
+    ``(samples, k)`` (the joints' rates), ``final_state`` ``(k + 1,)`` at ``T``, ``energy`` (``integral |u|^2
+    dt``, exact), ``theta_gradient`` ``(k (N - 1),)`` and ``theta_hessian`` (``theta(T)``'s exact derivatives
+    in ``params``), with the ``params``, ``duration`` and ``momentum`` it was flown with."""
+
+    tree: PlanarTree
+    params: Array
+    duration: float
+    momentum: float
+    t: Array
+    q: Array
+    u: Array
+    final_state: Array
+    energy: float
+    theta_gradient: Array
+    theta_hessian: Array
 
 
 @dataclass(frozen=True)
@@ -76,3 +97,50 @@ class PlanarTree:
     def rate_derivatives(self, r: npt.ArrayLike, u: npt.ArrayLike, momentum: float = 0.0) -> tuple[float, Array, Array]:
         """The body's rate, its gradient ``(2k,)`` and Hessian ``(2k, 2k)`` in ``(r, u)``, exact."""
         return _hoprs.tree_rate_jet(self, self._state("r", r), self._state("u", u), float(momentum))
+
+    def simulate(
+        self,
+        params: npt.ArrayLike,
+        duration: float,
+        *,
+        start: npt.ArrayLike | None = None,
+        momentum: float = 0.0,
+        steps: int = 200,
+        samples: int = 201,
+    ) -> TreeMotion:
+        """Flies the tree for ``duration`` [s] under spline controls: each joint's rate is the natural cubic
+        spline through zero at both ends and its ``N - 1`` interior knot values, ``params`` ``(k (N - 1),)``
+        (one joint's after the other, in ``joints`` order; ``N`` equal intervals), with ``theta' = (momentum -
+        a(r) . u) / J(r)``, integrated by ``steps`` RK4 steps from ``start`` (``(k + 1,)``, the joints then
+        ``theta``; zeros by default) and sampled at ``samples`` times."""
+        k = len(self.joints)
+        values = np.ascontiguousarray(params, dtype=np.float64)
+        if values.ndim != 1 or values.size == 0 or values.size % k:
+            raise ValueError(f"params must have shape (k (N - 1),) with k = {k} joints, got {values.shape}")
+        intervals = values.size // k + 1
+        begin = np.zeros(k + 1) if start is None else np.ascontiguousarray(start, dtype=np.float64)
+        if begin.shape != (k + 1,):
+            raise ValueError(f"start must have shape ({k + 1},): the joints then theta, got {begin.shape}")
+        raw = _hoprs.tree_flight(
+            self,
+            values,
+            duration=float(duration),
+            intervals=intervals,
+            start=begin,
+            momentum=float(momentum),
+            steps=int(steps),
+            samples=int(samples),
+        )
+        return TreeMotion(
+            tree=self,
+            params=values,
+            duration=float(duration),
+            momentum=float(momentum),
+            t=raw["t"],
+            q=raw["q"],
+            u=raw["u"],
+            final_state=raw["final_state"],
+            energy=float(raw["energy"]),
+            theta_gradient=raw["gradient"],
+            theta_hessian=raw["hessian"],
+        )

@@ -387,6 +387,7 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tree::tree_momentum, m)?)?;
     m.add_function(wrap_pyfunction!(tree::tree_momentum_derivatives, m)?)?;
     m.add_function(wrap_pyfunction!(tree::tree_rate_jet, m)?)?;
+    m.add_function(wrap_pyfunction!(tree::tree_flight, m)?)?;
     m.add(
         "InfeasibleError",
         m.py().get_type::<errors::InfeasibleError>(),

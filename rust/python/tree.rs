@@ -5,8 +5,11 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use super::errors::guard;
+use crate::controls::basis::SplineBasis;
+use crate::dynamics::tree::flight::TreeControls;
 use crate::dynamics::tree::{JointKind, Link, PlanarTree, TreeJoint};
 
 /// One field of a `hoprs.PlanarTree`, with a `TypeError` naming it when it has the wrong type.
@@ -163,5 +166,78 @@ pub fn tree_rate_jet<'py>(
             Array1::from(gradient.as_slice().to_vec()).into_pyarray(py),
             Array2::from_shape_fn((n, n), |(i, j)| hessian[(i, j)]).into_pyarray(py),
         ))
+    })
+}
+
+/// A flight of the tree under spline controls: the sampled motion, the end, the energy and `theta(T)`'s exact
+/// gradient and Hessian in the knot values.
+#[pyfunction]
+#[pyo3(signature = (tree, params, *, duration, intervals, start, momentum, steps, samples))]
+#[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
+#[allow(clippy::too_many_arguments)]
+pub fn tree_flight<'py>(
+    py: Python<'py>,
+    tree: &Bound<'py, PyAny>,
+    params: PyReadonlyArray1<'py, f64>,
+    duration: f64,
+    intervals: usize,
+    start: PyReadonlyArray1<'py, f64>,
+    momentum: f64,
+    steps: usize,
+    samples: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    guard(|| {
+        let tree = extract_tree(tree)?;
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "duration must be finite and > 0, got {duration}"
+            )));
+        }
+        if !(2..=1_000_001).contains(&samples) {
+            return Err(PyValueError::new_err(format!(
+                "samples must be an integer in [2, 1000001], got {samples}"
+            )));
+        }
+        let basis = SplineBasis::uniform(duration, intervals)?;
+        let controls = TreeControls {
+            tree: &tree,
+            basis: &basis,
+            values: params.as_slice()?,
+            start: start.as_slice()?,
+            momentum,
+        };
+        controls.check(steps)?;
+        let (flight, motion) =
+            py.detach(|| (controls.fly(steps, true), controls.sample(steps, samples)));
+        let k = tree.joints();
+        let d = flight.gradient.len();
+        let dict = PyDict::new(py);
+        dict.set_item(
+            "final_state",
+            Array1::from(flight.final_state).into_pyarray(py),
+        )?;
+        dict.set_item("energy", flight.energy)?;
+        dict.set_item(
+            "gradient",
+            Array1::from(flight.gradient.as_slice().to_vec()).into_pyarray(py),
+        )?;
+        let hessian = flight
+            .hessian
+            .unwrap_or_else(|| nalgebra::DMatrix::zeros(d, d));
+        dict.set_item(
+            "hessian",
+            Array2::from_shape_fn((d, d), |(i, j)| hessian[(i, j)]).into_pyarray(py),
+        )?;
+        dict.set_item("t", Array1::from(motion.times).into_pyarray(py))?;
+        let rows = motion.states.len();
+        dict.set_item(
+            "q",
+            Array2::from_shape_fn((rows, k + 1), |(i, j)| motion.states[i][j]).into_pyarray(py),
+        )?;
+        dict.set_item(
+            "u",
+            Array2::from_shape_fn((rows, k), |(i, j)| motion.rates[i][j]).into_pyarray(py),
+        )?;
+        Ok(dict)
     })
 }

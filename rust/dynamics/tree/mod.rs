@@ -22,6 +22,7 @@
 //! (`num-dual`) its exact gradient and Hessian, and so are those of `g` in `(r, u)`.
 
 mod closed;
+pub mod flight;
 
 use nalgebra::{DMatrix, DVector, Dyn};
 use num_dual::{hessian, Dual2Vec, DualNum};

@@ -1,0 +1,123 @@
+"""A planar tree's motion executed in MuJoCo: a servo on every joint follows the motion's ``r_j(t)``, and the
+body turns as the physics of the whole tree says. The servos are :mod:`hoprs.mujoco`'s (spring-dampers whose
+rest positions move along the motion, velocity and acceleration fed forward), on a copy of the model with the
+same options: MuJoCo's RK4, constraints and the model's own actuators off, the time step dividing the flight.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from . import mjcf_tree
+from .hop import checked_positive as _positive
+from .mjcf import load_model, mujoco_module
+from .mujoco import _frozen, _own_inertia, _pitches, _servo_options, _set_pitch, _spin
+from .tree import TreeMotion
+
+__all__ = ["TreeReplay", "replay_tree"]
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class _TreeRoot:
+    root: str
+    root_body: int
+    root_qpos: tuple[int, ...]
+    root_dof: tuple[int, ...]
+    pitch_sign: float
+
+
+@dataclass(frozen=True)
+class TreeReplay:
+    """A tree's motion as MuJoCo executed it: at the times ``t`` (every simulation step), MuJoCo's ``q``
+    (``(n, k + 1)``: the joints, then ``theta``) and the ``planned`` one; ``landing_error`` is MuJoCo's ``q(T)``
+    less the motion's, ``tracking_error`` the servos' worst ``|r_j - r_j,ref|`` per joint, ``timestep`` the
+    step [s] and ``wall_time`` the seconds the replay took."""
+
+    joints: tuple[str, ...]
+    t: Array
+    q: Array
+    planned: Array
+    landing_error: Array
+    tracking_error: Array
+    timestep: float
+    wall_time: float
+
+    @property
+    def theta_error(self) -> float:
+        """MuJoCo's ``theta(T)`` less the motion's [rad]."""
+        return float(self.landing_error[-1])
+
+
+def replay_tree(
+    motion: TreeMotion, model: Any, *, timestep: float | None = None, bandwidth: float | None = None
+) -> TreeReplay:
+    """Executes ``motion`` (from :meth:`hoprs.PlanarTree.simulate`) on the MJCF robot ``model`` (a path, MJCF
+    text or a ``mujoco.MjModel`` whose tree has the motion's joints, by name and in order) and returns what
+    MuJoCo did. The robot starts at the motion's start, joints at rest, with its momentum about the centre of
+    mass; ``timestep`` is MuJoCo's step (default: the model's, made to divide ``T``), ``bandwidth`` the
+    servos' natural frequency [rad/s] (default ``0.1 / timestep``)."""
+    if not isinstance(motion, TreeMotion):
+        raise TypeError(f"motion must be a hoprs.TreeMotion, got {type(motion).__name__}")
+    began = time.perf_counter()
+    mujoco = mujoco_module()
+    model = copy.copy(load_model(model))
+    fields = mjcf_tree.tree_fields(model)
+    if fields["joints"] != motion.tree.joints:
+        raise ValueError(f"the model's joints {fields['joints']} are not the motion's {motion.tree.joints}")
+    root = _TreeRoot(*(fields[name] for name in ("root", "root_body", "root_qpos", "root_dof", "pitch_sign")))
+    k = len(motion.tree.joints)
+    step = _positive("timestep", timestep if timestep is not None else float(model.opt.timestep))
+    steps = max(1, round(motion.duration / step))
+    step = motion.duration / steps
+    omega = _positive("bandwidth", bandwidth if bandwidth is not None else 0.1 / step)
+    _servo_options(mujoco, model, step)
+
+    at, dofs = list(fields["qpos"]), list(fields["qvel"])
+    qpos0 = np.array(model.qpos0, dtype=np.float64)
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos0
+    data.qpos[at] = qpos0[at] + motion.q[0, :k]
+    _set_pitch(mujoco, model, root, data.qpos, float(motion.q[0, k]))
+    _spin(mujoco, model, data, root, motion.momentum)
+    mujoco.mj_forward(model, data)
+    own = np.array([_own_inertia(mujoco, model, data, dof) for dof in dofs])
+    kp, kv = omega**2 * own, 2.0 * omega * own
+    for joint, dof, p, v in zip(fields["ids"], dofs, kp, kv, strict=True):
+        model.jnt_stiffness[joint] = p
+        model.dof_damping[dof] = v
+
+    fine = motion.tree.simulate(
+        motion.params, motion.duration, start=motion.q[0], momentum=motion.momentum, samples=2 * steps + 1
+    )
+    accel = np.gradient(fine.u, fine.t, axis=0)
+    rest = (qpos0[at] + fine.q[:, :k] + (kv / kp) * fine.u + accel / omega**2)[1::2]
+    positions = np.empty((steps + 1, model.nq))
+    positions[0] = data.qpos
+    for n in range(steps):
+        model.qpos_spring[at] = rest[n]
+        mujoco.mj_step(model, data)
+        positions[n + 1] = data.qpos
+    q = np.empty((steps + 1, k + 1))
+    q[:, :k] = positions[:, at] - qpos0[at]
+    q[:, k] = np.unwrap(_pitches(root, positions, qpos0))
+    q[:, k] += 2 * math.pi * round((motion.q[0, k] - q[0, k]) / (2 * math.pi))
+    planned = fine.q[::2]
+    return TreeReplay(
+        joints=motion.tree.joints,
+        t=_frozen(fine.t[::2]),
+        q=_frozen(q),
+        planned=_frozen(planned),
+        landing_error=_frozen(q[-1] - planned[-1]),
+        tracking_error=_frozen(np.abs(q[:, :k] - planned[:, :k]).max(axis=0)),
+        timestep=step,
+        wall_time=time.perf_counter() - began,
+    )
