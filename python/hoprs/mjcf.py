@@ -171,9 +171,9 @@ def _hinge_about_y(mujoco: Any, model: Any, data: Any, joint: int, role: str) ->
     return float(np.sign(axis[1]))
 
 
-def joints(model: Any, *, hip: str | None = None, leg: str | None = None) -> Joints:
-    """The robot's joints in ``model`` (found by name, or as the only hinge and slide below the root), with
-    every joint checked to keep the robot in the x-z plane."""
+def rooted(model: Any) -> tuple[Any, Any, tuple[str, int, list[int]]]:
+    """The mujoco module, ``model``'s data at ``qpos0`` and its root (kind, body, joints); a model with
+    equality constraints is refused (the robot's joints must move freely)."""
     mujoco = mujoco_module()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
@@ -181,7 +181,13 @@ def joints(model: Any, *, hip: str | None = None, leg: str | None = None) -> Joi
         raise ValueError(
             f"the model has {model.neq} equality constraint(s); the robot's joints must move freely of each other"
         )
-    root, root_body, root_joints = _root(mujoco, model, data)
+    return mujoco, data, _root(mujoco, model, data)
+
+
+def joints(model: Any, *, hip: str | None = None, leg: str | None = None) -> Joints:
+    """The robot's joints in ``model`` (found by name, or as the only hinge and slide below the root), with
+    every joint checked to keep the robot in the x-z plane."""
+    mujoco, data, (root, root_body, root_joints) = rooted(model)
     pool = [j for j in range(model.njnt) if j not in root_joints]
     if len(pool) > 2:
         raise ValueError(

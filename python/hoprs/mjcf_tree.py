@@ -24,10 +24,9 @@ from .mjcf import (
     _hinge_about_y,
     _link,
     _name,
-    _root,
     _tipping,
     load_model,
-    mujoco_module,
+    rooted,
 )
 
 __all__ = ["tree_fields"]
@@ -81,15 +80,8 @@ def tree_fields(source: Any) -> dict[str, Any]:
     and centres of mass (the base first, then the link each joint carries, in ``(z, x)`` at ``qpos0``), and each
     joint's range in ``r`` (``None`` where it is not limited), with the addresses of the joints in ``qpos``
     and ``qvel``."""
-    mujoco = mujoco_module()
     model = load_model(source)
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    if model.neq > 0:
-        raise ValueError(
-            f"the model has {model.neq} equality constraint(s); the robot's joints must move freely of each other"
-        )
-    root, root_body, root_joints = _root(mujoco, model, data)
+    mujoco, data, (root, root_body, root_joints) = rooted(model)
     joints = [j for j in range(model.njnt) if j not in root_joints]
     if not joints:
         raise ValueError("the model has no joint below its root: a planar tree needs at least one hinge or slide")

@@ -194,20 +194,6 @@ impl PlanarTree {
         }
     }
 
-    /// `c`, the centre of mass of all links at their `centres`; an infinitely heavy base's own.
-    fn centre(&self, centres: &[Vec2]) -> Vec2 {
-        if !self.links[0].mass.is_finite() {
-            return centres[0];
-        }
-        let total: f64 = self.links.iter().map(|l| l.mass).sum();
-        centres
-            .iter()
-            .zip(&self.links)
-            .fold([0.0; 2], |s, (p, link)| {
-                add(s, scale(*p, link.mass / total))
-            })
-    }
-
     /// `c` and its derivatives, laid out as [`Kinematics`]'s (constant with an infinitely heavy base).
     fn centre_terms(&self, kin: &Kinematics, order: usize) -> Kinematics {
         let k = kin.k;
@@ -252,7 +238,7 @@ impl PlanarTree {
     /// `J(r)` and `a(r)`: the body's and the joints' weights in the angular momentum about the centre of mass.
     pub fn momentum_map(&self, r: &[f64]) -> (f64, Vec<f64>) {
         let kin = self.kinematics(r, 0);
-        let centre = self.centre(&kin.centres);
+        let centre = self.centre_of_mass(&kin.centres);
         let k = self.joints.len();
         let mut inertia = 0.0;
         let mut coupling = vec![0.0; k];

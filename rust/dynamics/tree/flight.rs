@@ -264,45 +264,9 @@ fn accumulate(
 mod tests {
     use super::*;
     use crate::dynamics::model::Robot;
-    use crate::dynamics::tree::{JointKind, Link, TreeJoint};
 
-    /// The paper's robot as a tree (hip, leg), as in the map's tests.
     fn paper_tree() -> PlanarTree {
-        PlanarTree::new(
-            vec![
-                TreeJoint {
-                    parent: None,
-                    kind: JointKind::Hinge {
-                        anchor: [0.0, 0.0],
-                        sign: 1.0,
-                    },
-                },
-                TreeJoint {
-                    parent: Some(0),
-                    kind: JointKind::Slide {
-                        direction: [1.0, 0.0],
-                    },
-                },
-            ],
-            vec![
-                Link {
-                    mass: f64::INFINITY,
-                    inertia: 16.66,
-                    centre: [0.0, 0.0],
-                },
-                Link {
-                    mass: 0.0,
-                    inertia: 0.0,
-                    centre: [0.0, 0.0],
-                },
-                Link {
-                    mass: 10.0,
-                    inertia: 0.0,
-                    centre: [0.5, 0.0],
-                },
-            ],
-        )
-        .unwrap()
+        crate::dynamics::tree::tests::paper_tree(&Robot::default())
     }
 
     const LAMBDA: [f64; 8] = [-0.05, -0.23, -0.26, -0.22, 0.30, 0.12, 0.03, -0.21];

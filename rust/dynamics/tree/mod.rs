@@ -452,49 +452,50 @@ fn validate_link(i: usize, link: &Link) -> Result<()> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::dynamics::model::Robot;
     use crate::dynamics::multibody::Links;
 
+    /// A hip hinge at `hip` on the base and a leg slide along the first axis below it, carrying `base`,
+    /// `thigh` and `foot`: the two-joint robots of Eq. 3 and of the robot as built.
+    pub(crate) fn hip_and_leg(hip: [f64; 2], links: [Link; 3]) -> PlanarTree {
+        let hinge = JointKind::Hinge {
+            anchor: hip,
+            sign: 1.0,
+        };
+        let slide = JointKind::Slide {
+            direction: [1.0, 0.0],
+        };
+        let joints = vec![
+            TreeJoint {
+                parent: None,
+                kind: hinge,
+            },
+            TreeJoint {
+                parent: Some(0),
+                kind: slide,
+            },
+        ];
+        PlanarTree::new(joints, links.to_vec()).unwrap()
+    }
+
     /// The paper's robot as a tree: an infinitely heavy body of inertia I, the hip at its centre, the foot a
     /// point mass at `(l_0 + l) e` (SPEC Eq. 3's `J = I + m (l_0 + l)^2`, `a = m (l_0 + l)^2`, `b = 0`).
-    fn paper_tree(robot: &Robot) -> PlanarTree {
-        PlanarTree::new(
-            vec![
-                TreeJoint {
-                    parent: None,
-                    kind: JointKind::Hinge {
-                        anchor: [0.0, 0.0],
-                        sign: 1.0,
-                    },
-                },
-                TreeJoint {
-                    parent: Some(0),
-                    kind: JointKind::Slide {
-                        direction: [1.0, 0.0],
-                    },
-                },
-            ],
-            vec![
-                Link {
-                    mass: f64::INFINITY,
-                    inertia: robot.body_inertia,
-                    centre: [0.0, 0.0],
-                },
-                Link {
-                    mass: 0.0,
-                    inertia: 0.0,
-                    centre: [0.0, 0.0],
-                },
-                Link {
-                    mass: robot.leg_mass,
-                    inertia: 0.0,
-                    centre: [robot.upper_leg, 0.0],
-                },
+    pub(crate) fn paper_tree(robot: &Robot) -> PlanarTree {
+        let link = |mass, inertia, centre| Link {
+            mass,
+            inertia,
+            centre,
+        };
+        hip_and_leg(
+            [0.0, 0.0],
+            [
+                link(f64::INFINITY, robot.body_inertia, [0.0, 0.0]),
+                link(0.0, 0.0, [0.0, 0.0]),
+                link(robot.leg_mass, 0.0, [robot.upper_leg, 0.0]),
             ],
         )
-        .unwrap()
     }
 
     #[test]
@@ -526,23 +527,9 @@ mod tests {
             ..Robot::default()
         };
         let hip = links.hip;
-        let tree = PlanarTree::new(
-            vec![
-                TreeJoint {
-                    parent: None,
-                    kind: JointKind::Hinge {
-                        anchor: hip,
-                        sign: 1.0,
-                    },
-                },
-                TreeJoint {
-                    parent: Some(0),
-                    kind: JointKind::Slide {
-                        direction: [1.0, 0.0],
-                    },
-                },
-            ],
-            vec![
+        let tree = hip_and_leg(
+            hip,
+            [
                 Link {
                     mass: links.body_mass,
                     inertia: robot.body_inertia,
@@ -559,8 +546,7 @@ mod tests {
                     centre: [hip[0] + robot.upper_leg, hip[1]],
                 },
             ],
-        )
-        .unwrap();
+        );
         for (psi, l) in [(0.0, 0.0), (0.7, 0.3), (-1.2, 0.45)] {
             let (inertia, coupling) = tree.momentum_map(&[psi, l]);
             let (j, a, b) = robot.rate_model().coefficients(psi, l);
