@@ -4,6 +4,7 @@ robot of ``Robot.from_mjcf``, and its exact derivatives against differences of i
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +19,8 @@ MODELS = ["tailed_hopper", "knee_leg", "quadruped", "diver", "heavy_thigh", "pap
 
 
 def path(name: str) -> str:
-    return os.path.join(EXAMPLES, f"{name}.xml")
+    """An example's file; a path that is not a name is kept."""
+    return name if name.endswith(".xml") else os.path.join(EXAMPLES, f"{name}.xml")
 
 
 def mujoco_momentum(
@@ -133,8 +135,18 @@ def test_bad_states_and_trees_raise_value_errors_naming_the_field() -> None:
     tree = hoprs.PlanarTree.from_mjcf(path("knee_leg"))
     with pytest.raises(ValueError, match="r must have one value per joint"):
         tree.momentum_map([0.1])
-    with pytest.raises(ValueError, match="u"):
+    with pytest.raises(ValueError, match=r"u\[0\] must be finite"):
         tree.rate([0.1, 0.2], [np.nan, 0.0])
+    with pytest.raises(ValueError, match=r"PlanarTree\.kinds must have one entry per joint"):
+        hoprs.PlanarTree(**{**tree.__dict__, "kinds": ("hinge",)})
+    with pytest.raises(ValueError, match=r"PlanarTree\.inertias"):
+        hoprs.PlanarTree(**{**tree.__dict__, "inertias": (0.0, 0.0, 0.0)}).momentum_map([0.0, 0.0])
+    with pytest.raises(ValueError, match=r"steps must be an integer in \[1, 10000000\], got -1"):
+        tree.simulate(np.zeros(8), 0.4, steps=-1)
+    with pytest.raises(TypeError, match="samples must be an integer"):
+        tree.simulate(np.zeros(8), 0.4, samples=2.5)
+    with pytest.raises(ValueError, match="at most 999 knot values per joint"):
+        tree.simulate(np.zeros(2 * 30000), 0.4)
     broken = hoprs.PlanarTree(**{**tree.__dict__, "masses": (-1.0, *tree.masses[1:])})
     with pytest.raises(ValueError, match="link 0 mass"):
         broken.momentum_map([0.0, 0.0])
@@ -204,3 +216,59 @@ def test_mujoco_flies_a_motion_where_the_core_says_it_lands(name: str) -> None:
     flown = replay_tree(motion, path(name), timestep=5e-5)
     assert np.abs(flown.landing_error).max() < 1e-5, flown.landing_error
     assert flown.tracking_error.max() < 1e-5
+
+
+#: Trees the examples do not hold: several joints in one body, a slide below a hinge below a slide, welded
+#: and rotated bodies, a hinge about -y (MJCF text; the root is filled in by `rooted_model`).
+BODIES = {
+    "three joints in one body": '<body name="a" pos="0.1 0 -0.05"><joint name="s1" type="slide" axis="1 0 0"/>'
+    '<joint name="h" type="hinge" axis="0 1 0" pos="0 0 -0.1"/><joint name="s2" type="slide" axis="0 0 1"/>'
+    '<geom type="sphere" size="0.03" pos="0.05 0 -0.2" mass="1"/></body>',
+    "slide, hinge, slide down a chain": '<body name="a" pos="0.1 0 -0.05"><joint name="s1" type="slide" '
+    'axis="0.6 0 0.8"/><geom type="sphere" size="0.03" pos="0.02 0 0.01" mass="0.7"/><body name="b" '
+    'pos="0.05 0 -0.1"><joint name="h" type="hinge" axis="0 -1 0" pos="0.01 0 0.02"/><geom type="capsule" '
+    'fromto="0 0 0 0.1 0 -0.2" size="0.02" mass="0.8"/><body name="c" pos="0.1 0 -0.2" '
+    'quat="0.9238795 0 0.3826834 0"><joint name="s2" type="slide" axis="1 0 0"/><geom type="box" '
+    'size="0.05 0.02 0.01" pos="0.04 0 0.02" mass="0.5"/><body name="w" pos="0 0 -0.1" '
+    'quat="0.7071 0 0.7071 0"><geom type="box" size="0.06 0.02 0.01" pos="0.03 0 0.01" mass="0.3"/>'
+    "</body></body></body></body>",
+}
+
+
+def rooted_model(inner: str, free: bool) -> str:
+    root = (
+        '<freejoint name="root"/>'
+        if free
+        else '<joint name="rx" type="slide" axis="1 0 0"/><joint name="rz" type="slide" axis="0 0 1"/>'
+        '<joint name="rp" type="hinge" axis="0 -1 0"/>'
+    )
+    return (
+        '<mujoco><compiler angle="radian"/><option gravity="0 0 0"/><worldbody><body name="base" '
+        f'pos="0.1 0 0.3">{root}<geom type="box" size="0.2 0.1 0.05" mass="5"/>{inner}</body></worldbody></mujoco>'
+    )
+
+
+@pytest.mark.parametrize("free", [True, False])
+@pytest.mark.parametrize("body", list(BODIES))
+def test_unusual_trees_read_as_mujoco_computes_them(body: str, free: bool, tmp_path: Path) -> None:
+    """The map against mj_angmomMat, and a replay that either lands or says it diverged, never garbage."""
+    from hoprs.mujoco_tree import replay_tree
+
+    file = tmp_path / "tree.xml"
+    file.write_text(rooted_model(BODIES[body], free))
+    tree = hoprs.PlanarTree.from_mjcf(str(file))
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        r, u = random_state(tree, rng)
+        rate = rng.normal()
+        inertia, coupling = tree.momentum_map(r)
+        theirs = mujoco_momentum(str(file), r, u, rng.uniform(-1, 1), rate, rng)
+        assert abs(inertia * rate + coupling @ u - theirs) <= 1e-10 * max(1.0, abs(theirs))
+    motion = tree.simulate(0.3 * rng.normal(size=4 * len(tree.joints)), 0.4, momentum=0.05)
+    # Three joints on one light body couple into a servo mode 71 times as stiff as each joint's own inertia
+    # says; the replay softens its servos to keep MuJoCo's RK4 stable there (it diverged before), and lands
+    # less tightly, converging with the step.
+    coupled = body == "three joints in one body"
+    errors = [np.abs(replay_tree(motion, str(file), timestep=h).landing_error).max() for h in (5e-5, 2.5e-5)]
+    assert errors[0] < (5e-4 if coupled else 1e-5), errors
+    assert errors[1] < errors[0] / 2 or errors[0] < 1e-6, errors

@@ -19,7 +19,7 @@ from . import mjcf_tree
 from .hop import checked_positive as _positive
 from .mjcf import load_model, mujoco_module
 from .mujoco import _frozen, _own_inertia, _pitches, _servo_options, _set_pitch, _spin
-from .tree import TreeMotion
+from .tree import MAX_SAMPLES, TreeMotion
 
 __all__ = ["TreeReplay", "replay_tree"]
 
@@ -39,8 +39,8 @@ class _TreeRoot:
 class TreeReplay:
     """A tree's motion as MuJoCo executed it: at the times ``t`` (every simulation step), MuJoCo's ``q``
     (``(n, k + 1)``: the joints, then ``theta``) and the ``planned`` one; ``landing_error`` is MuJoCo's ``q(T)``
-    less the motion's, ``tracking_error`` the servos' worst ``|r_j - r_j,ref|`` per joint, ``timestep`` the
-    step [s] and ``wall_time`` the seconds the replay took."""
+    less the motion's ``final_state``, ``tracking_error`` the servos' worst ``|r_j - r_j,ref|`` per joint,
+    ``timestep`` the step [s] and ``wall_time`` the seconds the replay took."""
 
     joints: tuple[str, ...]
     t: Array
@@ -61,10 +61,12 @@ def replay_tree(
     motion: TreeMotion, model: Any, *, timestep: float | None = None, bandwidth: float | None = None
 ) -> TreeReplay:
     """Executes ``motion`` (from :meth:`hoprs.PlanarTree.simulate`) on the MJCF robot ``model`` (a path, MJCF
-    text or a ``mujoco.MjModel`` whose tree has the motion's joints, by name and in order) and returns what
-    MuJoCo did. The robot starts at the motion's start, joints at rest, with its momentum about the centre of
-    mass; ``timestep`` is MuJoCo's step (default: the model's, made to divide ``T``), ``bandwidth`` the
-    servos' natural frequency [rad/s] (default ``0.1 / timestep``)."""
+    text or a ``mujoco.MjModel`` whose tree has the motion's joints, by name and in order: its masses may
+    differ from the motion's tree, as a robot's differ from its model) and returns what MuJoCo did. The robot
+    starts at the motion's start, joints at rest, with its momentum about the centre of mass; ``timestep`` is
+    MuJoCo's step (default: the model's, made to divide ``T``), ``bandwidth`` the servos' natural frequency
+    [rad/s] (default ``0.1 / timestep``, lowered where joints coupled through light links would make MuJoCo's
+    RK4 unstable). A replay whose accelerations still blow up raises ``RuntimeError``."""
     if not isinstance(motion, TreeMotion):
         raise TypeError(f"motion must be a hoprs.TreeMotion, got {type(motion).__name__}")
     began = time.perf_counter()
@@ -90,13 +92,33 @@ def replay_tree(
     _spin(mujoco, model, data, root, motion.momentum)
     mujoco.mj_forward(model, data)
     own = np.array([_own_inertia(mujoco, model, data, dof) for dof in dofs])
+    # Joints coupled through light links have modes far stiffer than each joint's own inertia says: the
+    # servos' stiffest mode, `coupled` (the largest eigenvalue of diag(own) M^-1 on the joints) times as stiff
+    # and as damped, is kept where RK4 at this step is stable (its damping rate `2 omega coupled` within
+    # `2 / step`; RK4's real stability limit is 2.79 / step).
+    unit = np.zeros((len(dofs), model.nv))
+    unit[range(len(dofs)), dofs] = 1.0
+    solved = np.zeros((len(dofs), model.nv))
+    mujoco.mj_solveM(model, data, solved, unit)
+    coupled = float(np.max(np.linalg.eigvals(own[:, None] * solved[:, dofs]).real))
+    omega = min(omega, 1.0 / (max(coupled, 1.0) * step))
     kp, kv = omega**2 * own, 2.0 * omega * own
     for joint, dof, p, v in zip(fields["ids"], dofs, kp, kv, strict=True):
         model.jnt_stiffness[joint] = p
         model.dof_damping[dof] = v
 
+    if 2 * steps + 1 > MAX_SAMPLES:
+        raise ValueError(
+            f"timestep must divide the flight of {motion.duration:g} s into at most {(MAX_SAMPLES - 1) // 2} "
+            f"steps, got {steps}"
+        )
     fine = motion.tree.simulate(
-        motion.params, motion.duration, start=motion.q[0], momentum=motion.momentum, samples=2 * steps + 1
+        motion.params,
+        motion.duration,
+        start=motion.q[0],
+        momentum=motion.momentum,
+        steps=max(motion.steps, 2 * steps),
+        samples=2 * steps + 1,
     )
     accel = np.gradient(fine.u, fine.t, axis=0)
     rest = (qpos0[at] + fine.q[:, :k] + (kv / kp) * fine.u + accel / omega**2)[1::2]
@@ -106,6 +128,11 @@ def replay_tree(
         model.qpos_spring[at] = rest[n]
         mujoco.mj_step(model, data)
         positions[n + 1] = data.qpos
+    if not np.isfinite(positions).all() or data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+        raise RuntimeError(
+            "the replay diverged: MuJoCo's accelerations became huge or not finite (a smaller timestep or "
+            "bandwidth keeps the servos stable)"
+        )
     q = np.empty((steps + 1, k + 1))
     q[:, :k] = positions[:, at] - qpos0[at]
     q[:, k] = np.unwrap(_pitches(root, positions, qpos0))
@@ -116,7 +143,7 @@ def replay_tree(
         t=_frozen(fine.t[::2]),
         q=_frozen(q),
         planned=_frozen(planned),
-        landing_error=_frozen(q[-1] - planned[-1]),
+        landing_error=_frozen(q[-1] - motion.final_state),
         tracking_error=_frozen(np.abs(q[:, :k] - planned[:, :k]).max(axis=0)),
         timestep=step,
         wall_time=time.perf_counter() - began,

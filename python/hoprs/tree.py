@@ -4,6 +4,7 @@ momentum about the centre of mass, ``L = J(r) theta' + a(r) . u``, with exact de
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,6 +17,22 @@ __all__ = ["PlanarTree", "TreeMotion"]
 
 Array = npt.NDArray[np.float64]
 
+#: Most samples of a simulated motion.
+MAX_SAMPLES = 1_000_001
+#: Most RK4 steps of a flight.
+MAX_STEPS = 10_000_000
+
+
+def _count(name: str, value: Any, low: int, high: int) -> int:
+    """``value`` as an integer in ``[low, high]``, or a ``TypeError``/``ValueError`` naming ``name``."""
+    try:
+        count = operator.index(value)
+    except TypeError:
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__}") from None
+    if not low <= count <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {count}")
+    return count
+
 
 @dataclass(frozen=True)
 class TreeMotion:
@@ -23,12 +40,13 @@ class TreeMotion:
     ``(samples, k + 1)`` (the joints' positions in ``tree.joints`` order, then ``theta`` [rad]), ``u``
     ``(samples, k)`` (the joints' rates), ``final_state`` ``(k + 1,)`` at ``T``, ``energy`` (``integral |u|^2
     dt``, exact), ``theta_gradient`` ``(k (N - 1),)`` and ``theta_hessian`` (``theta(T)``'s exact derivatives
-    in ``params``), with the ``params``, ``duration`` and ``momentum`` it was flown with."""
+    in ``params``), with the ``params``, ``duration``, ``momentum`` and RK4 ``steps`` it was flown with."""
 
     tree: PlanarTree
     params: Array
     duration: float
     momentum: float
+    steps: int
     t: Array
     q: Array
     u: Array
@@ -50,7 +68,7 @@ class PlanarTree:
     carries, the mass [kg] (the base's may be ``inf``: an infinitely heavy body), the inertia about the plane's
     normal through the link's centre of mass [kg m^2], and that centre of mass [m]; ``ranges[j]``: joint ``j``'s
     range ``(low, high)`` in ``r_j`` (rad or m), or ``None``. Every field is checked by the core when a map is
-    evaluated: a bad one raises ``ValueError`` naming it."""
+    evaluated (and their lengths when the tree is made): a bad one raises ``ValueError`` naming it."""
 
     joints: tuple[str, ...]
     parents: tuple[int | None, ...]
@@ -61,6 +79,27 @@ class PlanarTree:
     inertias: tuple[float, ...]
     centres: tuple[tuple[float, float], ...]
     ranges: tuple[tuple[float, float] | None, ...] = ()
+
+    def __post_init__(self) -> None:
+        k = len(self.joints)
+        for name in ("parents", "kinds", "axes", "signs"):
+            if len(getattr(self, name)) != k:
+                raise ValueError(
+                    f"PlanarTree.{name} must have one entry per joint ({k}), got {len(getattr(self, name))}"
+                )
+        for name in ("masses", "inertias", "centres"):
+            if len(getattr(self, name)) != k + 1:
+                raise ValueError(
+                    f"PlanarTree.{name} must have one entry per link, the base then one per joint ({k + 1}), got "
+                    f"{len(getattr(self, name))}"
+                )
+        if self.ranges and len(self.ranges) != k:
+            raise ValueError(
+                f"PlanarTree.ranges must be empty or have one entry per joint ({k}), got {len(self.ranges)}"
+            )
+        for j, span in enumerate(self.ranges):
+            if span is not None and not (len(span) == 2 and all(np.isfinite(span)) and span[0] <= span[1]):
+                raise ValueError(f"PlanarTree.ranges[{j}] must be None or a finite (low, high), got {span!r}")
 
     @classmethod
     def from_mjcf(cls, model: Any) -> PlanarTree:
@@ -86,8 +125,8 @@ class PlanarTree:
 
     def momentum_derivatives(self, r: npt.ArrayLike) -> tuple[float, Array, Array, Array, Array, Array]:
         """``J``, ``dJ/dr`` ``(k,)``, ``d2J/dr2`` ``(k, k)``, ``a`` ``(k,)``, ``da/dr`` ``(k, k)`` (row ``j`` the
-        gradient of ``a_j``) and ``d2a/dr2`` ``(k, k, k)`` (``[j]`` the Hessian of ``a_j``), exact (forward-mode
-        dual numbers in the core)."""
+        gradient of ``a_j``) and ``d2a/dr2`` ``(k, k, k)`` (``[j]`` the Hessian of ``a_j``), exact (in closed form
+        in the core, checked against dual numbers)."""
         return _hoprs.tree_momentum_derivatives(self, self._state("r", r))
 
     def rate(self, r: npt.ArrayLike, u: npt.ArrayLike, momentum: float = 0.0) -> float:
@@ -112,12 +151,18 @@ class PlanarTree:
         spline through zero at both ends and its ``N - 1`` interior knot values, ``params`` ``(k (N - 1),)``
         (one joint's after the other, in ``joints`` order; ``N`` equal intervals), with ``theta' = (momentum -
         a(r) . u) / J(r)``, integrated by ``steps`` RK4 steps from ``start`` (``(k + 1,)``, the joints then
-        ``theta``; zeros by default) and sampled at ``samples`` times."""
+        ``theta``; zeros by default) to ``final_state`` and its derivatives. The motion is sampled at ``samples``
+        equally spaced times, each reached from the one before by RK4 steps of at most ``T / steps``: where
+        ``samples - 1`` does not divide ``steps`` its last sample differs from ``final_state`` by RK4's error."""
         k = len(self.joints)
         values = np.ascontiguousarray(params, dtype=np.float64)
         if values.ndim != 1 or values.size == 0 or values.size % k:
             raise ValueError(f"params must have shape (k (N - 1),) with k = {k} joints, got {values.shape}")
         intervals = values.size // k + 1
+        if intervals > 1000:
+            raise ValueError(f"params must hold at most 999 knot values per joint, got {intervals - 1}")
+        steps = _count("steps", steps, 1, MAX_STEPS)
+        samples = _count("samples", samples, 2, MAX_SAMPLES)
         begin = np.zeros(k + 1) if start is None else np.ascontiguousarray(start, dtype=np.float64)
         if begin.shape != (k + 1,):
             raise ValueError(f"start must have shape ({k + 1},): the joints then theta, got {begin.shape}")
@@ -128,14 +173,15 @@ class PlanarTree:
             intervals=intervals,
             start=begin,
             momentum=float(momentum),
-            steps=int(steps),
-            samples=int(samples),
+            steps=steps,
+            samples=samples,
         )
         return TreeMotion(
             tree=self,
             params=values,
             duration=float(duration),
             momentum=float(momentum),
+            steps=steps,
             t=raw["t"],
             q=raw["q"],
             u=raw["u"],

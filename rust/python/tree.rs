@@ -9,7 +9,7 @@ use pyo3::types::PyDict;
 
 use super::errors::guard;
 use crate::controls::basis::SplineBasis;
-use crate::dynamics::tree::flight::TreeControls;
+use crate::dynamics::tree::flight::{TreeControls, MAX_INTERVALS};
 use crate::dynamics::tree::{JointKind, Link, PlanarTree, TreeJoint};
 
 /// One field of a `hoprs.PlanarTree`, with a `TypeError` naming it when it has the wrong type.
@@ -196,6 +196,13 @@ pub fn tree_flight<'py>(
         if !(2..=1_000_001).contains(&samples) {
             return Err(PyValueError::new_err(format!(
                 "samples must be an integer in [2, 1000001], got {samples}"
+            )));
+        }
+        if !(2..=MAX_INTERVALS).contains(&intervals) {
+            return Err(PyValueError::new_err(format!(
+                "params must hold between 1 and {} knot values per joint, got {}",
+                MAX_INTERVALS - 1,
+                intervals.saturating_sub(1)
             )));
         }
         let basis = SplineBasis::uniform(duration, intervals)?;

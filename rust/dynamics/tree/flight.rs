@@ -56,6 +56,9 @@ pub struct TreeControls<'a> {
 /// Most RK4 steps of one flight.
 const MAX_STEPS: usize = 10_000_000;
 
+/// Most knot intervals: as a problem's (the basis and `theta(T)`'s Hessian grow with their square).
+pub const MAX_INTERVALS: usize = 1000;
+
 impl TreeControls<'_> {
     /// Checks the lengths and values against the tree and the basis, and `steps`.
     pub fn check(&self, steps: usize) -> Result<()> {

@@ -17,9 +17,9 @@
 //! of the plane written in those reference coordinates: a hinge turns by `s_j r_j` about its anchor `w_j`, a
 //! slide shifts by `r_j d_j`. A link's pose is the composition of its path's motions from the base down (the
 //! product of exponentials), so `dp_i/dr_j = s_j (p_i - w_j(r))^perp` for a hinge `j` on `i`'s path, with
-//! `w_j(r)` the anchor where the joints above put it, and `R(phi_j's parent) d_j` for a slide. `J` and `a`
-//! are written once, generic in the number type: with `f64` they are the map, with second-order dual numbers
-//! (`num-dual`) its exact gradient and Hessian, and so are those of `g` in `(r, u)`.
+//! `w_j(r)` the anchor where the joints above put it, and `R(phi_j's parent) d_j` for a slide. The map and its
+//! derivatives are computed in closed form ([`closed`]); the same map written once generic in the number type
+//! and evaluated with second-order dual numbers (`num-dual`) is the reference they are checked against.
 
 mod closed;
 pub mod flight;
@@ -139,7 +139,8 @@ fn cross<T: DualNum<Primitive = f64>>(a: &[T; 2], b: &[T; 2]) -> T {
 impl PlanarTree {
     /// The tree of `joints` and `links` (`links[0]` the base, `links[j + 1]` carried by `joints[j]`), checked:
     /// a joint's parent comes before it; masses and inertias are finite and `>= 0` (the base's mass `> 0`, or
-    /// infinite); a hinge's sign is `+-1`; a slide's direction is a unit vector; the whole tree has mass.
+    /// infinite); a hinge's sign is `+-1`; a slide's direction is a unit vector; the inertias sum to more than
+    /// zero (so that `J(r) > 0` everywhere).
     pub fn new(joints: Vec<TreeJoint>, links: Vec<Link>) -> Result<Self> {
         let k = joints.len();
         if !(1..=MAX_JOINTS).contains(&k) {
@@ -151,7 +152,7 @@ impl PlanarTree {
         }
         if links.len() != k + 1 {
             return Err(HoprsError::Shape {
-                field: "PlanarTree.links".into(),
+                field: "PlanarTree.masses".into(),
                 expected: k + 1,
                 got: links.len(),
             });
@@ -162,10 +163,11 @@ impl PlanarTree {
         for (i, link) in links.iter().enumerate() {
             validate_link(i, link)?;
         }
-        if links.iter().map(|l| l.mass).sum::<f64>() <= 0.0 {
+        // J = sum_i (I_i + m_i |p_i - c|^2) is then positive at every r, and the body's rate finite.
+        if links.iter().map(|l| l.inertia).sum::<f64>() <= 0.0 {
             return Err(HoprsError::invalid(
-                "PlanarTree.links mass",
-                "a tree with mass: a sum of the links' masses > 0",
+                "PlanarTree.inertias",
+                "a tree that resists turning: a sum of the links' inertias > 0",
                 0.0,
             ));
         }
@@ -727,6 +729,13 @@ pub(crate) mod tests {
         };
         let e = PlanarTree::new(vec![base], vec![massless, link]).unwrap_err();
         assert!(e.to_string().contains("link 0 mass"), "{e}");
+        // Point masses alone can meet at the centre of mass, where J = 0 and the body's rate is not finite.
+        let point = Link {
+            inertia: 0.0,
+            ..link
+        };
+        let e = PlanarTree::new(vec![base], vec![point, point]).unwrap_err();
+        assert!(e.to_string().contains("PlanarTree.inertias"), "{e}");
         let slanted = TreeJoint {
             parent: None,
             kind: JointKind::Slide {
