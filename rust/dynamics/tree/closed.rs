@@ -330,6 +330,22 @@ impl PlanarTree {
         out
     }
 
+    /// The body rate `g = (L0 - a . u) / J` and its exact gradient in `(r, u)`: `g_u = -a / J`, `g_r = -(D(a.u)
+    /// + g DJ) / J` (no Hessian: one order of the map fewer).
+    pub fn rate_gradient(&self, r: &[f64], u: &[f64], momentum: f64) -> (f64, DVector<f64>) {
+        let k = r.len();
+        let d = self.map_derivatives(r, 1);
+        let u = DVector::from_column_slice(u);
+        let g = (momentum - d.coupling.dot(&u)) / d.inertia;
+        let g_r = -(d.coupling_jacobian.transpose() * &u + &d.inertia_gradient * g) / d.inertia;
+        let mut gradient = DVector::zeros(2 * k);
+        gradient.rows_mut(0, k).copy_from(&g_r);
+        gradient
+            .rows_mut(k, k)
+            .copy_from(&(-&d.coupling / d.inertia));
+        (g, gradient)
+    }
+
     /// The body rate `g = (L0 - a . u) / J`, its exact gradient and Hessian in `(r, u)` (the `2k` variables `r`
     /// then `u`):
     /// `g_u = -a / J`, `g_r = -(D(a.u) + g DJ) / J`, `g_uu = 0`, `g_{u_j r_l} = -(D_l a_j + g_{u_j} D_l J) /

@@ -134,14 +134,20 @@ impl TreeControls<'_> {
                     Some(b) => dr.iter().zip(&phi[b]).map(|(a, p)| a + c * p).collect(),
                 };
                 let weight = w * h / 6.0;
-                theta += weight * self.tree.rate(&rs, us, self.momentum);
-                let (_, g, hg) = self.tree.rate_jet(&rs, us, self.momentum);
+                let (rate, g, hg) = if hess.is_some() {
+                    let (rate, g, hg) = self.tree.rate_jet(&rs, us, self.momentum);
+                    (rate, g, Some(hg))
+                } else {
+                    let (rate, g) = self.tree.rate_gradient(&rs, us, self.momentum);
+                    (rate, g, None)
+                };
+                theta += weight * rate;
                 accumulate(
                     &mut gradient,
                     hess.as_mut(),
                     weight,
                     &g,
-                    &hg,
+                    hg.as_ref(),
                     &drs,
                     &phi[at],
                     k,
@@ -229,7 +235,7 @@ fn accumulate(
     hessian: Option<&mut DMatrix<f64>>,
     weight: f64,
     g: &DVector<f64>,
-    hg: &DMatrix<f64>,
+    hg: Option<&DMatrix<f64>>,
     dr: &[f64],
     phi: &[f64],
     k: usize,
@@ -243,7 +249,7 @@ fn accumulate(
             gradient[joint * n + m] += weight * g[v] * values[m];
         }
     }
-    let Some(hessian) = hessian else {
+    let (Some(hessian), Some(hg)) = (hessian, hg) else {
         return;
     };
     for v in 0..2 * k {
@@ -254,9 +260,11 @@ fn accumulate(
             }
             let (a, b) = (row(v), row(x));
             let (jv, jx) = (v % k, x % k);
-            for m in 0..n {
-                for p in 0..n {
-                    hessian[(jv * n + m, jx * n + p)] += c * a[m] * b[p];
+            // Column by column: nalgebra's matrices are column-major.
+            for p in 0..n {
+                let column = c * b[p];
+                for m in 0..n {
+                    hessian[(jv * n + m, jx * n + p)] += column * a[m];
                 }
             }
         }
@@ -330,6 +338,18 @@ mod tests {
         };
         let flight = flight_of(&values, 100);
         let hessian = flight.hessian.clone().unwrap();
+        // The gradient alone (the search's flight) is the same, by one order of the map fewer.
+        let plain = TreeControls {
+            tree: &tree,
+            basis: &basis,
+            values: &values,
+            start: &start,
+            momentum: 0.4,
+        }
+        .fly(100, false);
+        assert!(plain.hessian.is_none());
+        assert!((&plain.gradient - &flight.gradient).amax() < 1e-14);
+        assert!((plain.final_state[2] - flight.final_state[2]).abs() < 1e-15);
         let h = 1e-5;
         for i in 0..values.len() {
             let (mut up, mut down) = (values.clone(), values.clone());
