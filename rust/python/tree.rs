@@ -85,6 +85,17 @@ fn extract_tree(tree: &Bound<'_, PyAny>) -> PyResult<PlanarTree> {
     Ok(PlanarTree::new(joints, links)?)
 }
 
+/// The tree and the joint positions `r`, both checked.
+fn positioned<'a>(
+    tree: &Bound<'_, PyAny>,
+    r: &'a PyReadonlyArray1<'_, f64>,
+) -> PyResult<(PlanarTree, &'a [f64])> {
+    let tree = extract_tree(tree)?;
+    let r = r.as_slice()?;
+    tree.check_positions(r)?;
+    Ok((tree, r))
+}
+
 /// `(J, a)` of the tree's angular momentum `L = J theta' + a . u` at the joint positions `r`.
 #[pyfunction]
 #[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
@@ -94,9 +105,7 @@ pub fn tree_momentum<'py>(
     r: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
     guard(|| {
-        let tree = extract_tree(tree)?;
-        let r = r.as_slice()?;
-        tree.check_state(r, r)?;
+        let (tree, r) = positioned(tree, &r)?;
         let (inertia, coupling) = tree.momentum_map(r);
         Ok((inertia, Array1::from(coupling).into_pyarray(py)))
     })
@@ -119,9 +128,7 @@ pub fn tree_momentum_derivatives<'py>(
     Bound<'py, PyArray3<f64>>,
 )> {
     guard(|| {
-        let tree = extract_tree(tree)?;
-        let r = r.as_slice()?;
-        tree.check_state(r, r)?;
+        let (tree, r) = positioned(tree, &r)?;
         let d = tree.momentum_derivatives(r);
         let k = r.len();
         let matrix = |m: &nalgebra::DMatrix<f64>| Array2::from_shape_fn((k, k), |(i, j)| m[(i, j)]);

@@ -269,8 +269,13 @@ impl PlanarTree {
 
     /// Checks `r` and `u` for the joints: `k` finite values each.
     pub fn check_state(&self, r: &[f64], u: &[f64]) -> Result<()> {
-        crate::error::finite_slice("r", r, self.joints())?;
+        self.check_positions(r)?;
         crate::error::finite_slice("u", u, self.joints())
+    }
+
+    /// Checks `r` for the joints: `k` finite values.
+    pub fn check_positions(&self, r: &[f64]) -> Result<()> {
+        crate::error::finite_slice("r", r, self.joints())
     }
 
     /// `J` and `a` at `r`, in any number type (`r.len()` must be `k`).
