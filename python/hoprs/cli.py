@@ -261,7 +261,8 @@ def _fly(args: argparse.Namespace) -> int:
     body = None if truth.body_mass is None else truth.body_mass * scale
     planned_for = dataclasses.replace(truth, body_mass=body, thigh_mass=truth.thigh_mass * scale)
     problem = _inputs(lambda: Problem(robot=planned_for, duration=args.duration, target=tuple(args.target)))
-    replanner = _inputs(lambda: Replanner(problem, rate=args.rate, budget=args.budget))
+    believed = args.servo_lag if args.believed_lag is None else args.believed_lag
+    replanner = _inputs(lambda: Replanner(problem, rate=args.rate, budget=args.budget, servo_lag=believed))
     flight = _inputs(
         lambda: fly(
             model,
@@ -277,7 +278,8 @@ def _fly(args: argparse.Namespace) -> int:
     steps = len(flight.t) - 1
     print(
         f"hoprs fly: {args.mjcf}, planned with body and thigh masses x {scale:g}, body rate {args.body_rate:g} "
-        f"rad/s at takeoff, servo lag {args.servo_lag:g} s, noise {args.noise:g} (MuJoCo, {steps} steps of "
+        f"rad/s at takeoff, servo lag {args.servo_lag:g} s (believed {believed:g} s), noise {args.noise:g} "
+        f"(MuJoCo, {steps} steps of "
         f"{flight.timestep:.3g} s, replans at {args.rate:g} Hz, {flight.wall_time:.1f} s)"
     )
     for name, errors in (("open loop", flight.open_loop_error), ("closed loop", flight.landing_error)):
@@ -439,6 +441,12 @@ def _parser() -> argparse.ArgumentParser:
         "--mass-error", type=float, default=0.0, metavar="E", help="plan for body and thigh masses x (1 + E)"
     )
     flying.add_argument("--servo-lag", type=float, default=0.0, metavar="S", help="first-order lag of the servos")
+    flying.add_argument(
+        "--believed-lag",
+        type=float,
+        metavar="S",
+        help="the lag the replanner leads the servos by, then fits (default: --servo-lag)",
+    )
     flying.add_argument("--noise", type=float, default=0.0, metavar="SD", help="sensor noise (rad, m, per s)")
     flying.add_argument("--seed", type=_nonnegative, default=0, help="the noise's seed")
     flying.add_argument("--rate", type=_positive, default=200.0, metavar="HZ", help="replans per second")

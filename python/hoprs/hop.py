@@ -1,5 +1,5 @@
-"""The hop's flight time, ``T = 2 v / g``, and the check of a positive number it needs: arithmetic only, so
-that every module may use it."""
+"""The hop's flight time, ``T = 2 v / g``, and the checks of a positive (or non-negative) number: arithmetic
+only, so that every module may use it."""
 
 from __future__ import annotations
 
@@ -18,6 +18,17 @@ def checked_positive(name: str, value: Any) -> float:
     number = float(value)
     if not (math.isfinite(number) and number > 0):
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return number
+
+
+def checked_nonnegative(name: str, value: Any) -> float:
+    """``value`` as a finite float ``>= 0``; ``TypeError`` for a non-number (``bool`` included), ``ValueError``
+    otherwise, both naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a float, got {type(value).__name__}")
+    number = float(value)
+    if not (math.isfinite(number) and number >= 0):
+        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
     return number
 
 

@@ -32,6 +32,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from .hop import checked_nonnegative as _nonnegative
 from .hop import checked_positive as _positive
 from .mjcf import Joints, joints, load_model, mujoco_module
 from .planning import simulate
@@ -320,14 +321,6 @@ class Flight:
         )
 
 
-def _nonnegative(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{name} must be a float, got {type(value).__name__}")
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be finite and >= 0, got {value}")
-    return float(value)
-
-
 def _measure(mujoco: Any, model: Any, data: Any, found: Joints, rest: Array, start_theta: float) -> Array:
     """``psi, l, theta`` and their rates from MuJoCo's state."""
     qpos = np.asarray(data.qpos, dtype=np.float64)
@@ -357,6 +350,7 @@ def _flown(
     found: Joints,
     problem: Any,
     reference: Any,
+    command: Any,
     tick: Any,
     *,
     step: float,
@@ -367,7 +361,9 @@ def _flown(
     body_rate: float,
 ) -> tuple[Array, Array]:
     """One flight: MuJoCo's ``q`` at every step and the servos' references; ``reference(t)`` gives
-    ``(psi, l, u1, u2)``, ``tick(t, measured)`` is called every ``every`` steps before the flight's end."""
+    ``(psi, l, u1, u2)``, ``command(t)`` the servos' position command ``(psi, l)`` (``None``: the reference's,
+    with its rate and acceleration fed forward), ``tick(t, measured)`` is called every ``every`` steps before
+    the flight's end."""
     model = copy.copy(base)
     data = mujoco.MjData(model)
     start = problem.start
@@ -403,10 +399,23 @@ def _flown(
         mid = t + 0.5 * step
         psi, leg, u1, u2 = reference(mid)
         if lag > 0:
-            # A first-order lag of the servos' reference, exact over the step for a reference held on it.
-            target = np.array([psi, leg])
+            # A first-order lag of the servos' command, exact over the step for a command held on it.
+            target = np.array([psi, leg] if command is None else command(mid))
             lagged = target + keep * (lagged - target)
-            position, rate, accel = lagged, (target - lagged) / lag, np.zeros(2)
+            position, rate = lagged, (target - lagged) / lag
+            # The lag's own acceleration, (c' - p') / tau, fed forward: the joint then follows the lag's output
+            # within the stiff servo's error, where a fast command would leave it a / omega^2 behind.
+            if command is None:
+                slope = np.array([u1, u2])
+            else:
+                later, earlier = command(min(t + step, problem.duration)), command(max(t, 0.0))
+                slope = (np.array(later) - np.array(earlier)) / step
+            accel = (slope - rate) / lag
+        elif command is not None:
+            # Servos without a lag follow a command that leads the plan: the joints run ahead of it.
+            position = np.array(command(mid))
+            rate = (np.array(command(min(t + step, problem.duration))) - np.array(command(max(t, 0.0)))) / step
+            accel = np.zeros(2)
         else:
             before, after = reference(max(t, 0.0)), reference(min(t + step, problem.duration))
             position = np.array([psi, leg])
@@ -445,11 +454,12 @@ def fly(
     The robot starts as :func:`replay` starts it, plus a body rate ``body_rate`` [rad/s] at takeoff that the
     plans were not told of. Every ``1 / replanner.rate`` s the replanner sees MuJoCo's ``psi, l, theta`` and
     their rates, each with Gaussian noise of standard deviation ``noise`` (rad, m, rad/s, m/s) drawn from
-    ``numpy.random.default_rng(seed)``; between ticks the servos track :meth:`hoprs.Replanner.reference`
-    through a first-order lag of time constant ``servo_lag`` [s] (0: none, velocity and acceleration fed
-    forward as in :func:`replay`). ``timestep`` and ``bandwidth`` are :func:`replay`'s; the step is made to
-    divide the tick as well. The replanner is stepped in place: its :attr:`~hoprs.Replanner.log` is the
-    flight's."""
+    ``numpy.random.default_rng(seed)``; between ticks the servos follow :meth:`hoprs.Replanner.command`
+    through a first-order lag of time constant ``servo_lag`` [s], the servos' true lag, which the replanner
+    believes to be its own ``servo_lag`` (0: none, the reference's velocity and acceleration fed forward as in
+    :func:`replay`). The open loop sends the first plan's command led by the same believed lag. ``timestep``
+    and ``bandwidth`` are :func:`replay`'s; the step is made to divide the tick as well. The replanner is
+    stepped in place: its :attr:`~hoprs.Replanner.log` is the flight's."""
     from .replan import Replanner, _evaluate, _segment
 
     if not isinstance(replanner, Replanner):
@@ -491,9 +501,14 @@ def fly(
             )
 
     opening = _segment(0.0, replanner.first_plan)
+    lead = replanner.servo_lag
 
     def open_reference(t: float) -> tuple[float, float, float, float]:
         return _evaluate(opening, min(max(t, 0.0), duration))
+
+    def open_command(t: float) -> tuple[float, float]:
+        psi, leg, u1, u2 = open_reference(t)
+        return psi + lead * u1, leg + lead * u2
 
     def no_tick(t: float, measured: Array) -> None:
         return None
@@ -505,6 +520,7 @@ def fly(
             found,
             problem,
             reference,
+            command if lead > 0 else None,
             on_tick,
             step=step,
             steps=steps,
@@ -513,7 +529,10 @@ def fly(
             lag=lag,
             body_rate=body_rate,
         )
-        for reference, on_tick in ((open_reference, no_tick), (replanner.reference, tick))
+        for reference, command, on_tick in (
+            (open_reference, open_command, no_tick),
+            (replanner.reference, replanner.command, tick),
+        )
     ]
     (open_q, _), (q, refs) = flights
     target = np.asarray(problem.target, dtype=np.float64)

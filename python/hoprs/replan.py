@@ -11,6 +11,13 @@ or takes longer than its tick, leaves the plan in force, and the log says so (a 
 replan's warm start, so a large change, such as the first measured momentum, converges over a few ticks).
 Near the end, where too little time is left to turn the body, the plan in force is held to the end.
 
+A real servo lags its command. Told its lag (``servo_lag``, a first-order lag ``p' = (c - p) / tau`` per
+joint), the replanner leads it: :meth:`Replanner.command` is ``c = r + tau r'`` of the planned motion ``r``, under
+which the lagging joint follows ``r`` itself (the lag's exact inverse), so the joints land where the plan ends,
+with ``r' = 0`` there (the plan's zero input), and the body turns as planned. A lag believed ``tau_b`` where it is
+``tau`` leaves the joint ``e' = ((tau_b - tau) r' - e) / tau`` off the plan: an error that follows the joints'
+rate and dies out as it does at the end.
+
 A replan is not interrupted: lateness is found when the polish returns (its SQP iterations are bounded), so a
 replan can overrun its tick by the polish's own time; its plan is then not put in force.
 """
@@ -28,9 +35,11 @@ import numpy.typing as npt
 
 from . import _hoprs
 from .config import Problem, checked_int
+from .hop import checked_nonnegative as _nonnegative
 from .hop import checked_positive as _positive
 from .planning import POLISHED_SWARM, optimize, warm_only
 from .results import Result
+from .servo import LagFit
 
 __all__ = ["Replanner", "Tick"]
 
@@ -92,6 +101,10 @@ def _evaluate(segment: _Segment, t: float) -> tuple[float, float, float, float]:
     return float(q[0]), float(q[1]), float(u[0]), float(u[1])
 
 
+def _within(value: float, bounds: tuple[float, float] | None) -> float:
+    return value if bounds is None else min(max(value, bounds[0]), bounds[1])
+
+
 def _measured(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise TypeError(f"Replanner.step: {name} must be a float, got {type(value).__name__}")
@@ -120,12 +133,17 @@ class Replanner:
     first-order lag of 10 ms on ``examples/heavy_thigh.xml`` the joints end 3e-2 off their targets) and the
     sensors' noise into the reference.
 
-    Each :meth:`step` ``(t, psi=, l=, theta=, psi_rate=, l_rate=, theta_rate=)`` is one tick;
-    :meth:`reference` ``(t)`` is the plan in force at any ``t``, ``(psi, l, u1, u2)``, for the servos between
-    ticks; :attr:`log` has a :class:`Tick` per step.
+    ``servo_lag`` is the time constant [s] of the servos' first-order lag, as far as it is known (0: servos that
+    follow their command at once): :meth:`command` leads the servos by it. With ``fit_lag`` (the default) each
+    joint's lag is fitted to the ticks' measurements from there on (:class:`hoprs.servo.LagFit`;
+    :attr:`servo_lags`), so that a lag known within some error still lands the joints.
 
-    A ``rate``, ``budget``, ``hold``, ``tolerance``, ``joints`` or ``rk4_steps`` out of range raises
-    ``ValueError`` naming it."""
+    Each :meth:`step` ``(t, psi=, l=, theta=, psi_rate=, l_rate=, theta_rate=)`` is one tick;
+    :meth:`reference` ``(t)`` is the plan in force at any ``t``, ``(psi, l, u1, u2)``; :meth:`command` ``(t)``
+    the servos' position command ``(psi, l)`` between ticks; :attr:`log` has a :class:`Tick` per step.
+
+    A ``rate``, ``budget``, ``hold``, ``tolerance``, ``joints``, ``rk4_steps`` or ``servo_lag`` out of range
+    raises ``ValueError`` naming it."""
 
     def __init__(
         self,
@@ -138,6 +156,8 @@ class Replanner:
         tolerance: float = 1e-3,
         joints: str = "reference",
         rk4_steps: int = 50,
+        servo_lag: float = 0.0,
+        fit_lag: bool = True,
     ) -> None:
         if not isinstance(problem, Problem):
             raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
@@ -160,6 +180,11 @@ class Replanner:
         ):
             raise ValueError(f"tolerance must be a finite float >= 0, got {tolerance!r}")
         self.tolerance = float(tolerance)
+        self.servo_lag = _nonnegative("servo_lag", servo_lag)
+        if not isinstance(fit_lag, bool):
+            raise TypeError(f"fit_lag must be a bool, got {type(fit_lag).__name__}")
+        self.fit_lag = fit_lag
+        self._lags = LagFit(self.servo_lag)
         if joints not in ("reference", "measured"):
             raise ValueError(f'joints must be "reference" or "measured", got {joints!r}')
         self.joints = joints
@@ -217,6 +242,29 @@ class Replanner:
                 return _evaluate(segment, t)
         return _evaluate(self._segments[0], t)
 
+    def command(self, t: float) -> tuple[float, float]:
+        """The servos' position command ``(psi, l)`` at flight time ``t``: the plan in force led by the
+        servos' lag, ``r(t) + servo_lag * r'(t)``, under which a servo of that first-order lag follows
+        :meth:`reference` itself, within the robot's hip and leg limits (:attr:`servo_lags` are the lags
+        fitted so far). Without a lag it is the reference's ``(psi, l)``."""
+        psi, leg, u1, u2 = self.reference(t)
+        if self.servo_lag == 0.0:
+            return psi, leg
+        lags = self.servo_lags
+        limits = self.problem.robot.limits
+        # A first-order lag's output is a running average of its input: a command within the joint's range
+        # keeps the joint within it, where the lead alone would overshoot a range the plan touches.
+        return _within(psi + lags[0] * u1, limits.hip), _within(leg + lags[1] * u2, limits.leg)
+
+    @property
+    def servo_lags(self) -> tuple[float, float]:
+        """The lags [s] the commands lead the hip's and the leg's servos by: ``servo_lag`` as fitted to the
+        ticks so far (:class:`hoprs.servo.LagFit`), or as given where ``fit_lag`` is False."""
+        if not self.fit_lag:
+            return self.servo_lag, self.servo_lag
+        hip, leg = self._lags.lags
+        return float(hip), float(leg)
+
     def _refusal(self, psi: float, leg: float, values: dict[str, float]) -> tuple[str | None, float, float]:
         """Why the measurement cannot be planned from (``None`` where it can), and ``psi``, ``l`` moved onto a
         limit they are within ``tolerance`` of."""
@@ -251,6 +299,7 @@ class Replanner:
         t = self._time("t", t)
         if self._last is not None and t <= self._last:
             raise ValueError(f"t must increase from tick to tick: got {t} after {self._last}")
+        since = t - (self._last or 0.0)
         self._last = t
         values = {
             "psi": _measured("psi", psi),
@@ -261,6 +310,13 @@ class Replanner:
             "theta_rate": _measured("theta_rate", theta_rate),
         }
         state = (values["psi"], values["l"], values["theta"])
+        if self.fit_lag and self.servo_lag > 0 and all(math.isfinite(v) for v in values.values()):
+            self._lags.add(
+                since,
+                np.array(self.command(t)),
+                np.array([values["psi"], values["l"]]),
+                np.array([values["psi_rate"], values["l_rate"]]),
+            )
         why, psi_c, l_c = self._refusal(values["psi"], values["l"], values)
         robot = self.problem.robot
         momentum = j = a = b = math.nan

@@ -1,0 +1,125 @@
+"""Servos in the closed loop: the replanner's command leads a first-order servo lag so that the joints follow the
+plan (checked against SciPy's integration of the lag), the lag is fitted from the ticks, and a real hop's flight
+(0.3-0.6 s) flown in MuJoCo with a 10 ms lag believed as 8 ms, the model 10% heavy, an untold takeoff rate of
+0.3 rad/s and noise at 500 Hz with a budget of one tick lands the body within 0.1 deg and the joints within
+2e-3, every limit held."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import hoprs
+from hoprs.mujoco import fly
+from hoprs.servo import LagFit
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+TARGET = (-0.4, 0.15, 0.1)
+
+
+def mistaken(path: Path, duration: float) -> hoprs.Problem:
+    truth = hoprs.Robot.from_mjcf(path)
+    assert truth.body_mass is not None
+    model = dataclasses.replace(truth, body_mass=1.1 * truth.body_mass, thigh_mass=1.1 * truth.thigh_mass)
+    return hoprs.Problem(duration=duration, target=TARGET, robot=model)
+
+
+@pytest.fixture(scope="module")
+def hop() -> hoprs.Result:
+    return hoprs.optimize(hoprs.Problem(duration=0.4, target=TARGET))
+
+
+def test_the_command_leads_a_first_order_lag_onto_the_plan(hop: hoprs.Result) -> None:
+    lag = 0.01
+    rp = hoprs.Replanner(hop.problem, rate=500.0, plan=hop, servo_lag=lag, fit_lag=False)
+
+    def servo(t: float, p: np.ndarray) -> np.ndarray:
+        return (np.array(rp.command(min(t, hop.problem.duration))) - p) / lag
+
+    times = np.linspace(0.0, hop.problem.duration, 401)
+    flown = solve_ivp(servo, (0.0, times[-1]), hop.problem.start[:2], t_eval=times, rtol=1e-11, atol=1e-12)
+    planned = np.array([rp.reference(float(t))[:2] for t in times])
+    # The lag's exact inverse, but for the knots where the plan's acceleration jumps and the command with it.
+    assert np.abs(flown.y.T - planned).max() < 1e-7
+    np.testing.assert_allclose(flown.y[:, -1], TARGET[:2], atol=1e-7)
+    # Without the lead the same servo ends behind the plan by about lag * rate.
+    still = hoprs.Replanner(hop.problem, rate=500.0, plan=hop)
+    assert still.command(0.2) == still.reference(0.2)[:2]
+    behind = solve_ivp(
+        lambda t, p: (np.array(still.command(min(t, times[-1]))) - p) / lag, (0.0, times[-1]), hop.problem.start[:2]
+    )
+    assert np.abs(behind.y[:, -1] - TARGET[:2]).max() > 1e-3
+
+
+def test_the_command_stays_within_the_joints_limits() -> None:
+    robot = hoprs.Robot.from_mjcf(EXAMPLES / "heavy_thigh.xml")
+    problem = hoprs.Problem(duration=0.45, target=(-0.4, 0.15, 0.2), robot=robot)
+    plan = hoprs.optimize(problem)
+    rp = hoprs.Replanner(problem, rate=500.0, plan=plan, servo_lag=0.05, fit_lag=False)
+    times = np.linspace(0.0, problem.duration, 2001)
+    commands = np.array([rp.command(float(t)) for t in times])
+    references = np.array([rp.reference(float(t)) for t in times])
+    low, high = problem.robot.limits.leg
+    # The plan presses the leg's stop, where the lead alone would overshoot it.
+    assert references[:, 1].max() == pytest.approx(high, abs=1e-4)
+    assert (references[:, 1] + 0.05 * references[:, 3]).max() > high + 1e-2
+    assert commands[:, 1].max() <= high and commands[:, 1].min() >= low
+    # Where the clamp is not engaged, the command is the plan led by the lag.
+    free = (commands[:, 1] > low) & (commands[:, 1] < high)
+    np.testing.assert_allclose(commands[free, 1], references[free, 1] + 0.05 * references[free, 3], atol=1e-12)
+
+
+def test_the_lag_fit_recovers_a_first_order_lag_from_its_ticks() -> None:
+    fit = LagFit(0.008)
+    np.testing.assert_array_equal(fit.lags, [0.008, 0.008])
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        rate = rng.normal(0.0, 3.0, size=2)
+        position = rng.normal(size=2)
+        fit.add(0.002, position + np.array([0.010, 0.014]) * rate, position, rate)
+    # The prior's weight is 1e-2 against sum rate^2 dt ~ 3.6: the lag within 0.3% of the truth.
+    np.testing.assert_allclose(fit.lags, [0.010, 0.014], rtol=3e-3)
+    # A joint that never moves keeps the believed lag.
+    still = LagFit(0.008)
+    still.add(0.002, np.array([1.0, 0.0]), np.array([0.5, 0.0]), np.zeros(2))
+    np.testing.assert_array_equal(still.lags, [0.008, 0.008])
+
+
+@pytest.mark.parametrize("name", ["paper_20kg.xml", "heavy_thigh.xml"])
+@pytest.mark.parametrize("duration", [0.3, 0.6])
+def test_a_hop_behind_lagging_servos_lands_on_target(name: str, duration: float) -> None:
+    path = EXAMPLES / name
+    problem = mistaken(path, duration)
+    plan = hoprs.optimize(problem)
+    limits = hoprs.Robot.from_mjcf(path).limits
+    for seed in (0, 1):
+        replanner = hoprs.Replanner(problem, rate=500.0, plan=plan, servo_lag=0.008)  # budget: one tick
+        flight = fly(path, replanner, body_rate=0.3, servo_lag=0.01, noise=1e-4, seed=seed)
+        assert abs(math.degrees(flight.open_loop_theta_error)) > 3.0
+        assert abs(math.degrees(flight.theta_error)) < 0.1
+        assert np.abs(flight.landing_error[:2]).max() < 2e-3
+        for c, bounds in ((0, limits.hip), (1, limits.leg)):
+            if bounds is not None:
+                assert bounds[0] - 1e-9 <= flight.q[:, c].min() and flight.q[:, c].max() <= bounds[1] + 1e-9
+        # The fit found the true lag of both servos.
+        np.testing.assert_allclose(replanner.servo_lags, 0.01, rtol=0.02)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"servo_lag": -0.01}, ValueError, "servo_lag must be finite and >= 0"),
+        ({"servo_lag": "10 ms"}, TypeError, "servo_lag must be a float"),
+        ({"fit_lag": 1}, TypeError, "fit_lag must be a bool"),
+    ],
+)
+def test_bad_servo_settings_are_refused_by_name(
+    hop: hoprs.Result, kwargs: dict[str, object], error: type[Exception], match: str
+) -> None:
+    with pytest.raises(error, match=match):
+        hoprs.Replanner(hop.problem, plan=hop, **kwargs)  # type: ignore[arg-type]
