@@ -13,7 +13,8 @@ ALLOWED = {
     "dynamics": {"error", "controls"},
     "optim": {"error"},
     "planning": {"error", "controls", "dynamics", "optim"},
-    "python": {"error", "controls", "dynamics", "optim", "planning"},
+    "closed_loop": {"error", "controls", "dynamics", "optim", "planning"},
+    "python": {"error", "controls", "dynamics", "optim", "planning", "closed_loop"},
 }
 # Planning's layers, the folders of rust/planning/, bottom first: each may use those before it.
 PLANNING = ["problem", "derivatives", "solvers", "run"]

@@ -1,10 +1,15 @@
-"""Closed loop in flight, measured: each MuJoCo robot of ``examples/`` flown by ``hoprs.Replanner`` at 200 Hz with
-the planner's model 10% off in the body and thigh masses, a takeoff body rate of 0.02 rad/s it was not told of,
-a 10 ms servo lag and sensor noise of 1e-4; the landing errors open and closed loop, and the time of every
-replan on one core (``Tick.replan_time``: building the replan's problem and the core's warm-started polish, with
-the Python around it). Writes ``docs/figures/replan_times.png`` (the replan times) and
-``docs/figures/replan_flight.png`` (the flight of the last robot with seed 0, the flight of ``hoprs fly`` in the
-replanning tutorial). Run: ``python benches/replan.py [--core 0] [--seeds 3] [--out docs/figures]``."""
+"""Closed loop in flight, measured: each MuJoCo robot of ``examples/`` flown by ``hoprs.Replanner`` with the
+planner's model 10% off in the body and thigh masses, a takeoff body rate it was not told of, servo lag and
+sensor noise; the landing errors open and closed loop, and the time of every tick on one core, split into the
+core's replan (``Tick.replan_time``: the shrunk problem, the warm-started polish and the plan put in force,
+timed in Rust) and the Python around it (the measurement's checks, the call, the log's row).
+
+Two parts. The flight of the replanning tutorial (5 s, 200 Hz, 0.02 rad/s, a 10 ms lag the replanner is not
+told of, ``budget=None``), three seeds per robot; it writes ``docs/figures/replan_times.png`` (the replan times)
+and ``docs/figures/replan_flight.png`` (the last robot's flight with seed 0). Then real hops (``--hops``): flights
+of 0.25-0.6 s, a takeoff rate of 0.3 rad/s, true lags of 5-20 ms believed 20% short, loops of 200-1000 Hz with a
+budget of one tick: the landing, the ticks that came late and the tick's time (median, p99).
+Run: ``python benches/replan.py [--core 0] [--seeds 3] [--hops] [--out docs/figures]``."""
 
 from __future__ import annotations
 
@@ -15,12 +20,10 @@ import os
 import platform
 import time
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 import hoprs
-import hoprs.replan
 from hoprs.mujoco import fly
 from hoprs.plotting import flight_figure, new_figure, save
 
@@ -28,74 +31,67 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 ROBOTS = ("paper_20kg.xml", "paper_20kg_planar.xml", "heavy_thigh.xml")
 
 
-#: The CPU time of every warm-started polish, beside the replanner's wall times: on a machine shared with
-#: other jobs, a replan that the scheduler preempts shows a time slice more on the wall than on the CPU.
-CPU: list[float] = []
-_polish = hoprs.replan.warm_only
-
-
-def _timed(*args: Any, **kwargs: Any) -> Any:
-    started = time.thread_time()
-    out = _polish(*args, **kwargs)
-    CPU.append(time.thread_time() - started)
-    return out
-
-
-hoprs.replan.warm_only = _timed
-
-
-def flight(name: str, seed: int) -> hoprs.mujoco.Flight:
+def mistaken(name: str, **problem: object) -> hoprs.Problem:
     truth = hoprs.Robot.from_mjcf(EXAMPLES / name)
     assert truth.body_mass is not None
     model = dataclasses.replace(truth, body_mass=1.1 * truth.body_mass, thigh_mass=1.1 * truth.thigh_mass)
-    replanner = hoprs.Replanner(hoprs.Problem(robot=model), rate=200.0, budget=None)
-    return fly(EXAMPLES / name, replanner, body_rate=0.02, servo_lag=0.01, noise=1e-4, seed=seed)
+    return hoprs.Problem(robot=model, **problem)  # type: ignore[arg-type]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--core", type=int, default=0, help="the one core to run on (-1: any)")
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "docs" / "figures"))
-    args = parser.parse_args()
-    if args.core >= 0 and hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {args.core})
-    print(f"hoprs {hoprs.__version__}, {platform.machine()}, {os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}")
+def timed(replanner: hoprs.Replanner) -> list[float]:
+    """Wraps ``replanner.step`` to record each tick's wall time [s] on the calling thread."""
+    ticks: list[float] = []
+    step = replanner.step
+
+    def stepped(*args: object, **kwargs: float) -> hoprs.Tick:
+        began = time.perf_counter()
+        out = step(*args, **kwargs)  # type: ignore[arg-type]
+        ticks.append(time.perf_counter() - began)
+        return out
+
+    replanner.step = stepped  # type: ignore[method-assign]
+    return ticks
+
+
+def flight(name: str, seed: int) -> tuple[hoprs.mujoco.Flight, list[float]]:
+    replanner = hoprs.Replanner(mistaken(name), rate=200.0, budget=None)
+    ticks = timed(replanner)
+    return fly(EXAMPLES / name, replanner, body_rate=0.02, servo_lag=0.01, noise=1e-4, seed=seed), ticks
+
+
+def tutorial(seeds: int, out: Path) -> None:
+    print("the tutorial's flight: 5 s, 200 Hz, body rate 0.02 rad/s, 10 ms servo lag, budget None")
     print(
         f"{'robot':24} {'seed':>4} {'open loop theta':>16} {'closed loop theta':>18} {'psi, l landed':>20} "
         f"{'replans':>8} {'median':>9} {'p90':>9} {'max':>9}"
     )
     times: dict[str, list[float]] = {}
+    python: list[float] = []
     shown = None
     for name in ROBOTS:
-        for seed in range(args.seeds):
-            last = flight(name, seed)
+        for seed in range(seeds):
+            last, ticks = flight(name, seed)
             if seed == 0:
                 shown = last
             spent = [t.replan_time for t in last.log if t.replanned]
-            times.setdefault(name, []).extend(spent)
+            python.extend(w - t.replan_time for w, t in zip(ticks, last.log, strict=True) if t.replanned)
+            times.setdefault(name, []).extend(w for w, t in zip(ticks, last.log, strict=True) if t.replanned)
             e, o = last.landing_error, last.open_loop_error
             print(
                 f"{name:24} {seed:4d} {math.degrees(o[2]):+12.4f} deg {math.degrees(e[2]):+14.4f} deg "
                 f"{e[0]:+9.1e} {e[1]:+9.1e} {len(spent):8d} {1e3 * np.median(spent):6.3f} ms "
                 f"{1e3 * np.percentile(spent, 90):6.3f} ms {1e3 * max(spent):6.3f} ms"
             )
-    every = np.concatenate([np.asarray(v) for v in times.values()])
+    every = 1e3 * np.concatenate([np.asarray(v) for v in times.values()])
     print(
-        f"all replans: {every.size}, median {1e3 * np.median(every):.3f} ms, 90% within "
-        f"{1e3 * np.percentile(every, 90):.3f} ms, 99% within {1e3 * np.percentile(every, 99):.3f} ms "
-        f"(the tick is 5 ms)"
+        f"all replanning ticks: {every.size}, median {np.median(every):.3f} ms, 90% within "
+        f"{np.percentile(every, 90):.3f} ms, 99% within {np.percentile(every, 99):.3f} ms (the tick is 5 ms); "
+        f"the Python around the core: median {1e3 * np.median(python):.3f} ms"
     )
-    cpu = 1e3 * np.asarray(CPU)
-    print(
-        f"their polishes' CPU time: median {np.median(cpu):.3f} ms, 99% within {np.percentile(cpu, 99):.3f} ms, "
-        f"longest {cpu.max():.3f} ms"
-    )
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     figure = new_figure(6.4, 3.4)
     axes = figure.subplots()
-    bins = np.linspace(0.0, 1.5, 61)
+    bins = np.linspace(0.0, 1.0, 51)
     for name, v in times.items():
         axes.hist(
             1e3 * np.asarray(v),
@@ -104,14 +100,65 @@ def main() -> None:
             linewidth=1.4,
             label=f"{name} (median {1e3 * np.median(v):.3f} ms)",
         )
-    axes.axvline(0.5, color="C3", linestyle="--", linewidth=1.0, label="0.5 ms")
-    axes.set_xlabel("replan time [ms], one core (Python step and warm-started polish)")
+    axes.axvline(0.25, color="C3", linestyle="--", linewidth=1.0, label="0.25 ms")
+    axes.set_xlabel("tick time [ms], one core (the Python step with the core's replan)")
     axes.set_ylabel("replans")
     axes.legend(fontsize=8)
     axes.grid(alpha=0.3)
     print(f"wrote {save(figure, out / 'replan_times.png')}")
     assert shown is not None
     print(f"wrote {save(flight_figure(shown), out / 'replan_flight.png')}")
+
+
+def hops(seeds: int) -> None:
+    print()
+    print("real hops: body rate 0.3 rad/s, true lag believed 0.8x, noise 1e-4, budget one tick; the worst over seeds")
+    print(
+        f"{'robot':22} {'T [s]':>6} {'lag':>5} {'rate':>6} {'theta [deg]':>12} {'psi, l':>8} {'late':>5} "
+        f"{'tick median':>12} {'p99':>9} {'core median':>12}"
+    )
+    for name in ROBOTS:
+        for duration in (0.25, 0.4, 0.6):
+            problem = mistaken(name, duration=duration, target=(-0.4, 0.15, 0.1))
+            plan = hoprs.optimize(problem)
+            for lag in (0.005, 0.01, 0.02):
+                for rate in (200.0, 500.0, 1000.0):
+                    theta = joints = 0.0
+                    late = 0
+                    ticks: list[float] = []
+                    core: list[float] = []
+                    for seed in range(seeds):
+                        rp = hoprs.Replanner(problem, rate=rate, plan=plan, servo_lag=0.8 * lag)
+                        walls = timed(rp)
+                        f = fly(EXAMPLES / name, rp, body_rate=0.3, servo_lag=lag, noise=1e-4, seed=seed)
+                        theta = max(theta, abs(math.degrees(f.theta_error)))
+                        joints = max(joints, float(np.abs(f.landing_error[:2]).max()))
+                        late += sum(1 for t in f.log if "over the budget" in t.status)
+                        ran = [k for k, t in enumerate(f.log) if t.replan_time > 0]
+                        ticks.extend(walls[k] for k in ran)
+                        core.extend(f.log[k].replan_time for k in ran)
+                    tick = 1e3 * np.asarray(ticks)
+                    print(
+                        f"{name:22} {duration:6.2f} {1e3 * lag:3.0f}ms {rate:6.0f} {theta:12.4f} {joints:8.1e} "
+                        f"{late:5d} {np.median(tick):9.3f} ms {np.percentile(tick, 99):6.3f} ms "
+                        f"{1e3 * np.median(core):9.3f} ms"
+                    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--core", type=int, default=0, help="the one core to run on (-1: any)")
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--hops", action="store_true", help="real hops only, not the tutorial's flight")
+    parser.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "docs" / "figures"))
+    args = parser.parse_args()
+    if args.core >= 0 and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {args.core})
+    print(f"hoprs {hoprs.__version__}, {platform.machine()}, {os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}")
+    if args.hops:
+        hops(args.seeds)
+    else:
+        tutorial(args.seeds, Path(args.out))
 
 
 if __name__ == "__main__":

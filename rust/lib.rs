@@ -1,16 +1,18 @@
 //! hoprs: minimum-energy attitude motions for a one-legged hopping robot in flight.
 //!
-//! The core is four layers, each using only those listed before it (and [`error`]):
+//! The core is five layers, each using only those listed before it (and [`error`]):
 //! - [`controls`]: the controls as natural cubic splines with zero ends or, for comparison, Fourier series;
 //! - [`dynamics`]: the robot and the angular-momentum constraint (Eq. 3), integrated by RK4 in a vectorised
 //!   hot loop;
 //! - [`optim`]: the optimisers over a generic [`Objective`]: the paper's particle swarm, BFGS and a genetic
 //!   algorithm, which know nothing of robots;
 //! - [`planning`]: the problem and its cost (Eq. 6), the search over the knot values that meet the linear
-//!   part of the target exactly, and the SQP polish into the exact constrained optimum.
+//!   part of the target exactly, and the SQP polish into the exact constrained optimum;
+//! - [`closed_loop`]: the shrinking-horizon replanner of a flight in progress, every tick in the core.
 //!
 //! The Python binding (`python/`, behind the `python` feature) sits on top and is not part of the Rust API.
 
+pub mod closed_loop;
 pub mod controls;
 pub mod dynamics;
 pub mod error;

@@ -16,7 +16,6 @@ from scipy.integrate import solve_ivp
 
 import hoprs
 from hoprs.mujoco import fly
-from hoprs.servo import LagFit
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 TARGET = (-0.4, 0.15, 0.1)
@@ -74,20 +73,24 @@ def test_the_command_stays_within_the_joints_limits() -> None:
     np.testing.assert_allclose(commands[free, 1], references[free, 1] + 0.05 * references[free, 3], atol=1e-12)
 
 
-def test_the_lag_fit_recovers_a_first_order_lag_from_its_ticks() -> None:
-    fit = LagFit(0.008)
-    np.testing.assert_array_equal(fit.lags, [0.008, 0.008])
-    rng = np.random.default_rng(0)
-    for _ in range(200):
-        rate = rng.normal(0.0, 3.0, size=2)
-        position = rng.normal(size=2)
-        fit.add(0.002, position + np.array([0.010, 0.014]) * rate, position, rate)
-    # The prior's weight is 1e-2 against sum rate^2 dt ~ 3.6: the lag within 0.3% of the truth.
-    np.testing.assert_allclose(fit.lags, [0.010, 0.014], rtol=3e-3)
-    # A joint that never moves keeps the believed lag.
-    still = LagFit(0.008)
-    still.add(0.002, np.array([1.0, 0.0]), np.array([0.5, 0.0]), np.zeros(2))
-    np.testing.assert_array_equal(still.lags, [0.008, 0.008])
+def test_the_lag_fit_finds_a_lag_believed_too_short_from_the_ticks(hop: hoprs.Result) -> None:
+    # Ticks of an ideal first-order servo of 10 ms: the command in force, and a joint that lags it exactly.
+    rp = hoprs.Replanner(hop.problem, rate=500.0, plan=hop, servo_lag=0.008, budget=None, hold=0.39)
+    assert rp.servo_lags == (0.008, 0.008)
+    moved = np.zeros(2)  # sum of rate^2 dt: what the data weigh against the prior's 1e-2
+    for k in range(1, 300):
+        t = k / 1000.0
+        command = np.array(rp.command(t))
+        u1, u2 = rp.reference(t)[2:]
+        # The joint where the true lag has it: p = c - tau p', with p' = the plan's rate.
+        position = command - 0.010 * np.array([u1, u2])
+        rp.step(t, psi=position[0], l=position[1], theta=0.0, psi_rate=u1, l_rate=u2, theta_rate=0.0)
+        moved += 1e-3 * np.array([u1, u2]) ** 2
+    # Least squares with the believed lag as a prior of weight 1e-2: exact, and near the true lag.
+    np.testing.assert_allclose(rp.servo_lags, (1e-2 * 0.008 + moved * 0.010) / (1e-2 + moved), rtol=1e-9)
+    np.testing.assert_allclose(rp.servo_lags, 0.010, rtol=2e-2)
+    fixed = hoprs.Replanner(hop.problem, rate=500.0, plan=hop, servo_lag=0.008, fit_lag=False)
+    assert fixed.servo_lags == (0.008, 0.008)
 
 
 @pytest.mark.parametrize("name", ["paper_20kg.xml", "heavy_thigh.xml"])

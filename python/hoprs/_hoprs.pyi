@@ -1,13 +1,14 @@
 """The compiled core of hoprs (private: use the ``hoprs`` package)."""
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
 
 __all__ = [
     "InfeasibleError",
+    "ReplanCore",
     "UndecidedError",
     "__version__",
     "check_problem",
@@ -39,6 +40,36 @@ def check_robot(robot: Any) -> None: ...
 def check_problem(problem: Any) -> None: ...
 def check_swarm(swarm: Any, dimension: int) -> None: ...
 def momentum_coefficients(robot: Any, psi: float, l: float) -> tuple[float, float, float]: ...
+
+@final
+class ReplanCore:
+    """The replanner of one flight in the core (see ``hoprs.Replanner``, which checks every setting first)."""
+
+    def __new__(
+        cls,
+        problem: Any,
+        params: npt.NDArray[np.float64],
+        *,
+        hold: float,
+        tolerance: float,
+        from_reference: bool,
+        rk4_steps: int,
+        servo_lag: float,
+        fit_lag: bool,
+        budget: float | None,
+        iterations: int,
+    ) -> ReplanCore: ...
+    def reference(self, t: float) -> tuple[float, float, float, float]: ...
+    def command(self, t: float) -> tuple[float, float]: ...
+    def servo_lags(self) -> tuple[float, float]: ...
+    def step(
+        self, t: float, psi: float, l: float, theta: float, psi_rate: float, l_rate: float, theta_rate: float
+    ) -> tuple[str, str, float, float, float, int]: ...
+    def __len__(self) -> int: ...
+    def segment(
+        self, index: int
+    ) -> tuple[float, npt.NDArray[np.float64], tuple[float, float, float], tuple[float, float], float, float]: ...
+
 def optimize(
     problem: Any,
     swarm: Any,

@@ -460,7 +460,7 @@ def fly(
     :func:`replay`). The open loop sends the first plan's command led by the same believed lag. ``timestep``
     and ``bandwidth`` are :func:`replay`'s; the step is made to divide the tick as well. The replanner is
     stepped in place: its :attr:`~hoprs.Replanner.log` is the flight's."""
-    from .replan import Replanner, _evaluate, _segment
+    from .replan import Replanner
 
     if not isinstance(replanner, Replanner):
         raise TypeError(f"replanner must be a hoprs.Replanner, got {type(replanner).__name__}")
@@ -500,15 +500,14 @@ def fly(
                 theta_rate=seen[5],
             )
 
-    opening = _segment(0.0, replanner.first_plan)
+    opening = replanner.open_loop()
     lead = replanner.servo_lag
 
     def open_reference(t: float) -> tuple[float, float, float, float]:
-        return _evaluate(opening, min(max(t, 0.0), duration))
+        return opening.reference(min(max(t, 0.0), duration))
 
     def open_command(t: float) -> tuple[float, float]:
-        psi, leg, u1, u2 = open_reference(t)
-        return psi + lead * u1, leg + lead * u2
+        return opening.command(min(max(t, 0.0), duration))
 
     def no_tick(t: float, measured: Array) -> None:
         return None

@@ -4,6 +4,7 @@
 mod batch;
 mod convert;
 mod errors;
+mod replan;
 mod tree;
 mod watch;
 
@@ -377,6 +378,7 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_robot, m)?)?;
     m.add_function(wrap_pyfunction!(check_problem, m)?)?;
     m.add_function(wrap_pyfunction!(momentum_coefficients, m)?)?;
+    m.add_class::<replan::ReplanCore>()?;
     m.add_function(wrap_pyfunction!(check_swarm, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;

@@ -1,0 +1,410 @@
+//! The shrinking-horizon replanner (model predictive control with one warm-started exact polish per tick, as
+//! acados' real-time iteration does with one SQP step), every tick in the core.
+//!
+//! Each [`Replanner::step`] takes what the robot measures, estimates the angular momentum with the planner's
+//! model (`L = J theta' + a psi' + b l'`, SPEC "The robot as built"), and polishes the rest of the flight from
+//! there to the target in the time left, starting from the control of the plan in force
+//! (`Problem::start_controls`) so that the motors go on from where they are, warm-started from the plan in
+//! force at the new knots, with no search. A replan that fails, or takes longer than the budget, leaves the
+//! plan in force (a late plan, or one whose SQP iterations ran out, is the next tick's warm start, so that a
+//! large change converges over a few ticks: the real-time iteration). Near the end, where too little time is
+//! left to turn the body, the plan in force is held to the end. The servos' command leads their lag
+//! ([`lag`](crate::closed_loop::lag)).
+
+use std::time::Instant;
+
+use crate::closed_loop::lag::LagFit;
+use crate::closed_loop::segment::Segment;
+use crate::dynamics::ode::Accuracy;
+use crate::error::{HoprsError, Result};
+use crate::planning::problem::definition::Problem;
+use crate::planning::problem::objective::Planner;
+use crate::planning::run::optimize::replanned;
+use crate::planning::solvers::polish::PolishSettings;
+
+/// The tolerances of a replan's polish: the target met to 1e-9 (rad, m), five orders of magnitude below any
+/// sensor's noise, and the KKT residual to 1e-6 of the gradient, which leaves the energy within about 1e-12 of
+/// its optimum; a plan's own polish asks for 1e-12 and 1e-10, which cost a replan one more SQP iteration in
+/// two (median 3 instead of 2 on a 0.4 s hop at 500 Hz).
+pub const REPLAN_POLISH: PolishSettings = PolishSettings {
+    constraint_tolerance: 1e-9,
+    kkt_tolerance: 1e-6,
+    max_iterations: 100,
+};
+
+/// The terminal residual `max |q(T) - q_f|` (rad, m) below which a replan that ran out of SQP iterations is
+/// put in force all the same (the real-time iteration): it is the best plan there is from the measured
+/// state, and the next tick improves it further. A stalled polish is never put in force.
+pub const IN_FORCE_RESIDUAL: f64 = 1e-6;
+
+/// How the replanner works; every field checked by the caller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// The time left [s] below which the plan in force is held to the end.
+    pub hold: f64,
+    /// Measured joint positions within this of a hip or leg limit are taken as on it; farther outside they
+    /// are refused.
+    pub tolerance: f64,
+    /// True: a replan starts the joints where the plan in force has them (the servos' reference stays
+    /// continuous); false: at the measured ones.
+    pub from_reference: bool,
+    /// The replans' fixed RK4 steps.
+    pub rk4_steps: usize,
+    /// The servos' first-order lag [s] as believed (0: servos that follow their command at once).
+    pub servo_lag: f64,
+    /// True: each joint's lag is fitted from the ticks ([`LagFit`]).
+    pub fit_lag: bool,
+    /// The time [s] a replan may take; `None`: never late.
+    pub budget: Option<f64>,
+    /// The polish's tolerances and the SQP iterations of one tick.
+    pub polish: PolishSettings,
+}
+
+/// What a tick did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Status {
+    /// A new plan is in force from this tick on.
+    Replanned,
+    /// Too close to the end: the plan in force is held.
+    Held,
+    /// The replan failed or was late; the plan in force stays. Why, in words.
+    Kept(String),
+    /// The measurement was kept out of the plan. Why, in words.
+    Refused(String),
+}
+
+/// One tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tick {
+    /// The angular momentum estimated from the measurement (NaN where it was refused).
+    pub momentum: f64,
+    /// The energy of the plan in force from the tick on.
+    pub energy_left: f64,
+    /// The seconds the replan took (0 where none ran).
+    pub replan_time: f64,
+    /// The SQP iterations of the replan.
+    pub iterations: usize,
+    /// What the tick did.
+    pub status: Status,
+}
+
+/// The names of a measurement's six values, in order.
+const MEASURED: [&str; 6] = ["psi", "l", "theta", "psi_rate", "l_rate", "theta_rate"];
+
+/// The closed loop of one flight: the plans in force so far and the servos' lag as fitted.
+#[derive(Debug, Clone)]
+pub struct Replanner {
+    problem: Problem,
+    settings: Settings,
+    segments: Vec<Segment>,
+    late: Option<Segment>,
+    last: Option<f64>,
+    lags: LagFit,
+}
+
+impl Replanner {
+    /// The replanner of `problem`'s whole flight with `params` (a plan of `problem`) in force at time 0.
+    pub fn new(problem: Problem, params: Vec<f64>, settings: Settings) -> Result<Self> {
+        let planner = Planner::new(problem.clone())?;
+        planner.check_params(&params)?;
+        let first = Segment::new(0.0, &planner, params)?;
+        Ok(Self {
+            lags: LagFit::new(settings.servo_lag),
+            problem,
+            settings,
+            segments: vec![first],
+            late: None,
+            last: None,
+        })
+    }
+
+    /// The plans put in force, the first at time 0.
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments
+    }
+
+    /// The plan in force at flight time `t`: the one that began last at or before `t`.
+    fn in_force(&self, t: f64) -> &Segment {
+        self.segments
+            .iter()
+            .rev()
+            .find(|s| s.start <= t)
+            .unwrap_or(&self.segments[0])
+    }
+
+    /// `(psi, l, u1, u2)` of the plan in force at flight time `t`.
+    pub fn reference(&self, t: f64) -> [f64; 4] {
+        self.in_force(t).at(t)
+    }
+
+    /// The lags [s] the commands lead the hip's and the leg's servos by.
+    pub fn servo_lags(&self) -> [f64; 2] {
+        if self.settings.fit_lag {
+            self.lags.lags()
+        } else {
+            [self.settings.servo_lag; 2]
+        }
+    }
+
+    /// The servos' position command `(psi, l)` at `t`: the plan in force led by the servos' lag,
+    /// `r + tau r'`, within the hip's and the leg's limits (a first-order lag's output is a running average
+    /// of its input, so a command within a joint's range keeps the joint within it, where the lead alone
+    /// would overshoot a range the plan touches). Without a lag, the reference's `(psi, l)`.
+    pub fn command(&self, t: f64) -> [f64; 2] {
+        let [psi, l, u1, u2] = self.reference(t);
+        if self.settings.servo_lag == 0.0 {
+            return [psi, l];
+        }
+        let [hip, leg] = self.servo_lags();
+        let limits = &self.problem.robot.limits;
+        [
+            within(psi + hip * u1, limits.hip),
+            within(l + leg * u2, limits.leg),
+        ]
+    }
+
+    /// One tick at flight time `t` (in `[0, T]`, after the last tick's) with the measured `psi, l, theta`
+    /// and their rates.
+    pub fn step(&mut self, t: f64, measured: [f64; 6]) -> Result<Tick> {
+        if self.last.is_some_and(|last| t <= last) || !(0.0..=self.problem.duration).contains(&t) {
+            return Err(HoprsError::invalid(
+                "t",
+                "a flight time after the last tick's",
+                t,
+            ));
+        }
+        let since = t - self.last.unwrap_or(0.0);
+        self.last = Some(t);
+        if self.settings.fit_lag
+            && self.settings.servo_lag > 0.0
+            && measured.iter().all(|v| v.is_finite())
+        {
+            let command = self.command(t);
+            self.lags.add(
+                since,
+                command,
+                [measured[0], measured[1]],
+                [measured[3], measured[4]],
+            );
+        }
+        let (psi, l) = match self.admitted(measured) {
+            Ok(joints) => joints,
+            Err(why) => return Ok(self.tick(t, f64::NAN, 0.0, 0, Status::Refused(why))),
+        };
+        let (j, a, b) = self.problem.robot.rate_model().coefficients(psi, l);
+        let momentum = j * measured[5] + a * measured[3] + b * measured[4];
+        let left = self.problem.duration - t;
+        if left < self.settings.hold {
+            return Ok(self.tick(t, momentum, 0.0, 0, Status::Held));
+        }
+        let [psi_ref, l_ref, u1, u2] = self.reference(t);
+        let mut start = [psi, l, measured[2]];
+        if self.settings.from_reference {
+            // The body where it will be once the servos have caught up with the reference: at a constant
+            // momentum, moving the joints by (dpsi, dl) turns it by -(a dpsi + b dl) / J, to first order.
+            start = [
+                psi_ref,
+                l_ref,
+                measured[2] - (a * (psi_ref - psi) + b * (l_ref - l)) / j,
+            ];
+        }
+        let began = Instant::now();
+        let mut problem = self.problem.clone();
+        problem.robot.momentum = momentum;
+        problem.duration = left;
+        problem.start = start.into();
+        problem.start_controls = [u1, u2].into();
+        problem.accuracy = Accuracy::Steps(self.settings.rk4_steps);
+        let (status, iterations) = self.replan(t, &problem, began);
+        let spent = began.elapsed().as_secs_f64();
+        Ok(self.tick(t, momentum, spent, iterations, status))
+    }
+
+    /// The measured joints, moved onto a limit they are within `tolerance` of; why not, in words, where the
+    /// measurement is not finite or a joint is farther outside its limits.
+    fn admitted(&self, measured: [f64; 6]) -> std::result::Result<(f64, f64), String> {
+        if let Some((name, v)) = MEASURED.iter().zip(measured).find(|(_, v)| !v.is_finite()) {
+            return Err(format!("{name} = {} is not finite", repr(v)));
+        }
+        let limits = &self.problem.robot.limits;
+        let tolerance = self.settings.tolerance;
+        let mut out = [measured[0], measured[1]];
+        for (k, (name, bounds, unit)) in [("psi", limits.hip, "rad"), ("l", limits.leg, "m")]
+            .into_iter()
+            .enumerate()
+        {
+            if let Some((low, high)) = bounds {
+                let value = out[k];
+                if !(low - tolerance..=high + tolerance).contains(&value) {
+                    return Err(format!(
+                        "{name} = {} {unit} is outside Robot.limits ({}, {})",
+                        repr(value),
+                        repr(low),
+                        repr(high)
+                    ));
+                }
+                out[k] = value.clamp(low, high);
+            }
+        }
+        Ok((out[0], out[1]))
+    }
+
+    /// Polishes `problem`, the rest of the flight from `t`, warm-started from the plan in force (or from a
+    /// later one that was late or ran out of iterations), and puts it in force where it converged in time.
+    fn replan(&mut self, t: f64, problem: &Problem, began: Instant) -> (Status, usize) {
+        if let Err(e) = problem.validate() {
+            return (Status::Kept(format!("the replan was refused ({e})")), 0);
+        }
+        let n = problem.intervals;
+        let times: Vec<f64> = (1..n)
+            .map(|i| t + problem.duration * i as f64 / n as f64)
+            .collect();
+        let initial = self
+            .late
+            .as_ref()
+            .unwrap_or_else(|| self.in_force(t))
+            .controls_at(&times);
+        let (planner, polished) = match replanned(problem, &initial, &self.settings.polish) {
+            Ok(done) => done,
+            Err(e) => return (Status::Kept(format!("the replan was refused ({e})")), 0),
+        };
+        let iterations = polished.iterations;
+        let ran_out = iterations >= self.settings.polish.max_iterations;
+        let Ok(segment) = Segment::new(t, &planner, polished.params.clone()) else {
+            return (
+                Status::Kept("the replan is not a spline plan".into()),
+                iterations,
+            );
+        };
+        let residual = (polished.final_state - problem.target).amax();
+        let timely = ran_out
+            && residual <= IN_FORCE_RESIDUAL
+            && polished.violation <= self.settings.polish.constraint_tolerance;
+        if !polished.converged && !timely {
+            // Out of iterations, not stalled: the next tick goes on from here.
+            self.late = ran_out.then_some(segment);
+            return (
+                Status::Kept("the replan did not converge".into()),
+                iterations,
+            );
+        }
+        let spent = began.elapsed().as_secs_f64();
+        if let Some(budget) = self.settings.budget.filter(|&b| spent > b) {
+            // Too late to be in force, but the best guess there is: the next replan starts from it.
+            self.late = Some(segment);
+            let why = format!(
+                "the replan took {:.3} ms, over the budget of {:.3} ms",
+                spent * 1e3,
+                budget * 1e3
+            );
+            return (Status::Kept(why), iterations);
+        }
+        self.segments.push(segment);
+        self.late = None;
+        (Status::Replanned, iterations)
+    }
+
+    /// The tick's record, with the energy of the plan in force from `t` on.
+    fn tick(&self, t: f64, momentum: f64, spent: f64, iterations: usize, status: Status) -> Tick {
+        Tick {
+            momentum,
+            energy_left: self.in_force(t).energy_from(t),
+            replan_time: spent,
+            iterations,
+            status,
+        }
+    }
+}
+
+/// `v` as Python writes a float (`nan`, `inf`, `0.5`, `1.0`), so that the messages read as the Python API's.
+fn repr(v: f64) -> String {
+    if v.is_nan() {
+        "nan".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.into()
+    } else if v.fract() == 0.0 && v.abs() < 1e16 {
+        format!("{v:.1}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// `value` within `bounds`, where there are any.
+fn within(value: f64, bounds: Option<(f64, f64)>) -> f64 {
+    bounds.map_or(value, |(low, high)| value.clamp(low, high))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::run::optimize::warm_start;
+
+    fn settings() -> Settings {
+        Settings {
+            hold: 0.25,
+            tolerance: 1e-3,
+            from_reference: true,
+            rk4_steps: 50,
+            servo_lag: 0.0,
+            fit_lag: false,
+            budget: None,
+            polish: REPLAN_POLISH,
+        }
+    }
+
+    /// The paper's problem and a plan of it, polished from a nearby motion.
+    fn replanner() -> Replanner {
+        let problem = Problem::default();
+        let guess = [0.1, -0.3, -0.3, -0.1, 0.05, 0.05, 0.05, 0.05];
+        let plan = warm_start(&problem, &guess, &PolishSettings::default())
+            .expect("the paper's problem")
+            .expect("a converged plan");
+        Replanner::new(problem, plan.params, settings()).expect("a good plan")
+    }
+
+    #[test]
+    fn a_replan_from_a_turned_body_ends_on_target_from_the_reference() {
+        let mut rp = replanner();
+        let [psi, l, u1, u2] = rp.reference(1.0);
+        let tick = rp
+            .step(1.0, [psi, l, 0.05, u1, u2, 0.0])
+            .expect("a flight time");
+        assert_eq!(tick.status, Status::Replanned);
+        assert_eq!(rp.segments().len(), 2);
+        // The reference stays continuous at the tick, and the new plan ends on the target at rest.
+        let after = rp.reference(1.0);
+        for (a, b) in after.iter().zip([psi, l, u1, u2]) {
+            assert!((a - b).abs() < 1e-12, "{after:?}");
+        }
+        let end = rp.reference(5.0);
+        let target = Problem::default().target;
+        assert!((end[0] - target.x).abs() < 1e-9 && (end[1] - target.y).abs() < 1e-9);
+        assert!(end[2].abs() < 1e-12 && end[3].abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_measurements_are_refused_and_the_end_is_held() {
+        let mut rp = replanner();
+        let tick = rp
+            .step(0.5, [0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0])
+            .expect("a flight time");
+        assert_eq!(
+            tick.status,
+            Status::Refused("theta = nan is not finite".into())
+        );
+        let tick = rp
+            .step(0.6, [0.0, 0.7, 0.0, 0.0, 0.0, 0.0])
+            .expect("a flight time");
+        assert_eq!(
+            tick.status,
+            Status::Refused("l = 0.7 m is outside Robot.limits (0.0, 0.5)".into())
+        );
+        assert!(tick.momentum.is_nan());
+        let tick = rp
+            .step(4.9, [0.0, 0.2, 0.0, 0.0, 0.0, 0.0])
+            .expect("a flight time");
+        assert_eq!(tick.status, Status::Held);
+        assert_eq!(rp.segments().len(), 1);
+        assert!(rp.step(4.8, [0.0; 6]).is_err());
+    }
+}
