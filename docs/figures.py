@@ -7,7 +7,7 @@ redrawn only with ``--timing``, by the benchmark that measures it (``benches/rep
 core); paste the table it prints into ``docs/benchmarks.md`` with it.
 
 Run from the repository's root with the ``plot`` and ``mujoco`` extras installed: ``python docs/figures.py
-[--timing]`` (about 20 s on 2 cores, 40 s with ``--timing``). Review the images before committing them."""
+[--timing]`` (about 25 s on 2 cores, 45 s with ``--timing``). Review the images before committing them."""
 
 from __future__ import annotations
 
@@ -56,6 +56,10 @@ RUNS = [
             "out/fly",
         ],
         {"out/fly/flight.png": "replan_flight.png"},
+    ),
+    (
+        ["hop", "examples/hopper.xml", "--speed", "0.5", "--out", "out/hop"],
+        {"out/hop/hops.png": "hopper_hops.png"},
     ),
 ]
 

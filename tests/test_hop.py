@@ -10,10 +10,9 @@ from pathlib import Path
 import pytest
 
 import hoprs
-from hoprs import stance
+from hoprs import mujoco_hop, stance
 
 pytest.importorskip("mujoco")
-from hoprs import mujoco_hop  # noqa: E402 (after the skip: it needs MuJoCo)
 
 HOPPER = str(Path(__file__).resolve().parent.parent / "examples" / "hopper.xml")
 HALF_DEGREE = math.radians(0.5)

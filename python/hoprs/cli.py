@@ -305,6 +305,39 @@ def _fly(args: argparse.Namespace) -> int:
     return 0
 
 
+def _hop(args: argparse.Namespace) -> int:
+    from .mujoco_hop import hop
+
+    run = _inputs(
+        lambda: hop(
+            args.mjcf,
+            hops=args.hops,
+            speed=args.speed,
+            push=args.push,
+            takeoff_speed=args.takeoff_speed,
+            rate=args.rate,
+            replan=not args.no_replan,
+            mass_error=args.mass_error,
+        )
+    )
+    loop = "flown open loop" if args.no_replan else f"replanned at {args.rate:g} Hz"
+    print(
+        f"hoprs hop: {args.mjcf}, {args.hops} hops asked at {args.speed:+g} m/s (pushed at {args.push:+g} m/s), "
+        f"takeoff at {args.takeoff_speed:g} m/s, planned with body and thigh masses x {1 + args.mass_error:g}, "
+        f"each flight {loop} (MuJoCo, steps of {run.timestep:.3g} s, {run.wall_time:.1f} s)"
+    )
+    print(run.table())
+    print(run.describe())
+    if args.out is not None:
+        from .hop_plotting import hops_figure
+        from .plotting import save
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        print(f"wrote {save(hops_figure(run), out / 'hops.png')}")
+    return 0 if run.fell is None else 1
+
+
 def _grid(specs: list[str], target: tuple[float, float, float]) -> Any:
     """The targets of ``--grid AXIS=LOW:HIGH:COUNT`` options (the axes not named stay at the study's target),
     as an ``(M, 3)`` array of every combination."""
@@ -448,6 +481,22 @@ def _parser() -> argparse.ArgumentParser:
     flying.add_argument("--hip", metavar="JOINT", help="the hip's hinge (default: the only hinge below the root)")
     flying.add_argument("--leg", metavar="JOINT", help="the leg's slide (default: the only slide below the root)")
     flying.add_argument("--out", metavar="DIR", help="write the figure flight.png here")
+    hopping = command(
+        "hop", _hop, "hop a springy-legged hopper in MuJoCo, every flight planned by hoprs; exit 1 if it falls"
+    )
+    hopping.add_argument("mjcf", metavar="HOPPER.xml", help="the hopper (see hoprs.mujoco_hop)")
+    hopping.add_argument("--hops", type=_count, default=20, help="hops to fly (default 20)")
+    hopping.add_argument("--speed", type=float, default=0.0, metavar="M/S", help="forward speed asked (default 0)")
+    hopping.add_argument("--push", type=float, default=0.0, metavar="M/S", help="forward speed at the start drop")
+    hopping.add_argument(
+        "--takeoff-speed", type=_positive, default=1.6, metavar="M/S", help="vertical speed of each takeoff"
+    )
+    hopping.add_argument("--rate", type=_positive, default=200.0, metavar="HZ", help="replans per second")
+    hopping.add_argument("--no-replan", action="store_true", help="fly each flight's first plan open loop")
+    hopping.add_argument(
+        "--mass-error", type=float, default=0.0, metavar="E", help="plan for body and thigh masses x (1 + E)"
+    )
+    hopping.add_argument("--out", metavar="DIR", help="write the figure hops.png here")
     return parser
 
 

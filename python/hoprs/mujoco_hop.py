@@ -125,9 +125,10 @@ class Hop:
 class Hops:
     """A run of hops in MuJoCo: the ``hops`` flown (a :class:`Hop` each, in order), ``fell`` (why the run
     ended before its last hop, ``None`` where it did not), the ``desired_speed`` [m/s] and the
-    ``takeoff_speed`` asked for; the trace at every ``sample`` s: the times ``t``, the body's ``x`` and
-    ``z`` [m], ``theta`` and the leg angle ``phi`` [rad], the leg's ``l`` [m] and ``contact`` (the foot on the
-    floor); ``timestep`` the simulation's step [s] and ``wall_time`` the seconds of the run."""
+    ``takeoff_speed`` asked for; the trace at every ``sample`` s: the times ``t``, the body's position ``x``
+    and height ``z`` [m] in the world, ``theta`` and the leg angle ``phi`` [rad], the leg's ``l`` [m] and
+    ``contact`` (the foot on the floor); ``timestep`` the simulation's step [s] and ``wall_time`` the seconds
+    of the run."""
 
     hops: tuple[Hop, ...]
     fell: str | None
@@ -200,7 +201,7 @@ def _parts(mujoco: Any, model: Any, found: Joints) -> _Parts:
         raise ValueError("model: hop needs a planar root (slide x, slide z, hinge y), found a free joint")
     slides = [int(model.dof_jntid[dof]) for dof in found.root_dof[:2]]
     if not (model.jnt_axis[slides[0]] @ (1, 0, 0) > 1 - 1e-9 and model.jnt_axis[slides[1]] @ (0, 0, 1) > 1 - 1e-9):
-        raise ValueError("model: hop needs the planar root's slides along +x, then +z (the trace reads them so)")
+        raise ValueError("model: hop needs the planar root's slides along +x, then +z")
     stiffness = float(model.jnt_stiffness[found.leg])
     if stiffness <= 0.0:
         raise ValueError("model: the leg's slide has no stiffness; hop needs a springy leg (stiffness, springref)")
@@ -578,7 +579,7 @@ def hop(
             next_sample += every
             for name, value in zip(
                 trace,
-                (now, data.qpos[found.root_qpos[0]], data.qpos[found.root_qpos[1]], s[2], s[0] + s[2], s[1]),
+                (now, data.xpos[found.root_body][0], data.xpos[found.root_body][2], s[2], s[0] + s[2], s[1]),
                 strict=False,
             ):
                 trace[name].append(float(value))

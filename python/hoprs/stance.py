@@ -61,5 +61,5 @@ def hip_torque(
     joints still) rather than on the body's own rate, as Raibert's does. With the foot on the floor the hip
     torque turns the momentum as it turns the body, so the takeoff leaves with the body near its angle and
     little momentum: the leg's backward swing at takeoff, which a rate servo leaves in the momentum, is
-    cancelled by a forward turn of the body, and the flight's plan does not have to fight it."""
+    countered by a turn of the body the other way, and the flight's plan does not have to fight it."""
     return body_inertia * (bandwidth**2 * (theta - target) + 2.0 * bandwidth * momentum / inertia)
