@@ -16,7 +16,7 @@ The loop, per simulation step (``mj_step1``, the forces, ``mj_step2``):
   stance's duration), the leg at ``leg_length`` (the spring's rest length: no force jumps at touchdown) and
   the body at ``body_angle``, so ``psi_f = phi_f - theta_f``; the momentum from the measured rates by the
   planner's model, as :class:`hoprs.Replanner` estimates it. :func:`hoprs.optimize` plans the flight from
-  the measured ``psi, l, theta``, with the measured joint rates as :attr:`hoprs.Problem.start_controls`, and
+  the measured ``psi, l, theta``, with the measured joint rates as ``Problem.start_controls``, and
   a :class:`hoprs.Replanner` replans it every ``1 / rate`` s of flight from the measured state
   (``replan=False`` flies the first plan).
 - **Flight**: the hip and the leg follow :meth:`hoprs.Replanner.reference` by computed torque: the two joint
@@ -58,7 +58,7 @@ __all__ = ["Hop", "Hops", "hop"]
 
 Array = npt.NDArray[np.float64]
 
-#: A flight or stance shorter than this [s] is contact chatter, not a phase: the foot bouncing at touchdown.
+#: A flight shorter than this [s] is the foot chattering on the floor as it leaves, not a flight.
 _DEBOUNCE = 0.01
 #: The run ends as fallen when the body turns beyond this [rad] or a stance lasts longer than this [s].
 _FALLEN_ANGLE = 1.0
@@ -496,7 +496,7 @@ def hop(
     ``bandwidth`` the flight servo's [rad/s], ``sample`` the trace's interval [s]. ``mass_error`` makes the
     planner's model (:meth:`hoprs.Robot.from_mjcf` of ``model``) that much heavier in the body and the thigh
     (``0.1``: 10%), for the replanner to correct. The run stops early, saying
-    why in :attr:`Hops.fell`, when the body turns beyond 1 rad, a stance lasts a second or a takeoff has no
+    why in ``Hops.fell``, when the body turns beyond 1 rad, a stance lasts a second or a takeoff has no
     flight; a flight that no plan can reach raises :class:`hoprs.InfeasibleError`. A bad value raises
     ``ValueError`` (``TypeError`` for a wrong type) naming it."""
     began = time.perf_counter()
