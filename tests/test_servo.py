@@ -126,3 +126,22 @@ def test_bad_servo_settings_are_refused_by_name(
 ) -> None:
     with pytest.raises(error, match=match):
         hoprs.Replanner(hop.problem, plan=hop, **kwargs)  # type: ignore[arg-type]
+
+
+def test_a_replan_whose_warm_start_stalls_is_searched_from_scratch() -> None:
+    # The hopper's 0.3 s flight, then a body rate of 0.3 rad/s the plan was not told of: the warm-started
+    # polish stalls in the plan's basin; the search finds the dearer motion that still lands on target.
+    problem = hoprs.Problem(duration=0.3, target=(-0.4, 0.1, 0.1), robot=hoprs.Robot.from_mjcf(EXAMPLES / "hopper.xml"))
+    plan = hoprs.optimize(problem)
+    ticks = {}
+    for search in (False, True):
+        rp = hoprs.Replanner(problem, rate=500.0, plan=plan, budget=None, search=search)
+        psi, leg, u1, u2 = rp.reference(0.002)
+        ticks[search] = rp.step(0.002, psi=psi, l=leg, theta=6e-4, psi_rate=u1, l_rate=u2, theta_rate=0.3)
+        if search:
+            assert ticks[search].status == "replanned" and rp.plan.ok
+            assert rp.plan.problem.robot.momentum == pytest.approx(ticks[search].momentum)
+            assert rp.plan.energy > 5 * plan.energy  # another basin, not the plan in force nudged
+    assert ticks[False].status == "kept: the replan did not converge"
+    with pytest.raises(TypeError, match="search must be a bool"):
+        hoprs.Replanner(problem, plan=plan, search="yes")  # type: ignore[arg-type]

@@ -102,14 +102,19 @@ class Replanner:
     joint's lag is fitted to the ticks' measurements from there on (:attr:`servo_lags`), so that a lag known
     within some error still lands the joints. ``iterations`` bounds the SQP iterations of one replan (``None``:
     up to 100, the polish's own bound); a replan that runs out of them is kept out of force and the next tick
-    goes on from where it stopped, as a real-time iteration does.
+    goes on from where it stopped, as a real-time iteration does. With ``search`` (the default) a replan whose
+    warm-started polish stalls (the measured state has left the basin of the plan in force, as a takeoff rate
+    the plan was not told of can make it) is planned from scratch as :func:`hoprs.optimize` plans, on one
+    core with seed 0: slower than a tick, so late where there is a budget, and then the next tick's warm
+    start.
 
     Each :meth:`step` ``(t, psi=, l=, theta=, psi_rate=, l_rate=, theta_rate=)`` is one tick;
     :meth:`reference` ``(t)`` is the plan in force at any ``t``, ``(psi, l, u1, u2)``; :meth:`command` ``(t)``
     the servos' position command ``(psi, l)`` between ticks; :attr:`log` has a :class:`Tick` per step.
 
     A ``rate``, ``budget``, ``hold``, ``tolerance``, ``joints``, ``rk4_steps``, ``servo_lag`` or
-    ``iterations`` out of range raises ``ValueError`` naming it."""
+    ``iterations`` out of range raises ``ValueError`` naming it (``TypeError`` for a ``fit_lag`` or ``search``
+    that is not a bool)."""
 
     def __init__(
         self,
@@ -125,6 +130,7 @@ class Replanner:
         servo_lag: float = 0.0,
         fit_lag: bool = True,
         iterations: int | None = None,
+        search: bool = True,
     ) -> None:
         if not isinstance(problem, Problem):
             raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
@@ -152,6 +158,9 @@ class Replanner:
             raise TypeError(f"fit_lag must be a bool, got {type(fit_lag).__name__}")
         self.fit_lag = fit_lag
         self.iterations = None if iterations is None else checked_int("iterations", iterations, 1, 100)
+        if not isinstance(search, bool):
+            raise TypeError(f"search must be a bool, got {type(search).__name__}")
+        self.search = search
         if joints not in ("reference", "measured"):
             raise ValueError(f'joints must be "reference" or "measured", got {joints!r}')
         self.joints = joints
@@ -175,6 +184,7 @@ class Replanner:
             fit_lag=fit_lag,
             budget=self.budget,
             iterations=100 if self.iterations is None else self.iterations,
+            swarm=POLISHED_SWARM if search else None,
         )
         self._plans: dict[int, Result] = {0: plan}
         self._log: list[Tick] = []
@@ -196,6 +206,7 @@ class Replanner:
             servo_lag=self.servo_lag,
             fit_lag=self.fit_lag,
             iterations=self.iterations,
+            search=self.search,
         )
 
     @property

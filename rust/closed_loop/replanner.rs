@@ -11,15 +11,18 @@
 //! left to turn the body, the plan in force is held to the end. The servos' command leads their lag
 //! ([`lag`](crate::closed_loop::lag)).
 
+use std::ops::ControlFlow;
 use std::time::Instant;
 
 use crate::closed_loop::lag::LagFit;
 use crate::closed_loop::segment::Segment;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
+use crate::optim::pso::SwarmConfig;
 use crate::planning::problem::definition::Problem;
 use crate::planning::problem::objective::Planner;
-use crate::planning::run::optimize::replanned;
+use crate::planning::run::optimize::{optimize, replanned};
+use crate::planning::run::options::RunOptions;
 use crate::planning::solvers::polish::PolishSettings;
 
 /// The tolerances of a replan's polish: the target met to 1e-9 (rad, m), five orders of magnitude below any
@@ -58,6 +61,10 @@ pub struct Settings {
     pub budget: Option<f64>,
     /// The polish's tolerances and the SQP iterations of one tick.
     pub polish: PolishSettings,
+    /// Where the warm-started polish stalls (the measured state has left the basin of the plan in force), a
+    /// plan searched from scratch by these swarms (`hoprs.optimize`'s run on one core, seed 0), put in force
+    /// as any replan is; `None`: the plan in force is kept.
+    pub search: Option<SwarmConfig>,
 }
 
 /// What a tick did.
@@ -252,42 +259,10 @@ impl Replanner {
     /// Polishes `problem`, the rest of the flight from `t`, warm-started from the plan in force (or from a
     /// later one that was late or ran out of iterations), and puts it in force where it converged in time.
     fn replan(&mut self, t: f64, problem: &Problem, began: Instant) -> (Status, usize) {
-        if let Err(e) = problem.validate() {
-            return (Status::Kept(format!("the replan was refused ({e})")), 0);
-        }
-        let n = problem.intervals;
-        let times: Vec<f64> = (1..n)
-            .map(|i| t + problem.duration * i as f64 / n as f64)
-            .collect();
-        let initial = self
-            .late
-            .as_ref()
-            .unwrap_or_else(|| self.in_force(t))
-            .controls_at(&times);
-        let (planner, polished) = match replanned(problem, &initial, &self.settings.polish) {
-            Ok(done) => done,
-            Err(e) => return (Status::Kept(format!("the replan was refused ({e})")), 0),
+        let (segment, iterations) = match self.planned(t, problem) {
+            Ok(found) => found,
+            Err(kept) => return kept,
         };
-        let iterations = polished.iterations;
-        let ran_out = iterations >= self.settings.polish.max_iterations;
-        let Ok(segment) = Segment::new(t, &planner, polished.params.clone()) else {
-            return (
-                Status::Kept("the replan is not a spline plan".into()),
-                iterations,
-            );
-        };
-        let residual = (polished.final_state - problem.target).amax();
-        let timely = ran_out
-            && residual <= IN_FORCE_RESIDUAL
-            && polished.violation <= self.settings.polish.constraint_tolerance;
-        if !polished.converged && !timely {
-            // Out of iterations, not stalled: the next tick goes on from here.
-            self.late = ran_out.then_some(segment);
-            return (
-                Status::Kept("the replan did not converge".into()),
-                iterations,
-            );
-        }
         let spent = began.elapsed().as_secs_f64();
         if let Some(budget) = self.settings.budget.filter(|&b| spent > b) {
             // Too late to be in force, but the best guess there is: the next replan starts from it.
@@ -302,6 +277,68 @@ impl Replanner {
         self.segments.push(segment);
         self.late = None;
         (Status::Replanned, iterations)
+    }
+
+    /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish, or where
+    /// that stalls (a basin the measured state has left), the search ([`Settings::search`]); or what to
+    /// log where neither gives a plan to put in force.
+    fn planned(
+        &mut self,
+        t: f64,
+        problem: &Problem,
+    ) -> std::result::Result<(Segment, usize), (Status, usize)> {
+        let refused = |e: HoprsError| (Status::Kept(format!("the replan was refused ({e})")), 0);
+        problem.validate().map_err(refused)?;
+        let n = problem.intervals;
+        let times: Vec<f64> = (1..n)
+            .map(|i| t + problem.duration * i as f64 / n as f64)
+            .collect();
+        let initial = self
+            .late
+            .as_ref()
+            .unwrap_or_else(|| self.in_force(t))
+            .controls_at(&times);
+        let (planner, polished) =
+            replanned(problem, &initial, &self.settings.polish).map_err(refused)?;
+        let iterations = polished.iterations;
+        let ran_out = iterations >= self.settings.polish.max_iterations;
+        let residual = (polished.final_state - problem.target).amax();
+        let timely = ran_out
+            && residual <= IN_FORCE_RESIDUAL
+            && polished.violation <= self.settings.polish.constraint_tolerance;
+        let not_spline = |_| {
+            (
+                Status::Kept("the replan is not a spline plan".into()),
+                iterations,
+            )
+        };
+        if polished.converged || timely {
+            return Ok((
+                Segment::new(t, &planner, polished.params).map_err(not_spline)?,
+                iterations,
+            ));
+        }
+        if ran_out {
+            // Out of iterations, not stalled: the next tick goes on from here.
+            self.late = Segment::new(t, &planner, polished.params).ok();
+        } else if let Some(swarm) = &self.settings.search {
+            let options = RunOptions {
+                parallel: false,
+                ..RunOptions::default()
+            };
+            let plan = optimize(problem, swarm, options, |_| ControlFlow::Continue(()))
+                .map_err(refused)?;
+            if plan.polish.as_ref().is_some_and(|p| p.converged) {
+                return Ok((
+                    Segment::new(t, &planner, plan.params).map_err(not_spline)?,
+                    iterations,
+                ));
+            }
+        }
+        Err((
+            Status::Kept("the replan did not converge".into()),
+            iterations,
+        ))
     }
 
     /// The tick's record, with the energy of the plan in force from `t` on.
@@ -349,6 +386,7 @@ mod tests {
             fit_lag: false,
             budget: None,
             polish: REPLAN_POLISH,
+            search: None,
         }
     }
 

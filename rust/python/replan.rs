@@ -7,7 +7,10 @@ use pyo3::prelude::*;
 use crate::closed_loop::replanner::{Replanner, Settings, Status, REPLAN_POLISH};
 use crate::planning::solvers::polish::PolishSettings;
 
-use super::convert::extract_problem;
+use crate::planning::problem::objective::Planner;
+use crate::planning::run::options::{search_dimension, RunOptions};
+
+use super::convert::{extract_problem, extract_swarm};
 use super::errors::guard;
 
 /// The replanner of one flight (see `hoprs.Replanner`, which checks every setting first).
@@ -26,7 +29,8 @@ impl ReplanCore {
         clippy::fn_params_excessive_bools
     )]
     #[pyo3(signature = (
-        problem, params, *, hold, tolerance, from_reference, rk4_steps, servo_lag, fit_lag, budget, iterations
+        problem, params, *, hold, tolerance, from_reference, rk4_steps, servo_lag, fit_lag, budget, iterations,
+        swarm
     ))]
     fn new(
         problem: &Bound<'_, PyAny>,
@@ -39,10 +43,21 @@ impl ReplanCore {
         fit_lag: bool,
         budget: Option<f64>,
         iterations: usize,
+        swarm: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         guard(|| {
             let problem = extract_problem(problem)?;
             problem.validate()?;
+            let search = match swarm {
+                Some(swarm) => {
+                    let dimension =
+                        search_dimension(&Planner::new(problem.clone())?, &RunOptions::default());
+                    let swarm = extract_swarm(swarm, dimension)?;
+                    swarm.validate(dimension)?;
+                    Some(swarm)
+                }
+                None => None,
+            };
             let settings = Settings {
                 hold,
                 tolerance,
@@ -55,6 +70,7 @@ impl ReplanCore {
                     max_iterations: iterations,
                     ..REPLAN_POLISH
                 },
+                search,
             };
             let params = params.as_slice()?.to_vec();
             Ok(Self {
