@@ -24,7 +24,6 @@ fn built_robot() -> Robot {
             thigh_com: [0.2, 0.0],
             foot_inertia: 0.02,
             hip: [0.08, -0.03],
-            ..Links::PAPER
         },
         ..Robot::default()
     }

@@ -16,12 +16,13 @@ use std::time::Instant;
 
 use crate::closed_loop::lag::LagFit;
 use crate::closed_loop::segment::Segment;
+use crate::dynamics::limits::Limits;
 use crate::dynamics::ode::Accuracy;
 use crate::error::{HoprsError, Result};
 use crate::optim::pso::SwarmConfig;
 use crate::planning::problem::definition::Problem;
 use crate::planning::problem::objective::Planner;
-use crate::planning::run::optimize::{optimize, replanned};
+use crate::planning::run::optimize::{optimize, replanned, replanned_within};
 use crate::planning::run::options::RunOptions;
 use crate::planning::solvers::polish::PolishSettings;
 
@@ -209,9 +210,12 @@ impl Replanner {
         if self.settings.from_reference {
             // The body where it will be once the servos have caught up with the reference: at a constant
             // momentum, moving the joints by (dpsi, dl) turns it by -(a dpsi + b dl) / J, to first order.
+            // The plan in force holds the limits to its polish's tolerance, so its joints may stand a
+            // rounding outside one, where a start is refused: onto the limit.
+            let limits = &self.problem.robot.limits;
             start = [
-                psi_ref,
-                l_ref,
+                within(psi_ref, limits.hip),
+                within(l_ref, limits.leg),
                 measured[2] - (a * (psi_ref - psi) + b * (l_ref - l)) / j,
             ];
         }
@@ -220,7 +224,7 @@ impl Replanner {
         problem.robot.momentum = momentum;
         problem.duration = left;
         problem.start = start.into();
-        problem.start_controls = [u1, u2].into();
+        problem.start_controls = into_limits(start, [u1, u2], &self.problem.robot.limits).into();
         problem.accuracy = Accuracy::Steps(self.settings.rk4_steps);
         let (status, iterations) = self.replan(t, &problem, began);
         let spent = began.elapsed().as_secs_f64();
@@ -321,6 +325,15 @@ impl Replanner {
         if ran_out {
             // Out of iterations, not stalled: the next tick goes on from here.
             self.late = Segment::new(t, &planner, polished.params).ok();
+        } else if let Some((planner, polished)) =
+            replanned_within(problem, &initial, &self.settings.polish)
+                .map_err(refused)?
+                .filter(|(_, p)| p.converged)
+        {
+            return Ok((
+                Segment::new(t, &planner, polished.params).map_err(not_spline)?,
+                iterations,
+            ));
         } else if let Some(swarm) = &self.settings.search {
             let options = RunOptions {
                 parallel: false,
@@ -364,6 +377,21 @@ fn repr(v: f64) -> String {
     } else {
         format!("{v}")
     }
+}
+
+/// The first knot values `rates` of a replan from `start`, but for a joint on a bound with a rate out of it:
+/// the plan in force arrived there at rest to its polish's tolerance (a rate of 1e-6), and a rate out of the
+/// bound a joint sits on would be refused; it is zero.
+fn into_limits(start: [f64; 3], rates: [f64; 2], limits: &Limits) -> [f64; 2] {
+    let mut out = rates;
+    for (k, bounds) in [limits.hip, limits.leg].into_iter().enumerate() {
+        if let Some((low, high)) = bounds {
+            if (start[k] <= low && out[k] < 0.0) || (start[k] >= high && out[k] > 0.0) {
+                out[k] = 0.0;
+            }
+        }
+    }
+    out
 }
 
 /// `value` within `bounds`, where there are any.

@@ -286,6 +286,40 @@ pub fn replanned(
     Ok((user, polished))
 }
 
+/// A replan whose polish stalled against the limits, by the continuation in them ([`tighten`]): `problem`
+/// polished from `initial` without its limits, then the limits closed in from ones that hold that motion.
+/// `None` where either stalls; otherwise as [`replanned`].
+pub fn replanned_within(
+    problem: &Problem,
+    initial: &[f64],
+    settings: &PolishSettings,
+) -> Result<Option<(Planner, Polished)>> {
+    let scale = TimeScale::of(problem);
+    let scaled = if scale.is_identity() {
+        problem.clone()
+    } else {
+        scale.problem(problem)
+    };
+    let planner = Planner::new(scaled)?;
+    let Some(limits) = planner.limit_set() else {
+        return Ok(None);
+    };
+    let mut free = planner.problem().clone();
+    free.robot.limits = Limits::NONE;
+    let unlimited = polish(&Planner::new(free)?, &scale.params_in(initial), settings)?;
+    if !unlimited.converged {
+        return Ok(None);
+    }
+    let Some(polished) = tighten(&planner, &limits, &unlimited.params, settings)? else {
+        return Ok(None);
+    };
+    let user = Planner::new(problem.clone())?;
+    let violation = user
+        .limit_set()
+        .map_or(0.0, |l| l.violation(&scale.params_out(&polished.params)));
+    Ok(Some((user, scale.polished_out(polished, violation))))
+}
+
 /// [`warm_start`] in the problem's own units.
 fn warm_started(
     problem: &Problem,
