@@ -180,6 +180,7 @@ fn flights(c: &mut Criterion) {
         basis: &basis,
         values,
         start,
+        start_rates: &[],
         momentum: 0.1,
     };
     let paper_controls = of(&paper, &LAMBDA, &paper_start);
@@ -243,6 +244,7 @@ fn cold_plans(c: &mut Criterion) {
         intervals: INTERVALS,
         start: vec![0.0, -0.8, 0.0, 0.8, 0.0],
         target: vec![0.3, -0.5, -0.3, 0.5, 0.05],
+        start_controls: vec![0.0; 4],
         momentum: 0.0,
         ranges: vec![
             Some((-1.0, 1.0)),

@@ -16,6 +16,7 @@ from .results import LimitReport, Result, Status, Trajectory
 from .sweeps import sweep
 from .tree import PlanarTree, TreeMotion
 from .tree_planning import TreeProblem, TreeResult
+from .tree_replan import TreeReplanner
 
 __all__ = [
     "Batch",
@@ -35,6 +36,7 @@ __all__ = [
     "Trajectory",
     "TreeMotion",
     "TreeProblem",
+    "TreeReplanner",
     "TreeResult",
     "UndecidedError",
     "__version__",

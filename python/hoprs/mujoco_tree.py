@@ -107,6 +107,7 @@ def replay_tree(
         momentum=motion.momentum,
         steps=max(motion.steps, 2 * steps),
         samples=2 * steps + 1,
+        start_controls=motion.start_controls,
     )
     accel = np.gradient(fine.u, fine.t, axis=0)
     positions = np.empty((steps + 1, model.nq))

@@ -49,14 +49,15 @@ Array = npt.NDArray[np.float64]
 
 @dataclass(frozen=True)
 class Tick:
-    """One row of :attr:`Replanner.log`: the tick's ``time`` [s], the measured ``state`` ``(psi, l, theta)``,
+    """One row of :attr:`Replanner.log`: the tick's ``time`` [s], the measured ``state`` ``(psi, l, theta)``
+    (for a :class:`hoprs.TreeReplanner`, the joints then ``theta``),
     the ``momentum`` estimated from it, the ``energy_left`` of the plan in force after the tick, the
     ``replan_time`` [s] spent (0 where none ran) and the ``status``: ``"replanned"``, ``"held: ..."`` (too
     close to the end), ``"kept: ..."`` (the replan failed or was late; the plan in force stays) or
     ``"refused: ..."`` (a measurement kept out of the plan); ``iterations`` are the replan's SQP iterations."""
 
     time: float
-    state: tuple[float, float, float]
+    state: tuple[float, ...]
     momentum: float
     energy_left: float
     replan_time: float

@@ -40,7 +40,8 @@ class TreeMotion:
     ``(samples, k + 1)`` (the joints' positions in ``tree.joints`` order, then ``theta`` [rad]), ``u``
     ``(samples, k)`` (the joints' rates), ``final_state`` ``(k + 1,)`` at ``T``, ``energy`` (``integral |u|^2
     dt``, exact), ``theta_gradient`` ``(k (N - 1),)`` and ``theta_hessian`` (``theta(T)``'s exact derivatives
-    in ``params``), with the ``params``, ``duration``, ``momentum`` and RK4 ``steps`` it was flown with."""
+    in ``params``), with the ``params``, ``duration``, ``momentum``, RK4 ``steps`` and ``start_controls``
+    (``(k,)``, each joint's rate at ``t = 0``) it was flown with."""
 
     tree: PlanarTree
     params: Array
@@ -54,6 +55,7 @@ class TreeMotion:
     energy: float
     theta_gradient: Array
     theta_hessian: Array
+    start_controls: Array | None = None
 
 
 @dataclass(frozen=True)
@@ -146,9 +148,11 @@ class PlanarTree:
         momentum: float = 0.0,
         steps: int = 200,
         samples: int = 201,
+        start_controls: npt.ArrayLike | None = None,
     ) -> TreeMotion:
         """Flies the tree for ``duration`` [s] under spline controls: each joint's rate is the natural cubic
-        spline through zero at both ends and its ``N - 1`` interior knot values, ``params`` ``(k (N - 1),)``
+        spline through zero at both ends (at its start through ``start_controls`` ``(k,)`` where given: a
+        motion from mid-flight) and its ``N - 1`` interior knot values, ``params`` ``(k (N - 1),)``
         (one joint's after the other, in ``joints`` order; ``N`` equal intervals), with ``theta' = (momentum -
         a(r) . u) / J(r)``, integrated by ``steps`` RK4 steps from ``start`` (``(k + 1,)``, the joints then
         ``theta``; zeros by default) to ``final_state`` and its derivatives. The motion is sampled at ``samples``
@@ -166,6 +170,9 @@ class PlanarTree:
         begin = np.zeros(k + 1) if start is None else np.ascontiguousarray(start, dtype=np.float64)
         if begin.shape != (k + 1,):
             raise ValueError(f"start must have shape ({k + 1},): the joints then theta, got {begin.shape}")
+        rates = np.zeros(k) if start_controls is None else np.ascontiguousarray(start_controls, dtype=np.float64)
+        if rates.shape != (k,):
+            raise ValueError(f"start_controls must have shape ({k},): one rate per joint, got {rates.shape}")
         raw = _hoprs.tree_flight(
             self,
             values,
@@ -175,6 +182,7 @@ class PlanarTree:
             momentum=float(momentum),
             steps=steps,
             samples=samples,
+            start_controls=rates,
         )
         return TreeMotion(
             tree=self,
@@ -189,4 +197,5 @@ class PlanarTree:
             energy=float(raw["energy"]),
             theta_gradient=raw["gradient"],
             theta_hessian=raw["hessian"],
+            start_controls=rates,
         )

@@ -24,9 +24,12 @@ __all__ = ["TreeProblem", "TreeResult", "plan_tree"]
 #: A state of the tree: ``{joint: value, ..., "theta": value}``, or the values in ``tree.joints`` order then
 #: ``theta``.
 State = Union[Mapping[str, float], Sequence[float]]  # noqa: UP007 (an alias evaluated at import)
-#: The joints' ranges: ``"tree"`` (the tree's own, from the MJCF ``range``), ``None`` (no range), or
-#: ``{joint: (low, high) or None}`` (a joint left out has none).
-Ranges = Union[str, None, Mapping[str, Union[tuple[float, float], None]]]  # noqa: UP007
+#: The joints' ranges: ``"tree"`` (the tree's own, from the MJCF ``range``), ``None`` (no range),
+#: ``{joint: (low, high) or None}`` (a joint left out has none), or a tuple of one ``(low, high)`` or ``None``
+#: per joint in ``tree.joints`` order (a checked problem's own).
+Ranges = Union[  # noqa: UP007
+    str, None, Mapping[str, Union[tuple[float, float], None]], tuple[Union[tuple[float, float], None], ...]  # noqa: UP007
+]
 
 
 def _number(name: str, value: Any) -> float:
@@ -57,12 +60,37 @@ def _state(tree: PlanarTree, name: str, value: State) -> tuple[float, ...]:
     return tuple(_number(f"TreeProblem.{name}[{i}]", v) for i, v in enumerate(value))
 
 
+def _rates(tree: PlanarTree, value: Mapping[str, float] | Sequence[float] | None) -> tuple[float, ...]:
+    """``start_controls`` as ``k`` floats in ``tree.joints`` order (zeros where ``None``)."""
+    k = len(tree.joints)
+    if value is None:
+        return (0.0,) * k
+    if isinstance(value, Mapping):
+        unknown = sorted(set(value) - set(tree.joints))
+        if unknown:
+            raise ValueError(
+                f"TreeProblem.start_controls names joints the tree does not have: {unknown} (it has {tree.joints})"
+            )
+        return tuple(_number(f"TreeProblem.start_controls[{j!r}]", value.get(j, 0.0)) for j in tree.joints)
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence | np.ndarray):
+        raise TypeError(
+            f"TreeProblem.start_controls must be a mapping or a sequence of floats, got {type(value).__name__}"
+        )
+    if len(value) != k:
+        raise ValueError(f"TreeProblem.start_controls must have {k} values {tree.joints}, got {len(value)}")
+    return tuple(_number(f"TreeProblem.start_controls[{i}]", v) for i, v in enumerate(value))
+
+
 def _ranges(tree: PlanarTree, value: Ranges) -> tuple[tuple[float, float] | None, ...]:
     k = len(tree.joints)
     if value == "tree":
         return tree.ranges or (None,) * k
     if value is None:
         return (None,) * k
+    if isinstance(value, tuple) and len(value) == k:
+        # One range or None per joint in ``tree.joints`` order: a checked problem's own, as
+        # ``dataclasses.replace`` hands it back.
+        value = {j: span for j, span in zip(tree.joints, value, strict=True) if span is not None}
     if not isinstance(value, Mapping):
         raise TypeError(f'TreeProblem.ranges must be "tree", None or a mapping by joint, got {value!r}')
     unknown = sorted(set(value) - set(tree.joints))
@@ -88,7 +116,9 @@ class TreeProblem:
     all zeros by default) in ``duration`` s, with angular momentum ``momentum`` [kg m^2/s] about the centre of
     mass, each joint's rate a natural cubic spline through ``intervals + 1`` equally spaced knots, zero at both
     ends (``intervals`` >= 3: with two, each joint's one knot value is fixed by its end), the flight integrated
-    by ``rk4_steps`` RK4 steps. ``ranges``: each joint's position range held at every instant: ``"tree"`` (the
+    by ``rk4_steps`` RK4 steps. ``start_controls`` (``{joint: rate}`` or one rate per joint in ``tree.joints``
+    order; zeros by default) are the joints' rates at ``t = 0``, each spline's first knot value, for a motion
+    planned from mid-flight (the energy then gains a linear and a constant term). ``ranges``: each joint's position range held at every instant: ``"tree"`` (the
     tree's own, read from the MJCF ``range``), ``None`` or ``{joint: (low, high)}``. A start or target outside
     its range raises :class:`hoprs.InfeasibleError` when planned."""
 
@@ -100,6 +130,7 @@ class TreeProblem:
     momentum: float = 0.0
     ranges: Ranges = "tree"
     rk4_steps: int = 200
+    start_controls: Mapping[str, float] | Sequence[float] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.tree, PlanarTree):
@@ -116,6 +147,12 @@ class TreeProblem:
         object.__setattr__(self, "momentum", _number("TreeProblem.momentum", self.momentum))
         object.__setattr__(self, "ranges", _ranges(self.tree, self.ranges))
         object.__setattr__(self, "rk4_steps", checked_int("TreeProblem.rk4_steps", self.rk4_steps, 1, 10_000_000))
+        object.__setattr__(self, "start_controls", _rates(self.tree, self.start_controls))
+
+    @property
+    def rates(self) -> tuple[float, ...]:
+        """``start_controls`` as checked: one rate per joint, in ``tree.joints`` order."""
+        return cast(tuple[float, ...], self.start_controls)
 
     @property
     def values(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[tuple[float, float] | None, ...]]:
@@ -228,6 +265,7 @@ def plan_tree(
         starts=starts,
         parallel=bool(parallel),
         initial=warm,
+        start_controls=list(problem.rates),
     )
     motion = problem.tree.simulate(
         raw["params"],
@@ -236,6 +274,7 @@ def plan_tree(
         momentum=problem.momentum,
         steps=problem.rk4_steps,
         samples=samples,
+        start_controls=np.array(problem.rates),
     )
     return TreeResult(
         problem=problem,

@@ -21,32 +21,37 @@ pub const PRIOR_WEIGHT: f64 = 1e-2;
 pub struct LagFit {
     /// The lag [s] believed before any tick.
     pub believed: f64,
-    /// `sum dt rate (command - position)` and `sum dt rate^2`, per joint.
-    moments: [[f64; 2]; 2],
+    /// `sum dt rate (command - position)`, per joint.
+    cross: Vec<f64>,
+    /// `sum dt rate^2`, per joint.
+    square: Vec<f64>,
 }
 
 impl LagFit {
-    /// A fit that has seen no tick yet.
-    pub fn new(believed: f64) -> Self {
+    /// A fit of `joints` joints' lags that has seen no tick yet.
+    pub fn new(believed: f64, joints: usize) -> Self {
         Self {
             believed,
-            moments: [[0.0; 2]; 2],
+            cross: vec![0.0; joints],
+            square: vec![0.0; joints],
         }
     }
 
     /// Each joint's lag [s] fitted so far (the believed lag before any motion), never negative.
-    pub fn lags(&self) -> [f64; 2] {
-        let [cross, square] = self.moments;
-        [0, 1].map(|j| {
-            ((PRIOR_WEIGHT * self.believed + cross[j]) / (PRIOR_WEIGHT + square[j])).max(0.0)
-        })
+    pub fn lags(&self) -> Vec<f64> {
+        self.cross
+            .iter()
+            .zip(&self.square)
+            .map(|(c, q)| ((PRIOR_WEIGHT * self.believed + c) / (PRIOR_WEIGHT + q)).max(0.0))
+            .collect()
     }
 
-    /// One tick's equations `tau rate = command - position`, each weighted by the time `dt` [s] it stands for.
-    pub fn add(&mut self, dt: f64, command: [f64; 2], position: [f64; 2], rate: [f64; 2]) {
-        for j in 0..2 {
-            self.moments[0][j] += dt * rate[j] * (command[j] - position[j]);
-            self.moments[1][j] += dt * rate[j] * rate[j];
+    /// One tick's equations `tau rate = command - position`, each weighted by the time `dt` [s] it stands for
+    /// (one value per joint in each slice).
+    pub fn add(&mut self, dt: f64, command: &[f64], position: &[f64], rate: &[f64]) {
+        for j in 0..self.cross.len() {
+            self.cross[j] += dt * rate[j] * (command[j] - position[j]);
+            self.square[j] += dt * rate[j] * rate[j];
         }
     }
 }
@@ -58,7 +63,7 @@ mod tests {
     #[test]
     #[allow(clippy::float_cmp)] // before any tick the believed lag itself
     fn recovers_each_joints_lag_from_noise_free_ticks() {
-        let mut fit = LagFit::new(0.008);
+        let mut fit = LagFit::new(0.008, 2);
         assert_eq!(fit.lags(), [0.008, 0.008]);
         let truth = [0.010, 0.014];
         for k in 0..200 {
@@ -68,7 +73,7 @@ mod tests {
             ];
             let position = [0.01 * f64::from(k), -0.02 * f64::from(k)];
             let command = [0, 1].map(|j| position[j] + truth[j] * rate[j]);
-            fit.add(0.002, command, position, rate);
+            fit.add(0.002, &command, &position, &rate);
         }
         // The prior's weight, 1e-2, against sum rate^2 dt of about 1.8 and 0.8: within 0.3% and 0.5%.
         let lags = fit.lags();
@@ -80,8 +85,8 @@ mod tests {
     #[test]
     #[allow(clippy::float_cmp)] // a joint at rest adds exact zeros
     fn a_joint_at_rest_keeps_the_believed_lag() {
-        let mut fit = LagFit::new(0.008);
-        fit.add(0.002, [1.0, 0.0], [0.5, 0.0], [0.0, 0.0]);
+        let mut fit = LagFit::new(0.008, 2);
+        fit.add(0.002, &[1.0, 0.0], &[0.5, 0.0], &[0.0, 0.0]);
         assert_eq!(fit.lags(), [0.008, 0.008]);
     }
 }

@@ -5,8 +5,11 @@
 //!
 //! - [`segment`]: a plan in force from the flight time it began, evaluated exactly from its cubic pieces;
 //! - [`lag`]: the servos' first-order lag, fitted from the ticks;
-//! - [`replanner`]: the ticks themselves.
+//! - [`replanner`]: the ticks themselves;
+//! - [`tree_segment`], [`tree_replanner`]: the same for a planar tree of k joints.
 
 pub mod lag;
 pub mod replanner;
 pub mod segment;
+pub mod tree_replanner;
+pub mod tree_segment;

@@ -116,7 +116,7 @@ impl Replanner {
         planner.check_params(&params)?;
         let first = Segment::new(0.0, &planner, params)?;
         Ok(Self {
-            lags: LagFit::new(settings.servo_lag),
+            lags: LagFit::new(settings.servo_lag, 2),
             problem,
             settings,
             segments: vec![first],
@@ -147,7 +147,8 @@ impl Replanner {
     /// The lags [s] the commands lead the hip's and the leg's servos by.
     pub fn servo_lags(&self) -> [f64; 2] {
         if self.settings.fit_lag {
-            self.lags.lags()
+            let lags = self.lags.lags();
+            [lags[0], lags[1]]
         } else {
             [self.settings.servo_lag; 2]
         }
@@ -189,9 +190,9 @@ impl Replanner {
             let command = self.command(t);
             self.lags.add(
                 since,
-                command,
-                [measured[0], measured[1]],
-                [measured[3], measured[4]],
+                &command,
+                &[measured[0], measured[1]],
+                &[measured[3], measured[4]],
             );
         }
         let (psi, l) = match self.admitted(measured) {
@@ -354,7 +355,7 @@ impl Replanner {
 }
 
 /// `v` as Python writes a float (`nan`, `inf`, `0.5`, `1.0`), so that the messages read as the Python API's.
-fn repr(v: f64) -> String {
+pub(crate) fn repr(v: f64) -> String {
     if v.is_nan() {
         "nan".into()
     } else if v.is_infinite() {
@@ -367,7 +368,7 @@ fn repr(v: f64) -> String {
 }
 
 /// `value` within `bounds`, where there are any.
-fn within(value: f64, bounds: Option<(f64, f64)>) -> f64 {
+pub(crate) fn within(value: f64, bounds: Option<(f64, f64)>) -> f64 {
     bounds.map_or(value, |(low, high)| value.clamp(low, high))
 }
 

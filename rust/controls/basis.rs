@@ -143,11 +143,21 @@ impl SplineBasis {
         &self.first_gram
     }
 
+    /// `integral phi_0^2`: a control's energy gains `s^2` of it.
+    pub fn first_energy(&self) -> f64 {
+        self.first_energy
+    }
+
     /// The piece on `interval` of control `k` with interior values `values` and its first knot value.
     #[inline]
     pub fn control_piece(&self, k: usize, values: &[f64], interval: usize) -> Piece {
+        self.piece_from(self.start[k], values, interval)
+    }
+
+    /// The piece on `interval` of the control with first knot value `s` and interior values `values`.
+    #[inline]
+    pub fn piece_from(&self, s: f64, values: &[f64], interval: usize) -> Piece {
         let mut p = self.piece(values, interval);
-        let s = self.start[k];
         if s != 0.0 {
             let c = &self.first[interval];
             for (pi, ci) in p.iter_mut().zip(c) {
@@ -160,8 +170,13 @@ impl SplineBasis {
     /// The energy `integral u_k^2` of control `k` with interior values `values` and its first knot value.
     #[inline]
     pub fn control_energy(&self, k: usize, values: &[f64]) -> f64 {
+        self.energy_from(self.start[k], values)
+    }
+
+    /// The energy `integral u^2` of the control with first knot value `s` and interior values `values`.
+    #[inline]
+    pub fn energy_from(&self, s: f64, values: &[f64]) -> f64 {
         let e = self.energy(values);
-        let s = self.start[k];
         if s == 0.0 {
             return e;
         }

@@ -6,6 +6,7 @@ mod convert;
 mod errors;
 mod replan;
 mod tree;
+mod tree_replan;
 mod watch;
 
 use numpy::ndarray::Array2;
@@ -379,6 +380,7 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_problem, m)?)?;
     m.add_function(wrap_pyfunction!(momentum_coefficients, m)?)?;
     m.add_class::<replan::ReplanCore>()?;
+    m.add_class::<tree_replan::TreeReplanCore>()?;
     m.add_function(wrap_pyfunction!(check_swarm, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;

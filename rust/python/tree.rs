@@ -26,7 +26,7 @@ fn field<'py, T: FromPyObjectOwned<'py>>(
 }
 
 /// A `hoprs.PlanarTree` as the core's tree, validated.
-fn extract_tree(tree: &Bound<'_, PyAny>) -> PyResult<PlanarTree> {
+pub(super) fn extract_tree(tree: &Bound<'_, PyAny>) -> PyResult<PlanarTree> {
     let parents: Vec<Option<usize>> =
         field(tree, "parents", "a sequence of joint indices or None")?;
     let kinds: Vec<String> = field(tree, "kinds", "a sequence of 'hinge' or 'slide'")?;
@@ -181,7 +181,7 @@ pub fn tree_rate_jet<'py>(
 /// A flight of the tree under spline controls: the sampled motion, the end, the energy and `theta(T)`'s exact
 /// gradient and Hessian in the knot values.
 #[pyfunction]
-#[pyo3(signature = (tree, params, *, duration, intervals, start, momentum, steps, samples))]
+#[pyo3(signature = (tree, params, *, duration, intervals, start, momentum, steps, samples, start_controls))]
 #[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
 #[allow(clippy::too_many_arguments)]
 pub fn tree_flight<'py>(
@@ -194,6 +194,7 @@ pub fn tree_flight<'py>(
     momentum: f64,
     steps: usize,
     samples: usize,
+    start_controls: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
         let tree = extract_tree(tree)?;
@@ -220,6 +221,7 @@ pub fn tree_flight<'py>(
             basis: &basis,
             values: params.as_slice()?,
             start: start.as_slice()?,
+            start_rates: start_controls.as_slice()?,
             momentum,
         };
         controls.check(steps)?;
@@ -260,7 +262,7 @@ pub fn tree_flight<'py>(
 
 /// Plans a minimum-energy motion of the tree to `target` (joints then theta) within the joints' `ranges`.
 #[pyfunction]
-#[pyo3(signature = (tree, *, duration, intervals, start, target, momentum, ranges, steps, seed, starts, parallel, initial=None))]
+#[pyo3(signature = (tree, *, duration, intervals, start, target, momentum, ranges, steps, seed, starts, parallel, initial=None, start_controls=None))]
 #[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
 #[allow(clippy::too_many_arguments)]
 pub fn tree_plan<'py>(
@@ -277,10 +279,14 @@ pub fn tree_plan<'py>(
     starts: usize,
     parallel: bool,
     initial: Option<Vec<f64>>,
+    start_controls: Option<Vec<f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
+        let tree = extract_tree(tree)?;
+        let start_controls = start_controls.unwrap_or_else(|| vec![0.0; tree.joints()]);
         let problem = TreeProblem {
-            tree: extract_tree(tree)?,
+            tree,
+            start_controls,
             duration,
             intervals,
             start,

@@ -58,6 +58,9 @@ pub struct TreeControls<'a> {
     pub values: &'a [f64],
     /// `q_0 = (r_0, theta_0)`.
     pub start: &'a [f64],
+    /// `u(t_0)`, each joint's first knot value (a flight from mid-motion; zeros for one from rest), or empty
+    /// for zeros.
+    pub start_rates: &'a [f64],
     /// `L0`, the angular momentum about the centre of mass.
     pub momentum: f64,
 }
@@ -106,6 +109,9 @@ impl TreeControls<'_> {
         let k = self.tree.joints();
         crate::error::finite_slice("params", self.values, k * self.basis.len())?;
         crate::error::finite_slice("start", self.start, k + 1)?;
+        if !self.start_rates.is_empty() {
+            crate::error::finite_slice("start_controls", self.start_rates, k)?;
+        }
         finite("momentum", self.momentum)?;
         if steps == 0 || steps > MAX_STEPS {
             return Err(HoprsError::invalid(
@@ -130,10 +136,17 @@ impl TreeControls<'_> {
         let (k, n) = (self.joints(), if with_rows { self.basis.len() } else { 0 });
         let intervals = self.basis.knots().len() - 1;
         let values = self.values.chunks_exact(self.basis.len());
-        let by_joint: Vec<&[f64]> = values.collect();
+        let by_joint: Vec<(f64, &[f64])> = values
+            .enumerate()
+            .map(|(j, v)| (self.start_rate(j), v))
+            .collect();
         StepRates {
             pieces: (0..intervals)
-                .flat_map(|i| by_joint.iter().map(move |v| self.basis.piece(v, i)))
+                .flat_map(|i| {
+                    by_joint
+                        .iter()
+                        .map(move |&(s, v)| self.basis.piece_from(s, v, i))
+                })
                 .collect(),
             u: [vec![0.0; k], vec![0.0; k], vec![0.0; k]],
             phi: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
@@ -181,11 +194,20 @@ impl TreeControls<'_> {
         self.rates_at(rates, 2, (step + 1) as f64 * h);
     }
 
-    /// `integral_0^T |u|^2 dt`, exact: `sum_j lambda_j^T G lambda_j`.
+    /// Joint `j`'s first knot value `u_j(t_0)`.
+    pub fn start_rate(&self, j: usize) -> f64 {
+        self.start_rates.get(j).copied().unwrap_or(0.0)
+    }
+
+    /// `integral_0^T |u|^2 dt`, exact: `sum_j lambda_j^T G lambda_j`, plus `2 s_j g_0^T lambda_j + s_j^2
+    /// integral phi_0^2` for a joint that starts at the rate `s_j`.
     pub fn energy(&self) -> f64 {
         let n = self.basis.len();
         (0..self.joints())
-            .map(|j| self.basis.energy(&self.values[j * n..(j + 1) * n]))
+            .map(|j| {
+                self.basis
+                    .energy_from(self.start_rate(j), &self.values[j * n..(j + 1) * n])
+            })
             .sum()
     }
 
@@ -449,6 +471,7 @@ mod tests {
             basis: &basis,
             values: &LAMBDA,
             start: &start,
+            start_rates: &[],
             momentum: 0.0,
         };
         let flight = controls.fly(200, false);
@@ -488,6 +511,7 @@ mod tests {
             basis: &basis,
             values: &values,
             start: &start,
+            start_rates: &[],
             momentum: 0.15,
         };
         // 37 steps straddle the knots.
@@ -512,6 +536,7 @@ mod tests {
                 basis: &basis,
                 values,
                 start: &start,
+                start_rates: &[],
                 momentum: 0.4,
             }
             .fly(steps, true)
@@ -524,6 +549,7 @@ mod tests {
             basis: &basis,
             values: &values,
             start: &start,
+            start_rates: &[],
             momentum: 0.4,
         }
         .fly(100, false);

@@ -6,6 +6,11 @@
 //! the linear form `w^T lambda_j` (the end rows) and a range `low <= r_j(t) <= high` is a pair of linear
 //! inequalities at each instant, held at every instant where they hold at the extremes of each piece (the
 //! zeros of the cubic `u_j`) and at the knots. The energy is `sum_j lambda_j^T G lambda_j`.
+//!
+//! A motion from mid-flight starts at the joints' rates `s_j = u_j(t_0)` (`start_controls`), each control
+//! affine in its knot values, `u_j = s_j phi_0 + sum_m lambda_jm phi_m` ([`SplineBasis`]): the end rows' right
+//! side loses `s_j integral phi_0`, the positions gain `s_j Phi_0(t)`, and the energy gains the linear term
+//! `2 s_j g_0^T lambda_j` and a constant. With every `s_j = 0` each is computed exactly as without them.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -28,6 +33,8 @@ pub struct TreeProblem {
     pub start: Vec<f64>,
     /// `(r_f, theta_f)`.
     pub target: Vec<f64>,
+    /// `u(t_0)`, one rate per joint (zeros: a motion from rest).
+    pub start_controls: Vec<f64>,
     /// `L0` about the centre of mass, in kg m^2/s.
     pub momentum: f64,
     /// Per joint, its range `(low, high)` held at every instant, or `None`.
@@ -51,6 +58,7 @@ impl TreeProblem {
         }
         finite_slice("start", &self.start, k + 1)?;
         finite_slice("target", &self.target, k + 1)?;
+        finite_slice("start_controls", &self.start_controls, k)?;
         finite("momentum", self.momentum)?;
         if self.ranges.len() != k {
             return Err(HoprsError::Shape {
@@ -98,6 +106,7 @@ impl TreeProblem {
             basis,
             values,
             start: &self.start,
+            start_rates: &self.start_controls,
             momentum: self.momentum,
         }
     }
@@ -116,8 +125,42 @@ impl TreeProblem {
                 a[(j, j * n + m)] = basis.weights()[m];
             }
         }
-        let b = DVector::from_fn(k, |j, _| self.target[j] - self.start[j]);
+        let b = DVector::from_fn(k, |j, _| {
+            self.target[j] - self.start[j] - self.start_rate(j) * basis.first_weight()
+        });
         (a, b)
+    }
+
+    /// Joint `j`'s first knot value `u_j(t_0)`.
+    pub fn start_rate(&self, j: usize) -> f64 {
+        self.start_controls.get(j).copied().unwrap_or(0.0)
+    }
+
+    /// The energy's linear term `2 s_j g_0^T lambda_j` as a vector, `None` where every joint starts at rest.
+    pub fn energy_linear(&self, basis: &SplineBasis) -> Option<DVector<f64>> {
+        let (k, n) = (self.tree.joints(), basis.len());
+        if (0..k).all(|j| self.start_rate(j) == 0.0) {
+            return None;
+        }
+        let mut out = DVector::zeros(k * n);
+        for j in 0..k {
+            out.rows_mut(j * n, n)
+                .copy_from(&(basis.first_gram() * (2.0 * self.start_rate(j))));
+        }
+        Some(out)
+    }
+
+    /// The energy's gradient at `x`: `2 G lambda_j` per joint, plus the linear term where there is one.
+    pub fn energy_gradient(
+        hessian: &DMatrix<f64>,
+        linear: Option<&DVector<f64>>,
+        x: &DVector<f64>,
+    ) -> DVector<f64> {
+        let g = hessian * x;
+        match linear {
+            Some(l) => g + l,
+            None => g,
+        }
     }
 
     /// The energy's Hessian `2 G` per joint, block diagonal.
@@ -138,6 +181,19 @@ impl TreeProblem {
         self.range_breaches(basis, values, |high, low| worst = worst.max(high).max(low));
         worst
     }
+}
+
+/// `Phi_0(t) = integral_0^t phi_0`, `phi_0` the cardinal spline of `t_0`.
+pub fn first_integral_at(basis: &SplineBasis, t: f64) -> f64 {
+    let knots = basis.knots();
+    let mut out = 0.0;
+    for i in 0..knots.len() - 1 {
+        if t <= knots[i] {
+            break;
+        }
+        out += piece_integral(basis.first_piece(i), t.min(knots[i + 1]) - knots[i]);
+    }
+    out
 }
 
 /// `Phi_m(t) = integral_0^t phi_m` for every `m`.

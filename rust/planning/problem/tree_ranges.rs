@@ -13,7 +13,7 @@
 use crate::controls::basis::SplineBasis;
 use crate::controls::roots::sign_changes;
 use crate::controls::spline::{piece_derivative, piece_integral};
-use crate::planning::problem::tree::{integrals_at, TreeProblem};
+use crate::planning::problem::tree::{first_integral_at, integrals_at, TreeProblem};
 
 /// The curvature of a bound at a moving extreme: `weight phi phi^T` in its joint's block.
 #[derive(Debug, Clone, PartialEq)]
@@ -61,14 +61,18 @@ impl TreeProblem {
         for (j, range) in self.ranges.iter().enumerate() {
             let Some((low, high)) = *range else { continue };
             let own = &values[j * n..(j + 1) * n];
-            let extremes = extremes(basis, own);
+            let rate = self.start_rate(j);
+            let extremes = extremes(basis, rate, own);
             for (sign, bound) in [(1.0, high), (-1.0, low)] {
                 let near = -NEAR * (high - low);
                 // The row at `time`, kept where it is near its bound.
                 let mut push = |time: f64, envelope: Option<Envelope>| {
                     let row = integrals_at(basis, time);
-                    let position =
+                    let mut position =
                         self.start[j] + row.iter().zip(own).map(|(p, v)| p * v).sum::<f64>();
+                    if rate != 0.0 {
+                        position += rate * first_integral_at(basis, time);
+                    }
                     let breach = sign * (position - bound);
                     if breach >= near {
                         rows.push(RangeRow {
@@ -123,10 +127,11 @@ impl TreeProblem {
         for (j, range) in self.ranges.iter().enumerate() {
             let Some((low, high)) = *range else { continue };
             let own = &values[j * n..(j + 1) * n];
+            let rate = self.start_rate(j);
             let (mut at_knot, mut highest, mut lowest) =
                 (self.start[j], self.start[j], self.start[j]);
             for i in 0..knots.len() - 1 {
-                let piece = basis.piece(own, i);
+                let piece = basis.piece_from(rate, own, i);
                 let h = knots[i + 1] - knots[i];
                 let (roots, count) = sign_changes(&piece, 0.0, h);
                 for &s in &roots[..count] {
@@ -141,12 +146,13 @@ impl TreeProblem {
     }
 }
 
-/// The instants inside each knot interval where the control `own` changes sign, with its slope there.
-fn extremes(basis: &SplineBasis, own: &[f64]) -> Vec<(f64, f64)> {
+/// The instants inside each knot interval where the control of first knot value `rate` and interior values
+/// `own` changes sign, with its slope there.
+fn extremes(basis: &SplineBasis, rate: f64, own: &[f64]) -> Vec<(f64, f64)> {
     let knots = basis.knots();
     let mut out = Vec::new();
     for i in 0..knots.len() - 1 {
-        let piece = basis.piece(own, i);
+        let piece = basis.piece_from(rate, own, i);
         let (roots, count) = sign_changes(&piece, 0.0, knots[i + 1] - knots[i]);
         for &s in &roots[..count] {
             let slope = piece_derivative(&piece, s);

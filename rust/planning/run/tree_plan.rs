@@ -126,12 +126,7 @@ pub fn plan_tree_from(
     options: TreeOptions,
     initial: &[f64],
 ) -> Result<TreePlan> {
-    problem.validate()?;
-    crate::error::finite_slice("initial", initial, problem.dimension())?;
-    let subspace = EndSubspace::new(problem)?;
-    let offset = DVector::from_column_slice(initial) - &subspace.particular;
-    let start = subspace.lift((subspace.basis.transpose() * offset).as_slice());
-    let polished = polish_tree(problem, start.as_slice())?;
+    let polished = polish_tree_from(problem, initial)?;
     if polished.converged {
         return Ok(TreePlan {
             polished,
@@ -140,6 +135,17 @@ pub fn plan_tree_from(
         });
     }
     plan_tree(problem, options)
+}
+
+/// The polish alone of `problem` from the warm start `initial` (knot values), moved onto the motions that meet
+/// every joint's end (its nearest one): converged or not, as [`polish_tree`] left it (a replan's step).
+pub fn polish_tree_from(problem: &TreeProblem, initial: &[f64]) -> Result<TreePolished> {
+    problem.validate()?;
+    crate::error::finite_slice("initial", initial, problem.dimension())?;
+    let subspace = EndSubspace::new(problem)?;
+    let offset = DVector::from_column_slice(initial) - &subspace.particular;
+    let start = subspace.lift((subspace.basis.transpose() * offset).as_slice());
+    polish_tree(problem, start.as_slice())
 }
 
 /// Plans `problem`: the kept polish, or [`HoprsError::Undecided`] where no polish converged (the search could

@@ -152,9 +152,16 @@ struct Polish<'a> {
     basis: SplineBasis,
     ends: (DMatrix<f64>, DVector<f64>),
     energy_hessian: DMatrix<f64>,
+    /// The energy's linear term, where a joint starts moving.
+    energy_linear: Option<DVector<f64>>,
 }
 
 impl Polish<'_> {
+    /// The energy's gradient at `x`.
+    fn energy_gradient(&self, x: &DVector<f64>) -> DVector<f64> {
+        TreeProblem::energy_gradient(&self.energy_hessian, self.energy_linear.as_ref(), x)
+    }
+
     fn at(&self, x: DVector<f64>, hessian: bool) -> Point {
         let flight = self
             .problem
@@ -199,7 +206,7 @@ impl Polish<'_> {
         if !working.is_empty() && miss.abs() <= 1e-3 {
             if let Some(step) = held(
                 &lagrangian,
-                &(&self.energy_hessian * &point.x),
+                &self.energy_gradient(&point.x),
                 (&c, &residual),
                 (&e, &f),
                 working,
@@ -210,7 +217,7 @@ impl Polish<'_> {
         step_towards(
             &lagrangian,
             &fallback,
-            &(&self.energy_hessian * &point.x),
+            &self.energy_gradient(&point.x),
             &c,
             &residual,
             (&e, &f),
@@ -234,6 +241,7 @@ pub fn polish_tree(problem: &TreeProblem, start: &[f64]) -> Result<TreePolished>
     let polish = Polish {
         ends: problem.end_rows(&basis),
         energy_hessian: problem.energy_hessian(&basis),
+        energy_linear: problem.energy_linear(&basis),
         basis,
         problem,
     };
@@ -261,7 +269,7 @@ pub fn polish_tree(problem: &TreeProblem, start: &[f64]) -> Result<TreePolished>
         let step = polish
             .program_at(&point, multiplier, &rows, &own, &working)
             .unwrap_or(first);
-        let gradient = &polish.energy_hessian * &point.x;
+        let gradient = polish.energy_gradient(&point.x);
         if miss.abs() <= THETA_TOLERANCE
             && point.breach <= BREACH_TOLERANCE
             && (step.d.amax() <= STEP_TOLERANCE * (1.0 + point.x.amax())
