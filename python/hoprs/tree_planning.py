@@ -118,9 +118,10 @@ class TreeProblem:
     ends (``intervals`` >= 3: with two, each joint's one knot value is fixed by its end), the flight integrated
     by ``rk4_steps`` RK4 steps. ``start_controls`` (``{joint: rate}`` or one rate per joint in ``tree.joints``
     order; zeros by default) are the joints' rates at ``t = 0``, each spline's first knot value, for a motion
-    planned from mid-flight (the energy then gains a linear and a constant term). ``ranges``: each joint's position range held at every instant: ``"tree"`` (the
-    tree's own, read from the MJCF ``range``), ``None`` or ``{joint: (low, high)}``. A start or target outside
-    its range raises :class:`hoprs.InfeasibleError` when planned."""
+    planned from mid-flight (the energy then gains a linear and a constant term). ``ranges``: each joint's
+    position range held at every instant: ``"tree"`` (the tree's own, read from the MJCF ``range``), ``None``
+    or ``{joint: (low, high)}``. A start or target outside its range raises :class:`hoprs.InfeasibleError` when
+    planned."""
 
     tree: PlanarTree
     target: State
