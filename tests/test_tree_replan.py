@@ -1,0 +1,169 @@
+"""A planar tree's closed loop: trees planned from mid-flight (``TreeProblem.start_controls``) against SciPy's
+splines, quadrature and DOP853, a replan from the plan's own state that reproduces the plan, and the closed loop
+flown in MuJoCo (``hoprs.mujoco_tree.fly_tree``) on a planner's model 10% heavy in one body, an untold takeoff
+rate, a servo lag believed 20% short and noisy measurements: the open loop misses by degrees, the closed loop
+lands."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import os
+
+import numpy as np
+import pytest
+from scipy.integrate import quad, solve_ivp
+from scipy.interpolate import CubicSpline
+from tree_cases import EXAMPLES, problem_of, tree_of
+
+import hoprs
+
+pytest.importorskip("mujoco")
+
+
+def splines(problem: hoprs.TreeProblem, params: np.ndarray) -> list[CubicSpline]:
+    """Each joint's rate as SciPy's natural cubic spline through its first knot value, its knot values and 0."""
+    knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
+    per = problem.intervals - 1
+    return [
+        CubicSpline(knots, np.r_[s, params[j * per : (j + 1) * per], 0.0], bc_type="natural")
+        for j, s in enumerate(problem.rates)
+    ]
+
+
+@pytest.fixture(scope="module")
+def moving() -> tuple[hoprs.TreeProblem, hoprs.TreeResult]:
+    """The knee leg's case from mid-flight: the hip and the knee already moving."""
+    problem = problem_of("knee_leg", start_controls={"hip": 2.0, "knee": -1.5})
+    return problem, hoprs.optimize(problem, seed=0)
+
+
+def test_a_plan_from_mid_flight_starts_at_the_given_rates_and_meets_every_target(
+    moving: tuple[hoprs.TreeProblem, hoprs.TreeResult],
+) -> None:
+    problem, result = moving
+    start, target, ranges = problem.values
+    rates = splines(problem, result.params)
+    np.testing.assert_allclose(result.u[0], problem.rates, atol=1e-12)
+    np.testing.assert_allclose(result.u[-1], 0.0, atol=1e-12)
+    fine = np.linspace(0.0, problem.duration, 20001)
+    for j, rate in enumerate(rates):
+        position = start[j] + rate.antiderivative()(fine)
+        assert abs(position[-1] - target[j]) <= 1e-12
+        if ranges[j] is not None:
+            assert ranges[j][0] - 1e-9 <= position.min() and position.max() <= ranges[j][1] + 1e-9
+    # The energy, its linear and constant terms included, is SciPy's integral of the rates' squares.
+    energy = sum(quad(lambda t, s=rate: s(t) ** 2, 0.0, problem.duration, limit=200)[0] for rate in rates)
+    assert abs(result.energy - energy) <= 1e-9 * energy
+    # theta(T) by DOP853 on SciPy's splines and the tree's body rate.
+    k = len(problem.tree.joints)
+
+    def flow(t: float, q: np.ndarray) -> np.ndarray:
+        u = np.array([rate(t) for rate in rates])
+        return np.r_[u, problem.tree.rate(q[:k], u, problem.momentum)]
+
+    knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
+    q = np.array(start)
+    for a, b in itertools.pairwise(knots):
+        q = solve_ivp(flow, (a, b), q, method="DOP853", rtol=1e-12, atol=1e-13).y[:, -1]
+    assert abs(q[k] - target[k]) <= 1e-7, q[k] - target[k]
+
+
+def test_zero_start_controls_plan_exactly_as_without_them() -> None:
+    problem = problem_of("tailed_hopper")
+    resting = dataclasses.replace(problem, start_controls=(0.0, 0.0, 0.0))
+    a, b = hoprs.optimize(problem, seed=0), hoprs.optimize(resting, seed=0)
+    assert np.array_equal(a.params, b.params) and a.energy == b.energy
+
+
+@pytest.mark.parametrize(
+    ("value", "error", "match"),
+    [
+        ({"hip": math.nan}, ValueError, r"start_controls\['hip'\] must be finite"),
+        ({"ankle": 1.0}, ValueError, r"start_controls names joints the tree does not have: \['ankle'\]"),
+        ((1.0,), ValueError, "start_controls must have 2 values"),
+        ("fast", TypeError, "start_controls must be a mapping or a sequence"),
+    ],
+)
+def test_bad_start_controls_are_refused_naming_the_field(value: object, error: type, match: str) -> None:
+    with pytest.raises(error, match=match):
+        problem_of("knee_leg", start_controls=value)
+
+
+def test_a_replan_from_the_plans_own_state_reproduces_the_plan() -> None:
+    problem = problem_of("knee_leg")
+    plan = hoprs.optimize(problem, seed=0)
+    k = len(problem.tree.joints)
+    # At takeoff the replan is the plan's own problem: the same plan.
+    rp = hoprs.TreeReplanner(problem, 500, plan=plan, budget=None, rk4_steps=problem.rk4_steps)
+    tick = rp.step(0.0, joints=plan.q[0, :k], theta=plan.q[0, k], joint_rates=plan.u[0], theta_rate=0.0)
+    assert tick.replanned
+    np.testing.assert_allclose(rp.plan_params, plan.params, atol=1e-7 * np.abs(plan.params).max())
+    assert abs(tick.energy_left - plan.energy) <= 1e-9 * plan.energy
+    # Mid-flight, from where the plan has the robot: the servos' reference goes on continuously, no dearer than
+    # the plan's own rest, and lands on the target at rest.
+    i = 40
+    t, r, u = plan.t[i], plan.q[i, :k], plan.u[i]
+    inertia, coupling = problem.tree.momentum_map(r)
+    rp = hoprs.TreeReplanner(problem, 500, plan=plan, budget=None)
+    tick = rp.step(t, joints=r, theta=plan.q[i, k], joint_rates=u, theta_rate=-(coupling @ u) / inertia)
+    assert tick.replanned and abs(tick.momentum) <= 1e-12
+    reference = rp.reference(t)
+    np.testing.assert_allclose(reference[0], r, atol=1e-12)
+    np.testing.assert_allclose(reference[1], u, atol=1e-12)
+    rest = float(np.trapezoid(np.sum(plan.u[i:] ** 2, axis=1), plan.t[i:]))
+    assert tick.energy_left <= rest * (1 + 1e-3)
+    end_r, end_u = rp.reference(problem.duration)
+    _, target, _ = problem.values
+    np.testing.assert_allclose(end_r, target[:k], atol=1e-9)
+    np.testing.assert_allclose(end_u, 0.0, atol=1e-12)
+    replanned = rp.plan_problem.tree.simulate(
+        rp.plan_params,
+        rp.plan_problem.duration,
+        start=np.array(rp.plan_problem.values[0]),
+        start_controls=np.array(rp.plan_problem.rates),
+        steps=rp.rk4_steps,
+    )
+    assert abs(replanned.final_state[k] - target[k]) <= 1e-9
+
+
+def test_bad_measurements_are_refused_naming_the_joint() -> None:
+    problem = problem_of("knee_leg")
+    rp = hoprs.TreeReplanner(problem, 500, plan=hoprs.optimize(problem, seed=0), budget=None)
+    tick = rp.step(0.1, joints={"hip": 0.0, "knee": -0.8}, theta=math.nan, joint_rates=(0.0, 0.0), theta_rate=0.0)
+    assert tick.status == "refused: theta = nan is not finite"
+    tick = rp.step(0.2, joints=(0.0, 0.5), theta=0.0, joint_rates=(0.0, 0.0), theta_rate=0.0)
+    assert tick.status == "refused: knee = 0.5 is outside its range (-2.2, 0.0)"
+    with pytest.raises(ValueError, match="joints must have 2 values"):
+        rp.step(0.3, joints=(0.0,), theta=0.0, joint_rates=(0.0, 0.0), theta_rate=0.0)
+    with pytest.raises(ValueError, match="t must increase"):
+        rp.step(0.2, joints=(0.0, -0.8), theta=0.0, joint_rates=(0.0, 0.0), theta_rate=0.0)
+    with pytest.raises(TypeError, match=r"problem must be a hoprs\.TreeProblem"):
+        hoprs.TreeReplanner(hoprs.Problem())  # type: ignore[arg-type]
+
+
+def heavy(name: str, body: int) -> hoprs.PlanarTree:
+    """The example's tree with body ``body`` 10% heavier (its mass and inertia) than the MJCF robot's."""
+    tree = tree_of(name)
+    masses, inertias = list(tree.masses), list(tree.inertias)
+    masses[body] *= 1.1
+    inertias[body] *= 1.1
+    return dataclasses.replace(tree, masses=tuple(masses), inertias=tuple(inertias))
+
+
+@pytest.mark.parametrize(("name", "body"), [("knee_leg", 1), ("tailed_hopper", 1)])
+def test_the_closed_loop_lands_where_the_open_loop_misses_by_degrees(name: str, body: int) -> None:
+    from hoprs.mujoco_tree import fly_tree
+
+    problem = dataclasses.replace(problem_of(name), tree=heavy(name, body))
+    plan = hoprs.optimize(problem, seed=0)
+    # The servos lag 10 ms, believed 8 ms; the body turns at 0.3 rad/s at takeoff, untold; noise 1e-4 at 500 Hz.
+    rp = hoprs.TreeReplanner(problem, 500, plan=plan, budget=None, servo_lag=0.008)
+    flight = fly_tree(os.path.join(EXAMPLES, f"{name}.xml"), rp, body_rate=0.3, servo_lag=0.010, noise=1e-4, seed=1)
+    print(flight.describe())
+    assert abs(math.degrees(flight.open_loop_theta_error)) > 2.0
+    assert abs(math.degrees(flight.theta_error)) < 0.1
+    assert np.abs(flight.landing_error[:-1]).max() < 2e-3
+    assert np.all(flight.breach == 0.0)
+    assert sum(tick.replanned for tick in flight.log) > len(flight.log) // 2
