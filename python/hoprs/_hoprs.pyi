@@ -9,6 +9,7 @@ import numpy.typing as npt
 __all__ = [
     "InfeasibleError",
     "ReplanCore",
+    "TreeReplanCore",
     "UndecidedError",
     "__version__",
     "check_problem",
@@ -70,6 +71,42 @@ class ReplanCore:
     def segment(
         self, index: int
     ) -> tuple[float, npt.NDArray[np.float64], tuple[float, float, float], tuple[float, float], float, float]: ...
+
+@final
+class TreeReplanCore:
+    """The replanner of one tree's flight in the core (see ``hoprs.TreeReplanner``)."""
+
+    def __new__(
+        cls,
+        tree: Any,
+        params: npt.NDArray[np.float64],
+        *,
+        joints: list[str],
+        duration: float,
+        intervals: int,
+        start: list[float],
+        target: list[float],
+        start_controls: list[float],
+        momentum: float,
+        ranges: list[tuple[float, float] | None],
+        steps: int,
+        hold: float,
+        tolerance: float,
+        from_reference: bool,
+        rk4_steps: int,
+        servo_lag: float,
+        fit_lag: bool,
+        budget: float | None,
+        search: bool,
+    ) -> TreeReplanCore: ...
+    def reference(self, t: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def command(self, t: float) -> npt.NDArray[np.float64]: ...
+    def servo_lags(self) -> npt.NDArray[np.float64]: ...
+    def step(self, t: float, measured: npt.NDArray[np.float64]) -> tuple[str, str, float, float, float, int]: ...
+    def __len__(self) -> int: ...
+    def segment(
+        self, index: int
+    ) -> tuple[float, npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], float, float]: ...
 
 def optimize(
     problem: Any,
@@ -133,6 +170,7 @@ def tree_flight(
     momentum: float,
     steps: int,
     samples: int,
+    start_controls: npt.NDArray[np.float64],
 ) -> dict[str, Any]: ...
 def tree_plan(
     tree: Any,
@@ -148,4 +186,5 @@ def tree_plan(
     starts: int,
     parallel: bool,
     initial: list[float] | None = None,
+    start_controls: list[float] | None = None,
 ) -> dict[str, Any]: ...
