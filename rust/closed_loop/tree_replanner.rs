@@ -140,7 +140,7 @@ impl TreeReplanner {
         }
         let since = t - self.last.unwrap_or(0.0);
         self.last = Some(t);
-        let (position, rates) = (&measured[..k], &measured[k + 1..2 * k + 1]);
+        let (position, rates) = (&measured[..k], &measured[k + 1..=2 * k]);
         let (theta, theta_rate) = (measured[k], measured[2 * k + 1]);
         if self.settings.fit_lag
             && self.settings.servo_lag > 0.0

@@ -286,11 +286,11 @@ pub fn tree_plan<'py>(
         let start_controls = start_controls.unwrap_or_else(|| vec![0.0; tree.joints()]);
         let problem = TreeProblem {
             tree,
-            start_controls,
             duration,
             intervals,
             start,
             target,
+            start_controls,
             momentum,
             ranges,
             steps,
