@@ -2,7 +2,7 @@
 :class:`hoprs.Replanner` for a :class:`hoprs.TreeProblem`, each tick one call into the core
 (``hoprs._hoprs.TreeReplanCore``): the momentum estimated with the planner's tree (``L = J(r) theta' + a(r) .
 u``), the rest of the flight replanned from the measured state to the target in the time left, starting from
-the rates of the plan in force (:attr:`hoprs.TreeProblem.start_controls`) and warm-started from it, the servos'
+the rates of the plan in force (``TreeProblem.start_controls``) and warm-started from it, the servos'
 command led by their lag (each joint's fitted from the ticks).
 
 A class of its own rather than :class:`hoprs.Replanner` taking a tree: a tree's measurement is a joint per
