@@ -3,12 +3,15 @@
 //! command led by their lag), so that a loop of 500 Hz to 1 kHz spends its tick planning, not building
 //! objects around the plan.
 //!
-//! - [`segment`]: a plan in force from the flight time it began, evaluated exactly from its cubic pieces;
+//! - [`motion`]: the joints' motion of a plan in force, evaluated exactly from its cubic pieces;
+//! - [`horizon`]: the plans in force and the rule that puts a replan in force within its budget;
 //! - [`lag`]: the servos' first-order lag, fitted from the ticks;
-//! - [`replanner`]: the ticks themselves;
+//! - [`segment`], [`replanner`]: the two-joint robot's plans in force and its ticks;
 //! - [`tree_segment`], [`tree_replanner`]: the same for a planar tree of k joints.
 
+pub mod horizon;
 pub mod lag;
+pub mod motion;
 pub mod replanner;
 pub mod segment;
 pub mod tree_replanner;

@@ -14,6 +14,7 @@
 use std::ops::ControlFlow;
 use std::time::Instant;
 
+use crate::closed_loop::horizon::{repr, within, Horizon};
 use crate::closed_loop::lag::LagFit;
 use crate::closed_loop::segment::Segment;
 use crate::dynamics::limits::Limits;
@@ -104,8 +105,7 @@ const MEASURED: [&str; 6] = ["psi", "l", "theta", "psi_rate", "l_rate", "theta_r
 pub struct Replanner {
     problem: Problem,
     settings: Settings,
-    segments: Vec<Segment>,
-    late: Option<Segment>,
+    horizon: Horizon<Segment>,
     last: Option<f64>,
     lags: LagFit,
 }
@@ -120,29 +120,19 @@ impl Replanner {
             lags: LagFit::new(settings.servo_lag, 2),
             problem,
             settings,
-            segments: vec![first],
-            late: None,
+            horizon: Horizon::new(first),
             last: None,
         })
     }
 
     /// The plans put in force, the first at time 0.
     pub fn segments(&self) -> &[Segment] {
-        &self.segments
-    }
-
-    /// The plan in force at flight time `t`: the one that began last at or before `t`.
-    fn in_force(&self, t: f64) -> &Segment {
-        self.segments
-            .iter()
-            .rev()
-            .find(|s| s.start <= t)
-            .unwrap_or(&self.segments[0])
+        self.horizon.segments()
     }
 
     /// `(psi, l, u1, u2)` of the plan in force at flight time `t`.
     pub fn reference(&self, t: f64) -> [f64; 4] {
-        self.in_force(t).at(t)
+        self.horizon.in_force(t).at(t)
     }
 
     /// The lags [s] the commands lead the hip's and the leg's servos by.
@@ -264,24 +254,8 @@ impl Replanner {
     /// Polishes `problem`, the rest of the flight from `t`, warm-started from the plan in force (or from a
     /// later one that was late or ran out of iterations), and puts it in force where it converged in time.
     fn replan(&mut self, t: f64, problem: &Problem, began: Instant) -> (Status, usize) {
-        let (segment, iterations) = match self.planned(t, problem) {
-            Ok(found) => found,
-            Err(kept) => return kept,
-        };
-        let spent = began.elapsed().as_secs_f64();
-        if let Some(budget) = self.settings.budget.filter(|&b| spent > b) {
-            // Too late to be in force, but the best guess there is: the next replan starts from it.
-            self.late = Some(segment);
-            let why = format!(
-                "the replan took {:.3} ms, over the budget of {:.3} ms",
-                spent * 1e3,
-                budget * 1e3
-            );
-            return (Status::Kept(why), iterations);
-        }
-        self.segments.push(segment);
-        self.late = None;
-        (Status::Replanned, iterations)
+        let found = self.planned(t, problem);
+        self.horizon.settle(found, began, self.settings.budget)
     }
 
     /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish, or where
@@ -294,15 +268,9 @@ impl Replanner {
     ) -> std::result::Result<(Segment, usize), (Status, usize)> {
         let refused = |e: HoprsError| (Status::Kept(format!("the replan was refused ({e})")), 0);
         problem.validate().map_err(refused)?;
-        let n = problem.intervals;
-        let times: Vec<f64> = (1..n)
-            .map(|i| t + problem.duration * i as f64 / n as f64)
-            .collect();
         let initial = self
-            .late
-            .as_ref()
-            .unwrap_or_else(|| self.in_force(t))
-            .controls_at(&times);
+            .horizon
+            .warm_start(t, problem.duration, problem.intervals);
         let (planner, polished) =
             replanned(problem, &initial, &self.settings.polish).map_err(refused)?;
         let iterations = polished.iterations;
@@ -325,7 +293,8 @@ impl Replanner {
         }
         if ran_out {
             // Out of iterations, not stalled: the next tick goes on from here.
-            self.late = Segment::new(t, &planner, polished.params).ok();
+            self.horizon
+                .carry(Segment::new(t, &planner, polished.params).ok());
         } else if let Some((planner, polished)) =
             replanned_within(problem, &initial, &self.settings.polish)
                 .map_err(refused)?
@@ -359,24 +328,11 @@ impl Replanner {
     fn tick(&self, t: f64, momentum: f64, spent: f64, iterations: usize, status: Status) -> Tick {
         Tick {
             momentum,
-            energy_left: self.in_force(t).energy_from(t),
+            energy_left: self.horizon.energy_left(t),
             replan_time: spent,
             iterations,
             status,
         }
-    }
-}
-
-/// `v` as Python writes a float (`nan`, `inf`, `0.5`, `1.0`), so that the messages read as the Python API's.
-pub(crate) fn repr(v: f64) -> String {
-    if v.is_nan() {
-        "nan".into()
-    } else if v.is_infinite() {
-        if v > 0.0 { "inf" } else { "-inf" }.into()
-    } else if v.fract() == 0.0 && v.abs() < 1e16 {
-        format!("{v:.1}")
-    } else {
-        format!("{v}")
     }
 }
 
@@ -393,11 +349,6 @@ fn into_limits(start: [f64; 3], rates: [f64; 2], limits: &Limits) -> [f64; 2] {
         }
     }
     out
-}
-
-/// `value` within `bounds`, where there are any.
-pub(crate) fn within(value: f64, bounds: Option<(f64, f64)>) -> f64 {
-    bounds.map_or(value, |(low, high)| value.clamp(low, high))
 }
 
 #[cfg(test)]

@@ -12,8 +12,9 @@
 
 use std::time::Instant;
 
+use crate::closed_loop::horizon::{repr, within, Horizon};
 use crate::closed_loop::lag::LagFit;
-use crate::closed_loop::replanner::{repr, within, Status, Tick};
+use crate::closed_loop::replanner::{Status, Tick};
 use crate::closed_loop::tree_segment::TreeSegment;
 use crate::error::{finite_slice, HoprsError, Result};
 use crate::planning::problem::tree::TreeProblem;
@@ -48,8 +49,7 @@ pub struct TreeSettings {
 pub struct TreeReplanner {
     problem: TreeProblem,
     settings: TreeSettings,
-    segments: Vec<TreeSegment>,
-    late: Option<TreeSegment>,
+    horizon: Horizon<TreeSegment>,
     last: Option<f64>,
     lags: LagFit,
 }
@@ -72,29 +72,19 @@ impl TreeReplanner {
             lags: LagFit::new(settings.servo_lag, k),
             problem,
             settings,
-            segments: vec![first],
-            late: None,
+            horizon: Horizon::new(first),
             last: None,
         })
     }
 
     /// The plans put in force, the first at time 0.
     pub fn segments(&self) -> &[TreeSegment] {
-        &self.segments
-    }
-
-    /// The plan in force at flight time `t`: the one that began last at or before `t`.
-    fn in_force(&self, t: f64) -> &TreeSegment {
-        self.segments
-            .iter()
-            .rev()
-            .find(|s| s.start <= t)
-            .unwrap_or(&self.segments[0])
+        self.horizon.segments()
     }
 
     /// The joints' positions and rates `(r, u)` of the plan in force at flight time `t`.
     pub fn reference(&self, t: f64) -> (Vec<f64>, Vec<f64>) {
-        self.in_force(t).at(t)
+        self.horizon.in_force(t).motion.at(t)
     }
 
     /// The lags [s] the commands lead each joint's servo by.
@@ -223,23 +213,8 @@ impl TreeReplanner {
 
     /// Polishes `problem`, the rest of the flight from `t`, and puts it in force where it converged in time.
     fn replan(&mut self, t: f64, problem: &TreeProblem, began: Instant) -> (Status, usize) {
-        let (segment, iterations) = match self.planned(t, problem) {
-            Ok(found) => found,
-            Err(kept) => return kept,
-        };
-        let spent = began.elapsed().as_secs_f64();
-        if let Some(budget) = self.settings.budget.filter(|&b| spent > b) {
-            self.late = Some(segment);
-            let why = format!(
-                "the replan took {:.3} ms, over the budget of {:.3} ms",
-                spent * 1e3,
-                budget * 1e3
-            );
-            return (Status::Kept(why), iterations);
-        }
-        self.segments.push(segment);
-        self.late = None;
-        (Status::Replanned, iterations)
+        let found = self.planned(t, problem);
+        self.horizon.settle(found, began, self.settings.budget)
     }
 
     /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish, or where
@@ -251,15 +226,9 @@ impl TreeReplanner {
     ) -> std::result::Result<(TreeSegment, usize), (Status, usize)> {
         let refused = |e: HoprsError| (Status::Kept(format!("the replan was refused ({e})")), 0);
         problem.validate().map_err(refused)?;
-        let n = problem.intervals;
-        let times: Vec<f64> = (1..n)
-            .map(|i| t + problem.duration * i as f64 / n as f64)
-            .collect();
         let initial = self
-            .late
-            .as_ref()
-            .unwrap_or_else(|| self.in_force(t))
-            .controls_at(&times);
+            .horizon
+            .warm_start(t, problem.duration, problem.intervals);
         let polished = polish_tree_from(problem, &initial).map_err(refused)?;
         let iterations = polished.iterations;
         if polished.converged {
@@ -281,7 +250,7 @@ impl TreeReplanner {
     fn tick(&self, t: f64, momentum: f64, spent: f64, iterations: usize, status: Status) -> Tick {
         Tick {
             momentum,
-            energy_left: self.in_force(t).energy_from(t),
+            energy_left: self.horizon.energy_left(t),
             replan_time: spent,
             iterations,
             status,

@@ -162,7 +162,7 @@ impl ReplanCore {
         };
         let p = &s.problem;
         Ok((
-            s.start,
+            s.motion.start,
             s.params.clone().into_pyarray(py),
             (p.start.x, p.start.y, p.start.z),
             (p.start_controls.x, p.start_controls.y),

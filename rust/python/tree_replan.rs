@@ -171,7 +171,7 @@ impl TreeReplanCore {
         };
         let p = &s.problem;
         Ok((
-            s.start,
+            s.motion.start,
             array(py, s.params.clone()),
             array(py, p.start.clone()),
             array(py, p.start_controls.clone()),

@@ -1,0 +1,116 @@
+//! What every shrinking-horizon replanner keeps, whatever its robot: the plans put in force, the one found too
+//! late (or out of iterations) that is the next tick's warm start, and the rule that puts a replan in force
+//! only where it came within its budget.
+
+use std::time::Instant;
+
+use crate::closed_loop::motion::Motion;
+use crate::closed_loop::replanner::Status;
+
+/// A plan in force: its problem and knot values, and the joints' motion they make.
+pub trait Planned {
+    /// The joints' motion.
+    fn motion(&self) -> &Motion;
+}
+
+/// The plans of one flight: those put in force, the first at time 0, and a later one not in force that the
+/// next replan starts from.
+#[derive(Debug, Clone)]
+pub struct Horizon<S> {
+    segments: Vec<S>,
+    late: Option<S>,
+}
+
+impl<S: Planned> Horizon<S> {
+    /// The flight with `first` in force from time 0.
+    pub fn new(first: S) -> Self {
+        Self {
+            segments: vec![first],
+            late: None,
+        }
+    }
+
+    /// The plans put in force, the first at time 0.
+    pub fn segments(&self) -> &[S] {
+        &self.segments
+    }
+
+    /// The plan in force at flight time `t`: the one that began last at or before `t`.
+    pub fn in_force(&self, t: f64) -> &S {
+        self.segments
+            .iter()
+            .rev()
+            .find(|s| s.motion().start <= t)
+            .unwrap_or(&self.segments[0])
+    }
+
+    /// The warm start of a replan from `t` lasting `duration` on `intervals` knot intervals: the rates at its
+    /// interior knots of the plan in force, or of a later one that was late or ran out of iterations.
+    pub fn warm_start(&self, t: f64, duration: f64, intervals: usize) -> Vec<f64> {
+        let n = intervals as f64;
+        let times: Vec<f64> = (1..intervals)
+            .map(|i| t + duration * i as f64 / n)
+            .collect();
+        self.late
+            .as_ref()
+            .unwrap_or_else(|| self.in_force(t))
+            .motion()
+            .controls_at(&times)
+    }
+
+    /// Keeps `late` (or none) as the next replan's warm start, out of force.
+    pub fn carry(&mut self, late: Option<S>) {
+        self.late = late;
+    }
+
+    /// Puts `found` in force where it came within `budget` of `began`; a late plan becomes the next
+    /// replan's warm start. Returns the tick's status and the replan's SQP iterations.
+    pub fn settle(
+        &mut self,
+        found: Result<(S, usize), (Status, usize)>,
+        began: Instant,
+        budget: Option<f64>,
+    ) -> (Status, usize) {
+        let (segment, iterations) = match found {
+            Ok(found) => found,
+            Err(kept) => return kept,
+        };
+        let spent = began.elapsed().as_secs_f64();
+        if let Some(budget) = budget.filter(|&b| spent > b) {
+            // Too late to be in force, but the best guess there is: the next replan starts from it.
+            self.late = Some(segment);
+            let why = format!(
+                "the replan took {:.3} ms, over the budget of {:.3} ms",
+                spent * 1e3,
+                budget * 1e3
+            );
+            return (Status::Kept(why), iterations);
+        }
+        self.segments.push(segment);
+        self.late = None;
+        (Status::Replanned, iterations)
+    }
+
+    /// The energy of the plan in force from `t` on.
+    pub fn energy_left(&self, t: f64) -> f64 {
+        self.in_force(t).motion().energy_from(t)
+    }
+}
+
+/// `v` as Python writes a float (`nan`, `inf`, `0.5`, `1.0`), so that the messages read as the Python API's.
+pub fn repr(v: f64) -> String {
+    if v.is_nan() {
+        "nan".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.into()
+    } else if v.fract() == 0.0 && v.abs() < 1e16 {
+        format!("{v:.1}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// `value` within `bounds`, where there are any.
+pub fn within(value: f64, bounds: Option<(f64, f64)>) -> f64 {
+    bounds.map_or(value, |(low, high)| value.clamp(low, high))
+}
