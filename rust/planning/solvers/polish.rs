@@ -136,7 +136,9 @@ pub fn polish_until(
         let g = polisher.gradient(&x);
         let constraints = polisher.constraints(&x);
         let first = first_order(&a, &g, &constraints);
-        let check = polisher.check(&x, &c, &g, &first);
+        // The exact violation at `x` once: the check and the line search's merit at `x` both need it.
+        let violation = polisher.violation(&x);
+        let check = polisher.check(violation, &c, &g, &first);
         if check.converged || stalled || iterations >= settings.max_iterations {
             return Ok(Outcome::Polished(
                 polisher.polished(&x, q, &first, &check, iterations),
@@ -149,7 +151,7 @@ pub fn polish_until(
             continue;
         };
         rho = merit_penalty(rho, &first, step_mu);
-        match polisher.line_search(&x, &p, &a, &c, &g, rho)? {
+        match polisher.line_search(&x, violation, &p, &a, &c, &g, rho)? {
             Some(next) => x = next,
             None => stalled = true,
         }
@@ -234,11 +236,11 @@ impl<'a> Polisher<'a> {
             .map_or_else(Vec::new, |l| l.constraints(x.as_slice()))
     }
 
-    /// The residuals at `x`, where the terminal residual is `c`, the gradient `g` and the first-order
-    /// conditions `first`.
+    /// The residuals at a point where the limits' exact violation is `violation`, the terminal residual `c`,
+    /// the gradient `g` and the first-order conditions `first`.
     fn check(
         &self,
-        x: &DVector<f64>,
+        violation: f64,
         c: &DVector<f64>,
         g: &DVector<f64>,
         first: &FirstOrder<'_>,
@@ -246,7 +248,7 @@ impl<'a> Polisher<'a> {
         let kkt = first.stationarity.amax();
         // The rows leave out extremes beside a pinned end (`LimitSet::constraints`); the exact violation
         // counts them, so that no motion is called converged while one breaks a limit.
-        let worst = first.worst.max(self.violation(x));
+        let worst = first.worst.max(violation);
         let converged = c.amax() <= self.settings.constraint_tolerance
             && worst <= self.settings.constraint_tolerance
             && kkt <= self.kkt_tolerance * g.amax().max(1.0);
@@ -355,22 +357,24 @@ impl<'a> Polisher<'a> {
     }
 
     /// The point of the backtracking line search on the l1 merit function with penalty `rho` along `p` from
-    /// `x`, where the terminal rows are `a`, the residual `c` and the gradient `g`; `None` where no step
-    /// moves `x`.
+    /// `x`, where the limits' violation is `violation`, the terminal rows are `a`, the residual `c` and the
+    /// gradient `g`; `None` where no step moves `x`.
     fn line_search(
         &self,
         x: &DVector<f64>,
+        violation: f64,
         p: &DVector<f64>,
         a: &DMatrix<f64>,
         c: &DVector<f64>,
         g: &DVector<f64>,
         rho: f64,
     ) -> Result<Option<DVector<f64>>> {
-        let merit = |x: &DVector<f64>, c: &DVector<f64>| {
-            self.energy(x) + rho * (c.lp_norm(1) + self.violation(x))
+        let merit_with = |x: &DVector<f64>, c: &DVector<f64>, violation: f64| {
+            self.energy(x) + rho * (c.lp_norm(1) + violation)
         };
-        let here = merit(x, c);
-        let slope = g.dot(p) - rho * (c.lp_norm(1) + self.violation(x));
+        let merit = |x: &DVector<f64>, c: &DVector<f64>| merit_with(x, c, self.violation(x));
+        let here = merit_with(x, c, violation);
+        let slope = g.dot(p) - rho * (c.lp_norm(1) + violation);
         // Where the predicted decrease is below the merit's rounding, the line search cannot tell a good step
         // from a bad one: take the Newton step as it is (it is then tiny, and Newton converges there).
         let below_rounding = slope.abs() <= 1e-13 * here.abs().max(1.0);
