@@ -130,7 +130,7 @@ fn second_round(
         search_best,
         settings,
     )?);
-    let more = run.polish_all(&b, &mut found.optima, settings)?;
+    let more = run.polish_all(&b, &mut found.known, settings)?;
     found.add(b, r, more);
     Ok(())
 }
@@ -160,7 +160,7 @@ fn escalate(
         let streams = (0..stage).map(|_| root.split()).collect();
         let box_of_stage = if k % 2 == 0 { &wide } else { run.swarm };
         let (b, r) = run.search(box_of_stage, streams, observe)?;
-        let more = run.polish_all(&b, &mut found.optima, settings)?;
+        let more = run.polish_all(&b, &mut found.known, settings)?;
         found.add(b, r, more);
     }
     Ok(())

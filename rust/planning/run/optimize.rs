@@ -123,7 +123,7 @@ fn planned(
     phases.search = lap();
     let mut found = Found::default();
     let round = match options.polish {
-        Some(settings) => run.polish_all(&bests, &mut found.optima, &settings)?,
+        Some(settings) => run.polish_all(&bests, &mut found.known, &settings)?,
         None => Round::default(),
     };
     found.add(bests, runs, round);

@@ -1,6 +1,7 @@
 //! The rounds of a run: the planners it searches and polishes with, one round of swarms from its streams, and
 //! the polishes of a round's bests into the optima they lead to.
 
+use std::cell::RefCell;
 use std::ops::ControlFlow;
 
 use nalgebra::DVector;
@@ -31,6 +32,40 @@ const SAME_OPTIMUM: f64 = 1e-6;
 /// targets of `benches/reliability.py`, 16 seeds each, `1e-2` left as many runs at the best as `1e-3` (1599
 /// of 1600) in 14% less time (8.7 against 10.1 ms a run, two runs one after the other); `5e-2` saved no more.
 const JOINS: f64 = 1e-2;
+
+/// How near (as [`JOINS`]) an iterate of a coarse polish comes to an iterate of an earlier polish of the run to
+/// follow it to the optimum that polish led to: the polishes of one basin's bests often meet on their way, and
+/// the iterations after the meeting only repeat the earlier polish's. On 60 stroke-active plans (20 targets
+/// of `benches/cold_plan.py`, 3 seeds) this spared 42% of the coarse polishes' iterations, and 6 polishes of
+/// 1,076 followed a path to another optimum than their own (1e-2: 31% and 3); on the 100 stroke-active
+/// targets of `benches/reliability.py`, 16 seeds each, as many runs ended at the best as without it (1599 of
+/// 1600), and one fewer with `1e-1`.
+const FOLLOWS: f64 = 3e-2;
+
+/// The coarse optima a run has found, and where the coarse polishes that led to them passed.
+#[derive(Debug, Default)]
+pub(super) struct Known {
+    /// The coarse optima and their energies.
+    pub optima: Vec<(Vec<f64>, f64)>,
+    /// Every iterate of the coarse polishes that converged or joined, with the index of its optimum.
+    pub passed: Vec<(Vec<f64>, usize)>,
+}
+
+impl Known {
+    /// The optimum that an iterate at `x` leads to, where it is within [`JOINS`] of one or within
+    /// [`FOLLOWS`] of an earlier polish's iterate.
+    fn joined(&self, x: &[f64]) -> Option<usize> {
+        self.optima
+            .iter()
+            .position(|(k, _)| near(x, k, JOINS))
+            .or_else(|| {
+                self.passed
+                    .iter()
+                    .find(|(p, _)| near(x, p, FOLLOWS))
+                    .map(|&(_, k)| k)
+            })
+    }
+}
 
 /// True where `x` is within `radius` of `optimum` (max-norm, relative to `1 + |optimum|`).
 fn near(x: &[f64], optimum: &[f64], radius: f64) -> bool {
@@ -75,8 +110,8 @@ pub(super) struct Found {
     pub polished: Vec<Polished>,
     /// Per best, the energy of the optimum its polish led to ([`Round::landed`]).
     pub landed: Vec<Option<f64>>,
-    /// The coarse optima found and their energies.
-    pub optima: Vec<(Vec<f64>, f64)>,
+    /// The coarse optima found, and where their polishes passed.
+    pub known: Known,
 }
 
 impl Found {
@@ -190,20 +225,20 @@ impl<'a> Run<'a> {
     ///
     /// Each best is polished first on the search's coarse integrator, where an SQP iteration costs a fraction
     /// of one on the problem's: the bests of one basin meet at its coarse optimum, so each optimum found (apart
-    /// from those of `optima`, found before) is polished once on the problem's own integrator, a step or two
-    /// away. A coarse polish stops once it comes within [`JOINS`] of an optimum found before it: it has then
-    /// told which optimum it leads to, and the slow last iterations of a polish whose active limits settle one
-    /// by one are spared. The polishes of a plan run on the calling thread, in order: a coarse one costs about
+    /// from those of `known`, found before) is polished once on the problem's own integrator, a step or two
+    /// away. A coarse polish stops once it comes within [`JOINS`] of an optimum found before it, or within
+    /// [`FOLLOWS`] of where an earlier polish passed on its way to one: it has then told which optimum it
+    /// leads to, and the slow last iterations of a polish whose active limits settle one by one are spared. The polishes of a plan run on the calling thread, in order: a coarse one costs about
     /// 0.1 ms, and four of them (a first round's) handed to the pool took longer on two threads than on one
     /// (the paper's problem, 150 interleaved runs), which made the default `parallel` the slower. With limits
     /// a coarse polish that fails is not repeated on the problem's integrator (it fails there too, after as
     /// many iterations): it stays as a failed polish, and where none converges the fallback takes over.
     /// Returns the polishes and, per best, the energy of the coarse optimum it led to (none where its polish
-    /// failed); `optima` gains the new coarse optima and their energies.
+    /// failed); `known` gains the new coarse optima, their energies and the iterates that led to them.
     pub fn polish_all(
         &self,
         bests: &[Vec<f64>],
-        optima: &mut Vec<(Vec<f64>, f64)>,
+        known: &mut Known,
         settings: &PolishSettings,
     ) -> Result<Round> {
         let Some(coarse) = &self.coarse else {
@@ -214,17 +249,32 @@ impl<'a> Run<'a> {
                 .collect();
             return Ok(Round { polished, landed });
         };
-        let known: Vec<Vec<f64>> = optima.iter().map(|(x, _)| x.clone()).collect();
+        let before: Vec<Vec<f64>> = known.optima.iter().map(|(x, _)| x.clone()).collect();
         let mut failed = Vec::new();
         let mut starts = Vec::new();
         let mut landed = Vec::new();
         for b in bests {
-            let joins = |x: &[f64]| optima.iter().position(|(k, _)| near(x, k, JOINS));
-            match (polish_until(coarse, b, settings, joins)?, &self.limits) {
-                (Outcome::Joined(k), _) => landed.push(Some(optima[k].1)),
+            let path = RefCell::new(Vec::new());
+            let joins = |x: &[f64]| {
+                path.borrow_mut().push(x.to_vec());
+                known.joined(x)
+            };
+            let outcome = polish_until(coarse, b, settings, joins)?;
+            let led_to = match &outcome {
+                Outcome::Joined(k) => Some(*k),
+                Outcome::Polished(p) if p.converged => Some(known.optima.len()),
+                Outcome::Polished(_) => None,
+            };
+            if let Some(k) = led_to {
+                known
+                    .passed
+                    .extend(path.into_inner().into_iter().map(|x| (x, k)));
+            }
+            match (outcome, &self.limits) {
+                (Outcome::Joined(k), _) => landed.push(Some(known.optima[k].1)),
                 (Outcome::Polished(p), _) if p.converged => {
                     landed.push(Some(p.energy));
-                    optima.push((p.params.clone(), p.energy));
+                    known.optima.push((p.params.clone(), p.energy));
                     starts.push(p.params);
                 }
                 (Outcome::Polished(p), Some(_)) => {
@@ -237,7 +287,7 @@ impl<'a> Run<'a> {
                 }
             }
         }
-        let kept: Vec<Vec<f64>> = distinct(&starts, &known)
+        let kept: Vec<Vec<f64>> = distinct(&starts, &before)
             .into_iter()
             .map(|k| starts[k].clone())
             .collect();
