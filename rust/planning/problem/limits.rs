@@ -785,25 +785,30 @@ impl LimitSet {
     pub fn sampled(&self, per_interval: usize) -> SampledLimits {
         let n = self.len();
         let mut rows = Vec::new();
+        let mut coefficients = Vec::new();
         self.for_each_sample(per_interval, None, |b, row, offset| {
             let bound = self.bounds[b];
             let k = bound.limit.control();
+            coefficients.extend_from_slice(&row.as_slice()[k * n..(k + 1) * n]);
             rows.push(SampledRow {
                 control: k,
-                coefficients: row.as_slice()[k * n..(k + 1) * n].to_vec(),
                 low: bound.low - offset,
                 high: bound.high - offset,
             });
         });
-        SampledLimits { n, rows }
+        SampledLimits {
+            n,
+            rows,
+            coefficients,
+        }
     }
 }
 
-/// One sampled limit: `low <= coefficients . lambda_k <= high`.
+/// One sampled limit: `low <= coefficients . lambda_k <= high`, its coefficients those of its place in
+/// [`SampledLimits::coefficients`].
 #[derive(Debug, Clone, PartialEq)]
 struct SampledRow {
     control: usize,
-    coefficients: Vec<f64>,
     low: f64,
     high: f64,
 }
@@ -813,20 +818,22 @@ struct SampledRow {
 pub struct SampledLimits {
     n: usize,
     rows: Vec<SampledRow>,
+    /// Every row's `n` coefficients one after the other: one slice for the search's hot loop.
+    coefficients: Vec<f64>,
 }
 
 impl SampledLimits {
     /// `weight sum max(0, violation)^2` at `lambda`, and its gradient added into `gradient` when one is given.
     pub fn penalty(&self, lambda: &[f64], weight: f64, mut gradient: Option<&mut [f64]>) -> f64 {
         let mut total = 0.0;
-        for r in &self.rows {
+        for (r, coefficients) in self.rows.iter().zip(self.coefficients.chunks_exact(self.n)) {
             let values = &lambda[r.control * self.n..(r.control + 1) * self.n];
-            let v: f64 = r.coefficients.iter().zip(values).map(|(c, x)| c * x).sum();
+            let v: f64 = coefficients.iter().zip(values).map(|(c, x)| c * x).sum();
             let excess = (v - r.high).max(0.0) - (r.low - v).max(0.0);
             if excess != 0.0 {
                 total += excess * excess;
                 if let Some(g) = gradient.as_deref_mut() {
-                    for (j, c) in r.coefficients.iter().enumerate() {
+                    for (j, c) in coefficients.iter().enumerate() {
                         g[r.control * self.n + j] += 2.0 * weight * excess * c;
                     }
                 }

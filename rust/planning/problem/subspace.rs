@@ -76,8 +76,11 @@ impl Subspace {
     #[inline]
     pub fn lift_into(&self, y: &[f64], lambda: &mut [f64]) {
         lambda.copy_from_slice(self.origin.as_slice());
-        for (k, &yk) in y.iter().enumerate() {
-            for (l, z) in lambda.iter_mut().zip(self.basis.column(k).iter()) {
+        // The basis is column-major: column k is a contiguous slice, walked far faster than a matrix iterator
+        // (the lift took a fifth of a swarm's evaluation).
+        let columns = self.basis.as_slice().chunks_exact(self.basis.nrows());
+        for (&yk, column) in y.iter().zip(columns) {
+            for (l, z) in lambda.iter_mut().zip(column) {
                 *l += z * yk;
             }
         }
