@@ -94,6 +94,19 @@ fn free_optimum(
     Ok(polished.converged.then_some(polished.params))
 }
 
+/// `lambda` with the leg's control played backwards in time, `u2(t) -> u2(T - t)`: its knot values reversed,
+/// for a spline on the problem's uniform knots pinned to zero at both ends (`None` for other controls). The
+/// leg's end `l(T)` stays as it was (the knots' weights are symmetric), and so does the hip's motion.
+fn leg_reversed(planner: &Planner, lambda: &[f64]) -> Option<Vec<f64>> {
+    let basis = planner.basis().spline()?;
+    if basis.start(1) != 0.0 {
+        return None;
+    }
+    let mut reversed = lambda.to_vec();
+    reversed[basis.len()..].reverse();
+    Some(reversed)
+}
+
 /// Where the best motion of a limited run's first round presses on a limit (and no swarm was stopped): the
 /// second round on `second`, its streams, then the escalation's stages on the next streams of `root`.
 pub(super) fn search_on(
@@ -123,13 +136,19 @@ fn second_round(
     let (mut b, r) = run.search(run.swarm, second, observe)?;
     // Beside the second round's bests, the optimum without the limits: the limited polish from
     // there keeps the way the free motion reaches the target, a basin the swarms, searching within
-    // the limits, may reach one time in fifty.
+    // the limits, may reach one time in fifty. And the same motion with the leg's stroke played
+    // backwards in time: where the stroke is pressed, the leg can be out early in the hip's swing
+    // or late, two basins apart, and the free motion's start leads to one of them.
     let search_best = &found.bests[first_min(found.runs.iter().map(|r| r.best_cost))];
-    b.extend(free_optimum(
+    if let Some(free) = free_optimum(
         run.coarse.as_ref().unwrap_or(&run.planner),
         search_best,
         settings,
-    )?);
+    )? {
+        let reversed = leg_reversed(&run.planner, &free);
+        b.push(free);
+        b.extend(reversed);
+    }
     let more = run.polish_all(&b, &mut found.known, settings)?;
     found.add(b, r, more);
     Ok(())
