@@ -25,6 +25,10 @@ CASES = {
     "stroke, a basin the swarms rarely reach": hoprs.Problem(
         target=(-0.9522223720423766, 0.029503418588288966, 0.46446134016035734)
     ),
+    # Seed 11 1.0% dearer: its 17 polishes all led to the basin where the leg reaches the stroke earlier
+    # (3.2 s against 3.6 s); the limited polish from the free optimum with the leg's control reversed in time
+    # reaches the best.
+    "stroke, the leg out late": hoprs.Problem(target=(-0.43918248402792015, 0.21833593849423577, 0.48073719980123863)),
 }
 
 
@@ -59,3 +63,19 @@ def test_no_seed_ends_above_the_polish_from_the_optimum_without_the_limits() -> 
     assert warm.warm_start == "polished"
     for seed in range(4):
         assert hoprs.optimize(problem, seed=seed).energy <= warm.energy * (1 + 1e-9)
+
+
+def test_the_free_optimum_with_the_leg_reversed_in_time_reaches_the_other_basin() -> None:
+    """u2(t) -> u2(T - t) keeps l(T) and the hip's motion; on this target its polish lands in the best basin,
+    the free optimum's in a dearer one, and no seed plans above it."""
+    problem = CASES["stroke, the leg out late"]
+    free = hoprs.optimize(dataclasses.replace(problem, robot=hoprs.Robot(limits=hoprs.Limits.none())))
+    n = free.params.size // 2
+    reversed_leg = np.concatenate([free.params[:n], free.params[n:][::-1]])
+    ends = hoprs.simulate(problem, free.params).q[-1], hoprs.simulate(problem, reversed_leg).q[-1]
+    np.testing.assert_allclose(ends[0][:2], ends[1][:2], atol=1e-12)
+    as_free = hoprs.optimize(problem, initial=free.params)
+    as_reversed = hoprs.optimize(problem, initial=reversed_leg)
+    assert as_free.warm_start == as_reversed.warm_start == "polished"
+    assert as_reversed.energy < as_free.energy * (1 - 1e-3)
+    assert hoprs.optimize(problem, seed=11).energy <= as_reversed.energy * (1 + 1e-9)

@@ -210,6 +210,25 @@ mod tests {
     }
 
     #[test]
+    fn the_reversed_leg_keeps_the_ends_of_the_hip_and_the_leg() {
+        let planner =
+            Planner::new(crate::planning::problem::definition::Problem::default()).unwrap();
+        let lambda = [0.3, -0.1, 0.5, 0.2, 0.1, 0.4, -0.2, 0.3];
+        let reversed = leg_reversed(&planner, &lambda).unwrap();
+        assert_eq!(&reversed[..4], &lambda[..4]);
+        assert_eq!(&reversed[4..], &[0.3, -0.2, 0.4, 0.1]);
+        let (a, b) = (
+            planner.final_state(&lambda).unwrap(),
+            planner.final_state(&reversed).unwrap(),
+        );
+        assert!(
+            (a.x - b.x).abs() < 1e-14 && (a.y - b.y).abs() < 1e-14,
+            "{a} {b}"
+        );
+        assert!((planner.energy(&lambda) - planner.energy(&reversed)).abs() < 1e-12);
+    }
+
+    #[test]
     fn polishes_disagree_where_one_fails_or_two_optima_differ() {
         let polished = |energy: f64, converged: bool| Polished {
             params: vec![0.0; 3],

@@ -327,6 +327,18 @@ mod tests {
     }
 
     #[test]
+    fn an_iterate_follows_an_earlier_polish_where_it_passed() {
+        let known = Known {
+            optima: vec![(vec![1.0, -2.0], 3.0), (vec![-1.0, 0.5], 4.0)],
+            passed: vec![(vec![0.2, 0.2], 1), (vec![0.6, -1.0], 0)],
+        };
+        assert_eq!(known.joined(&[1.0 + 1e-3, -2.0]), Some(0));
+        assert_eq!(known.joined(&[0.2 + 1e-3, 0.2]), Some(1));
+        assert_eq!(known.joined(&[0.6, -1.0 - 1e-2]), Some(0));
+        assert_eq!(known.joined(&[0.4, -0.4]), None);
+    }
+
+    #[test]
     fn an_iterate_joins_an_optimum_within_its_radius() {
         assert!(near(&[1.0 + 1e-4, -2.0], &[1.0, -2.0], 1e-4));
         assert!(!near(&[1.0 + 4e-4, -2.0], &[1.0, -2.0], 1e-4));
