@@ -228,8 +228,9 @@ impl<'a> Run<'a> {
     /// from those of `known`, found before) is polished once on the problem's own integrator, a step or two
     /// away. A coarse polish stops once it comes within [`JOINS`] of an optimum found before it, or within
     /// [`FOLLOWS`] of where an earlier polish passed on its way to one: it has then told which optimum it
-    /// leads to, and the slow last iterations of a polish whose active limits settle one by one are spared. The polishes of a plan run on the calling thread, in order: a coarse one costs about
-    /// 0.1 ms, and four of them (a first round's) handed to the pool took longer on two threads than on one
+    /// leads to, and the slow last iterations of a polish whose active limits settle one by one are spared.
+    /// The polishes of a plan run on the calling thread, in order: a coarse one costs about 0.1 ms, and four
+    /// of them (a first round's) handed to the pool took longer on two threads than on one
     /// (the paper's problem, 150 interleaved runs), which made the default `parallel` the slower. With limits
     /// a coarse polish that fails is not repeated on the problem's integrator (it fails there too, after as
     /// many iterations): it stays as a failed polish, and where none converges the fallback takes over.
