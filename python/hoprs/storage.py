@@ -4,11 +4,16 @@ The file is an ``.npz`` archive (numpy's own, read without pickle): one array pe
 document ``__hoprs__`` with the format version, the hoprs version, the class, and every other field (floats
 written by ``repr``, so they read back to the same double; settings dataclasses as tagged objects). Fields are
 read off ``dataclasses.fields``, so a field added to the result classes is stored without this module changing.
+
+A :class:`~hoprs.TreeResult` holds its tree (:class:`~hoprs.PlanarTree`), its :class:`~hoprs.TreeProblem` and
+its :class:`~hoprs.TreeMotion` as tagged objects too; an array inside one of them (the motion's ``t``, ``q``,
+...) is an array of the archive named by its path (``motion.q``), which the object refers to.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import tokenize
@@ -19,10 +24,10 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from . import config
+from . import config, tree
 from ._hoprs import __version__
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "read", "write"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "read", "stored_class", "write"]
 
 FORMAT = "hoprs-result"
 FORMAT_VERSION = 1
@@ -30,51 +35,69 @@ _META = "__hoprs__"
 
 T = TypeVar("T")
 
-# The settings classes a file may name: every dataclass exported by hoprs.config.
-_SETTINGS: dict[str, type[Any]] = {
-    name: getattr(config, name) for name in config.__all__ if dataclasses.is_dataclass(getattr(config, name))
-}
+
+@functools.cache
+def _classes() -> dict[str, type[Any]]:
+    """The classes a file may name inside a result: every dataclass exported by hoprs.config, and a tree's
+    (hoprs.tree_planning's result saves itself here, so it is imported when first needed)."""
+    from . import tree_planning
+
+    return {
+        name: getattr(module, name)
+        for module in (config, tree, tree_planning)
+        for name in module.__all__
+        if dataclasses.is_dataclass(getattr(module, name))
+    }
 
 
-def _encode(value: Any, where: str) -> Any:
+def _encode(value: Any, where: str, arrays: dict[str, Any]) -> Any:
+    """``value`` as JSON; an array inside an object goes into ``arrays`` under its path ``where``."""
     if value is None or isinstance(value, (bool, int, float, str)):
         return value
     if isinstance(value, (np.bool_, np.integer, np.floating)):
         return value.item()
     if isinstance(value, tuple):
-        return {"tuple": [_encode(v, f"{where}[{i}]") for i, v in enumerate(value)]}
+        return {"tuple": [_encode(v, f"{where}[{i}]", arrays) for i, v in enumerate(value)]}
     if isinstance(value, list):
-        return {"list": [_encode(v, f"{where}[{i}]") for i, v in enumerate(value)]}
+        return {"list": [_encode(v, f"{where}[{i}]", arrays) for i, v in enumerate(value)]}
     if isinstance(value, dict) and all(isinstance(k, str) for k in value):
-        return {"dict": {k: _encode(v, f"{where}.{k}") for k, v in value.items()}}
-    if dataclasses.is_dataclass(value) and type(value).__name__ in _SETTINGS:
-        fields = {f.name: _encode(getattr(value, f.name), f"{where}.{f.name}") for f in dataclasses.fields(value)}
+        return {"dict": {k: _encode(v, f"{where}.{k}", arrays) for k, v in value.items()}}
+    if isinstance(value, np.ndarray) and "." in where:
+        arrays[where] = value
+        return {"array": where}
+    if dataclasses.is_dataclass(value) and type(value).__name__ in _classes():
+        fields = {
+            f.name: _encode(getattr(value, f.name), f"{where}.{f.name}", arrays) for f in dataclasses.fields(value)
+        }
         return {"dataclass": type(value).__name__, "fields": fields}
     raise TypeError(f"cannot save {where}: a {type(value).__name__} (arrays, numbers, strings and settings only)")
 
 
-def _decode(value: Any) -> Any:
+def _decode(value: Any, arrays: dict[str, Any]) -> Any:
+    """The value :func:`_encode` wrote; an object's arrays are taken from ``arrays``."""
     if not isinstance(value, dict):
         return value
     if "tuple" in value:
-        return tuple(_decode(v) for v in value["tuple"])
+        return tuple(_decode(v, arrays) for v in value["tuple"])
     if "list" in value:
-        return [_decode(v) for v in value["list"]]
+        return [_decode(v, arrays) for v in value["list"]]
     if "dict" in value:
-        return {k: _decode(v) for k, v in value["dict"].items()}
+        return {k: _decode(v, arrays) for k, v in value["dict"].items()}
+    if "array" in value:
+        return arrays[value["array"]]
     name = value["dataclass"]
-    if name not in _SETTINGS:
+    if name not in _classes():
         raise ValueError(f"unknown settings class {name!r}")
-    fields = {k: _decode(v) for k, v in value["fields"].items()}
+    fields = {k: _decode(v, arrays) for k, v in value["fields"].items()}
     if name == "Robot" and "stroke" in fields:
         # Format 1 before limits: the stroke was the leg's only limit, reported, not enforced.
         fields["limits"] = config.Limits(leg=(0.0, fields.pop("stroke")))
-    return _SETTINGS[name](**fields)
+    return _classes()[name](**fields)
 
 
 def write(obj: Any, path: str | Path) -> Path:
-    """Saves the dataclass ``obj`` (a Result or Trajectory) to exactly ``path`` (``.npz`` is the custom), via a
-    temporary file so that an interrupted save leaves no half-written file."""
+    """Saves the dataclass ``obj`` (a Result, Trajectory or TreeResult) to exactly ``path`` (``.npz`` is the
+    custom), via a temporary file so that an interrupted save leaves no half-written file."""
     path = Path(path)
     arrays: dict[str, Any] = {}
     scalars: dict[str, Any] = {}
@@ -83,7 +106,7 @@ def write(obj: Any, path: str | Path) -> Path:
         if isinstance(value, np.ndarray):
             arrays[f.name] = value
         else:
-            scalars[f.name] = _encode(value, f.name)
+            scalars[f.name] = _encode(value, f.name, arrays)
     meta = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -101,6 +124,18 @@ def write(obj: Any, path: str | Path) -> Path:
         temporary.unlink(missing_ok=True)
         raise
     return path
+
+
+def stored_class(path: str | Path) -> str | None:
+    """The name of the class a file written by :func:`write` holds (``"Result"``, ``"TreeResult"``, ...), or
+    ``None`` when ``path`` is not such a file; :func:`read` says why."""
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            meta = json.loads(str(archive[_META][()]))
+    except Exception:  # any file read cannot answer; read() names the reason
+        return None
+    name = meta.get("class") if isinstance(meta, dict) and meta.get("format") == FORMAT else None
+    return name if isinstance(name, str) else None
 
 
 def read(path: str | Path, cls: type[T]) -> T:
@@ -139,17 +174,20 @@ def read(path: str | Path, cls: type[T]) -> T:
     if meta.get("class") != cls.__name__:
         raise ValueError(f"{path}: holds a {meta.get('class')}, not a {cls.__name__}")
     known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = (set(meta["fields"]) | set(arrays)) - known
+    # Arrays named by a path (``motion.q``) belong to an object of a field, not to the result itself.
+    unknown = (set(meta["fields"]) | {name for name in arrays if "." not in name}) - known
     if unknown:
         raise ValueError(
             f"{path}: fields unknown to hoprs {__version__}: {', '.join(sorted(unknown))} "
             f"(written by hoprs {meta.get('hoprs_version')})"
         )
     try:
-        kwargs: dict[str, Any] = {name: _decode(value) for name, value in meta["fields"].items()}
+        for array in arrays.values():
+            array.setflags(write=False)
+        kwargs: dict[str, Any] = {name: _decode(value, arrays) for name, value in meta["fields"].items()}
     except (KeyError, TypeError, ValueError) as e:
         raise ValueError(f"{path}: settings that this hoprs {__version__} cannot read: {e}") from None
     for name, array in arrays.items():
-        array.setflags(write=False)
-        kwargs[name] = array
+        if "." not in name:
+            kwargs[name] = array
     return cls(**kwargs)

@@ -10,12 +10,13 @@ import math
 import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Union, cast
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _hoprs
+from . import _hoprs, storage
 from .config import checked_int
 from .tree import Array, PlanarTree, TreeMotion
 
@@ -24,9 +25,15 @@ __all__ = ["TreeProblem", "TreeResult", "plan_tree"]
 #: A state of the tree: ``{joint: value, ..., "theta": value}``, or the values in ``tree.joints`` order then
 #: ``theta``.
 State = Union[Mapping[str, float], Sequence[float]]  # noqa: UP007 (an alias evaluated at import)
-#: The joints' ranges: ``"tree"`` (the tree's own, from the MJCF ``range``), ``None`` (no range), or
-#: ``{joint: (low, high) or None}`` (a joint left out has none).
-Ranges = Union[str, None, Mapping[str, Union[tuple[float, float], None]]]  # noqa: UP007
+#: The joints' ranges: ``"tree"`` (the tree's own, from the MJCF ``range``), ``None`` (no range),
+#: ``{joint: (low, high) or None}`` (a joint left out has none), or one ``(low, high)`` or ``None`` per joint in
+#: ``tree.joints`` order (as :attr:`TreeProblem.values` gives them).
+Ranges = Union[  # noqa: UP007
+    str,
+    None,
+    Mapping[str, Union[tuple[float, float], None]],  # noqa: UP007
+    Sequence[Union[tuple[float, float], None]],  # noqa: UP007
+]
 
 
 def _number(name: str, value: Any) -> float:
@@ -63,8 +70,14 @@ def _ranges(tree: PlanarTree, value: Ranges) -> tuple[tuple[float, float] | None
         return tree.ranges or (None,) * k
     if value is None:
         return (None,) * k
+    if isinstance(value, Sequence) and not isinstance(value, str):
+        if len(value) != k:
+            raise ValueError(f"TreeProblem.ranges must have one entry per joint {tree.joints}, got {len(value)}")
+        value = dict(zip(tree.joints, value, strict=True))
     if not isinstance(value, Mapping):
-        raise TypeError(f'TreeProblem.ranges must be "tree", None or a mapping by joint, got {value!r}')
+        raise TypeError(
+            f'TreeProblem.ranges must be "tree", None, a mapping by joint or one entry per joint, got {value!r}'
+        )
     unknown = sorted(set(value) - set(tree.joints))
     if unknown:
         raise ValueError(f"TreeProblem.ranges names joints the tree does not have: {unknown} (it has {tree.joints})")
@@ -74,6 +87,8 @@ def _ranges(tree: PlanarTree, value: Ranges) -> tuple[tuple[float, float] | None
         if span is None:
             out.append(None)
             continue
+        if isinstance(span, (str, bytes)) or not isinstance(span, Sequence | np.ndarray) or len(span) != 2:
+            raise TypeError(f"TreeProblem.ranges[{joint!r}] must be (low, high) or None, got {span!r}")
         low, high = (_number(f"TreeProblem.ranges[{joint!r}]", v) for v in span)
         if not low < high:
             raise ValueError(f"TreeProblem.ranges[{joint!r}] must have low < high, got ({low}, {high})")
@@ -89,7 +104,8 @@ class TreeProblem:
     mass, each joint's rate a natural cubic spline through ``intervals + 1`` equally spaced knots, zero at both
     ends (``intervals`` >= 3: with two, each joint's one knot value is fixed by its end), the flight integrated
     by ``rk4_steps`` RK4 steps. ``ranges``: each joint's position range held at every instant: ``"tree"`` (the
-    tree's own, read from the MJCF ``range``), ``None`` or ``{joint: (low, high)}``. A start or target outside
+    tree's own, read from the MJCF ``range``), ``None``, ``{joint: (low, high)}`` or one ``(low, high)`` or
+    ``None`` per joint in order. A start or target outside
     its range raises :class:`hoprs.InfeasibleError` when planned."""
 
     tree: PlanarTree
@@ -168,6 +184,16 @@ class TreeResult:
     @property
     def u(self) -> Array:
         return self.motion.u
+
+    def save(self, path: str | Path) -> Path:
+        """Writes every field to ``path`` (an ``.npz`` archive, see :mod:`hoprs.storage`: the tree, the problem
+        and the motion with it); :meth:`load` reads it back equal, arrays bit for bit."""
+        return storage.write(self, path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> TreeResult:
+        """Reads a result written by :meth:`save`; a file of another class or format is a ``ValueError``."""
+        return storage.read(path, cls)
 
     def summary(self) -> str:
         """The plan in a few lines: energy, each joint's and ``theta``'s end against its target, the ranges."""
