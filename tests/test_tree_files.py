@@ -1,6 +1,7 @@
 """A tree's plan in files: saved and loaded back bit for bit, exported as CSV and JSON with every joint named as in
 its MJCF file (the CSV read back is the motion, the JSON's pieces are the spline and its configuration rebuilds
-the problem)."""
+the problem); its TOML problem file, read, written and run by ``hoprs run``, a bad one refused naming the table,
+the key and what is allowed."""
 
 from __future__ import annotations
 
@@ -12,10 +13,11 @@ from typing import Any
 
 import numpy as np
 import pytest
-from tree_cases import problem_of
+from tree_cases import EXAMPLES, problem_of
 
 import hoprs
-from hoprs import export
+from hoprs import cli, export, tree_config
+from hoprs.configfile import ConfigError
 
 pytest.importorskip("mujoco")
 
@@ -143,3 +145,98 @@ def test_names_that_make_two_columns_alike_are_refused(knee: hoprs.TreeResult) -
     clash = dataclasses.replace(knee, problem=problem)
     with pytest.raises(ValueError, match=r"make columns alike: \['hip_rate'\]"):
         export.to_csv(clash, 10.0)
+
+
+QUADRUPED_TOML = Path(EXAMPLES) / "quadruped.toml"
+
+
+def test_the_example_file_is_the_quadrupeds_case() -> None:
+    config = tree_config.load(QUADRUPED_TOML)
+    assert config.problem == problem_of("quadruped")
+    assert config.mjcf == Path(EXAMPLES) / "quadruped.xml" and config.seed == 0 and config.out is None
+    assert config.optimize_kwargs() == {"seed": 0, "starts": 4, "samples": 201, "parallel": True}
+    assert tree_config.is_tree_file(QUADRUPED_TOML) and not tree_config.is_tree_file(Path(EXAMPLES) / "limited.toml")
+
+
+def test_a_written_file_reads_back_equal(tmp_path: Path) -> None:
+    problem = problem_of("tailed_hopper", duration=0.3, ranges={"tail": (-1.0, 1.2)}, momentum=0.01)
+    config = tree_config.TreeConfig(Path(EXAMPLES) / "tailed_hopper.xml", problem, {"seed": 7, "starts": 2})
+    text = tree_config.dumps(config, folder=tmp_path)
+    (tmp_path / "t.toml").write_text(text, encoding="utf-8")
+    again = tree_config.load(tmp_path / "t.toml")
+    assert again.problem == problem and again.run == {"seed": 7, "starts": 2, "parallel": True, "samples": 201}
+    assert again.mjcf.resolve() == config.mjcf.resolve()
+    none = tree_config.TreeConfig(config.mjcf, problem_of("tailed_hopper", ranges=None))
+    assert "ranges = []" in tree_config.dumps(none)
+    assert tree_config.loads(tree_config.dumps(none), folder=".").problem.values[2] == (None, None, None)
+
+
+BAD = {
+    r"unknown table \[swarm\] \(allowed: tree, problem, run\)": ("", "\n[swarm]\nparticles = 3\n"),
+    r"\[problem\] penalty: unknown key \(allowed: duration, intervals": (
+        "duration = 0.5",
+        "duration = 0.5\npenalty = 3",
+    ),
+    r"\[problem.target\] neck: unknown joint \(allowed: front_hip, .*, theta\)": (
+        "theta = 0.05",
+        "theta = 0.05\nneck = 1",
+    ),
+    r"\[problem.target\]: .*missing: \['rear_knee'\]": ("rear_knee = 0.5\n", ""),
+    r"\[problem\] intervals: TreeProblem.intervals must be an int in \[3, 1000\], got 2": (
+        "intervals = 5",
+        "intervals = 2",
+    ),
+    r"\[problem\] duration: TreeProblem.duration must be > 0 s, got -1.0": ("duration = 0.5", "duration = -1.0"),
+    r"\[problem\] duration: .* must be a float, got str": ("duration = 0.5", 'duration = "long"'),
+    r'\[problem\] ranges: expected "tree" \(the MJCF ranges\), \[\] \(none\) or the table': (
+        'ranges = "tree"',
+        'ranges = "mine"',
+    ),
+    r"\[problem.ranges\] front_knee: .* must have low < high, got \(0.5, -0.5\)": (
+        'ranges = "tree"\n',
+        "[problem.ranges]\nfront_knee = [0.5, -0.5]\n\n",
+    ),
+    r"\[problem.target\] theta: .* must be a float, got str": ("theta = 0.05", 'theta = "x"'),
+    r"\[tree\] mjcf: no such file .*nothere.xml": ("quadruped.xml", "nothere.xml"),
+    r"\[tree\] hip_joint: unknown key \(allowed: mjcf\)": ('"quadruped.xml"', '"quadruped.xml"\nhip_joint = "a"'),
+    r"\[run\] seed: must be an integer in \[0, 2\^64 - 1\], got -1": ("seed = 0", "seed = -1"),
+    r'\[run\] starts: expected an integer, got a string \("4"\)': ("starts = 4", 'starts = "4"'),
+    r"\[run\] samples: must be an integer in \[2, 1000001\], got 1": ("samples = 201", "samples = 1"),
+    r"\[run\] method: unknown key \(allowed: seed, starts, parallel, samples, out\)": ("samples = 201", 'method = "x"'),
+}
+
+
+@pytest.mark.parametrize("message", list(BAD))
+def test_a_bad_file_is_refused_naming_the_table_the_key_and_what_is_allowed(message: str) -> None:
+    old, new = BAD[message]
+    text = QUADRUPED_TOML.read_text(encoding="utf-8")
+    text = text.replace(old, new, 1) if old else text + new
+    assert text != QUADRUPED_TOML.read_text(encoding="utf-8")
+    with pytest.raises(ConfigError, match=rf"^q.toml: {message}"):
+        tree_config.loads(text, "q.toml", folder=EXAMPLES)
+
+
+def test_hoprs_run_plans_a_tree_file_and_its_written_file_reruns_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("matplotlib")
+    assert cli.main(["run", str(QUADRUPED_TOML), "--out", str(tmp_path / "a"), "--plot"]) == 0
+    printed = capsys.readouterr().out
+    for joint in ("front_hip", "front_knee", "rear_hip", "rear_knee", "theta"):
+        assert f"\n{joint} " in printed
+    assert "energy 24.4221989" in printed
+    names = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert names == ["config.toml", "configuration.png", "controls.png", "result.npz"]
+    assert cli.main(["run", str(tmp_path / "a" / "config.toml"), "--out", str(tmp_path / "b")]) == 0
+    first, second = (hoprs.TreeResult.load(tmp_path / d / "result.npz") for d in "ab")
+    assert_identical(first, second)
+    assert cli.main(["run", str(QUADRUPED_TOML), "--seed", "3"]) == 0
+    assert "seed 3" in capsys.readouterr().out
+
+
+def test_hoprs_run_refuses_a_bad_tree_file_with_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "bad.toml"
+    text = QUADRUPED_TOML.read_text(encoding="utf-8").replace("intervals = 5", "intervals = 2")
+    path.write_text(text.replace('"quadruped.xml"', json.dumps(str(Path(EXAMPLES) / "quadruped.xml"))))
+    assert cli.main(["run", str(path)]) == 2
+    assert "[problem] intervals: TreeProblem.intervals must be an int in [3, 1000], got 2" in capsys.readouterr().err

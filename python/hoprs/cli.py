@@ -19,13 +19,15 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from . import configfile
+from . import configfile, storage, tree_config
 from ._hoprs import InfeasibleError, UndecidedError, __version__
 from .config import Problem, Robot, Swarm
 from .configfile import Config
 from .planning import POLISHED_SWARM, optimize
 from .progress import Progress
 from .results import Result
+from .tree_config import TreeConfig
+from .tree_planning import TreeProblem, TreeResult
 
 __all__ = ["main"]
 
@@ -37,6 +39,11 @@ FIGURES = {
     "convergence": "convergence.png",
     "snapshots": "robot.png",
     "animation": "robot.gif",
+}
+#: A tree's figures: its joints' positions and theta, its joints' rates, a filmstrip and the animation.
+TREE_FIGURES = {
+    "configuration": "configuration.png",
+    "controls": "controls.png",
 }
 
 
@@ -125,6 +132,15 @@ def write_figures(result: Result, out: Path) -> list[Path]:
     ]
 
 
+def write_tree_figures(result: TreeResult, out: Path) -> list[Path]:
+    """Writes the figures of a tree's plan ``result`` into the folder ``out``, every joint named."""
+    from . import plotting, tree_plotting
+
+    out.mkdir(parents=True, exist_ok=True)
+    figures = tree_plotting.tree_figures(result)
+    return [plotting.save(figures[name], out / TREE_FIGURES[name]) for name in ("configuration", "controls")]
+
+
 def _report(config: Config, result: Result, out: Path | None, figures: bool) -> int:
     """Prints and saves the result; returns the exit code: 0 for a good plan, 1 with one line on stderr for
     one that is not (what it wrote is written all the same)."""
@@ -174,7 +190,50 @@ def _paper(args: argparse.Namespace) -> int:
     return _report(config, _solve(config, not args.no_progress, "paper"), out, figures=True)
 
 
+def _plan_tree(problem: TreeProblem, kwargs: dict[str, Any], source: str) -> TreeResult:
+    """Plans a tree's ``problem``; a keyword it refuses is the input's fault (exit 2), a target no motion within
+    the ranges meets, or none was found for, a failure of the plan (exit 1)."""
+    try:
+        result = optimize(problem, **kwargs)
+    except (InfeasibleError, UndecidedError):
+        raise
+    except (ValueError, TypeError) as e:
+        raise UsageError(f"{source}: {e}") from e
+    assert isinstance(result, TreeResult)
+    return result
+
+
+def _report_tree(config: TreeConfig, result: TreeResult, out: Path | None, figures: bool) -> int:
+    """Prints a tree's plan and, with ``out``, saves it, the file that re-runs it and (``figures``) its
+    figures."""
+    print(result.summary())
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        written = [result.save(out / RESULT)]
+        header = f"re-runs the result in {RESULT} bit for bit: hoprs run {CONFIG}"
+        used = TreeConfig(config.mjcf, config.problem, {**config.optimize_kwargs()})
+        (out / CONFIG).write_text(tree_config.dumps(used, header=header, folder=out), encoding="utf-8")
+        written.append(out / CONFIG)
+        if figures:
+            written += write_tree_figures(result, out)
+        print("wrote         " + "  ".join(str(p) for p in written))
+    return 0
+
+
+def _run_tree(args: argparse.Namespace) -> int:
+    config: TreeConfig = _inputs(lambda: tree_config.load(args.config))
+    if args.seed is not None:
+        config = TreeConfig(config.mjcf, config.problem, {**config.run, "seed": args.seed})
+    out = Path(args.out) if args.out is not None else config.out
+    joints = config.problem.tree.joints
+    print(f"hoprs run: {args.config} (a tree of {len(joints)} joints: {', '.join(joints)}; seed {config.seed})")
+    result = _plan_tree(config.problem, config.optimize_kwargs(), f"{args.config}: [run]")
+    return _report_tree(config, result, out, figures=args.plot)
+
+
 def _run(args: argparse.Namespace) -> int:
+    if _inputs(lambda: tree_config.is_tree_file(args.config)):
+        return _run_tree(args)
     config: Config = _inputs(lambda: configfile.load(args.config))
     if args.seed is not None:
         config = Config(config.problem, config.swarm, {**config.run, "seed": args.seed})
@@ -183,7 +242,11 @@ def _run(args: argparse.Namespace) -> int:
     return _report(config, _solve(config, not args.no_progress, args.config), out, figures=args.plot)
 
 
-def _load(path: str) -> Result:
+def _load(path: str) -> Result | TreeResult:
+    """A saved result: a tree's where the file holds one, a two-joint robot's otherwise."""
+    if storage.stored_class(path) == TreeResult.__name__:
+        tree: TreeResult = _inputs(lambda: TreeResult.load(path))
+        return tree
     result: Result = _inputs(lambda: Result.load(path))
     return result
 
@@ -191,7 +254,8 @@ def _load(path: str) -> Result:
 def _plot(args: argparse.Namespace) -> int:
     result = _load(args.result)
     out = Path(args.out) if args.out is not None else Path(args.result).parent
-    print("wrote " + "  ".join(str(p) for p in write_figures(result, out)))
+    paths = write_tree_figures(result, out) if isinstance(result, TreeResult) else write_figures(result, out)
+    print("wrote " + "  ".join(str(p) for p in paths))
     return 0
 
 
@@ -221,11 +285,50 @@ _AXES = ("psi", "l", "theta")
 _UNITS = ("rad", "m", "rad")
 
 
+def _landings(joints: Sequence[str], units: Sequence[str], landed: Any, target: Any, errors: Any) -> None:
+    """One line per joint and ``theta``: where MuJoCo landed it, the target and the error."""
+    width = max(6, *(len(name) for name in joints))
+    for name, unit, at, goal, error in zip(joints, units, landed, target, errors, strict=True):
+        print(f"{name:<{width}} landed {at:+.9f}  target {goal:+.9f}  error {error:+.3e} {unit}")
+
+
+def _replay_tree(result: TreeResult, mjcf: str, timestep: float | None, tolerance: float, source: str) -> int:
+    """Flies a tree's plan in MuJoCo (:func:`hoprs.mujoco_tree.replay_tree`) and prints every joint's landing;
+    exit 1 where one misses by more than ``tolerance``."""
+    from .mujoco_tree import replay_tree
+
+    run = _inputs(lambda: replay_tree(result.motion, mjcf, timestep=timestep))
+    print(
+        f"hoprs replay: {source} on {mjcf} (MuJoCo, {len(run.t) - 1} steps of {run.timestep:.3g} s, "
+        f"{run.wall_time:.2f} s)"
+    )
+    names = (*run.joints, "theta")
+    units = [*("m" if kind == "slide" else "rad" for kind in result.problem.tree.kinds), "rad"]
+    _landings(names, units, run.q[-1], result.problem.values[1], run.landing_error)
+    print(
+        "servos tracked the plan within "
+        + ", ".join(
+            f"{error:.2e} {unit} ({name})"
+            for name, unit, error in zip(run.joints, units, run.tracking_error, strict=False)
+        )
+    )
+    worst = float(abs(run.landing_error).max())
+    if worst <= tolerance:
+        return 0
+    name = names[int(abs(run.landing_error).argmax())]
+    print(f"hoprs: replay missed the target: {name} by {worst:.3g} (tolerance {tolerance:g})", file=sys.stderr)
+    return 1
+
+
 def _replay(args: argparse.Namespace) -> int:
     from . import mjcf
     from .mujoco import replay
 
     result = _load(args.result)
+    if isinstance(result, TreeResult):
+        if args.hip is not None or args.leg is not None:
+            raise UsageError("--hip and --leg name a two-joint robot's joints; a tree's plan names its own")
+        return _replay_tree(result, args.mjcf, args.timestep, args.tolerance, args.result)
     model = _inputs(lambda: mjcf.load_model(args.mjcf))
     _inputs(lambda: mjcf.joints(model, hip=args.hip, leg=args.leg))
     run = _inputs(lambda: replay(result, model, hip=args.hip, leg=args.leg, timestep=args.timestep))
@@ -234,8 +337,7 @@ def _replay(args: argparse.Namespace) -> int:
         f"hoprs replay: {args.result} on {args.mjcf} (MuJoCo, {steps} steps of {run.timestep:.3g} s, "
         f"{run.wall_time:.2f} s)"
     )
-    for name, unit, landed, target, error in zip(_AXES, _UNITS, run.q[-1], run.target, run.landing_error, strict=True):
-        print(f"{name:<6} landed {landed:+.9f}  target {target:+.9f}  error {error:+.3e} {unit}")
+    _landings(_AXES, _UNITS, run.q[-1], run.target, run.landing_error)
     print(f"servos tracked the plan within {run.tracking_error[0]:.2e} rad (psi) and {run.tracking_error[1]:.2e} m (l)")
     worst = float(abs(run.landing_error).max())
     if worst <= args.tolerance:
@@ -243,6 +345,80 @@ def _replay(args: argparse.Namespace) -> int:
     axis = _AXES[int(abs(run.landing_error).argmax())]
     print(f"hoprs: replay missed the target: {axis} by {worst:.3g} (tolerance {args.tolerance:g})", file=sys.stderr)
     return 1
+
+
+def _assignments(option: str, items: Sequence[str], names: Sequence[str]) -> dict[str, str]:
+    """``JOINT=VALUE`` options as ``{JOINT: VALUE}``, every JOINT one of ``names`` and named once."""
+    out: dict[str, str] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or name not in names:
+            raise UsageError(f"{option} {item}: expected JOINT=VALUE with JOINT one of {', '.join(names)}")
+        if name in out:
+            raise UsageError(f"{option} {item}: {name} is given twice")
+        out[name] = value
+    return out
+
+
+def _numbers(option: str, items: Sequence[str], names: Sequence[str]) -> dict[str, float]:
+    out = {}
+    for name, value in _assignments(option, items, names).items():
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise UsageError(f"{option} {name}={value}: VALUE must be a number") from None
+        if not math.isfinite(out[name]):
+            raise UsageError(f"{option} {name}={value}: VALUE must be finite")
+    return out
+
+
+def _tree_ranges(args: argparse.Namespace, tree: Any) -> Any:
+    """The ranges of ``hoprs tree``: the tree's own (or none with ``--no-ranges``), each ``--range`` replacing
+    one joint's."""
+    base = (None,) * len(tree.joints) if args.no_ranges else tree.ranges or (None,) * len(tree.joints)
+    ranges = dict(zip(tree.joints, base, strict=True))
+    for name, value in _assignments("--range", args.range, tree.joints).items():
+        if value == "none":
+            ranges[name] = None
+            continue
+        parts = value.split(":")
+        try:
+            low, high = (float(v) for v in parts)
+        except ValueError:
+            raise UsageError(f"--range {name}={value}: expected JOINT=LOW:HIGH (numbers) or JOINT=none") from None
+        ranges[name] = (low, high)
+    return ranges
+
+
+def _tree(args: argparse.Namespace) -> int:
+    from .tree import PlanarTree
+
+    tree: PlanarTree = _inputs(lambda: PlanarTree.from_mjcf(args.mjcf))
+    names = (*tree.joints, "theta")
+    start = {name: 0.0 for name in names} | _numbers("--start", args.start, names)
+    target = start | _numbers("--target", args.target, names)
+    ranges = _tree_ranges(args, tree)
+    problem: TreeProblem = _inputs(
+        lambda: TreeProblem(
+            tree,
+            target=target,
+            start=start,
+            duration=args.duration,
+            intervals=args.intervals,
+            momentum=args.momentum,
+            ranges=ranges,
+        )
+    )
+    print(
+        f"hoprs tree: {args.mjcf} ({len(tree.joints)} joints: {', '.join(tree.joints)}; T = {problem.duration:g} s, "
+        f"N = {problem.intervals}; seed {args.seed})"
+    )
+    result = _plan_tree(problem, {"seed": args.seed}, "hoprs tree")
+    config = TreeConfig(Path(args.mjcf), problem, {"seed": args.seed})
+    code = _report_tree(config, result, None if args.out is None else Path(args.out), figures=args.plot)
+    if args.replay:
+        code = max(code, _replay_tree(result, args.mjcf, args.timestep, args.tolerance, "the plan"))
+    return code
 
 
 def _fly(args: argparse.Namespace) -> int:
@@ -448,19 +624,40 @@ def _parser() -> argparse.ArgumentParser:
     export.add_argument("--rate", type=_positive, metavar="HZ", help="samples per second (csv: required)")
     export.add_argument("--format", choices=("csv", "json"), default="csv", help="csv samples or json pieces")
     export.add_argument("--out", metavar="FILE", help="output file (default: stdout)")
+    planar = command("tree", _tree, "plan a planar tree's motion (any joints, read from MJCF), joints by name")
+    planar.add_argument("mjcf", metavar="ROBOT.xml", help="the tree (see hoprs.PlanarTree.from_mjcf)")
+    planar.add_argument(
+        "--target", nargs="+", required=True, metavar="JOINT=VALUE", help="ends [rad, m]; one not named keeps its start"
+    )
+    planar.add_argument("--start", nargs="+", default=[], metavar="JOINT=VALUE", help="starts (default: all zero)")
+    planar.add_argument("--duration", type=_positive, default=0.5, metavar="S", help="the flight [s] (default 0.5)")
+    planar.add_argument("--intervals", type=int, default=5, metavar="N", help="knot intervals, >= 3 (default 5)")
+    planar.add_argument("--momentum", type=float, default=0.0, metavar="L0", help="about the centre of mass [kg m^2/s]")
+    planar.add_argument(
+        "--range", action="append", default=[], metavar="JOINT=LOW:HIGH", help="a joint's range, or JOINT=none (repeat)"
+    )
+    planar.add_argument("--no-ranges", action="store_true", help="ignore the MJCF ranges (--range still applies)")
+    planar.add_argument("--seed", type=_nonnegative, default=0, help="seed of the search (default 0)")
+    planar.add_argument("--out", metavar="DIR", help="write the result and the TOML file that re-runs it here")
+    planar.add_argument("--plot", action="store_true", help="also write the figures into the output folder")
+    planar.add_argument("--replay", action="store_true", help="also fly the plan in MuJoCo; exit 1 if it misses")
     replay = command("replay", _replay, "execute a saved result in MuJoCo on an MJCF robot; exit 1 if it misses")
-    replay.add_argument("result", metavar="RESULT", help=f"a saved result ({RESULT})")
+    replay.add_argument("result", metavar="RESULT", help=f"a saved result ({RESULT}, a tree's too)")
     replay.add_argument("--mjcf", metavar="ROBOT.xml", required=True, help="the robot (see hoprs.Robot.from_mjcf)")
     replay.add_argument("--hip", metavar="JOINT", help="the hip's hinge (default: the only hinge below the root)")
     replay.add_argument("--leg", metavar="JOINT", help="the leg's slide (default: the only slide below the root)")
     replay.add_argument("--timestep", type=_positive, metavar="S", help="MuJoCo's step (default: the model's)")
-    replay.add_argument(
-        "--tolerance",
-        type=_positive,
-        default=1e-4,
-        metavar="TOL",
-        help="largest landing error in any of psi, l, theta [rad, m] that counts as landed (default 1e-4)",
-    )
+    for sub in (replay, planar):
+        if sub is planar:
+            sub.add_argument("--timestep", type=_positive, metavar="S", help="MuJoCo's step (default: the model's)")
+        sub.add_argument(
+            "--tolerance",
+            type=_positive,
+            default=1e-4,
+            metavar="TOL",
+            help="largest landing error in any of psi, l, theta (a tree: any joint or theta) [rad, m] that counts "
+            "as landed (default 1e-4)",
+        )
     flying = command(
         "fly", _fly, "fly a plan in MuJoCo with a replanner in the loop, beside the same plan flown open loop"
     )
