@@ -39,6 +39,10 @@ RUNS = [
             "out/limited/fig3_controls.png": "limited_controls.png",
         },
     ),
+    (
+        ["run", "examples/quadruped.toml", "--out", "out/quadruped", "--plot", "--no-progress"],
+        {"out/quadruped/robot.png": "tree_snapshots.png"},
+    ),
     (["compare", "--out", "out/compare"], {"out/compare/compare_controls.png": "compare_controls.png"}),
     (
         [

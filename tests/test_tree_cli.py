@@ -61,7 +61,8 @@ def test_a_tree_result_exports_plots_and_replays(saved: Path, capsys: pytest.Cap
     assert "are not the motion's ('hip', 'knee')" in capsys.readouterr().err
     pytest.importorskip("matplotlib")
     assert cli.main(["plot", str(saved), "--out", str(saved.parent / "figures")]) == 0
-    assert sorted(p.name for p in (saved.parent / "figures").iterdir()) == ["configuration.png", "controls.png"]
+    figures = sorted(p.name for p in (saved.parent / "figures").iterdir())
+    assert figures == ["configuration.png", "controls.png", "robot.gif", "robot.png"]
 
 
 @pytest.mark.parametrize(

@@ -226,7 +226,7 @@ def test_hoprs_run_plans_a_tree_file_and_its_written_file_reruns_it(
         assert f"\n{joint} " in printed
     assert "energy 24.4221989" in printed
     names = sorted(p.name for p in (tmp_path / "a").iterdir())
-    assert names == ["config.toml", "configuration.png", "controls.png", "result.npz"]
+    assert names == ["config.toml", "configuration.png", "controls.png", "result.npz", "robot.gif", "robot.png"]
     assert cli.main(["run", str(tmp_path / "a" / "config.toml"), "--out", str(tmp_path / "b")]) == 0
     first, second = (hoprs.TreeResult.load(tmp_path / d / "result.npz") for d in "ab")
     assert_identical(first, second)

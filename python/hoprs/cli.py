@@ -44,6 +44,8 @@ FIGURES = {
 TREE_FIGURES = {
     "configuration": "configuration.png",
     "controls": "controls.png",
+    "snapshots": "robot.png",
+    "animation": "robot.gif",
 }
 
 
@@ -133,12 +135,17 @@ def write_figures(result: Result, out: Path) -> list[Path]:
 
 
 def write_tree_figures(result: TreeResult, out: Path) -> list[Path]:
-    """Writes the figures of a tree's plan ``result`` into the folder ``out``, every joint named."""
-    from . import plotting, tree_plotting
+    """Writes the figures and the animation of a tree's plan ``result`` into the folder ``out``, every joint
+    named."""
+    from . import plotting, tree_animation, tree_plotting
 
     out.mkdir(parents=True, exist_ok=True)
     figures = tree_plotting.tree_figures(result)
-    return [plotting.save(figures[name], out / TREE_FIGURES[name]) for name in ("configuration", "controls")]
+    return [
+        *(plotting.save(figures[name], out / TREE_FIGURES[name]) for name in ("configuration", "controls")),
+        tree_animation.write_tree_snapshots(result, out / TREE_FIGURES["snapshots"]),
+        tree_animation.animate_tree(result, out / TREE_FIGURES["animation"]),
+    ]
 
 
 def _report(config: Config, result: Result, out: Path | None, figures: bool) -> int:

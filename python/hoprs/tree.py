@@ -119,6 +119,43 @@ class PlanarTree:
             raise ValueError(f"{name} must have one value per joint, shape ({len(self.joints)},), got {array.shape}")
         return array
 
+    def positions(self, r: npt.ArrayLike) -> tuple[Array, Array, Array]:
+        """The tree's kinematics at the joint positions ``r``, in the base's frame (``(z, x)``): every link's centre
+        of mass ``(k + 1, 2)`` and angle relative to the base ``(k + 1,)`` (the base first, then the link joint
+        ``j`` carries), and every joint's point ``(k, 2)``: a hinge's axis, or for a slide the point its link's
+        centre of mass has at ``r_j = 0`` (so the slide's stroke runs from there to the centre). A joint turns or
+        shifts everything it carries: a hinge by ``signs[j] * r_j`` about its axis, a slide by ``r_j * axes[j]``,
+        both taken along with the joint that carries it."""
+        position = self._state("r", r)
+        k = len(self.joints)
+        angles = np.zeros(k + 1)
+        shifts = np.zeros((k + 1, 2))  # each link's map p -> turn(angle) p + shift of the reference frame
+
+        def moved(link: int, point: Array) -> Array:
+            c, s = np.cos(angles[link]), np.sin(angles[link])
+            out: Array = np.array([c * point[0] - s * point[1], s * point[0] + c * point[1]]) + shifts[link]
+            return out
+
+        centres = np.empty((k + 1, 2))
+        points = np.empty((k, 2))
+        centres[0] = self.centres[0]
+        for j in range(k):
+            parent = 0 if self.parents[j] is None else int(self.parents[j]) + 1  # type: ignore[arg-type]
+            axis = np.asarray(self.axes[j], dtype=np.float64)
+            if self.kinds[j] == "hinge":
+                turn = float(self.signs[j]) * position[j]
+                angles[j + 1] = angles[parent] + turn
+                points[j] = moved(parent, axis)
+                c, s = np.cos(turn), np.sin(turn)
+                # p -> the parent's map of axis + turn (p - axis): its angle grows by turn, its shift is this.
+                shifts[j + 1] = moved(parent, axis - np.array([c * axis[0] - s * axis[1], s * axis[0] + c * axis[1]]))
+            else:
+                angles[j + 1] = angles[parent]
+                points[j] = moved(parent, np.asarray(self.centres[j + 1], dtype=np.float64))
+                shifts[j + 1] = moved(parent, position[j] * axis)
+            centres[j + 1] = moved(j + 1, np.asarray(self.centres[j + 1], dtype=np.float64))
+        return centres, angles, points
+
     def momentum_map(self, r: npt.ArrayLike) -> tuple[float, Array]:
         """``(J, a)`` at the joint positions ``r``: ``L = J theta' + a . u`` about the centre of mass [kg m^2]."""
         return _hoprs.tree_momentum(self, self._state("r", r))
