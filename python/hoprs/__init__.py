@@ -15,6 +15,7 @@ from .replan import Replanner, Tick
 from .results import LimitReport, Result, Status, Trajectory
 from .sweeps import sweep
 from .tree import PlanarTree, TreeMotion
+from .tree_batch import TreeBatch, plan_trees
 from .tree_planning import TreeProblem, TreeResult
 
 __all__ = [
@@ -33,6 +34,7 @@ __all__ = [
     "Swarm",
     "Tick",
     "Trajectory",
+    "TreeBatch",
     "TreeMotion",
     "TreeProblem",
     "TreeResult",
@@ -42,6 +44,7 @@ __all__ = [
     "jacobian",
     "optimize",
     "plan_many",
+    "plan_trees",
     "row_seed",
     "shortest_duration",
     "simulate",

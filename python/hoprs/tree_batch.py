@@ -1,0 +1,94 @@
+"""Many trees' plans at once: a list of :class:`hoprs.TreeProblem` planned on a pool of threads (the compiled
+tree planner releases the GIL while it runs), each exactly as :func:`hoprs.optimize` plans it alone."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ._hoprs import InfeasibleError, UndecidedError
+from .batch import row_seed
+from .config import checked_int
+from .tree_planning import TreeProblem, TreeResult, plan_tree
+
+__all__ = ["TreeBatch", "plan_trees"]
+
+
+@dataclass(frozen=True)
+class TreeBatch:
+    """The plans of :func:`plan_trees`, one row per problem: ``results[k]`` the :class:`hoprs.TreeResult` of
+    ``problems[k]``, or ``None`` where its plan raised :class:`hoprs.InfeasibleError` or
+    :class:`hoprs.UndecidedError`, whose message is then ``errors[k]``; row ``k`` was planned with seed
+    :func:`hoprs.row_seed` ``(seed, k)``; ``wall_time`` the seconds the batch took."""
+
+    problems: tuple[TreeProblem, ...]
+    results: tuple[TreeResult | None, ...]
+    errors: tuple[str | None, ...]
+    seed: int
+    wall_time: float
+
+    def __len__(self) -> int:
+        return len(self.results)
+
+    def __iter__(self) -> Iterator[TreeResult | None]:
+        return iter(self.results)
+
+    def __getitem__(self, index: int) -> TreeResult | None:
+        return self.results[index]
+
+    @property
+    def ok(self) -> npt.NDArray[np.bool_]:
+        """Per row, whether it was planned."""
+        return np.array([result is not None for result in self.results], dtype=bool)
+
+    @property
+    def energy(self) -> npt.NDArray[np.float64]:
+        """Per row, the plan's energy (``NaN`` where it was not planned)."""
+        return np.array([np.nan if r is None else r.energy for r in self.results], dtype=np.float64)
+
+
+def plan_trees(
+    problems: Sequence[TreeProblem],
+    *,
+    seed: int = 0,
+    starts: int = 4,
+    samples: int = 201,
+    threads: int | None = None,
+) -> TreeBatch:
+    """Plans every one of ``problems`` (trees of any joints, each its own), on ``threads`` threads (default:
+    the machine's cores), row ``k`` as ``hoprs.optimize(problems[k], seed=hoprs.row_seed(seed, k),
+    starts=starts, samples=samples, parallel=False)`` plans it alone: bit for bit, at any thread count. A row
+    whose plan raises :class:`hoprs.InfeasibleError` or :class:`hoprs.UndecidedError` is kept as its message;
+    bad input (a problem that is not a :class:`hoprs.TreeProblem`, a count out of range) raises before any
+    work, naming it."""
+    rows = tuple(problems)
+    for k, problem in enumerate(rows):
+        if not isinstance(problem, TreeProblem):
+            raise TypeError(f"problems[{k}] must be a hoprs.TreeProblem, got {type(problem).__name__}")
+    seed = checked_int("seed", seed, 0, 2**64 - 1)
+    starts = checked_int("starts", starts, 1, 256)
+    samples = checked_int("samples", samples, 2, 1_000_001)
+    workers = checked_int("threads", (os.cpu_count() or 1) if threads is None else threads, 1, 1024)
+    began = time.perf_counter()
+
+    def plan(k: int) -> TreeResult | str:
+        try:
+            return plan_tree(rows[k], seed=row_seed(seed, k), starts=starts, samples=samples, parallel=False)
+        except (InfeasibleError, UndecidedError) as e:
+            return f"{type(e).__name__}: {e}"
+
+    with ThreadPoolExecutor(max_workers=min(workers, max(1, len(rows)))) as pool:
+        planned = list(pool.map(plan, range(len(rows))))
+    return TreeBatch(
+        problems=rows,
+        results=tuple(None if isinstance(p, str) else p for p in planned),
+        errors=tuple(p if isinstance(p, str) else None for p in planned),
+        seed=seed,
+        wall_time=time.perf_counter() - began,
+    )
