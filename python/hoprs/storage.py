@@ -13,7 +13,6 @@ its :class:`~hoprs.TreeMotion` as tagged objects too; an array inside one of the
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import os
 import tokenize
@@ -27,7 +26,7 @@ import numpy as np
 from . import config, tree
 from ._hoprs import __version__
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "read", "stored_class", "write"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "read", "savable", "stored_class", "write"]
 
 FORMAT = "hoprs-result"
 FORMAT_VERSION = 1
@@ -36,18 +35,21 @@ _META = "__hoprs__"
 T = TypeVar("T")
 
 
-@functools.cache
-def _classes() -> dict[str, type[Any]]:
-    """The classes a file may name inside a result: every dataclass exported by hoprs.config, and a tree's
-    (hoprs.tree_planning's result saves itself here, so it is imported when first needed)."""
-    from . import tree_planning
+# The classes a file may name inside a result: every dataclass exported by hoprs.config and hoprs.tree, and those
+# registered by savable().
+_SETTINGS: dict[str, type[Any]] = {
+    name: getattr(module, name)
+    for module in (config, tree)
+    for name in module.__all__
+    if dataclasses.is_dataclass(getattr(module, name))
+}
 
-    return {
-        name: getattr(module, name)
-        for module in (config, tree, tree_planning)
-        for name in module.__all__
-        if dataclasses.is_dataclass(getattr(module, name))
-    }
+
+def savable(cls: type[T]) -> type[T]:
+    """Registers the dataclass ``cls`` as one a saved result may hold in a field (as a tree's result holds its
+    :class:`~hoprs.TreeProblem`); returns ``cls``, so that it decorates the class."""
+    _SETTINGS[cls.__name__] = cls
+    return cls
 
 
 def _encode(value: Any, where: str, arrays: dict[str, Any]) -> Any:
@@ -65,7 +67,7 @@ def _encode(value: Any, where: str, arrays: dict[str, Any]) -> Any:
     if isinstance(value, np.ndarray) and "." in where:
         arrays[where] = value
         return {"array": where}
-    if dataclasses.is_dataclass(value) and type(value).__name__ in _classes():
+    if dataclasses.is_dataclass(value) and type(value).__name__ in _SETTINGS:
         fields = {
             f.name: _encode(getattr(value, f.name), f"{where}.{f.name}", arrays) for f in dataclasses.fields(value)
         }
@@ -86,13 +88,13 @@ def _decode(value: Any, arrays: dict[str, Any]) -> Any:
     if "array" in value:
         return arrays[value["array"]]
     name = value["dataclass"]
-    if name not in _classes():
+    if name not in _SETTINGS:
         raise ValueError(f"unknown settings class {name!r}")
     fields = {k: _decode(v, arrays) for k, v in value["fields"].items()}
     if name == "Robot" and "stroke" in fields:
         # Format 1 before limits: the stroke was the leg's only limit, reported, not enforced.
         fields["limits"] = config.Limits(leg=(0.0, fields.pop("stroke")))
-    return _classes()[name](**fields)
+    return _SETTINGS[name](**fields)
 
 
 def write(obj: Any, path: str | Path) -> Path:

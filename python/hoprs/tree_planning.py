@@ -96,6 +96,7 @@ def _ranges(tree: PlanarTree, value: Ranges) -> tuple[tuple[float, float] | None
     return tuple(out)
 
 
+@storage.savable
 @dataclass(frozen=True)
 class TreeProblem:
     """A tree's motion to plan: from ``start`` to ``target`` (each ``{joint: value, ..., "theta": value}`` or
