@@ -646,7 +646,7 @@ def _parser() -> argparse.ArgumentParser:
     planar.add_argument("--no-ranges", action="store_true", help="ignore the MJCF ranges (--range still applies)")
     planar.add_argument("--seed", type=_nonnegative, default=0, help="seed of the search (default 0)")
     planar.add_argument("--out", metavar="DIR", help="write the result and the TOML file that re-runs it here")
-    planar.add_argument("--plot", action="store_true", help="also write the figures into the output folder")
+    planar.add_argument("--plot", action="store_true", help="also write the figures and the GIF into the output folder")
     planar.add_argument("--replay", action="store_true", help="also fly the plan in MuJoCo; exit 1 if it misses")
     replay = command("replay", _replay, "execute a saved result in MuJoCo on an MJCF robot; exit 1 if it misses")
     replay.add_argument("result", metavar="RESULT", help=f"a saved result ({RESULT}, a tree's too)")
