@@ -65,7 +65,7 @@ def sample_rate(duration: float, rate: float) -> tuple[int, float]:
 
 
 def columns(traj: Plan) -> tuple[str, ...]:
-    """The CSV's columns: :data:`COLUMNS` for a two-joint robot; for a tree ``t``, its joints by name,
+    """The CSV's columns: ``COLUMNS`` for a two-joint robot; for a tree ``t``, its joints by name,
     ``theta`` and each joint's rate ``<joint>_rate`` (a tree whose names make two columns alike is refused)."""
     if not isinstance(traj, TreeResult):
         return COLUMNS
