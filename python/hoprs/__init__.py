@@ -15,6 +15,7 @@ from .replan import Replanner, Tick
 from .results import LimitReport, Result, Status, Trajectory
 from .sweeps import sweep
 from .tree import PlanarTree, TreeMotion
+from .tree_batch import TreeBatch, plan_trees
 from .tree_planning import TreeProblem, TreeResult
 from .tree_replan import TreeReplanner
 
@@ -34,6 +35,7 @@ __all__ = [
     "Swarm",
     "Tick",
     "Trajectory",
+    "TreeBatch",
     "TreeMotion",
     "TreeProblem",
     "TreeReplanner",
@@ -44,6 +46,7 @@ __all__ = [
     "jacobian",
     "optimize",
     "plan_many",
+    "plan_trees",
     "row_seed",
     "shortest_duration",
     "simulate",

@@ -10,12 +10,13 @@ import math
 import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Union, cast
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _hoprs
+from . import _hoprs, storage
 from .config import checked_int
 from .tree import Array, PlanarTree, TreeMotion
 
@@ -25,10 +26,13 @@ __all__ = ["TreeProblem", "TreeResult", "plan_tree"]
 #: ``theta``.
 State = Union[Mapping[str, float], Sequence[float]]  # noqa: UP007 (an alias evaluated at import)
 #: The joints' ranges: ``"tree"`` (the tree's own, from the MJCF ``range``), ``None`` (no range),
-#: ``{joint: (low, high) or None}`` (a joint left out has none), or a tuple of one ``(low, high)`` or ``None``
-#: per joint in ``tree.joints`` order (a checked problem's own).
+#: ``{joint: (low, high) or None}`` (a joint left out has none), or one ``(low, high)`` or ``None`` per joint in
+#: ``tree.joints`` order (as :attr:`TreeProblem.values` gives them).
 Ranges = Union[  # noqa: UP007
-    str, None, Mapping[str, Union[tuple[float, float], None]], tuple[Union[tuple[float, float], None], ...]  # noqa: UP007
+    str,
+    None,
+    Mapping[str, Union[tuple[float, float], None]],  # noqa: UP007
+    Sequence[Union[tuple[float, float], None]],  # noqa: UP007
 ]
 
 
@@ -87,12 +91,14 @@ def _ranges(tree: PlanarTree, value: Ranges) -> tuple[tuple[float, float] | None
         return tree.ranges or (None,) * k
     if value is None:
         return (None,) * k
-    if isinstance(value, tuple) and len(value) == k:
-        # One range or None per joint in ``tree.joints`` order: a checked problem's own, as
-        # ``dataclasses.replace`` hands it back.
-        value = {j: span for j, span in zip(tree.joints, value, strict=True) if span is not None}
+    if isinstance(value, Sequence) and not isinstance(value, str):
+        if len(value) != k:
+            raise ValueError(f"TreeProblem.ranges must have one entry per joint {tree.joints}, got {len(value)}")
+        value = dict(zip(tree.joints, value, strict=True))
     if not isinstance(value, Mapping):
-        raise TypeError(f'TreeProblem.ranges must be "tree", None or a mapping by joint, got {value!r}')
+        raise TypeError(
+            f'TreeProblem.ranges must be "tree", None, a mapping by joint or one entry per joint, got {value!r}'
+        )
     unknown = sorted(set(value) - set(tree.joints))
     if unknown:
         raise ValueError(f"TreeProblem.ranges names joints the tree does not have: {unknown} (it has {tree.joints})")
@@ -102,6 +108,8 @@ def _ranges(tree: PlanarTree, value: Ranges) -> tuple[tuple[float, float] | None
         if span is None:
             out.append(None)
             continue
+        if isinstance(span, (str, bytes)) or not isinstance(span, Sequence | np.ndarray) or len(span) != 2:
+            raise TypeError(f"TreeProblem.ranges[{joint!r}] must be (low, high) or None, got {span!r}")
         low, high = (_number(f"TreeProblem.ranges[{joint!r}]", v) for v in span)
         if not low < high:
             raise ValueError(f"TreeProblem.ranges[{joint!r}] must have low < high, got ({low}, {high})")
@@ -109,6 +117,7 @@ def _ranges(tree: PlanarTree, value: Ranges) -> tuple[tuple[float, float] | None
     return tuple(out)
 
 
+@storage.savable
 @dataclass(frozen=True)
 class TreeProblem:
     """A tree's motion to plan: from ``start`` to ``target`` (each ``{joint: value, ..., "theta": value}`` or
@@ -119,9 +128,9 @@ class TreeProblem:
     by ``rk4_steps`` RK4 steps. ``start_controls`` (``{joint: rate}`` or one rate per joint in ``tree.joints``
     order; zeros by default) are the joints' rates at ``t = 0``, each spline's first knot value, for a motion
     planned from mid-flight (the energy then gains a linear and a constant term). ``ranges``: each joint's
-    position range held at every instant: ``"tree"`` (the tree's own, read from the MJCF ``range``), ``None``
-    or ``{joint: (low, high)}``. A start or target outside its range raises :class:`hoprs.InfeasibleError` when
-    planned."""
+    position range held at every instant: ``"tree"`` (the tree's own, read from the MJCF ``range``), ``None``,
+    ``{joint: (low, high)}`` or one ``(low, high)`` or ``None`` per joint in order. A start or target outside
+    its range raises :class:`hoprs.InfeasibleError` when planned."""
 
     tree: PlanarTree
     target: State
@@ -206,6 +215,16 @@ class TreeResult:
     @property
     def u(self) -> Array:
         return self.motion.u
+
+    def save(self, path: str | Path) -> Path:
+        """Writes every field to ``path`` (an ``.npz`` archive, see :mod:`hoprs.storage`: the tree, the problem
+        and the motion with it); :meth:`load` reads it back equal, arrays bit for bit."""
+        return storage.write(self, path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> TreeResult:
+        """Reads a result written by :meth:`save`; a file of another class or format is a ``ValueError``."""
+        return storage.read(path, cls)
 
     def summary(self) -> str:
         """The plan in a few lines: energy, each joint's and ``theta``'s end against its target, the ranges."""
