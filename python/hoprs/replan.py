@@ -28,17 +28,13 @@ replan can overrun its tick by the polish's own time; its plan is then not put i
 from __future__ import annotations
 
 import dataclasses
-import math
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _hoprs
+from .closed_loop import ClosedLoop, Tick, measured
 from .config import Problem, checked_int
-from .hop import checked_nonnegative as _nonnegative
-from .hop import checked_positive as _positive
 from .planning import POLISHED_SWARM, optimize, warm_only
 from .results import Result
 
@@ -47,36 +43,7 @@ __all__ = ["Replanner", "Tick"]
 Array = npt.NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class Tick:
-    """One row of :attr:`Replanner.log`: the tick's ``time`` [s], the measured ``state`` ``(psi, l, theta)``
-    (for a :class:`hoprs.TreeReplanner`, the joints then ``theta``),
-    the ``momentum`` estimated from it, the ``energy_left`` of the plan in force after the tick, the
-    ``replan_time`` [s] spent (0 where none ran) and the ``status``: ``"replanned"``, ``"held: ..."`` (too
-    close to the end), ``"kept: ..."`` (the replan failed or was late; the plan in force stays) or
-    ``"refused: ..."`` (a measurement kept out of the plan); ``iterations`` are the replan's SQP iterations."""
-
-    time: float
-    state: tuple[float, ...]
-    momentum: float
-    energy_left: float
-    replan_time: float
-    status: str
-    iterations: int = 0
-
-    @property
-    def replanned(self) -> bool:
-        """True where this tick's plan is in force after it."""
-        return self.status == "replanned"
-
-
-def _measured(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"Replanner.step: {name} must be a float, got {type(value).__name__}")
-    return float(value)
-
-
-class Replanner:
+class Replanner(ClosedLoop):
     """Replans ``problem``'s flight from the measured state ``rate`` times a second (shrinking horizon).
 
     ``problem`` is the whole flight: its ``start`` at flight time 0, its ``duration`` the flight's end, its
@@ -141,30 +108,20 @@ class Replanner:
                 f"got {problem.basis!r}"
             )
         self.problem = problem
-        self.rate = _positive("rate", rate)
-        if budget is not None and budget == -1.0:
-            budget = 1.0 / self.rate
-        self.budget = None if budget is None else _positive("budget", budget)
-        self.hold = max(10.0 / self.rate, 0.05 * problem.duration) if hold is None else _positive("hold", hold)
-        self.rk4_steps = checked_int("rk4_steps", rk4_steps, problem.intervals, 10_000_000)
-        if (
-            isinstance(tolerance, bool)
-            or not isinstance(tolerance, (int, float))
-            or not (math.isfinite(tolerance) and tolerance >= 0)
-        ):
-            raise ValueError(f"tolerance must be a finite float >= 0, got {tolerance!r}")
-        self.tolerance = float(tolerance)
-        self.servo_lag = _nonnegative("servo_lag", servo_lag)
-        if not isinstance(fit_lag, bool):
-            raise TypeError(f"fit_lag must be a bool, got {type(fit_lag).__name__}")
-        self.fit_lag = fit_lag
+        self._settle(
+            problem.duration,
+            problem.intervals,
+            rate=rate,
+            budget=budget,
+            hold=hold,
+            tolerance=tolerance,
+            joints=joints,
+            rk4_steps=rk4_steps,
+            servo_lag=servo_lag,
+            fit_lag=fit_lag,
+            search=search,
+        )
         self.iterations = None if iterations is None else checked_int("iterations", iterations, 1, 100)
-        if not isinstance(search, bool):
-            raise TypeError(f"search must be a bool, got {type(search).__name__}")
-        self.search = search
-        if joints not in ("reference", "measured"):
-            raise ValueError(f'joints must be "reference" or "measured", got {joints!r}')
-        self.joints = joints
         if plan is None:
             plan = optimize(problem)
         if not isinstance(plan, Result):
@@ -188,8 +145,6 @@ class Replanner:
             swarm=POLISHED_SWARM if search else None,
         )
         self._plans: dict[int, Result] = {0: plan}
-        self._log: list[Tick] = []
-        self._last: float | None = None
 
     def open_loop(self) -> Replanner:
         """A replanner of the same problem and settings with the same first plan that has not stepped: its
@@ -209,11 +164,6 @@ class Replanner:
             iterations=self.iterations,
             search=self.search,
         )
-
-    @property
-    def end(self) -> float:
-        """The flight's end [s]."""
-        return self.problem.duration
 
     @property
     def plan(self) -> Result:
@@ -246,18 +196,6 @@ class Replanner:
     def first_plan(self) -> Result:
         """The plan of the whole flight the replanner began with."""
         return self._first
-
-    @property
-    def log(self) -> tuple[Tick, ...]:
-        """A :class:`Tick` per :meth:`step`, in order."""
-        return tuple(self._log)
-
-    def _time(self, name: str, value: Any) -> float:
-        t = _measured(name, value)
-        slack = 1e-9 * max(1.0, self.end)
-        if not (math.isfinite(t) and -slack <= t <= self.end + slack):
-            raise ValueError(f"{name} must be a flight time in [0, {self.end}] s, got {t}")
-        return min(max(t, 0.0), self.end)
 
     def reference(self, t: float) -> tuple[float, float, float, float]:
         """``(psi, l, u1, u2)`` of the plan in force at flight time ``t`` (the plan that began last at or
@@ -295,23 +233,10 @@ class Replanner:
         """One tick at flight time ``t`` with the measured state and rates: estimates the momentum and replans
         the rest of the flight from there (or holds, keeps or refuses, as the returned :class:`Tick` says).
         A ``t`` outside the flight or before the last tick's raises ``ValueError``."""
-        t = self._time("t", t)
-        if self._last is not None and t <= self._last:
-            raise ValueError(f"t must increase from tick to tick: got {t} after {self._last}")
-        self._last = t
-        state = (_measured("psi", psi), _measured("l", l), _measured("theta", theta))
-        rates = (_measured("psi_rate", psi_rate), _measured("l_rate", l_rate), _measured("theta_rate", theta_rate))
-        kind, why, momentum, energy_left, spent, iterations = self._core.step(t, *state, *rates)
-        if kind == "held":
-            why = f"{self.end - t:.4g} s left, below hold = {self.hold:.4g} s"
-        tick = Tick(
-            time=t,
-            state=state,
-            momentum=momentum,
-            energy_left=energy_left,
-            replan_time=spent,
-            status=f"{kind}: {why}" if why else kind,
-            iterations=iterations,
+        t = self._tick_time(t)
+        state = tuple(measured("Replanner", name, v) for name, v in (("psi", psi), ("l", l), ("theta", theta)))
+        rates = tuple(
+            measured("Replanner", name, v)
+            for name, v in (("psi_rate", psi_rate), ("l_rate", l_rate), ("theta_rate", theta_rate))
         )
-        self._log.append(tick)
-        return tick
+        return self._record(t, state, self._core.step(t, *state, *rates))

@@ -13,18 +13,13 @@ name (``joints=``, ``joint_rates=``), its reference and command are arrays of ``
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _hoprs
-from .config import checked_int
-from .hop import checked_nonnegative as _nonnegative
-from .hop import checked_positive as _positive
-from .replan import Tick
+from .closed_loop import ClosedLoop, Tick, measured
 from .tree_planning import TreeProblem, TreeResult, plan_tree
 
 __all__ = ["TreeReplanner"]
@@ -32,13 +27,7 @@ __all__ = ["TreeReplanner"]
 Array = npt.NDArray[np.float64]
 
 
-def _float(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"TreeReplanner.step: {name} must be a float, got {type(value).__name__}")
-    return float(value)
-
-
-class TreeReplanner:
+class TreeReplanner(ClosedLoop):
     """Replans a :class:`hoprs.TreeProblem`'s flight from the measured state ``rate`` times a second
     (shrinking horizon), as :class:`hoprs.Replanner` does for the two-joint robots.
 
@@ -56,6 +45,8 @@ class TreeReplanner:
     ``joint_rates`` a mapping by joint name or a sequence in ``tree.joints`` order); :meth:`reference` ``(t)``
     is the plan in force, ``(r, u)``; :meth:`command` ``(t)`` the servos' position command; :attr:`log` has a
     :class:`hoprs.Tick` per step. A setting out of range raises ``ValueError`` naming it."""
+
+    _owner = "TreeReplanner"
 
     def __init__(
         self,
@@ -75,21 +66,19 @@ class TreeReplanner:
         if not isinstance(problem, TreeProblem):
             raise TypeError(f"problem must be a hoprs.TreeProblem, got {type(problem).__name__}")
         self.problem = problem
-        self.rate = _positive("rate", rate)
-        if budget is not None and budget == -1.0:
-            budget = 1.0 / self.rate
-        self.budget = None if budget is None else _positive("budget", budget)
-        self.hold = max(10.0 / self.rate, 0.05 * problem.duration) if hold is None else _positive("hold", hold)
-        self.rk4_steps = checked_int("rk4_steps", rk4_steps, problem.intervals, 10_000_000)
-        self.tolerance = _nonnegative("tolerance", tolerance)
-        self.servo_lag = _nonnegative("servo_lag", servo_lag)
-        for name, flag in (("fit_lag", fit_lag), ("search", search)):
-            if not isinstance(flag, bool):
-                raise TypeError(f"{name} must be a bool, got {type(flag).__name__}")
-        self.fit_lag, self.search = fit_lag, search
-        if joints not in ("reference", "measured"):
-            raise ValueError(f'joints must be "reference" or "measured", got {joints!r}')
-        self.joints = joints
+        self._settle(
+            problem.duration,
+            problem.intervals,
+            rate=rate,
+            budget=budget,
+            hold=hold,
+            tolerance=tolerance,
+            joints=joints,
+            rk4_steps=rk4_steps,
+            servo_lag=servo_lag,
+            fit_lag=fit_lag,
+            search=search,
+        )
         if plan is None:
             plan = plan_tree(problem)
         if not isinstance(plan, TreeResult):
@@ -119,8 +108,6 @@ class TreeReplanner:
             budget=self.budget,
             search=search,
         )
-        self._log: list[Tick] = []
-        self._last: float | None = None
 
     def open_loop(self) -> TreeReplanner:
         """A replanner of the same problem, settings and first plan that has not stepped: its
@@ -138,11 +125,6 @@ class TreeReplanner:
             fit_lag=self.fit_lag,
             search=self.search,
         )
-
-    @property
-    def end(self) -> float:
-        """The flight's end [s]."""
-        return self.problem.duration
 
     @property
     def first_plan(self) -> TreeResult:
@@ -175,33 +157,21 @@ class TreeReplanner:
         return float(self._core.segment(-1)[0])
 
     @property
-    def log(self) -> tuple[Tick, ...]:
-        """A :class:`hoprs.Tick` per :meth:`step`, in order."""
-        return tuple(self._log)
-
-    @property
     def servo_lags(self) -> Array:
         """The lags [s] the commands lead each joint's servo by (as fitted so far where ``fit_lag``)."""
         lags: Array = self._core.servo_lags()
         return lags
 
-    def _time(self, value: Any) -> float:
-        t = _float("t", value)
-        slack = 1e-9 * max(1.0, self.end)
-        if not (math.isfinite(t) and -slack <= t <= self.end + slack):
-            raise ValueError(f"t must be a flight time in [0, {self.end}] s, got {t}")
-        return min(max(t, 0.0), self.end)
-
     def reference(self, t: float) -> tuple[Array, Array]:
         """``(r, u)`` of the plan in force at flight time ``t``: every joint's position and rate, in
         ``tree.joints`` order."""
-        out: tuple[Array, Array] = self._core.reference(self._time(t))
+        out: tuple[Array, Array] = self._core.reference(self._time("t", t))
         return out
 
     def command(self, t: float) -> Array:
         """The servos' position command at flight time ``t``: the plan in force led by each servo's lag,
         ``r(t) + lag * r'(t)``, within each joint's range; without a lag the reference's ``r``."""
-        out: Array = self._core.command(self._time(t))
+        out: Array = self._core.command(self._time("t", t))
         return out
 
     def _joints(self, name: str, value: Mapping[str, float] | Sequence[float] | Array) -> list[float]:
@@ -209,11 +179,11 @@ class TreeReplanner:
         if isinstance(value, Mapping):
             if set(value) != set(names):
                 raise ValueError(f"TreeReplanner.step: {name} must give every joint of {names} once")
-            return [_float(f"{name}[{j!r}]", value[j]) for j in names]
+            return [measured("TreeReplanner", f"{name}[{j!r}]", value[j]) for j in names]
         values = list(value)
         if len(values) != len(names):
             raise ValueError(f"TreeReplanner.step: {name} must have {len(names)} values {names}, got {len(values)}")
-        return [_float(f"{name}[{i}]", v) for i, v in enumerate(values)]
+        return [measured("TreeReplanner", f"{name}[{i}]", v) for i, v in enumerate(values)]
 
     def step(
         self,
@@ -227,25 +197,9 @@ class TreeReplanner:
         """One tick at flight time ``t`` with the measured joints, ``theta`` and their rates: estimates the
         momentum and replans the rest of the flight from there (or holds, keeps or refuses, as the returned
         :class:`hoprs.Tick` says). A ``t`` outside the flight or before the last tick's raises ``ValueError``."""
-        t = self._time(t)
-        if self._last is not None and t <= self._last:
-            raise ValueError(f"t must increase from tick to tick: got {t} after {self._last}")
+        t = self._tick_time(t)
         r = self._joints("joints", joints)
         u = self._joints("joint_rates", joint_rates)
-        body, spin = _float("theta", theta), _float("theta_rate", theta_rate)
-        self._last = t
-        measured = np.array([*r, body, *u, spin], dtype=np.float64)
-        kind, why, momentum, energy_left, spent, iterations = self._core.step(t, measured)
-        if kind == "held":
-            why = f"{self.end - t:.4g} s left, below hold = {self.hold:.4g} s"
-        tick = Tick(
-            time=t,
-            state=(*r, body),
-            momentum=momentum,
-            energy_left=energy_left,
-            replan_time=spent,
-            status=f"{kind}: {why}" if why else kind,
-            iterations=iterations,
-        )
-        self._log.append(tick)
-        return tick
+        body, spin = measured("TreeReplanner", "theta", theta), measured("TreeReplanner", "theta_rate", theta_rate)
+        observed = np.array([*r, body, *u, spin], dtype=np.float64)
+        return self._record(t, (*r, body), self._core.step(t, observed))

@@ -110,6 +110,17 @@ pub fn repr(v: f64) -> String {
     }
 }
 
+/// A measured joint `value` moved onto `bounds` where it lies within `tolerance` outside them (a sensor's
+/// noise at a joint's stop); `Err((low, high))` where it lies farther out.
+pub fn admit(value: f64, bounds: Option<(f64, f64)>, tolerance: f64) -> Result<f64, (f64, f64)> {
+    match bounds {
+        Some((low, high)) if !(low - tolerance..=high + tolerance).contains(&value) => {
+            Err((low, high))
+        }
+        _ => Ok(within(value, bounds)),
+    }
+}
+
 /// `value` within `bounds`, where there are any.
 pub fn within(value: f64, bounds: Option<(f64, f64)>) -> f64 {
     bounds.map_or(value, |(low, high)| value.clamp(low, high))

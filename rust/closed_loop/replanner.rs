@@ -14,7 +14,7 @@
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use crate::closed_loop::horizon::{repr, within, Horizon};
+use crate::closed_loop::horizon::{admit, repr, within, Horizon};
 use crate::closed_loop::lag::LagFit;
 use crate::closed_loop::segment::Segment;
 use crate::dynamics::limits::Limits;
@@ -235,18 +235,14 @@ impl Replanner {
             .into_iter()
             .enumerate()
         {
-            if let Some((low, high)) = bounds {
-                let value = out[k];
-                if !(low - tolerance..=high + tolerance).contains(&value) {
-                    return Err(format!(
-                        "{name} = {} {unit} is outside Robot.limits ({}, {})",
-                        repr(value),
-                        repr(low),
-                        repr(high)
-                    ));
-                }
-                out[k] = value.clamp(low, high);
-            }
+            out[k] = admit(out[k], bounds, tolerance).map_err(|(low, high)| {
+                format!(
+                    "{name} = {} {unit} is outside Robot.limits ({}, {})",
+                    repr(out[k]),
+                    repr(low),
+                    repr(high)
+                )
+            })?;
         }
         Ok((out[0], out[1]))
     }

@@ -12,7 +12,7 @@
 
 use std::time::Instant;
 
-use crate::closed_loop::horizon::{repr, within, Horizon};
+use crate::closed_loop::horizon::{admit, repr, within, Horizon};
 use crate::closed_loop::lag::LagFit;
 use crate::closed_loop::replanner::{Status, Tick};
 use crate::closed_loop::tree_segment::TreeSegment;
@@ -194,19 +194,15 @@ impl TreeReplanner {
         let tolerance = self.settings.tolerance;
         let mut out = measured[..k].to_vec();
         for (j, value) in out.iter_mut().enumerate() {
-            let Some((low, high)) = self.problem.ranges[j] else {
-                continue;
-            };
-            if !(low - tolerance..=high + tolerance).contains(value) {
-                return Err(format!(
+            *value = admit(*value, self.problem.ranges[j], tolerance).map_err(|(low, high)| {
+                format!(
                     "{} = {} is outside its range ({}, {})",
                     names[j],
                     repr(*value),
                     repr(low),
                     repr(high)
-                ));
-            }
-            *value = value.clamp(low, high);
+                )
+            })?;
         }
         Ok(out)
     }

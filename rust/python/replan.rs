@@ -4,7 +4,7 @@
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::closed_loop::replanner::{Replanner, Settings, Status, REPLAN_POLISH};
+use crate::closed_loop::replanner::{Replanner, Settings, Status, Tick, REPLAN_POLISH};
 use crate::planning::solvers::polish::PolishSettings;
 
 use crate::planning::problem::objective::Planner;
@@ -115,20 +115,7 @@ impl ReplanCore {
         guard(|| {
             let tick =
                 py.detach(|| inner.step(t, [psi, l, theta, psi_rate, l_rate, theta_rate]))?;
-            let (kind, why) = match tick.status {
-                Status::Replanned => ("replanned", String::new()),
-                Status::Held => ("held", String::new()),
-                Status::Kept(why) => ("kept", why),
-                Status::Refused(why) => ("refused", why),
-            };
-            Ok((
-                kind,
-                why,
-                tick.momentum,
-                tick.energy_left,
-                tick.replan_time,
-                tick.iterations,
-            ))
+            Ok(ticked(tick))
         })
     }
 
@@ -170,4 +157,23 @@ impl ReplanCore {
             p.duration,
         ))
     }
+}
+
+/// What Python's `Tick` is built from: `(kind, why, momentum, energy_left, replan_time, iterations)`, `kind`
+/// one of `"replanned"`, `"held"`, `"kept"`, `"refused"`.
+pub(super) fn ticked(tick: Tick) -> (&'static str, String, f64, f64, f64, usize) {
+    let (kind, why) = match tick.status {
+        Status::Replanned => ("replanned", String::new()),
+        Status::Held => ("held", String::new()),
+        Status::Kept(why) => ("kept", why),
+        Status::Refused(why) => ("refused", why),
+    };
+    (
+        kind,
+        why,
+        tick.momentum,
+        tick.energy_left,
+        tick.replan_time,
+        tick.iterations,
+    )
 }

@@ -6,8 +6,9 @@ use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 
 use super::errors::guard;
+use super::replan::ticked;
 use super::tree::extract_tree;
-use crate::closed_loop::replanner::Status;
+
 use crate::closed_loop::tree_replanner::{TreeReplanner, TreeSettings};
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::run::tree_plan::TreeOptions;
@@ -124,20 +125,7 @@ impl TreeReplanCore {
         guard(|| {
             let measured = measured.as_slice()?.to_vec();
             let tick = py.detach(|| inner.step(t, &measured))?;
-            let (kind, why) = match tick.status {
-                Status::Replanned => ("replanned", String::new()),
-                Status::Held => ("held", String::new()),
-                Status::Kept(why) => ("kept", why),
-                Status::Refused(why) => ("refused", why),
-            };
-            Ok((
-                kind,
-                why,
-                tick.momentum,
-                tick.energy_left,
-                tick.replan_time,
-                tick.iterations,
-            ))
+            Ok(ticked(tick))
         })
     }
 
