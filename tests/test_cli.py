@@ -173,7 +173,9 @@ def test_ctrl_c_exits_130(tmp_path: Path) -> None:
     assert child.stdout.readline().startswith("hoprs run:")
     time.sleep(0.5)
     child.send_signal(signal.SIGINT)
-    _, err = child.communicate(timeout=10)
+    # The bound is a hang's, not a latency's: on a loaded machine (CI beside other jobs) the interrupt took
+    # over 10 s to be seen once.
+    _, err = child.communicate(timeout=60)
     assert child.returncode == 130 and err.strip() == "hoprs: interrupted"
 
 
