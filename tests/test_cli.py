@@ -166,15 +166,20 @@ def test_failure_while_working_exits_1_and_debug_shows_the_traceback(paper_out: 
 def test_ctrl_c_exits_130(tmp_path: Path) -> None:
     config = tmp_path / "long.toml"
     config.write_text("[swarm]\niterations = 10000000\n[run]\npolish = false\n")
+    # A shell that starts the suite in the background hands it SIGINT ignored, and Python then leaves it so in
+    # the child: the child gets the default a terminal's Ctrl-C meets.
     child = subprocess.Popen(
-        [sys.executable, "-m", "hoprs", "run", str(config)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [sys.executable, "-m", "hoprs", "run", str(config)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     assert child.stdout is not None
     assert child.stdout.readline().startswith("hoprs run:")
     time.sleep(0.5)
     child.send_signal(signal.SIGINT)
-    # The bound is a hang's, not a latency's: on a loaded machine (CI beside other jobs) the interrupt took
-    # over 10 s to be seen once.
+    # The bound is a hang's, not a latency's: on a machine loaded three times over the interrupt takes 9-12 s.
     _, err = child.communicate(timeout=60)
     assert child.returncode == 130 and err.strip() == "hoprs: interrupted"
 
