@@ -27,10 +27,15 @@ fn quadratic_roots(a: f64, b: f64, c: f64) -> ([f64; 2], usize) {
     ([q / a, c / q], 2)
 }
 
-/// The points of `(low, high)` where `c[0] + c[1] s + c[2] s^2 + c[3] s^3` changes sign, in increasing order,
-/// each to the last bit by bisection on a segment where the polynomial is monotone. A root where the sign
-/// does not change (a tangency) is not one: an extreme of the integral needs a sign change of its derivative.
-pub fn sign_changes(c: &[f64; 4], low: f64, high: f64) -> ([f64; 3], usize) {
+/// `c[1] + 2 c[2] s + 3 c[3] s^2`, the derivative of [`value`].
+#[inline]
+fn slope(c: &[f64; 4], s: f64) -> f64 {
+    (3.0 * c[3] * s + 2.0 * c[2]) * s + c[1]
+}
+
+/// The segments of `(low, high)` between the turning points of `c[0] + c[1] s + c[2] s^2 + c[3] s^3`, on each
+/// of which it is monotone: their ends, `low` first and `high` last, and how many segments.
+fn monotone_segments(c: &[f64; 4], low: f64, high: f64) -> ([f64; 4], usize) {
     let (turns, count) = quadratic_roots(3.0 * c[3], 2.0 * c[2], c[1]);
     let mut ends = [low; 4];
     let mut n = 1;
@@ -46,6 +51,14 @@ pub fn sign_changes(c: &[f64; 4], low: f64, high: f64) -> ([f64; 3], usize) {
         }
     }
     ends[n] = high;
+    (ends, n)
+}
+
+/// The points of `(low, high)` where `c[0] + c[1] s + c[2] s^2 + c[3] s^3` changes sign, in increasing order,
+/// each to the last bit by bisection on a segment where the polynomial is monotone. A root where the sign
+/// does not change (a tangency) is not one: an extreme of the integral needs a sign change of its derivative.
+pub fn sign_changes(c: &[f64; 4], low: f64, high: f64) -> ([f64; 3], usize) {
+    let (ends, n) = monotone_segments(c, low, high);
     let mut roots = [0.0; 3];
     let mut found = 0;
     for w in ends[..=n].windows(2) {
@@ -73,6 +86,52 @@ pub fn sign_changes(c: &[f64; 4], low: f64, high: f64) -> ([f64; 3], usize) {
     (roots, found)
 }
 
+/// The sign changes of [`sign_changes`], each by Newton's method kept inside its bracket (a bisection where a
+/// step would leave it) until a step is below `1e-9` of `high - low`: a root to about the square of that, in
+/// a handful of steps where bisection to the last bit takes some fifty. For a value at an extreme of the
+/// integral, flat there (the search's breach of a range): its error is the root's squared.
+pub fn sign_changes_fast(c: &[f64; 4], low: f64, high: f64) -> ([f64; 3], usize) {
+    let (ends, n) = monotone_segments(c, low, high);
+    let tolerance = 1e-9 * (high - low);
+    let mut roots = [0.0; 3];
+    let mut found = 0;
+    for w in ends[..=n].windows(2) {
+        let (mut a, mut b) = (w[0], w[1]);
+        let (fa, fb) = (value(c, a), value(c, b));
+        if fa * fb >= 0.0 {
+            continue;
+        }
+        let rising = fb > fa;
+        // Regula falsi's point first: on a near-linear piece, the root already.
+        let mut x = a - fa * (b - a) / (fb - fa);
+        for _ in 0..100 {
+            let fx = value(c, x);
+            if fx == 0.0 {
+                break;
+            }
+            if (fx < 0.0) == rising {
+                a = x;
+            } else {
+                b = x;
+            }
+            let newton = x - fx / slope(c, x);
+            let next = if newton > a && newton < b {
+                newton
+            } else {
+                0.5 * (a + b)
+            };
+            let moved = (next - x).abs();
+            x = next;
+            if moved <= tolerance {
+                break;
+            }
+        }
+        roots[found] = x;
+        found += 1;
+    }
+    (roots, found)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -93,5 +152,24 @@ mod tests {
         let (r, n) = sign_changes(&[-1.0, 4.0, 0.0, 0.0], 0.0, 1.0);
         assert!(n == 1 && (r[0] - 0.25).abs() < 1e-16);
         assert_eq!(sign_changes(&[1.0, 0.0, 0.0, 0.0], 0.0, 1.0).1, 0);
+    }
+
+    #[test]
+    fn newton_finds_the_same_sign_changes_as_bisection() {
+        let cubics = [
+            [-0.09, 0.73, -1.6, 1.0],
+            [0.25, -1.0, 1.0, 0.0],
+            [-1.0, 4.0, 0.0, 0.0],
+            [0.3, -7.0, 2.0, 40.0],
+            [1e-3, -2.0, -30.0, 150.0],
+        ];
+        for c in &cubics {
+            let (exact, n) = sign_changes(c, 0.0, 1.0);
+            let (fast, m) = sign_changes_fast(c, 0.0, 1.0);
+            assert_eq!(n, m, "{c:?}");
+            for (a, b) in exact[..n].iter().zip(&fast[..m]) {
+                assert!((a - b).abs() < 1e-14, "{c:?}: {a} against {b}");
+            }
+        }
     }
 }

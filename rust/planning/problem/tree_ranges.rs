@@ -11,7 +11,7 @@
 //! step from breaking a range between the extremes it knows.
 
 use crate::controls::basis::SplineBasis;
-use crate::controls::roots::sign_changes;
+use crate::controls::roots::{sign_changes, sign_changes_fast};
 use crate::controls::spline::{piece_derivative, piece_integral};
 use crate::planning::problem::tree::{first_integral_at, integrals_at, TreeProblem};
 
@@ -115,8 +115,8 @@ impl TreeProblem {
 impl TreeProblem {
     /// Each ranged joint's breaches `(high, low)` at `values`: how far its position's highest point lies above
     /// the high bound and its lowest below the low one (negative where it holds), from the positions at its
-    /// extremes walked piece by piece (each piece's position the last knot's plus its control's integral):
-    /// nothing allocated, for the search's cost.
+    /// extremes walked piece by piece (each piece's position the last knot's plus its control's integral), each
+    /// extreme by [`sign_changes_fast`] (the position is flat there): nothing allocated, for the search's cost.
     pub fn range_breaches(
         &self,
         basis: &SplineBasis,
@@ -133,7 +133,7 @@ impl TreeProblem {
             for i in 0..knots.len() - 1 {
                 let piece = basis.piece_from(rate, own, i);
                 let h = knots[i + 1] - knots[i];
-                let (roots, count) = sign_changes(&piece, 0.0, h);
+                let (roots, count) = sign_changes_fast(&piece, 0.0, h);
                 for &s in &roots[..count] {
                     let r = at_knot + piece_integral(&piece, s);
                     (highest, lowest) = (highest.max(r), lowest.min(r));
