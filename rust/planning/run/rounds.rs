@@ -54,7 +54,7 @@ pub(super) struct Known {
 impl Known {
     /// The optimum that an iterate at `x` leads to, where it is within [`JOINS`] of one or within
     /// [`FOLLOWS`] of an earlier polish's iterate.
-    fn joined(&self, x: &[f64]) -> Option<usize> {
+    pub(super) fn joined(&self, x: &[f64]) -> Option<usize> {
         self.optima
             .iter()
             .position(|(k, _)| near(x, k, JOINS))

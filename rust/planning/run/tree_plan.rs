@@ -9,6 +9,7 @@
 //! (each bound's worst breach at the position's extremes), on the coarse integrator of the two-joint plans (5
 //! RK4 steps per interval): the swarms pick a basin.
 
+use std::cell::RefCell;
 use std::ops::ControlFlow;
 
 use nalgebra::{DMatrix, DVector};
@@ -18,7 +19,10 @@ use crate::optim::pso::{run_many_until, Stream, SwarmConfig};
 use crate::optim::Objective;
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::run::options::SETTLE;
-use crate::planning::solvers::tree_polish::{polish_tree, TreePolished};
+use crate::planning::run::rounds::Known;
+use crate::planning::solvers::tree_polish::{
+    polish_tree, polish_tree_until, TreeOutcome, TreePolished,
+};
 use crate::planning::solvers::tree_reach::tree_reach;
 
 /// The search's penalty factor `mu`, the paper's.
@@ -186,6 +190,7 @@ pub fn plan_tree(problem: &TreeProblem, options: TreeOptions) -> Result<TreePlan
     // Stages of `starts` swarms until one's polish converges: where the ranges leave a thin feasible set, a
     // swarm's best may sit in a basin from which the polish cannot reach it, and more swarms find one that can.
     let mut bests: Vec<Vec<f64>> = vec![subspace.particular.as_slice().to_vec()];
+    let mut optima = Optima::default();
     for _ in 0..STAGES {
         let streams = (0..options.starts).map(|_| root.split()).collect();
         let runs = run_many_until(
@@ -200,8 +205,12 @@ pub fn plan_tree(problem: &TreeProblem, options: TreeOptions) -> Result<TreePlan
         evaluations += runs.iter().map(|r| r.evaluations).sum::<usize>();
         for run in &runs {
             bests.push(subspace.lift(&run.best).as_slice().to_vec());
-            let polished =
-                polish_coarse_first(problem, &cost.coarse, subspace.lift(&run.best).as_slice())?;
+            let polished = polish_coarse_first(
+                problem,
+                &cost.coarse,
+                subspace.lift(&run.best).as_slice(),
+                &mut optima,
+            )?;
             if polished.converged && best.as_ref().is_none_or(|b| polished.energy < b.energy) {
                 best = Some(polished);
             } else if !polished.converged {
@@ -224,22 +233,49 @@ pub fn plan_tree(problem: &TreeProblem, options: TreeOptions) -> Result<TreePlan
     Err(verdict(problem, &bests, swarms, last.as_ref())?)
 }
 
+/// The coarse optima a plan has found, where the coarse polishes that led to them passed, and each one's
+/// polish on the problem's own integrator.
+#[derive(Default)]
+struct Optima {
+    known: Known,
+    fine: Vec<TreePolished>,
+}
+
 /// The polish of `start` on the search's coarse integrator, then on the problem's own from there (a step or two:
 /// the two optima differ by RK4's error), each Hessian flight of the first a fraction of the second's; from
-/// `start` on the problem's own where the coarse polish does not converge.
+/// `start` on the problem's own where the coarse polish does not converge. The bests of one basin meet at its
+/// coarse optimum: a coarse polish that comes near one found before, or near where an earlier polish passed on
+/// its way to one ([`Known::joined`], the two-joint plans' radii), stops there and ends at that optimum's
+/// polish, and each coarse optimum is polished once on the problem's own.
 fn polish_coarse_first(
     problem: &TreeProblem,
     coarse: &TreeProblem,
     start: &[f64],
+    optima: &mut Optima,
 ) -> Result<TreePolished> {
-    let first = polish_tree(coarse, start)?;
-    if first.converged {
-        let fine = polish_tree(problem, &first.params)?;
-        if fine.converged {
-            return Ok(fine);
+    let path = RefCell::new(Vec::new());
+    let joins = |x: &[f64]| {
+        path.borrow_mut().push(x.to_vec());
+        optima.known.joined(x)
+    };
+    let led_to = match polish_tree_until(coarse, start, joins)? {
+        TreeOutcome::Joined(k) => k,
+        TreeOutcome::Polished(first) if first.converged => {
+            let fine = polish_tree(problem, &first.params)?;
+            if !fine.converged {
+                return polish_tree(problem, start);
+            }
+            optima.known.optima.push((first.params, first.energy));
+            optima.fine.push(fine);
+            optima.fine.len() - 1
         }
-    }
-    polish_tree(problem, start)
+        TreeOutcome::Polished(_) => return polish_tree(problem, start),
+    };
+    optima
+        .known
+        .passed
+        .extend(path.into_inner().into_iter().map(|x| (x, led_to)));
+    Ok(optima.fine[led_to].clone())
 }
 
 /// The error of a plan no polish converged on: [`HoprsError::Infeasible`] where theta(T)'s reach within the

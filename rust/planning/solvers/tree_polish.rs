@@ -235,8 +235,29 @@ impl Polish<'_> {
     }
 }
 
+/// How a tree polish that may join a known optimum ended ([`polish_tree_until`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum TreeOutcome {
+    /// It ran to its end.
+    Polished(TreePolished),
+    /// An iterate came within reach of the known optimum of this index.
+    Joined(usize),
+}
+
 /// Polishes `start` (which meets the end rows) for `problem`.
 pub fn polish_tree(problem: &TreeProblem, start: &[f64]) -> Result<TreePolished> {
+    match polish_tree_until(problem, start, |_| None)? {
+        TreeOutcome::Polished(polished) => Ok(polished),
+        TreeOutcome::Joined(_) => unreachable!("no optimum to join"),
+    }
+}
+
+/// [`polish_tree`], stopped as soon as an iterate after the first `joins` a known optimum (its index).
+pub fn polish_tree_until(
+    problem: &TreeProblem,
+    start: &[f64],
+    joins: impl Fn(&[f64]) -> Option<usize>,
+) -> Result<TreeOutcome> {
     let basis = problem.basis()?;
     let polish = Polish {
         ends: problem.end_rows(&basis),
@@ -252,13 +273,18 @@ pub fn polish_tree(problem: &TreeProblem, start: &[f64]) -> Result<TreePolished>
     let (mut multiplier, mut rho) = (0.0_f64, 1.0_f64);
     let mut last: Vec<Pressed> = Vec::new();
     for iteration in 0..MAX_ITERATIONS {
+        if let Some(known) = joins(point.x.as_slice()).filter(|_| iteration > 0) {
+            return Ok(TreeOutcome::Joined(known));
+        }
         let miss = point.flight.final_state[k] - theta_f;
         let rows = problem.range_rows(&polish.basis, point.x.as_slice(), SAMPLES);
         // The envelopes' weights are the bounds' multipliers: carried from the last iteration, then those of
         // this iteration's program once (an extreme that became active or left the set changes them).
         let carried_mu = carried(&rows, &last, spacing);
         let Some(first) = polish.program_at(&point, multiplier, &rows, &carried_mu, &[]) else {
-            return Ok(finish(point, multiplier, iteration, false));
+            return Ok(TreeOutcome::Polished(finish(
+                point, multiplier, iteration, false,
+            )));
         };
         let own: Vec<f64> = rows
             .iter()
@@ -275,7 +301,9 @@ pub fn polish_tree(problem: &TreeProblem, start: &[f64]) -> Result<TreePolished>
             && (step.d.amax() <= STEP_TOLERANCE * (1.0 + point.x.amax())
                 || gradient.dot(&step.d).abs() <= ENERGY_TOLERANCE * (1.0 + point.flight.energy))
         {
-            return Ok(finish(point, step.nu[k], iteration, true));
+            return Ok(TreeOutcome::Polished(finish(
+                point, step.nu[k], iteration, true,
+            )));
         }
         last = pressed(&rows, &step.mu);
         multiplier = step.nu[k];
@@ -289,11 +317,18 @@ pub fn polish_tree(problem: &TreeProblem, start: &[f64]) -> Result<TreePolished>
             (theta_f, k, rho),
             &|x, h| polish.at(x, h),
         ) else {
-            return Ok(finish(point, multiplier, iteration, false));
+            return Ok(TreeOutcome::Polished(finish(
+                point, multiplier, iteration, false,
+            )));
         };
         point = polish.at(trial, true);
     }
-    Ok(finish(point, multiplier, MAX_ITERATIONS, false))
+    Ok(TreeOutcome::Polished(finish(
+        point,
+        multiplier,
+        MAX_ITERATIONS,
+        false,
+    )))
 }
 
 /// The accepted point along `d` from `point`: the l1 merit's Armijo backtracking, after the full step with a
