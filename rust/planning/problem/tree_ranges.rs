@@ -114,9 +114,10 @@ impl TreeProblem {
 
 impl TreeProblem {
     /// Each ranged joint's breaches `(high, low)` at `values`: how far its position's highest point lies above
-    /// the high bound and its lowest below the low one (negative where it holds), from the positions at its
-    /// extremes walked piece by piece (each piece's position the last knot's plus its control's integral), each
-    /// extreme by [`sign_changes_fast`] (the position is flat there): nothing allocated, for the search's cost.
+    /// the high bound and its lowest below the low one (exact where positive; negative where it holds, then
+    /// from the pieces that could reach a bound only), from the positions at its extremes walked piece by piece
+    /// (each piece's position the last knot's plus its control's integral), each extreme by
+    /// [`sign_changes_fast`] (the position is flat there): nothing allocated, for the search's cost.
     pub fn range_breaches(
         &self,
         basis: &SplineBasis,
@@ -133,10 +134,17 @@ impl TreeProblem {
             for i in 0..knots.len() - 1 {
                 let piece = basis.piece_from(rate, own, i);
                 let h = knots[i + 1] - knots[i];
-                let (roots, count) = sign_changes_fast(&piece, 0.0, h);
-                for &s in &roots[..count] {
-                    let r = at_knot + piece_integral(&piece, s);
-                    (highest, lowest) = (highest.max(r), lowest.min(r));
+                // The position moves by at most `h max |u|` over the piece: where that reaches neither bound,
+                // its extremes change neither breach.
+                let reach = h
+                    * (((piece[3].abs() * h + piece[2].abs()) * h + piece[1].abs()) * h
+                        + piece[0].abs());
+                if at_knot + reach >= high || at_knot - reach <= low {
+                    let (roots, count) = sign_changes_fast(&piece, 0.0, h);
+                    for &s in &roots[..count] {
+                        let r = at_knot + piece_integral(&piece, s);
+                        (highest, lowest) = (highest.max(r), lowest.min(r));
+                    }
                 }
                 at_knot += piece_integral(&piece, h);
                 (highest, lowest) = (highest.max(at_knot), lowest.min(at_knot));
