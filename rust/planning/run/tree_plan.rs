@@ -6,7 +6,7 @@
 //! it, and the plan is undecided within it.
 //!
 //! The search's cost is Eq. 6's with the joints' ends exact: `E + mu (theta(T) - theta_f)^2 + mu sum breach^2`
-//! (each bound's worst breach at the position's extremes), on the coarse integrator of the two-joint plans (5
+//! (each bound's worst breach at the position's extremes), on a coarse integrator ([`SEARCH_STEPS_PER_INTERVAL`]
 //! RK4 steps per interval): the swarms pick a basin.
 
 use std::cell::RefCell;
@@ -34,8 +34,11 @@ const REACHED: f64 = 1e-6;
 /// Most stages of swarms (each of `starts`) before the plan is undecided.
 const STAGES: usize = 4;
 
-/// RK4 steps per knot interval of the search.
-const SEARCH_STEPS_PER_INTERVAL: usize = 5;
+/// RK4 steps per knot interval of the search and of the first polish. The two-joint plans' 5 took 20% longer
+/// on a cold plan of the quadruped (criterion, side by side), and 3 left every seed of the slow tests' four
+/// examples at the same optimum: the swarms need the basin only, and the polish on the problem's own
+/// integrator goes on from the coarse optimum.
+const SEARCH_STEPS_PER_INTERVAL: usize = 3;
 
 /// How a tree's plan is searched.
 #[derive(Debug, Clone, Copy, PartialEq)]
