@@ -254,9 +254,10 @@ impl Replanner {
         self.horizon.settle(found, began, self.settings.budget)
     }
 
-    /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish, or where
-    /// that stalls (a basin the measured state has left), the search ([`Settings::search`]); or what to
-    /// log where neither gives a plan to put in force.
+    /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish; where that
+    /// stalls, the continuation in the limits from it ([`replanned_within`]), then the search
+    /// ([`Settings::search`], for a basin the measured state has left); or what to log where none gives a plan
+    /// to put in force.
     fn planned(
         &mut self,
         t: f64,
