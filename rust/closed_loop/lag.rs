@@ -19,7 +19,7 @@ pub const PRIOR_WEIGHT: f64 = 1e-2;
 /// from the believed lag (the same for every joint).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LagFit {
-    /// The lag [s] believed before any tick.
+    /// The lag (s) believed before any tick.
     pub believed: f64,
     /// `sum dt rate (command - position)`, per joint.
     cross: Vec<f64>,
@@ -37,7 +37,7 @@ impl LagFit {
         }
     }
 
-    /// Each joint's lag [s] fitted so far (the believed lag before any motion), never negative.
+    /// Each joint's lag (s) fitted so far (the believed lag before any motion), never negative.
     pub fn lags(&self) -> Vec<f64> {
         self.cross
             .iter()
@@ -46,7 +46,7 @@ impl LagFit {
             .collect()
     }
 
-    /// One tick's equations `tau rate = command - position`, each weighted by the time `dt` [s] it stands for
+    /// One tick's equations `tau rate = command - position`, each weighted by the time `dt` (s) it stands for
     /// (one value per joint in each slice).
     pub fn add(&mut self, dt: f64, command: &[f64], position: &[f64], rate: &[f64]) {
         for j in 0..self.cross.len() {

@@ -4,7 +4,7 @@
 
 use crate::controls::spline::{piece_integral, piece_product_integral, piece_value, Piece};
 
-/// The motion of a plan in force from `start` [s, flight time] on.
+/// The motion of a plan in force from `start` (s, flight time) on.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Motion {
     /// The flight time at which the plan began: its problem's time 0.

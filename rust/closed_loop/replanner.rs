@@ -45,7 +45,7 @@ pub const IN_FORCE_RESIDUAL: f64 = 1e-6;
 /// How the replanner works; every field checked by the caller.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
-    /// The time left [s] below which the plan in force is held to the end.
+    /// The time left (s) below which the plan in force is held to the end.
     pub hold: f64,
     /// Measured joint positions within this of a hip or leg limit are taken as on it; farther outside they
     /// are refused.
@@ -55,11 +55,11 @@ pub struct Settings {
     pub from_reference: bool,
     /// The replans' fixed RK4 steps.
     pub rk4_steps: usize,
-    /// The servos' first-order lag [s] as believed (0: servos that follow their command at once).
+    /// The servos' first-order lag (s) as believed (0: servos that follow their command at once).
     pub servo_lag: f64,
     /// True: each joint's lag is fitted from the ticks ([`LagFit`]).
     pub fit_lag: bool,
-    /// The time [s] a replan may take; `None`: never late.
+    /// The time (s) a replan may take; `None`: never late.
     pub budget: Option<f64>,
     /// The polish's tolerances and the SQP iterations of one tick.
     pub polish: PolishSettings,
@@ -135,7 +135,7 @@ impl Replanner {
         self.horizon.in_force(t).at(t)
     }
 
-    /// The lags [s] the commands lead the hip's and the leg's servos by.
+    /// The lags (s) the commands lead the hip's and the leg's servos by.
     pub fn servo_lags(&self) -> [f64; 2] {
         if self.settings.fit_lag {
             let lags = self.lags.lags();

@@ -8,7 +8,7 @@ use crate::error::{HoprsError, Result};
 use crate::planning::problem::definition::Problem;
 use crate::planning::problem::objective::Planner;
 
-/// A plan in force from `motion.start` [s, flight time] on.
+/// A plan in force from `motion.start` (s, flight time) on.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Segment {
     /// The plan's problem (its start, momentum, first knot values and the time left).

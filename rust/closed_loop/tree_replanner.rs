@@ -25,7 +25,7 @@ use crate::planning::run::tree_plan::{plan_tree, polish_tree_from, TreeOptions};
 pub struct TreeSettings {
     /// The joints' names, for the messages.
     pub joints: Vec<String>,
-    /// The time left [s] below which the plan in force is held to the end.
+    /// The time left (s) below which the plan in force is held to the end.
     pub hold: f64,
     /// Measured joint positions within this of a range are taken as on it; farther outside they are refused.
     pub tolerance: f64,
@@ -33,11 +33,11 @@ pub struct TreeSettings {
     pub from_reference: bool,
     /// The replans' fixed RK4 steps.
     pub rk4_steps: usize,
-    /// The servos' first-order lag [s] as believed (0: servos that follow their command at once).
+    /// The servos' first-order lag (s) as believed (0: servos that follow their command at once).
     pub servo_lag: f64,
     /// True: each joint's lag is fitted from the ticks.
     pub fit_lag: bool,
-    /// The time [s] a replan may take; `None`: never late.
+    /// The time (s) a replan may take; `None`: never late.
     pub budget: Option<f64>,
     /// Where the warm-started polish stalls, a plan searched from scratch with these options; `None`: the
     /// plan in force is kept.
@@ -87,7 +87,7 @@ impl TreeReplanner {
         self.horizon.in_force(t).motion.at(t)
     }
 
-    /// The lags [s] the commands lead each joint's servo by.
+    /// The lags (s) the commands lead each joint's servo by.
     pub fn servo_lags(&self) -> Vec<f64> {
         if self.settings.fit_lag {
             self.lags.lags()

@@ -8,7 +8,7 @@ use crate::controls::spline::Piece;
 use crate::error::Result;
 use crate::planning::problem::tree::TreeProblem;
 
-/// A tree's plan in force from `motion.start` [s, flight time] on.
+/// A tree's plan in force from `motion.start` (s, flight time) on.
 #[derive(Debug, Clone)]
 pub struct TreeSegment {
     /// The plan's problem (its start, momentum, first knot values and the time left).

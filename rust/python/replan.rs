@@ -91,7 +91,7 @@ impl ReplanCore {
         (psi, l)
     }
 
-    /// The lags [s] the commands lead the hip's and the leg's servos by.
+    /// The lags (s) the commands lead the hip's and the leg's servos by.
     fn servo_lags(&self) -> (f64, f64) {
         let [hip, leg] = self.inner.servo_lags();
         (hip, leg)

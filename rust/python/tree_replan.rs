@@ -107,7 +107,7 @@ impl TreeReplanCore {
         array(py, self.inner.command(t))
     }
 
-    /// The lags [s] the commands lead each joint's servo by.
+    /// The lags (s) the commands lead each joint's servo by.
     fn servo_lags<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array(py, self.inner.servo_lags())
     }
