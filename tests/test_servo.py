@@ -119,6 +119,8 @@ def test_a_hop_behind_lagging_servos_lands_on_target(name: str, duration: float)
         ({"servo_lag": -0.01}, ValueError, "servo_lag must be finite and >= 0"),
         ({"servo_lag": "10 ms"}, TypeError, "servo_lag must be a float"),
         ({"fit_lag": 1}, TypeError, "fit_lag must be a bool"),
+        ({"iterations": 0}, ValueError, r"iterations must be an int in \[1, 100\]"),
+        ({"iterations": 2.5}, TypeError, "iterations must be an int"),
     ],
 )
 def test_bad_servo_settings_are_refused_by_name(
@@ -145,3 +147,18 @@ def test_a_replan_whose_warm_start_stalls_is_searched_from_scratch() -> None:
     assert ticks[False].status == "kept: the replan did not converge"
     with pytest.raises(TypeError, match="search must be a bool"):
         hoprs.Replanner(problem, plan=plan, search="yes")  # type: ignore[arg-type]
+
+
+def test_a_real_time_iteration_bounds_each_tick_and_still_lands() -> None:
+    # At most three SQP iterations per tick: a replan that runs out is carried to the next tick, or put in
+    # force where it already meets the target and the limits; the hop lands as the unbounded loop does.
+    path = EXAMPLES / "heavy_thigh.xml"
+    problem = mistaken(path, 0.4)
+    replanner = hoprs.Replanner(problem, rate=500.0, servo_lag=0.008, budget=None, iterations=3)
+    flight = fly(path, replanner, body_rate=0.3, servo_lag=0.01, noise=1e-4, seed=0)
+    ran = [tick for tick in flight.log if tick.replan_time > 0]
+    assert ran and max(tick.iterations for tick in ran) <= 3
+    assert sum(tick.replanned for tick in ran) > len(ran) // 2
+    assert any(tick.status == "kept: the replan did not converge" for tick in ran)
+    assert abs(math.degrees(flight.theta_error)) < 0.1
+    assert np.abs(flight.landing_error[:2]).max() < 2e-3

@@ -52,18 +52,14 @@ class ConfigError(ValueError):
     """A configuration file that cannot be used; the message names the file, the table and the key."""
 
 
-@dataclasses.dataclass(frozen=True)
-class Config:
-    """The settings of one run: the problem, the swarm, and the ``run`` table (``seed``, ``out`` and any
-    keyword of :func:`hoprs.optimize` listed by :func:`run_options`)."""
+class RunTable:
+    """The ``run`` table of a problem file, ``{"seed": ..., "out": ..., keyword: value}``, as a run needs it."""
 
-    problem: Problem = dataclasses.field(default_factory=Problem)
-    swarm: Swarm = dataclasses.field(default_factory=Swarm)
-    run: Mapping[str, Any] = dataclasses.field(default_factory=lambda: {"seed": 0})
+    run: Mapping[str, Any]
 
     @property
     def seed(self) -> int:
-        """The swarm's seed (0 unless the file says otherwise)."""
+        """The search's seed (0 unless the file says otherwise)."""
         return int(self.run.get("seed", 0))
 
     @property
@@ -75,6 +71,16 @@ class Config:
     def optimize_kwargs(self) -> dict[str, Any]:
         """The ``run`` table as keyword arguments of :func:`hoprs.optimize` (everything but ``out``)."""
         return {k: v for k, v in self.run.items() if k != "out"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Config(RunTable):
+    """The settings of one run: the problem, the swarm, and the ``run`` table (``seed``, ``out`` and any
+    keyword of :func:`hoprs.optimize` listed by :func:`run_options`)."""
+
+    problem: Problem = dataclasses.field(default_factory=Problem)
+    swarm: Swarm = dataclasses.field(default_factory=Swarm)
+    run: Mapping[str, Any] = dataclasses.field(default_factory=lambda: {"seed": 0})
 
 
 def run_options() -> dict[str, tuple[Any, Any]]:

@@ -435,6 +435,31 @@ def _flown(
     return q, refs
 
 
+def _disturbances(replanner: Any, body_rate: Any, servo_lag: Any, noise: Any, seed: Any) -> tuple[float, float]:
+    """The true servo lag and the noise's standard deviation of a flight of ``replanner`` (fresh: it has not
+    stepped), each disturbance checked, naming it."""
+    if replanner.log:
+        raise ValueError("replanner must be fresh: it has stepped already (make a new one per flight)")
+    if isinstance(body_rate, bool) or not isinstance(body_rate, (int, float)) or not math.isfinite(body_rate):
+        raise ValueError(f"body_rate must be a finite float, got {body_rate!r}")
+    lag = _nonnegative("servo_lag", servo_lag)
+    sigma = _nonnegative("noise", noise)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+    return lag, sigma
+
+
+def _flight_steps(duration: float, rate: float, timestep: float | None, own: float) -> tuple[float, int, int]:
+    """MuJoCo's step for a flight of ``duration`` s replanned ``rate`` times a second: ``timestep`` (default the
+    model's ``own``) made to divide the tick, then the flight; with the steps per tick and the flight's steps."""
+    step = _positive("timestep", timestep if timestep is not None else own)
+    tick_time = 1.0 / rate
+    every = max(1, round(tick_time / step))
+    step = tick_time / every
+    steps = max(1, round(duration / step))
+    return duration / steps, every, steps
+
+
 def fly(
     model: Any,
     replanner: Any,
@@ -464,24 +489,12 @@ def fly(
 
     if not isinstance(replanner, Replanner):
         raise TypeError(f"replanner must be a hoprs.Replanner, got {type(replanner).__name__}")
-    if replanner.log:
-        raise ValueError("replanner must be fresh: it has stepped already (make a new one per flight)")
-    if isinstance(body_rate, bool) or not isinstance(body_rate, (int, float)) or not math.isfinite(body_rate):
-        raise ValueError(f"body_rate must be a finite float, got {body_rate!r}")
-    lag = _nonnegative("servo_lag", servo_lag)
-    sigma = _nonnegative("noise", noise)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+    lag, sigma = _disturbances(replanner, body_rate, servo_lag, noise, seed)
     began = time.perf_counter()
     mujoco, base, found = _own_copy(model, hip, leg)
     problem = replanner.problem
     duration = problem.duration
-    tick_time = 1.0 / replanner.rate
-    step = _positive("timestep", timestep if timestep is not None else float(base.opt.timestep))
-    every = max(1, round(tick_time / step))
-    step = tick_time / every
-    steps = max(1, round(duration / step))
-    step = duration / steps
+    step, every, steps = _flight_steps(duration, replanner.rate, timestep, float(base.opt.timestep))
     omega = _positive("bandwidth", bandwidth if bandwidth is not None else 0.1 / step)
     _servo_options(mujoco, base, step)
 

@@ -20,10 +20,9 @@ import numpy as np
 import numpy.typing as npt
 
 from . import mjcf_tree
-from .hop import checked_nonnegative as _nonnegative
 from .hop import checked_positive as _positive
 from .mjcf import load_model, mujoco_module
-from .mujoco import _frozen, _pitches, _servo_options, _set_pitch, _spin
+from .mujoco import _disturbances, _flight_steps, _frozen, _pitches, _servo_options, _set_pitch, _spin
 from .tree import MAX_SAMPLES, TreeMotion
 
 __all__ = ["TreeFlight", "TreeReplay", "fly_tree", "replay_tree"]
@@ -338,14 +337,7 @@ def fly_tree(
 
     if not isinstance(replanner, TreeReplanner):
         raise TypeError(f"replanner must be a hoprs.TreeReplanner, got {type(replanner).__name__}")
-    if replanner.log:
-        raise ValueError("replanner must be fresh: it has stepped already (make a new one per flight)")
-    if isinstance(body_rate, bool) or not isinstance(body_rate, (int, float)) or not math.isfinite(body_rate):
-        raise ValueError(f"body_rate must be a finite float, got {body_rate!r}")
-    lag = _nonnegative("servo_lag", servo_lag)
-    sigma = _nonnegative("noise", noise)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed must be an int >= 0, got {seed!r}")
+    lag, sigma = _disturbances(replanner, body_rate, servo_lag, noise, seed)
     began = time.perf_counter()
     mujoco = mujoco_module()
     base = copy.copy(load_model(model))
@@ -354,12 +346,7 @@ def fly_tree(
     if fields["joints"] != problem.tree.joints:
         raise ValueError(f"the model's joints {fields['joints']} are not the problem's {problem.tree.joints}")
     duration, k = problem.duration, len(problem.tree.joints)
-    tick_time = 1.0 / replanner.rate
-    step = _positive("timestep", timestep if timestep is not None else float(base.opt.timestep))
-    every = max(1, round(tick_time / step))
-    step = tick_time / every
-    steps = max(1, round(duration / step))
-    step = duration / steps
+    step, every, steps = _flight_steps(duration, replanner.rate, timestep, float(base.opt.timestep))
     omega = _positive("bandwidth", bandwidth if bandwidth is not None else 0.05 / step)
     _servo_options(mujoco, base, step)
     rng = np.random.default_rng(seed)

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ._hoprs import __version__
-from .configfile import ConfigError, _kind, _toml
+from .configfile import ConfigError, RunTable, _kind, _toml
 from .tree import PlanarTree
 from .tree_planning import TreeProblem, plan_tree
 
@@ -46,28 +46,13 @@ INNER = ("start", "target", "ranges")
 
 
 @dataclasses.dataclass(frozen=True)
-class TreeConfig:
+class TreeConfig(RunTable):
     """A tree's run: the MJCF file ``mjcf`` its tree was read from, the :class:`hoprs.TreeProblem` and the
     ``run`` table (``seed``, ``out`` and the keywords listed by :func:`run_options`)."""
 
     mjcf: Path
     problem: TreeProblem
     run: Mapping[str, Any] = dataclasses.field(default_factory=lambda: {"seed": 0})
-
-    @property
-    def seed(self) -> int:
-        """The search's seed (0 unless the file says otherwise)."""
-        return int(self.run.get("seed", 0))
-
-    @property
-    def out(self) -> Path | None:
-        """The output folder, or None when the file names none."""
-        out = self.run.get("out")
-        return None if out is None else Path(out)
-
-    def optimize_kwargs(self) -> dict[str, Any]:
-        """The ``run`` table as keyword arguments of :func:`hoprs.optimize` (everything but ``out``)."""
-        return {k: v for k, v in self.run.items() if k != "out"}
 
 
 def run_options() -> dict[str, Any]:
