@@ -187,4 +187,5 @@ def tree_plan(
     parallel: bool,
     initial: list[float] | None = None,
     start_controls: list[float] | None = None,
-) -> dict[str, Any]: ...
+    fallback: bool = True,
+) -> dict[str, Any] | None: ...

@@ -81,7 +81,7 @@ def _stage(ax: Axes, traj: Trajectory, reach: float) -> None:
 
 
 def _reach(traj: Trajectory) -> float:
-    return float(traj.problem.robot.upper_leg + max(float(np.max(np.abs(traj.q[:, 1]))), BODY[0] / 2) + 0.25)
+    return float(traj.problem.two_joint_robot.upper_leg + max(float(np.max(np.abs(traj.q[:, 1]))), BODY[0] / 2) + 0.25)
 
 
 def _caption(t: float, q: np.ndarray[Any, Any]) -> str:

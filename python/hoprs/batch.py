@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _hoprs, storage
-from .config import Problem, Swarm, checked_int
+from .config import Problem, Swarm, checked_int, two_joint
 from .planning import POLISHED_SWARM, search_options
 from .progress import Progress
 from .results import Status
@@ -134,15 +134,15 @@ class Batch:
         return f"Batch({len(self)} rows, {int(self.ok.sum())} ok, seed={self.seed})"
 
 
-def target_rows(targets: npt.ArrayLike, rows: str = "K") -> Array:
-    """``targets`` as a contiguous ``(rows, 3)`` float64 array with at least one row, or the ``TypeError`` or
-    ``ValueError`` that says what it is instead; shared by every function that takes rows of targets."""
+def target_rows(targets: npt.ArrayLike, rows: str = "K", width: int = 3) -> Array:
+    """``targets`` as a contiguous ``(rows, width)`` float64 array with at least one row, or the ``TypeError``
+    or ``ValueError`` that says what it is instead; shared by every function that takes rows of targets."""
     try:
         goals = np.ascontiguousarray(targets, dtype=np.float64)
     except (TypeError, ValueError):
         raise TypeError(f"targets must be an array of floats, got {type(targets).__name__}") from None
-    if goals.ndim != 2 or goals.shape[1] != 3 or goals.shape[0] == 0:
-        raise ValueError(f"targets must have shape ({rows}, 3) with {rows} >= 1, got {goals.shape}")
+    if goals.ndim != 2 or goals.shape[1] != width or goals.shape[0] == 0:
+        raise ValueError(f"targets must have shape ({rows}, {width}) with {rows} >= 1, got {goals.shape}")
     return goals
 
 
@@ -188,8 +188,7 @@ def plan_many(
     fails (a target outside the limits, an infeasible request, a ``NaN``) is a failed row of the returned
     :class:`Batch`, never an exception for the whole batch."""
     problem = Problem() if problem is None else problem
-    if not isinstance(problem, Problem):
-        raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+    two_joint(problem)
     swarm = (POLISHED_SWARM if polish is True else Swarm()) if swarm is None else swarm
     if not isinstance(swarm, Swarm):
         raise TypeError(f"swarm must be a hoprs.Swarm, got {type(swarm).__name__}")
@@ -245,7 +244,7 @@ def plan_many(
         seed=seed,
         targets=_frozen(goals),
         start_states=_frozen(np.tile(problem.start, (k, 1)) if starts_given is None else starts_given),
-        momenta=_frozen(np.full(k, problem.robot.momentum) if momenta_given is None else momenta_given),
+        momenta=_frozen(np.full(k, problem.two_joint_robot.momentum) if momenta_given is None else momenta_given),
         params=_frozen(raw["params"]),
         energy=_frozen(raw["energy"]),
         cost=_frozen(raw["cost"]),

@@ -185,7 +185,7 @@ def _paper(args: argparse.Namespace) -> int:
     # The same run as hoprs.optimize(): the paper's swarm for the pure PSO, POLISHED_SWARM for the polish.
     swarm = Swarm() if args.pure else POLISHED_SWARM
     config = Config(swarm=swarm, run={"seed": args.seed, "polish": not args.pure})
-    robot, problem, swarm = config.problem.robot, config.problem, config.swarm
+    robot, problem, swarm = config.problem.two_joint_robot, config.problem, config.swarm
     method = "the paper's pure PSO" if args.pure else "swarms over the exact subspace, polished by SQP"
     print(
         f"hoprs paper: Sec. 5 of the paper (I = {robot.body_inertia:g}, m = {robot.leg_mass:g}, "
@@ -523,7 +523,7 @@ def _hop(args: argparse.Namespace) -> int:
     return 0 if run.fell is None else 1
 
 
-def _grid(specs: list[str], target: tuple[float, float, float]) -> Any:
+def _grid(specs: list[str], target: tuple[float, ...]) -> Any:
     """The targets of ``--grid AXIS=LOW:HIGH:COUNT`` options (the axes not named stay at the study's target),
     as an ``(M, 3)`` array of every combination."""
     import numpy as np

@@ -6,21 +6,24 @@ the compiled core, so every bad value raises at construction with a message nami
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Generic, cast, overload
 
-from . import _hoprs
+from typing_extensions import TypeVar
+
+from . import _hoprs, joints
 from .hop import flight_time
+from .joints import State
+from .joints import real as _real
+from .joints import reals as _reals
+from .limits import TWO_JOINTS, Limits
+from .tree import PlanarTree
 
 __all__ = ["Limits", "Problem", "Robot", "Swarm"]
-
-
-def _real(owner: str, name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{owner}.{name} must be a float, got {type(value).__name__}")
-    return float(value)
 
 
 def checked_int(name: str, value: Any, low: int, high: int) -> int:
@@ -39,55 +42,8 @@ def _integer(owner: str, name: str, value: Any) -> int:
     return checked_int(f"{owner}.{name}", value, 0, 2**63 - 1)
 
 
-def _reals(owner: str, name: str, value: Any, length: int) -> tuple[float, ...]:
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
-        raise TypeError(f"{owner}.{name} must be a sequence of {length} floats, got {type(value).__name__}")
-    if len(value) != length:
-        raise ValueError(f"{owner}.{name} must have length {length}, got {len(value)}")
-    return tuple(_real(owner, f"{name}[{i}]", v) for i, v in enumerate(value))
-
-
 def _set(obj: object, name: str, value: Any) -> None:
     object.__setattr__(obj, name, value)
-
-
-def _pair(name: str, value: Any) -> tuple[float, float] | None:
-    if value is None:
-        return None
-    pair = _reals("Robot.limits", name, value, 2)
-    return (pair[0], pair[1])
-
-
-@dataclass(frozen=True)
-class Limits:
-    """The robot's limits, each held at every instant of a planned motion; ``None`` is no limit.
-
-    ``leg=(low, high)``: the leg extension ``low <= l(t) <= high`` [m] (the paper's ``l = 0.5 m`` read as the
-    stroke); ``hip=(low, high)``: the leg angle ``low <= psi(t) <= high`` [rad]; ``speed=(s1, s2)``: the motors'
-    speeds ``|u1(t)| <= s1`` [rad/s], ``|u2(t)| <= s2`` [m/s]; ``acceleration=(a1, a2)``: ``|du1/dt| <= a1``
-    [rad/s^2], ``|du2/dt| <= a2`` [m/s^2], the torque proxy.
-
-    A bound that is not a pair of numbers raises ``TypeError`` or ``ValueError`` here; the :class:`Robot` that
-    takes the limits raises ``ValueError`` for a pair that is not finite with ``low < high``, naming it."""
-
-    leg: tuple[float, float] | None = (0.0, 0.5)
-    hip: tuple[float, float] | None = None
-    speed: tuple[float, float] | None = None
-    acceleration: tuple[float, float] | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("leg", "hip", "speed", "acceleration"):
-            _set(self, name, _pair(name, getattr(self, name)))
-
-    @classmethod
-    def none(cls) -> Limits:
-        """No limit at all, the paper's Eq. 6 as it stands."""
-        return cls(leg=None)
-
-    @property
-    def is_empty(self) -> bool:
-        """True when no limit is set."""
-        return all(getattr(self, name) is None for name in ("leg", "hip", "speed", "acceleration"))
 
 
 @dataclass(frozen=True)
@@ -141,21 +97,46 @@ class Robot:
             _set(self, name, (value[0], value[1]))
         if not isinstance(self.limits, Limits):
             raise TypeError(f"Robot.limits must be a hoprs.Limits, got {type(self.limits).__name__}")
+        _set(self, "limits", self.limits.two_joint())
         _hoprs.check_robot(self)
 
+    @overload
     @classmethod
-    def from_mjcf(cls, model: Any, *, hip: str | None = None, leg: str | None = None) -> Robot:
-        """The robot of an MJCF model (a path, MJCF text or a ``mujoco.MjModel``) as MuJoCo compiles it: the
-        masses, inertias and centres of mass of its base, thigh and foot, the hip, and as the limits the
-        joints' ranges (``hip`` and ``leg``; a joint without a range is not limited). ``hip`` and ``leg`` name
-        the hinge and the slide when the model has other joints of their kind. See :mod:`hoprs.mjcf` for what
-        a model must be; one that is not planar raises ``ValueError`` saying what was found. Needs MuJoCo
-        (``pip install 'hoprs[mujoco]'``)."""
+    def from_mjcf(cls, model: Any, *, hip: str, leg: str | None = None) -> Robot: ...
+
+    @overload
+    @classmethod
+    def from_mjcf(cls, model: Any, *, hip: str | None = None, leg: str) -> Robot: ...
+
+    @overload
+    @classmethod
+    def from_mjcf(cls, model: Any, *, hip: str | None = None, leg: str | None = None) -> Robot | PlanarTree: ...
+
+    @classmethod
+    def from_mjcf(cls, model: Any, *, hip: str | None = None, leg: str | None = None) -> Robot | PlanarTree:
+        """The robot of an MJCF model (a path, MJCF text or a ``mujoco.MjModel``) as MuJoCo compiles it.
+
+        A model whose joints below the root are one hinge (the hip) and one slide below it (the leg) is this
+        class's robot: the masses, inertias and centres of mass of its base, thigh and foot, the hip, and as
+        the limits the joints' ranges (``hip`` and ``leg``; a joint without a range is not limited). ``hip`` and
+        ``leg`` name the hinge and the slide when the model has other joints of their kind, and then the model
+        must be such a robot. Any other planar tree (a knee, a tail, several legs) is read as a
+        :class:`hoprs.PlanarTree` (:meth:`hoprs.PlanarTree.from_mjcf`), which :class:`Problem` and
+        :func:`hoprs.optimize` take as they take a robot. See :mod:`hoprs.mjcf` for what a model must be; one
+        that is not planar raises ``ValueError`` saying what was found. Needs MuJoCo (``pip install
+        'hoprs[mujoco]'``)."""
         from . import mjcf
 
-        fields = mjcf.robot_fields(model, hip=hip, leg=leg)
-        limits = Limits(hip=fields.pop("hip_range"), leg=fields.pop("leg_range"))
-        return cls(**fields, limits=limits)
+        model = mjcf.load_model(model)
+        if hip is None and leg is None and not mjcf.is_hip_and_leg(model):
+            return PlanarTree.from_mjcf(model)
+        return two_joint_from_mjcf(model, hip=hip, leg=leg)
+
+    @property
+    def joints(self) -> tuple[str, str]:
+        """The joints' names, as :class:`Limits` and a :class:`Problem`'s ``start`` and ``target`` by name use
+        them: ``("hip", "leg")`` (``psi`` and ``l``)."""
+        return TWO_JOINTS
 
     def describe(self) -> str:
         """The robot in one line: its model and the parameters that count for it."""
@@ -183,8 +164,12 @@ class Robot:
         return "Eq. 3" if self.body_mass is None else "Eq. 3, reduced mass"
 
 
-@dataclass(frozen=True)
-class Problem:
+#: The robot of a :class:`Problem`: the two-joint :class:`Robot` (the default) or a :class:`hoprs.PlanarTree`.
+R = TypeVar("R", bound=Robot | PlanarTree, default=Robot)
+
+
+@dataclass(frozen=True, init=False)
+class Problem(Generic[R]):
     """A motion to plan (Sec. 3): reach ``target`` from ``start`` in ``duration`` seconds with minimum energy.
 
     Each control is a natural cubic spline through ``intervals + 1`` equally spaced knots, zero at both ends,
@@ -202,30 +187,102 @@ class Problem:
     control (:class:`hoprs.Replanner`), with the end still pinned to zero. They must be finite, within the speed
     limit where one is set, and ``(0, 0)`` for ``basis="fourier"``.
 
+    ``start``, ``target`` and ``start_controls`` name the joints as ``robot.joints`` does: ``{"hip": psi, "leg":
+    l, "theta": theta}`` (every one given) or ``(psi, l, theta)``, and ``{"hip": u1, "leg": u2}`` (a joint left
+    out at rest) or ``(u1, u2)``; ``start`` and ``start_controls`` are zeros and ``target`` is the paper's Sec. 5
+    target where not given.
+
+    ``robot`` may be a :class:`hoprs.PlanarTree` (any planar robot, e.g. from :meth:`Robot.from_mjcf`): then
+    ``start`` and ``target`` give every joint of ``robot.joints`` and ``theta`` (a target must be given),
+    ``start_controls`` one rate per joint, the tree's ranges (:meth:`hoprs.PlanarTree.with_limits`) hold, and
+    :func:`hoprs.optimize` plans it as its :class:`hoprs.TreeProblem` (:meth:`hoprs.TreeProblem.of`) into a
+    :class:`hoprs.TreeResult`. Such a problem takes splines and fixed RK4
+    steps only (``penalty``, ``rk4_tolerance``, ``basis`` and ``harmonics`` at their defaults).
+
     A value of the wrong type raises ``TypeError``, one outside its range ``ValueError`` (``intervals`` in
     ``[2, 1000]``, ``duration`` finite and > 0, a ``start`` or ``target`` within the hip's and the leg's
     limits, ...), both naming the field and what it allows.
     """
 
-    robot: Robot = field(default_factory=Robot)
-    duration: float = 5.0
-    intervals: int = 5
-    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    target: tuple[float, float, float] = (-math.pi / 4, 0.25, math.pi / 12)
-    penalty: float = 1e6
-    rk4_steps: int | None = None
-    rk4_tolerance: float | None = None
-    basis: str = "spline"
-    harmonics: int = 2
-    start_controls: tuple[float, float] = (0.0, 0.0)
+    # The fields as checked; __init__ takes them by name as well (a mapping by joint for the states).
+    robot: R
+    duration: float
+    intervals: int
+    start: tuple[float, ...]
+    target: tuple[float, ...]
+    penalty: float
+    rk4_steps: int | None
+    rk4_tolerance: float | None
+    basis: str
+    harmonics: int
+    start_controls: tuple[float, ...]
 
-    def __post_init__(self) -> None:
+    @overload
+    def __init__(
+        self: Problem[Robot],
+        robot: Robot | None = None,
+        duration: float = 5.0,
+        intervals: int = 5,
+        start: State | None = None,
+        target: State | None = None,
+        penalty: float = 1e6,
+        rk4_steps: int | None = None,
+        rk4_tolerance: float | None = None,
+        basis: str = "spline",
+        harmonics: int = 2,
+        start_controls: Mapping[str, float] | Sequence[float] | None = None,
+    ) -> None: ...
+
+    @overload
+    def __init__(
+        self: Problem[PlanarTree],
+        robot: PlanarTree,
+        duration: float = 5.0,
+        intervals: int = 5,
+        start: State | None = None,
+        target: State | None = None,
+        penalty: float = 1e6,
+        rk4_steps: int | None = None,
+        rk4_tolerance: float | None = None,
+        basis: str = "spline",
+        harmonics: int = 2,
+        start_controls: Mapping[str, float] | Sequence[float] | None = None,
+    ) -> None: ...
+
+    def __init__(
+        self,
+        robot: Robot | PlanarTree | None = None,
+        duration: float = 5.0,
+        intervals: int = 5,
+        start: State | None = None,
+        target: State | None = None,
+        penalty: float = 1e6,
+        rk4_steps: int | None = None,
+        rk4_tolerance: float | None = None,
+        basis: str = "spline",
+        harmonics: int = 2,
+        start_controls: Mapping[str, float] | Sequence[float] | None = None,
+    ) -> None:
+        given = dict(locals())
+        given["robot"] = Robot() if robot is None else robot
+        for name in (f.name for f in dataclasses.fields(self)):
+            _set(self, name, given[name])
+        self._check()
+
+    def _check(self) -> None:
+        if isinstance(self.robot, PlanarTree):
+            self._tree_fields()
+            return
         if not isinstance(self.robot, Robot):
-            raise TypeError(f"Problem.robot must be a hoprs.Robot, got {type(self.robot).__name__}")
+            raise TypeError(
+                f"Problem.robot must be a hoprs.Robot or a hoprs.PlanarTree, got {type(self.robot).__name__}"
+            )
         _set(self, "duration", _real("Problem", "duration", self.duration))
         _set(self, "intervals", _integer("Problem", "intervals", self.intervals))
-        _set(self, "start", _reals("Problem", "start", self.start, 3))
-        _set(self, "target", _reals("Problem", "target", self.target, 3))
+        start = (0.0, 0.0, 0.0) if self.start is None else self.start
+        _set(self, "start", self._state("start", start))
+        target = (-math.pi / 4, 0.25, math.pi / 12) if self.target is None else self.target
+        _set(self, "target", self._state("target", target))
         _set(self, "penalty", _real("Problem", "penalty", self.penalty))
         if self.rk4_steps is not None:
             _set(self, "rk4_steps", _integer("Problem", "rk4_steps", self.rk4_steps))
@@ -234,8 +291,56 @@ class Problem:
         if self.basis not in ("spline", "fourier"):
             raise ValueError(f'Problem.basis must be "spline" or "fourier", got {self.basis!r}')
         _set(self, "harmonics", _integer("Problem", "harmonics", self.harmonics))
-        _set(self, "start_controls", _reals("Problem", "start_controls", self.start_controls, 2))
+        controls = (0.0, 0.0) if self.start_controls is None else self.start_controls
+        if isinstance(controls, Mapping):
+            controls = joints.rates("Problem.start_controls", TWO_JOINTS, controls)
+        _set(self, "start_controls", _reals("Problem", "start_controls", controls, 2))
         _hoprs.check_problem(self)
+
+    def _state(self, name: str, value: Any) -> tuple[float, ...]:
+        if isinstance(value, Mapping):
+            return joints.state(f"Problem.{name}", TWO_JOINTS, value)
+        return _reals("Problem", name, value, 3)
+
+    def _tree_fields(self) -> None:
+        """The fields of a tree's problem, checked as :class:`hoprs.TreeProblem` checks them."""
+        for name, default in (("penalty", 1e6), ("rk4_tolerance", None), ("basis", "spline"), ("harmonics", 2)):
+            if getattr(self, name) != default:
+                raise ValueError(
+                    f"Problem.{name} must be left at {default!r} for a hoprs.PlanarTree (a tree plans splines on "
+                    f"fixed RK4 steps), got {getattr(self, name)!r}"
+                )
+        tree = cast(PlanarTree, self.robot)
+        if self.target is None:
+            raise ValueError(
+                f"Problem.target must be given for a hoprs.PlanarTree: every one of {(*tree.joints, 'theta')}"
+            )
+        for name in ("speeds", "accelerations"):
+            if any(bound is not None for bound in getattr(tree, name)):
+                raise ValueError(f"PlanarTree.{name}: a tree's plan holds its ranges only, not yet its {name}")
+        _set(self, "target", joints.state("Problem.target", tree.joints, self.target))
+        start = (0.0,) * (len(tree.joints) + 1) if self.start is None else self.start
+        _set(self, "start", joints.state("Problem.start", tree.joints, start))
+        _set(self, "start_controls", joints.rates("Problem.start_controls", tree.joints, self.start_controls))
+        duration = joints.finite("Problem.duration", self.duration)
+        if duration <= 0:
+            raise ValueError(f"Problem.duration must be > 0 s, got {duration}")
+        _set(self, "duration", duration)
+        _set(self, "intervals", checked_int("Problem.intervals", self.intervals, 3, 1000))
+        steps = 200 if self.rk4_steps is None else self.rk4_steps
+        _set(self, "rk4_steps", checked_int("Problem.rk4_steps", steps, 1, 10_000_000))
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """The robot's joints, in the order of ``start`` and ``target`` (``theta`` after them)."""
+        return self.robot.joints
+
+    @property
+    def two_joint_robot(self) -> Robot:
+        """``robot`` where it is a :class:`Robot`; a ``TypeError`` for a planar tree's problem."""
+        if not isinstance(self.robot, Robot):
+            raise TypeError("this takes a hoprs.Robot's problem; this problem's robot is a hoprs.PlanarTree")
+        return self.robot
 
     @classmethod
     def from_hop(cls, takeoff_speed: float, gravity: float = 9.81, **fields: Any) -> Problem:
@@ -248,8 +353,34 @@ class Problem:
 
     @property
     def dimension(self) -> int:
-        """``D``, the length of ``lambda``: ``2 (N - 1)`` for splines, ``2 (2 K + 1)`` for Fourier series."""
+        """``D``, the length of ``lambda``: ``2 (N - 1)`` for splines, ``2 (2 K + 1)`` for Fourier series;
+        ``k (N - 1)`` for a tree of ``k`` joints."""
+        if isinstance(self.robot, PlanarTree):
+            return len(self.robot.joints) * (self.intervals - 1)
         return 2 * (self.intervals - 1) if self.basis == "spline" else 2 * (2 * self.harmonics + 1)
+
+
+def two_joint_from_mjcf(model: Any, *, hip: str | None = None, leg: str | None = None) -> Robot:
+    """The two-joint :class:`Robot` of an MJCF model (see :meth:`Robot.from_mjcf`), refusing any other body
+    plan with the reason."""
+    from . import mjcf
+
+    fields = mjcf.robot_fields(model, hip=hip, leg=leg)
+    limits = Limits(hip=fields.pop("hip_range"), leg=fields.pop("leg_range"))
+    return Robot(**fields, limits=limits)
+
+
+def two_joint(problem: Any, name: str = "problem") -> Problem:
+    """``problem`` where it is a :class:`Problem` of the two-joint :class:`Robot`; a ``TypeError`` naming
+    ``name`` otherwise, pointing a planar tree's problem at the functions that take it."""
+    if not isinstance(problem, Problem):
+        raise TypeError(f"{name} must be a hoprs.Problem, got {type(problem).__name__}")
+    if isinstance(problem.robot, PlanarTree):
+        raise TypeError(
+            f"{name} is a planar tree's (its robot is a hoprs.PlanarTree): this takes a hoprs.Robot's problem; a "
+            "tree is planned by hoprs.optimize, batched by hoprs.plan_trees and replanned by hoprs.TreeReplanner"
+        )
+    return problem
 
 
 @dataclass(frozen=True)

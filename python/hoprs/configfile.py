@@ -36,10 +36,10 @@ import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from ._hoprs import __version__
-from .config import Problem, Robot, Swarm
+from .config import Problem, Robot, Swarm, two_joint_from_mjcf
 from .planning import optimize
 
 __all__ = ["Config", "ConfigError", "dumps", "load", "loads", "run_options"]
@@ -102,6 +102,9 @@ def _tables(config_type: type[Config] = Config) -> dict[str, tuple[Any, str | No
 
     def visit(name: str, cls: Any, parent: str | None) -> None:
         for inner, hint in typing.get_type_hints(cls).items():
+            # A generic field (Problem.robot) is read as its default, the two-joint robot: a tree's file is
+            # hoprs.tree_config's.
+            hint = getattr(hint, "__default__", hint) if isinstance(hint, TypeVar) else hint
             if dataclasses.is_dataclass(hint):
                 visit(inner, hint, name)
         tables[name] = (cls, parent)
@@ -111,6 +114,17 @@ def _tables(config_type: type[Config] = Config) -> dict[str, tuple[Any, str | No
         if dataclasses.is_dataclass(cls):
             visit(top.name, cls, None)
     return tables
+
+
+# A file's problem is the two-joint robot's: its states have three values and its controls two (the fields'
+# own hints, shared with a planar tree's problem, say any number).
+_FILE_HINTS: dict[type[Any], dict[str, Any]] = {
+    Problem: {
+        "start": tuple[float, float, float],
+        "target": tuple[float, float, float],
+        "start_controls": tuple[float, float],
+    }
+}
 
 
 class _WrongType(Exception):
@@ -170,7 +184,7 @@ def _describe(hint: Any) -> str:
 
 def _build(cls: type[Any], table: Mapping[str, Any], nested: Mapping[str, Any], where: str) -> Any:
     """``cls(**table)`` with every key checked; ``nested`` holds the already built dataclass fields."""
-    hints = typing.get_type_hints(cls)
+    hints = typing.get_type_hints(cls) | _FILE_HINTS.get(cls, {})
     kwargs: dict[str, Any] = dict(nested)
     for key, value in table.items():
         if key in nested:
@@ -228,7 +242,7 @@ def _robot_from_mjcf(
     path = Path(table["mjcf"])
     path = path if path.is_absolute() else folder / path
     try:
-        robot = Robot.from_mjcf(path, hip=table.get("hip_joint"), leg=table.get("leg_joint"))
+        robot = two_joint_from_mjcf(path, hip=table.get("hip_joint"), leg=table.get("leg_joint"))
     except FileNotFoundError:
         raise ConfigError(f"{where} mjcf: no such file {path}") from None
     except (TypeError, ValueError) as e:

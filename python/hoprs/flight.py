@@ -7,7 +7,7 @@ import dataclasses
 from typing import Any
 
 from ._hoprs import InfeasibleError
-from .config import Problem
+from .config import Problem, two_joint
 from .hop import checked_positive
 from .planning import optimize
 
@@ -33,11 +33,10 @@ def shortest_duration(problem: Problem, *, tolerance: float = 1e-3, longest: flo
     Only a speed or acceleration limit bounds how fast the leg can move: without one every flight is long
     enough, and this raises ``ValueError``. :class:`InfeasibleError` where no flight up to ``longest`` fits.
     """
-    if not isinstance(problem, Problem):
-        raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+    two_joint(problem)
     tolerance = checked_positive("tolerance", tolerance)
     longest = checked_positive("longest", longest)
-    limits = problem.robot.limits
+    limits = problem.two_joint_robot.limits
     if limits.speed is None and limits.acceleration is None:
         raise ValueError(
             "shortest_duration needs Robot.limits.speed or Robot.limits.acceleration: without a bound on how "

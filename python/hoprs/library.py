@@ -1,5 +1,7 @@
 """Motion libraries: the exact optima over a grid of targets, solved by continuation and kept in one file, so
-that a plan for any target inside the grid is a warm-started polish away."""
+that a plan for any target inside the grid is a warm-started polish away; for the two-joint robot and for any
+planar tree (a :class:`~hoprs.Problem` of a :class:`~hoprs.PlanarTree`, its targets every joint and
+``theta``)."""
 
 from __future__ import annotations
 
@@ -11,22 +13,25 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Generic, TypeVar, overload
 
 import numpy as np
 import numpy.typing as npt
 
-from . import storage
-from ._hoprs import InfeasibleError
+from . import storage, tree_planning
+from ._hoprs import InfeasibleError, UndecidedError
 from .batch import target_rows
-from .config import Problem, Swarm, checked_int
+from .config import Problem, R, Robot, Swarm, checked_int
 from .planning import POLISHED_SWARM, optimize, warm_only
 from .results import Result
+from .tree import PlanarTree
+from .tree_planning import TreeProblem, TreeResult
 
 __all__ = ["Library"]
 
 Array = npt.NDArray[Any]
-_L = TypeVar("_L", bound="Library")
+_L = TypeVar("_L", bound="Library[Any]")
+Plan = Result | TreeResult
 
 #: Cells warm-started from, per cell: the nearest solved ones.
 NEIGHBOURS = 2
@@ -41,32 +46,57 @@ def _frozen(a: Any, dtype: Any = np.float64) -> Array:
     return out
 
 
+def _warm(cell: Problem[Any], swarm: Swarm, initial: Array, seed: int, samples: int) -> Plan | None:
+    """``cell`` polished from ``initial`` alone, or ``None`` where that polish does not converge."""
+    if isinstance(cell.robot, PlanarTree):
+        return tree_planning.warm_only(TreeProblem.of(cell), initial, samples=samples)
+    return warm_only(cell, swarm, initial, seed=seed, samples=samples)
+
+
+def _cold(cell: Problem[Any], swarm: Swarm, seed: int) -> Plan | None:
+    """``cell``'s default cold plan on one core, or ``None`` where it is refused or undecided (an unsolved cell:
+    a plan for its target says why)."""
+    try:
+        if isinstance(cell.robot, PlanarTree):
+            return optimize(TreeProblem.of(cell), seed=seed, samples=2, parallel=False)
+        return optimize(cell, swarm, seed=seed, samples=2, parallel=False)
+    except (InfeasibleError, UndecidedError):
+        return None
+
+
 def _from_neighbours(
-    cell: Problem, swarm: Swarm, seed: int, targets: Array, params: Array, solved: Any, samples: int
-) -> Result | None:
+    cell: Problem[Any], swarm: Swarm, seed: int, targets: Array, params: Array, solved: Any, samples: int
+) -> Plan | None:
     """The best plan of ``cell`` polished from the :data:`NEIGHBOURS` cells among ``solved`` (indices into
     ``targets`` and ``params``) nearest its target, or ``None`` where none of those polishes converges within
     the limits."""
     distances = np.linalg.norm(targets[solved] - np.asarray(cell.target), axis=1)
     nearest = np.argsort(distances, kind="stable")[:NEIGHBOURS]
-    tries = [warm_only(cell, swarm, params[solved[j]], seed=seed, samples=samples) for j in nearest]
+    tries = [_warm(cell, swarm, params[solved[j]], seed, samples) for j in nearest]
     return _best([r for r in tries if r is not None])
 
 
-def _best(results: list[Result]) -> Result | None:
+def _good(plan: Plan) -> bool:
+    """A converged plan within the limits (a tree's plan converged where it was returned)."""
+    if isinstance(plan, TreeResult):
+        return plan.breach <= 1e-9
+    return plan.polish_converged and plan.within_limits
+
+
+def _best(results: list[Plan]) -> Plan | None:
     """The lowest-energy result that converged within the limits, or ``None``."""
-    good = [r for r in results if r.polish_converged and r.within_limits]
+    good = [r for r in results if _good(r)]
     return min(good, key=lambda r: r.energy) if good else None
 
 
 @dataclass(frozen=True, eq=False)
-class Library:
-    """The exact optima of ``problem`` over the grid ``targets`` (M, 3): ``params`` (M, D) and ``energy`` (M,)
-    per cell (``NaN`` where no plan converged within the limits, ``ok`` False), and ``cold`` (M,): True where
-    the cell needed a cold search rather than a warm start from its neighbours. Build with :meth:`build`, plan
-    with :meth:`plan`, keep with :meth:`save` and :meth:`load`."""
+class Library(Generic[R]):
+    """The exact optima of ``problem`` over the grid ``targets`` (M, 3), or (M, k + 1) for a tree of ``k``
+    joints: ``params`` (M, D) and ``energy`` (M,) per cell (``NaN`` where no plan converged within the limits,
+    ``ok`` False), and ``cold`` (M,): True where the cell needed a cold search rather than a warm start from its
+    neighbours. Build with :meth:`build`, plan with :meth:`plan`, keep with :meth:`save` and :meth:`load`."""
 
-    problem: Problem
+    problem: Problem[R]
     swarm: Swarm
     seed: int
     targets: Array
@@ -79,29 +109,59 @@ class Library:
     def __len__(self) -> int:
         return int(self.targets.shape[0])
 
+    @overload
     @classmethod
     def build(
         cls,
-        problem: Problem | None,
+        problem: Problem[PlanarTree],
+        targets: npt.ArrayLike,
+        *,
+        swarm: None = None,
+        seed: int = 0,
+        callback: Callable[[int, int], Any] | None = None,
+    ) -> Library[PlanarTree]: ...
+
+    @overload
+    @classmethod
+    def build(
+        cls,
+        problem: Problem[Robot] | None,
         targets: npt.ArrayLike,
         *,
         swarm: Swarm | None = None,
         seed: int = 0,
         callback: Callable[[int, int], Any] | None = None,
-    ) -> Library:
+    ) -> Library[Robot]: ...
+
+    @classmethod
+    def build(
+        cls,
+        problem: Problem[Any] | None,
+        targets: npt.ArrayLike,
+        *,
+        swarm: Swarm | None = None,
+        seed: int = 0,
+        callback: Callable[[int, int], Any] | None = None,
+    ) -> Library[Any]:
         """Solves ``problem`` at every row of ``targets`` (an ``(M, 3)`` array, e.g. the points of an
         ``np.meshgrid`` over 1-3 axes) by continuation: the grid is cut into :data:`REGIONS` slices of its
         lexicographic order, solved in parallel; within a slice the cells are visited outward from its first,
         each polished from its :data:`NEIGHBOURS` nearest solved cells (the lowest energy kept), with the
         default cold plan (seed ``seed``) where none of those polishes converges within the limits.
         ``callback(cells_done, M)`` follows the build (called from the build's worker threads, one at a time).
-        ``targets`` not of shape ``(M, 3)`` with ``M >= 1``, or not finite, raise ``ValueError``."""
+        ``targets`` not of shape ``(M, 3)`` with ``M >= 1``, or not finite, raise ``ValueError``.
+
+        For a :class:`~hoprs.PlanarTree`'s problem the rows of ``targets`` are ``(M, k + 1)`` (every joint in
+        ``robot.joints`` order, then ``theta``), each cell planned as :func:`hoprs.optimize` plans a tree (no
+        ``swarm``), warm starts by the polish alone."""
         problem = Problem() if problem is None else problem
         if not isinstance(problem, Problem):
             raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+        if isinstance(problem.robot, PlanarTree) and swarm is not None:
+            raise TypeError("swarm: a tree's plan takes no swarm (hoprs.optimize plans a tree with its own)")
         swarm = POLISHED_SWARM if swarm is None else swarm
         seed = checked_int("seed", seed, 0, 2**64 - 1)
-        grid = target_rows(targets, "M")
+        grid = target_rows(targets, "M", len(problem.joints) + 1)
         if not np.all(np.isfinite(grid)):
             raise ValueError(f"targets must be finite; row {int(np.argmax(~np.isfinite(grid).all(axis=1)))} is not")
         started = time.perf_counter()
@@ -140,14 +200,22 @@ class Library:
             build_time=time.perf_counter() - started,
         )
 
-    def plan(self, target: npt.ArrayLike) -> Result:
+    @overload
+    def plan(self: Library[Robot], target: npt.ArrayLike) -> Result: ...
+
+    @overload
+    def plan(self: Library[PlanarTree], target: npt.ArrayLike) -> TreeResult: ...
+
+    def plan(self, target: npt.ArrayLike) -> Plan:
         """The exact optimum for ``target``: polished from the :data:`NEIGHBOURS` nearest cells of the library
         (the lowest energy kept), or the default cold plan where ``target`` lies outside the grid's bounding box
-        or none of those polishes converges. ``result.warm_start`` says which."""
+        or none of those polishes converges. ``result.warm_start`` says which (a tree's result: ``swarms`` is 0
+        for a warm start)."""
         goal = np.asarray(target, dtype=np.float64)
-        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
-            raise ValueError(f"target must be 3 finite floats (psi, l, theta), got {target!r}")
-        cell = dataclasses.replace(self.problem, target=(float(goal[0]), float(goal[1]), float(goal[2])))
+        names = (*self.problem.joints, "theta")
+        if goal.shape != (len(names),) or not np.all(np.isfinite(goal)):
+            raise ValueError(f"target must be {len(names)} finite floats {names}, got {target!r}")
+        cell: Problem[Any] = dataclasses.replace(self.problem, target=tuple(float(v) for v in goal))
         inside = self.ok.any() and np.all(
             (goal >= self.targets[self.ok].min(axis=0) - 1e-12) & (goal <= self.targets[self.ok].max(axis=0) + 1e-12)
         )
@@ -156,6 +224,8 @@ class Library:
             best = _from_neighbours(cell, self.swarm, self.seed, self.targets, self.params, solved, 201)
             if best is not None:
                 return best
+        if isinstance(cell.robot, PlanarTree):
+            return optimize(TreeProblem.of(cell), seed=self.seed)
         return optimize(cell, self.swarm, seed=self.seed)
 
     def save(self, path: str | Path) -> Path:
@@ -163,7 +233,7 @@ class Library:
         return storage.write(self, path)
 
     @classmethod
-    def load(cls: type[_L], path: str | Path, problem: Problem | None = None) -> _L:
+    def load(cls: type[_L], path: str | Path, problem: Problem[Any] | None = None) -> _L:
         """Reads a library written by :meth:`save`. With ``problem``, refuses a library built for another one
         (the target aside, every setting must match)."""
         library = storage.read(path, cls)
@@ -195,7 +265,7 @@ class _Counter:
 
 
 def _continue(
-    problem: Problem,
+    problem: Problem[Any],
     swarm: Swarm,
     seed: int,
     grid: Array,
@@ -212,14 +282,12 @@ def _continue(
     for i in order:
         if progress.cancel.is_set():
             return
-        cell = dataclasses.replace(problem, target=(float(grid[i, 0]), float(grid[i, 1]), float(grid[i, 2])))
+        cell = dataclasses.replace(problem, target=tuple(float(v) for v in grid[i]))
         best = _from_neighbours(cell, swarm, seed, grid, params, solved, 2) if solved else None
         if best is None:
             cold[i] = True
-            try:
-                best = _best([optimize(cell, swarm, seed=seed, samples=2, parallel=False)])
-            except InfeasibleError:
-                best = None  # an unsolved cell; a plan for its target says why
+            planned = _cold(cell, swarm, seed)
+            best = None if planned is None else _best([planned])
         if best is not None:
             params[i], energy[i] = best.params, best.energy
             solved.append(int(i))

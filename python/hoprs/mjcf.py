@@ -229,6 +229,20 @@ def joints(model: Any, *, hip: str | None = None, leg: str | None = None) -> Joi
     )
 
 
+def is_hip_and_leg(model: Any) -> bool:
+    """Whether the joints below ``model``'s root (a ``mujoco.MjModel``) are one hinge and one slide in a body
+    below the hinge's: the body plan :class:`hoprs.Robot` describes (any other is a
+    :class:`hoprs.PlanarTree`). A model without a free or planar root raises ``ValueError`` saying why."""
+    _, _, (_, _, root_joints) = rooted(model)
+    pool = [j for j in range(model.njnt) if j not in root_joints]
+    kinds = sorted(int(model.jnt_type[j]) for j in pool)
+    if kinds != sorted([_HINGE, _SLIDE]):
+        return False
+    hinge, slide = sorted(pool, key=lambda j: int(model.jnt_type[j]) != _HINGE)
+    hip_body, leg_body = int(model.jnt_bodyid[hinge]), int(model.jnt_bodyid[slide])
+    return hip_body != leg_body and _below(model, leg_body, hip_body)
+
+
 def _below(model: Any, body: int, ancestor: int) -> bool:
     while body > 0:
         body = int(model.body_parentid[body])

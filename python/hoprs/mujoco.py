@@ -221,7 +221,7 @@ def replay(
     data.qpos[found.hip_qpos] = found.hip_zero + found.hip_sign * start[0]
     data.qpos[found.leg_qpos] = found.leg_zero + start[1]
     _set_pitch(mujoco, model, found, data.qpos, start[2])
-    _spin(mujoco, model, data, found, problem.robot.momentum)
+    _spin(mujoco, model, data, found, problem.two_joint_robot.momentum)
     mujoco.mj_forward(model, data)
     servos = ((found.hip, found.hip_dof), (found.leg, found.leg_dof))
     own = np.array([_own_inertia(mujoco, model, data, dof) for _, dof in servos])

@@ -47,7 +47,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _hoprs
-from .config import Problem, Robot
+from .config import Problem, Robot, two_joint_from_mjcf
 from .hop import checked_positive
 from .mjcf import Joints, joints, load_model, mujoco_module
 from .planning import optimize
@@ -512,7 +512,7 @@ def hop(
     own = copy.copy(load_model(model))
     found = joints(own, hip=hip, leg=leg)
     parts = _parts(mujoco, own, found)
-    truth = Robot.from_mjcf(own, hip=hip, leg=leg)
+    truth = two_joint_from_mjcf(own, hip=hip, leg=leg)
     error = _checked_real("mass_error", mass_error)
     if not -0.5 <= error <= 0.5:
         raise ValueError(f"mass_error must be in [-0.5, 0.5], got {error}")

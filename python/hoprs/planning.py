@@ -10,8 +10,9 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _hoprs
-from .config import Problem, Swarm, checked_int
+from .config import Problem, Robot, Swarm, checked_int, two_joint
 from .results import Result, Trajectory
+from .tree import PlanarTree
 from .tree_planning import TreeProblem, TreeResult, plan_tree
 
 __all__ = ["PlanningError", "jacobian", "optimize", "simulate"]
@@ -26,7 +27,7 @@ POLISHED_SWARM = Swarm(iterations=100)
 
 @overload
 def optimize(
-    problem: TreeProblem,
+    problem: TreeProblem | Problem[PlanarTree],
     swarm: None = None,
     *,
     seed: int = 0,
@@ -39,7 +40,7 @@ def optimize(
 
 @overload
 def optimize(
-    problem: Problem | None = None,
+    problem: Problem[Robot] | None = None,
     swarm: Swarm | None = None,
     *,
     seed: int = 0,
@@ -58,7 +59,7 @@ def optimize(
 
 
 def optimize(
-    problem: Problem | TreeProblem | None = None,
+    problem: Problem[Robot] | Problem[PlanarTree] | TreeProblem | None = None,
     swarm: Swarm | None = None,
     *,
     seed: int = 0,
@@ -116,10 +117,13 @@ def optimize(
     The motion is sampled at ``samples`` equally spaced times. The GIL is released while the core runs and
     Ctrl-C raises ``KeyboardInterrupt``.
 
-    A :class:`hoprs.TreeProblem` (a planar tree of any number of joints) is planned by
-    :func:`hoprs.tree_planning.plan_tree` into a :class:`hoprs.TreeResult`; it takes ``seed``, ``starts`` (4
-    by default), ``samples``, ``parallel`` and ``initial`` only.
+    A :class:`hoprs.TreeProblem`, or a :class:`Problem` whose robot is a :class:`hoprs.PlanarTree` (a planar
+    tree of any number of joints; as :meth:`hoprs.TreeProblem.of` makes it), is planned by
+    :func:`hoprs.tree_planning.plan_tree` into a :class:`hoprs.TreeResult`; it takes ``seed``, ``starts`` (4 by
+    default), ``samples``, ``parallel`` and ``initial`` only.
     """
+    if isinstance(problem, Problem) and isinstance(problem.robot, PlanarTree):
+        problem = TreeProblem.of(problem)
     if isinstance(problem, TreeProblem):
         given = {
             name: value
@@ -199,8 +203,7 @@ def _plan(
     problem = Problem() if problem is None else problem
     if swarm is None:
         swarm = POLISHED_SWARM if polish is True else Swarm()
-    if not isinstance(problem, Problem):
-        raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+    two_joint(problem)
     if not isinstance(swarm, Swarm):
         raise TypeError(f"swarm must be a hoprs.Swarm, got {type(swarm).__name__}")
     seed, starts, subspace, search_steps = search_options(problem, seed, method, polish, starts, subspace, search_steps)
@@ -238,8 +241,7 @@ def simulate(problem: Problem, params: npt.ArrayLike, *, samples: int = 201) -> 
     """Integrates ``problem`` for the knot values ``params`` (length ``problem.dimension``) and returns the
     motion, with ``samples`` equally spaced samples. ``params`` of another length or not finite raise
     ``ValueError`` naming them."""
-    if not isinstance(problem, Problem):
-        raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+    two_joint(problem)
     samples = checked_int("samples", samples, 2, 10_000_000)
     return Trajectory.from_raw(problem, _hoprs.simulate(problem, _params(problem, params), samples=samples))
 
@@ -248,8 +250,7 @@ def jacobian(problem: Problem, params: npt.ArrayLike) -> npt.NDArray[np.float64]
     """``dq(T) / dlambda`` at ``params``: the ``(3, D)`` forward sensitivities of the final state (rows
     ``psi, l, theta``), integrated alongside the same RK4 steps as the state. ``params`` of another length or
     not finite raise ``ValueError`` naming them."""
-    if not isinstance(problem, Problem):
-        raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+    two_joint(problem)
     return _hoprs.jacobian(problem, _params(problem, params))
 
 

@@ -88,7 +88,7 @@ def configuration_figure(traj: Trajectory) -> Figure:
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     for i, name in ((0, "hip"), (1, "leg")):
-        _limit_lines(axes[i], getattr(problem.robot.limits, name), f"{name} limit")
+        _limit_lines(axes[i], getattr(problem.two_joint_robot.limits, name), f"{name} limit")
     axes[0].legend(loc="best", fontsize=8)
     axes[1].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("t [s]")
@@ -119,7 +119,7 @@ def controls_figure(traj: Trajectory) -> Figure:
     """Fig. 3: the controls ``u1 = dpsi/dt`` and ``u2 = dl/dt`` against time, the knot values marked, and the
     pinned zero ends shown as open squares on the zero line, and the speed limits that are set as lines; with
     an acceleration limit, ``du/dt`` and its limits below."""
-    limits = traj.problem.robot.limits
+    limits = traj.problem.two_joint_robot.limits
     accelerations = limits.acceleration is not None and traj.u_pieces.shape[1] > 0
     figure = new_figure(6.4, 8.4 if accelerations else 4.6)
     axes = figure.subplots(4 if accelerations else 2, 1, sharex=True)
@@ -132,13 +132,13 @@ def controls_figure(traj: Trajectory) -> Figure:
         ax.plot(traj.knots[1:-1], at_knots[c, 1:-1], "o", color="C1", markersize=6, label="free knot values")
         ends = traj.knots[[0, -1]]
         ax.plot(ends, at_knots[c, [0, -1]], "s", mfc="none", color="C3", ms=9, clip_on=False, zorder=5, label="u = 0")
-        speed = limits.speed
+        speed = limits.pair("speed")
         _limit_lines(ax, None if speed is None else (-speed[c], speed[c]), "speed limit")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     if accelerations:
         slopes = _slopes(traj)
-        bounds = limits.acceleration
+        bounds = limits.pair("acceleration")
         assert bounds is not None
         for c, label in enumerate((r"$\dot u_1$ [rad/s$^2$]", r"$\dot u_2$ [m/s$^2$]")):
             ax = axes[2 + c]

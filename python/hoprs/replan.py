@@ -34,7 +34,7 @@ import numpy.typing as npt
 
 from . import _hoprs
 from .closed_loop import ClosedLoop, Tick, measured
-from .config import Problem, checked_int
+from .config import Problem, checked_int, two_joint
 from .planning import POLISHED_SWARM, optimize, warm_only
 from .results import Result
 
@@ -100,8 +100,7 @@ class Replanner(ClosedLoop):
         iterations: int | None = None,
         search: bool = True,
     ) -> None:
-        if not isinstance(problem, Problem):
-            raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+        two_joint(problem)
         if problem.basis != "spline":
             raise ValueError(
                 f'problem.basis must be "spline" to replan (a replan starts from the current control), '
@@ -174,7 +173,7 @@ class Replanner(ClosedLoop):
             _, params, q0, u0, momentum, duration = self._core.segment(index)
             problem = dataclasses.replace(
                 self.problem,
-                robot=dataclasses.replace(self.problem.robot, momentum=momentum),
+                robot=dataclasses.replace(self.problem.two_joint_robot, momentum=momentum),
                 duration=duration,
                 start=q0,
                 start_controls=u0,

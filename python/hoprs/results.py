@@ -136,16 +136,17 @@ def _shown(value: float) -> str:
 
 def _limit_names(problem: Problem) -> list[tuple[str, float, float, int, int]]:
     """``(name, low, high, control, order)`` of each limit that is set; order 0 position, 1 speed, 2 slope."""
-    limits = problem.robot.limits
+    limits = problem.two_joint_robot.limits
     out: list[tuple[str, float, float, int, int]] = []
     if limits.hip is not None:
         out.append(("hip", *limits.hip, 0, 0))
     if limits.leg is not None:
         out.append(("leg", *limits.leg, 1, 0))
-    if limits.speed is not None:
-        out += [(f"speed[{k}]", -s, s, k, 1) for k, s in enumerate(limits.speed)]
-    if limits.acceleration is not None:
-        out += [(f"acceleration[{k}]", -a, a, k, 2) for k, a in enumerate(limits.acceleration)]
+    speed, acceleration = limits.pair("speed"), limits.pair("acceleration")
+    if speed is not None:
+        out += [(f"speed[{k}]", -s, s, k, 1) for k, s in enumerate(speed)]
+    if acceleration is not None:
+        out += [(f"acceleration[{k}]", -a, a, k, 2) for k, a in enumerate(acceleration)]
     return out
 
 
@@ -361,7 +362,7 @@ class Result(Trajectory):
         target = np.asarray(self.problem.target)
         lines = [
             f"status        {self.status_line}",
-            f"robot         {self.problem.robot.describe()}",
+            f"robot         {self.problem.two_joint_robot.describe()}",
             f"cost          {self.cost:.10g}",
             f"energy        {self.energy:.10g}",
             "final state   " + "  ".join(f"{v:+.10f}" for v in self.final_state) + "   (psi, l, theta)",

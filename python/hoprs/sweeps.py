@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .batch import plan_many, target_rows
-from .config import Problem, Robot, Swarm, checked_int
+from .config import Problem, Robot, Swarm, checked_int, two_joint
 
 __all__ = ["sweep"]
 
@@ -68,7 +68,7 @@ def _task(
     table.insert(0, "row", np.arange(first, first + len(batch)))
     table.insert(0, "variant", variant)
     for name in ROBOT_COLUMNS:
-        table.insert(2, name, _robot_column(problem.robot, name))
+        table.insert(2, name, _robot_column(problem.two_joint_robot, name))
     return table
 
 
@@ -96,8 +96,7 @@ def sweep(
     distributed = _needs("dask.distributed")
     pandas = _needs("pandas")
     problem = Problem() if problem is None else problem
-    if not isinstance(problem, Problem):
-        raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+    two_joint(problem)
     variants = [problem.robot] if robots is None else list(robots)
     if not variants or not all(isinstance(r, Robot) for r in variants):
         raise TypeError("robots must be a non-empty sequence of hoprs.Robot")

@@ -4,14 +4,18 @@ momentum about the centre of mass, ``L = J(r) theta' + a(r) . u``, with exact de
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import operator
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _hoprs
+from . import _hoprs, joints
+from .limits import Limits
 
 __all__ = ["PlanarTree", "TreeMotion"]
 
@@ -81,6 +85,9 @@ class PlanarTree:
     inertias: tuple[float, ...]
     centres: tuple[tuple[float, float], ...]
     ranges: tuple[tuple[float, float] | None, ...] = ()
+    speeds: tuple[float | None, ...] = ()
+    accelerations: tuple[float | None, ...] = ()
+    momentum: float = 0.0
 
     def __post_init__(self) -> None:
         k = len(self.joints)
@@ -102,6 +109,51 @@ class PlanarTree:
         for j, span in enumerate(self.ranges):
             if span is not None and not (len(span) == 2 and all(np.isfinite(span)) and span[0] <= span[1]):
                 raise ValueError(f"PlanarTree.ranges[{j}] must be None or a finite (low, high), got {span!r}")
+        for name in ("speeds", "accelerations"):
+            bounds = getattr(self, name)
+            if bounds and len(bounds) != k:
+                raise ValueError(
+                    f"PlanarTree.{name} must be empty or have one entry per joint ({k}), got {len(bounds)}"
+                )
+            for j, bound in enumerate(bounds):
+                if bound is not None and not (math.isfinite(bound) and bound > 0):
+                    raise ValueError(f"PlanarTree.{name}[{j}] must be None or finite and > 0, got {bound!r}")
+        object.__setattr__(self, "momentum", joints.finite("PlanarTree.momentum", self.momentum))
+
+    def with_limits(self, limits: Limits) -> PlanarTree:
+        """This tree with ``limits`` (a :class:`hoprs.Limits` by joint name, e.g. ``Limits.by_joint(ranges={"knee":
+        (-1.2, 0.0)}, speed={"hip": 8.0})``): a joint's range given replaces the tree's own (``None`` removes it), a
+        speed or acceleration given bounds ``|u_j|`` or ``|du_j/dt|`` at every instant; a joint not named keeps
+        what it had. Limits of the two-joint robot (``hip``, ``leg``, a pair of speeds) raise ``ValueError``
+        saying so, as does a joint the tree does not have."""
+        if not isinstance(limits, Limits):
+            raise TypeError(f"limits must be a hoprs.Limits, got {type(limits).__name__}")
+        for name in ("hip", "leg"):
+            if getattr(limits, name) is not None:
+                raise ValueError(
+                    f"Limits.{name} is the two-joint robot's; a tree's limits go by joint name: "
+                    f"Limits.by_joint(ranges={{joint: (low, high)}}, speed=..., acceleration=...)"
+                )
+        k = len(self.joints)
+        spans = self.ranges or (None,) * k
+        if limits.ranges is not None:
+            given = joints.per_joint("Limits.ranges", self.joints, dict(limits.ranges), lambda _, span: span)
+            named = set(limits.ranges)
+            spans = tuple(given[j] if name in named else spans[j] for j, name in enumerate(self.joints))
+        bounds: dict[str, tuple[float | None, ...]] = {}
+        for name, field in (("speed", "speeds"), ("acceleration", "accelerations")):
+            value = getattr(limits, name)
+            own = getattr(self, field) or (None,) * k
+            if value is None:
+                bounds[field] = own
+                continue
+            if not isinstance(value, Mapping):
+                raise ValueError(
+                    f"Limits.{name} is a pair, the two-joint robot's; a tree's goes by joint: {{joint: bound}}"
+                )
+            given = joints.per_joint(f"Limits.{name}", self.joints, dict(value), joints.positive)
+            bounds[field] = tuple(given[j] if n in value else own[j] for j, n in enumerate(self.joints))
+        return dataclasses.replace(self, ranges=spans, speeds=bounds["speeds"], accelerations=bounds["accelerations"])
 
     @classmethod
     def from_mjcf(cls, model: Any) -> PlanarTree:
@@ -113,7 +165,7 @@ class PlanarTree:
         from . import mjcf_tree
 
         fields = mjcf_tree.tree_fields(model)
-        return cls(**{name: fields[name] for name in cls.__dataclass_fields__})
+        return cls(**{name: fields[name] for name in cls.__dataclass_fields__ if name in fields})
 
     def _state(self, name: str, values: npt.ArrayLike) -> Array:
         array = np.ascontiguousarray(values, dtype=np.float64)

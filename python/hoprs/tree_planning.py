@@ -6,25 +6,21 @@ each best polished by SQP."""
 
 from __future__ import annotations
 
-import math
-import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Union, cast
+from typing import Union, cast
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _hoprs, storage
-from .config import checked_int
+from . import _hoprs, joints, storage
+from .config import Problem, checked_int
+from .joints import State
 from .tree import Array, PlanarTree, TreeMotion
 
-__all__ = ["TreeProblem", "TreeResult", "plan_tree"]
+__all__ = ["TreeProblem", "TreeResult", "plan_tree", "warm_only"]
 
-#: A state of the tree: ``{joint: value, ..., "theta": value}``, or the values in ``tree.joints`` order then
-#: ``theta``.
-State = Union[Mapping[str, float], Sequence[float]]  # noqa: UP007 (an alias evaluated at import)
 #: The joints' ranges: ``"tree"`` (the tree's own, from the MJCF ``range``), ``None`` (no range),
 #: ``{joint: (low, high) or None}`` (a joint left out has none), or one ``(low, high)`` or ``None`` per joint in
 #: ``tree.joints`` order (as :attr:`TreeProblem.values` gives them).
@@ -36,53 +32,17 @@ Ranges = Union[  # noqa: UP007
 ]
 
 
-def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a float, got {type(value).__name__}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value}")
-    return float(value)
+_number = joints.finite
 
 
 def _state(tree: PlanarTree, name: str, value: State) -> tuple[float, ...]:
     """``value`` as ``k + 1`` floats: the joints in ``tree.joints`` order, then ``theta``."""
-    names = (*tree.joints, "theta")
-    if isinstance(value, Mapping):
-        unknown = sorted(set(value) - set(names))
-        missing = [n for n in names if n not in value]
-        if unknown or missing:
-            raise ValueError(
-                f"TreeProblem.{name} must give every one of {names} once"
-                + (f"; unknown: {unknown}" if unknown else "")
-                + (f"; missing: {missing}" if missing else "")
-            )
-        return tuple(_number(f"TreeProblem.{name}[{n!r}]", value[n]) for n in names)
-    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence | np.ndarray):
-        raise TypeError(f"TreeProblem.{name} must be a mapping or a sequence of floats, got {type(value).__name__}")
-    if len(value) != len(names):
-        raise ValueError(f"TreeProblem.{name} must have {len(names)} values {names}, got {len(value)}")
-    return tuple(_number(f"TreeProblem.{name}[{i}]", v) for i, v in enumerate(value))
+    return joints.state(f"TreeProblem.{name}", tree.joints, value)
 
 
 def _rates(tree: PlanarTree, value: Mapping[str, float] | Sequence[float] | None) -> tuple[float, ...]:
     """``start_controls`` as ``k`` floats in ``tree.joints`` order (zeros where ``None``)."""
-    k = len(tree.joints)
-    if value is None:
-        return (0.0,) * k
-    if isinstance(value, Mapping):
-        unknown = sorted(set(value) - set(tree.joints))
-        if unknown:
-            raise ValueError(
-                f"TreeProblem.start_controls names joints the tree does not have: {unknown} (it has {tree.joints})"
-            )
-        return tuple(_number(f"TreeProblem.start_controls[{j!r}]", value.get(j, 0.0)) for j in tree.joints)
-    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence | np.ndarray):
-        raise TypeError(
-            f"TreeProblem.start_controls must be a mapping or a sequence of floats, got {type(value).__name__}"
-        )
-    if len(value) != k:
-        raise ValueError(f"TreeProblem.start_controls must have {k} values {tree.joints}, got {len(value)}")
-    return tuple(_number(f"TreeProblem.start_controls[{i}]", v) for i, v in enumerate(value))
+    return joints.rates("TreeProblem.start_controls", tree.joints, value)
 
 
 def _ranges(tree: PlanarTree, value: Ranges) -> tuple[tuple[float, float] | None, ...]:
@@ -158,6 +118,23 @@ class TreeProblem:
         object.__setattr__(self, "ranges", _ranges(self.tree, self.ranges))
         object.__setattr__(self, "rk4_steps", checked_int("TreeProblem.rk4_steps", self.rk4_steps, 1, 10_000_000))
         object.__setattr__(self, "start_controls", _rates(self.tree, self.start_controls))
+
+    @classmethod
+    def of(cls, problem: Problem[PlanarTree]) -> TreeProblem:
+        """The tree's problem of a :class:`hoprs.Problem` whose robot is a :class:`hoprs.PlanarTree`: its fields,
+        the tree's ranges and momentum (``tree.momentum``)."""
+        if not isinstance(problem, Problem) or not isinstance(problem.robot, PlanarTree):
+            raise TypeError(f"problem must be a hoprs.Problem of a hoprs.PlanarTree, got {problem!r:.80}")
+        return cls(
+            tree=problem.robot,
+            target=problem.target,
+            start=problem.start,
+            duration=problem.duration,
+            intervals=problem.intervals,
+            momentum=problem.robot.momentum,
+            rk4_steps=cast(int, problem.rk4_steps),
+            start_controls=problem.start_controls,
+        )
 
     @property
     def rates(self) -> tuple[float, ...]:
@@ -260,6 +237,31 @@ def plan_tree(
     lies outside its range or ``theta_f`` beyond the reach of ``theta(T)`` within the ranges (the message
     gives the reach found), :class:`hoprs.UndecidedError` where no polish converged and the reach found does
     not exclude the target."""
+    planned = _planned(
+        problem, seed=seed, starts=starts, parallel=parallel, samples=samples, initial=initial, fallback=True
+    )
+    assert planned is not None  # with the fallback, a plan or an exception
+    return planned
+
+
+def warm_only(problem: TreeProblem, initial: npt.ArrayLike, *, samples: int = 201) -> TreeResult | None:
+    """The plan polished from ``initial`` (knot values ``(k (N - 1),)``) with no search, or ``None`` where that
+    polish does not converge (a motion library's continuation, which tries another start instead)."""
+    return _planned(problem, seed=0, starts=1, parallel=False, samples=samples, initial=initial, fallback=False)
+
+
+def _planned(
+    problem: TreeProblem,
+    *,
+    seed: int,
+    starts: int,
+    parallel: bool,
+    samples: int,
+    initial: npt.ArrayLike | None,
+    fallback: bool,
+) -> TreeResult | None:
+    """:func:`plan_tree`; without the ``fallback`` a warm start's polish alone, ``None`` where it does not
+    converge."""
     if not isinstance(problem, TreeProblem):
         raise TypeError(f"problem must be a hoprs.TreeProblem, got {type(problem).__name__}")
     seed = checked_int("seed", seed, 0, 2**64 - 1)
@@ -286,7 +288,10 @@ def plan_tree(
         parallel=bool(parallel),
         initial=warm,
         start_controls=list(problem.rates),
+        fallback=fallback,
     )
+    if raw is None:
+        return None
     motion = problem.tree.simulate(
         raw["params"],
         problem.duration,

@@ -12,7 +12,9 @@ use crate::controls::basis::SplineBasis;
 use crate::dynamics::tree::flight::{TreeControls, MAX_INTERVALS};
 use crate::dynamics::tree::{JointKind, Link, PlanarTree, TreeJoint};
 use crate::planning::problem::tree::TreeProblem;
-use crate::planning::run::tree_plan::{plan_tree, plan_tree_from, TreeOptions};
+use crate::planning::run::tree_plan::{
+    plan_tree, plan_tree_from, polish_tree_from, TreeOptions, TreePlan,
+};
 
 /// One field of a `hoprs.PlanarTree`, with a `TypeError` naming it when it has the wrong type.
 fn field<'py, T: FromPyObjectOwned<'py>>(
@@ -262,7 +264,7 @@ pub fn tree_flight<'py>(
 
 /// Plans a minimum-energy motion of the tree to `target` (joints then theta) within the joints' `ranges`.
 #[pyfunction]
-#[pyo3(signature = (tree, *, duration, intervals, start, target, momentum, ranges, steps, seed, starts, parallel, initial=None, start_controls=None))]
+#[pyo3(signature = (tree, *, duration, intervals, start, target, momentum, ranges, steps, seed, starts, parallel, initial=None, start_controls=None, fallback=true))]
 #[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
 #[allow(clippy::too_many_arguments)]
 pub fn tree_plan<'py>(
@@ -280,7 +282,8 @@ pub fn tree_plan<'py>(
     parallel: bool,
     initial: Option<Vec<f64>>,
     start_controls: Option<Vec<f64>>,
-) -> PyResult<Bound<'py, PyDict>> {
+    fallback: bool,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
     guard(|| {
         let tree = extract_tree(tree)?;
         let start_controls = start_controls.unwrap_or_else(|| vec![0.0; tree.joints()]);
@@ -300,10 +303,22 @@ pub fn tree_plan<'py>(
             starts,
             parallel,
         };
+        // Without the fallback a warm start is the polish alone, `None` where it does not converge (a motion
+        // library's continuation tries its next neighbour rather than search).
         let plan = py.detach(|| match &initial {
-            Some(values) => plan_tree_from(&problem, options, values),
-            None => plan_tree(&problem, options),
+            Some(values) if !fallback => polish_tree_from(&problem, values).map(|polished| {
+                polished.converged.then_some(TreePlan {
+                    polished,
+                    swarms: 0,
+                    evaluations: 0,
+                })
+            }),
+            Some(values) => plan_tree_from(&problem, options, values).map(Some),
+            None => plan_tree(&problem, options).map(Some),
         })?;
+        let Some(plan) = plan else {
+            return Ok(None);
+        };
         let p = plan.polished;
         let dict = PyDict::new(py);
         dict.set_item("params", Array1::from(p.params).into_pyarray(py))?;
@@ -314,6 +329,6 @@ pub fn tree_plan<'py>(
         dict.set_item("iterations", p.iterations)?;
         dict.set_item("swarms", plan.swarms)?;
         dict.set_item("evaluations", plan.evaluations)?;
-        Ok(dict)
+        Ok(Some(dict))
     })
 }
