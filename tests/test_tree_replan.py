@@ -167,3 +167,61 @@ def test_the_closed_loop_lands_where_the_open_loop_misses_by_degrees(name: str, 
     assert np.abs(flight.landing_error[:-1]).max() < 2e-3
     assert np.all(flight.breach == 0.0)
     assert sum(tick.replanned for tick in flight.log) > len(flight.log) // 2
+
+
+def flown(name: str, body: int, duration: float, seed: int, **settings: object) -> object:
+    """The issue-25 flight of an example: the planner's tree 10% heavy in ``body``, the servos lagging 10 ms
+    believed 8 ms, an untold takeoff rate of 0.3 rad/s, noise 1e-4 at 500 Hz; ``settings`` the replanner's."""
+    from hoprs.mujoco_tree import fly_tree
+
+    problem = dataclasses.replace(problem_of(name), tree=heavy(name, body), duration=duration)
+    plan = hoprs.optimize(problem, seed=0)
+    rp = hoprs.TreeReplanner(problem, 500, plan=plan, servo_lag=0.008, **settings)  # type: ignore[arg-type]
+    return fly_tree(os.path.join(EXAMPLES, f"{name}.xml"), rp, body_rate=0.3, servo_lag=0.010, noise=1e-4, seed=seed)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize(
+    ("name", "body", "duration"),
+    [("quadruped", 1, 0.4), ("diver", 0, 0.5)],  # the front thigh heavy; the torso heavy
+)
+def test_the_quadruped_and_the_diver_land_behind_real_servos_within_a_tick(
+    name: str, body: int, duration: float, seed: int
+) -> None:
+    # The budget is one tick (2 ms): a late replan is kept out of force and is the next tick's warm start.
+    flight = flown(name, body, duration, seed)
+    print(flight.describe())
+    assert abs(math.degrees(flight.open_loop_theta_error)) > 3.0
+    assert abs(math.degrees(flight.theta_error)) < 0.1
+    assert np.abs(flight.landing_error[:-1]).max() < 2e-3
+    assert np.all(flight.breach == 0.0)
+
+
+def test_a_real_time_iteration_bounds_each_tree_tick_and_still_lands() -> None:
+    # At most three SQP iterations per tick: a replan that runs out is carried to the next tick, or put in force
+    # where it already meets the target within 1e-6 and every range; the flight lands as the unbounded loop does.
+    flight = flown("quadruped", 1, 0.5, 1, iterations=3)
+    print(flight.describe())
+    ran = [tick for tick in flight.log if tick.replan_time > 0]
+    assert ran and max(tick.iterations for tick in ran) <= 3
+    assert sum(tick.replanned for tick in ran) > len(ran) // 2
+    assert any(tick.status == "kept: the replan did not converge" for tick in ran)
+    assert abs(math.degrees(flight.theta_error)) < 0.1
+    assert np.abs(flight.landing_error[:-1]).max() < 2e-3
+    assert np.all(flight.breach == 0.0)
+
+
+@pytest.mark.parametrize(
+    ("value", "error", "match"),
+    [
+        (0, ValueError, r"iterations must be an int in \[1, 150\], got 0"),
+        (151, ValueError, r"iterations must be an int in \[1, 150\], got 151"),
+        (2.5, TypeError, "iterations must be an int, got float"),
+        (True, TypeError, "iterations must be an int, got bool"),
+    ],
+)
+def test_bad_iterations_are_refused_by_name(value: object, error: type, match: str) -> None:
+    problem = problem_of("knee_leg")
+    plan = hoprs.optimize(problem, seed=0)
+    with pytest.raises(error, match=match):
+        hoprs.TreeReplanner(problem, 500, plan=plan, iterations=value)  # type: ignore[arg-type]

@@ -97,6 +97,7 @@ class TreeReplanCore:
         servo_lag: float,
         fit_lag: bool,
         budget: float | None,
+        iterations: int | None,
         search: bool,
     ) -> TreeReplanCore: ...
     def reference(self, t: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...

@@ -20,9 +20,14 @@ import numpy.typing as npt
 
 from . import _hoprs
 from .closed_loop import ClosedLoop, Tick, measured
+from .config import checked_int
 from .tree_planning import TreeProblem, TreeResult, plan_tree
 
 __all__ = ["TreeReplanner"]
+
+#: The SQP iterations of a tree's polish at most (the core's ``tree_polish::MAX_ITERATIONS``): a replan's
+#: ``iterations`` bound lies within ``[1, MAX_ITERATIONS]``.
+MAX_ITERATIONS = 150
 
 Array = npt.NDArray[np.float64]
 
@@ -38,13 +43,18 @@ class TreeReplanner(ClosedLoop):
     ``rk4_steps`` the replans' RK4 steps, ``tolerance`` how far outside its range a measured joint is taken as
     on it (farther: refused). ``joints`` (``"reference"`` or ``"measured"``) says where a replan starts the
     joints, ``servo_lag`` the believed first-order lag [s] that :meth:`command` leads, ``fit_lag`` whether each
-    joint's lag is fitted from the ticks, ``search`` whether a replan whose warm-started polish stalls is
+    joint's lag is fitted from the ticks. ``iterations`` bounds the SQP iterations of one replan (``None``: up
+    to 150, the tree polish's own bound), the real-time iteration: a replan that runs out of them is put in
+    force where it already meets the target within ``1e-6`` and every range, otherwise the next tick goes on
+    from where it stopped. A replan whose warm-started polish stalls is retried by the continuation in the
+    ranges from the optimum without them (each polish within ``iterations`` too), then, with ``search``,
     searched from scratch (4 swarms, one core, seed 0).
 
     Each :meth:`step` ``(t, joints=, theta=, joint_rates=, theta_rate=)`` is one tick (``joints`` and
     ``joint_rates`` a mapping by joint name or a sequence in ``tree.joints`` order); :meth:`reference` ``(t)``
     is the plan in force, ``(r, u)``; :meth:`command` ``(t)`` the servos' position command; :attr:`log` has a
-    :class:`hoprs.Tick` per step. A setting out of range raises ``ValueError`` naming it."""
+    :class:`hoprs.Tick` per step. A setting out of range raises ``ValueError`` naming it (``TypeError`` for an
+    ``iterations`` that is not an integer)."""
 
     _owner = "TreeReplanner"
 
@@ -61,6 +71,7 @@ class TreeReplanner(ClosedLoop):
         rk4_steps: int = 50,
         servo_lag: float = 0.0,
         fit_lag: bool = True,
+        iterations: int | None = None,
         search: bool = True,
     ) -> None:
         if not isinstance(problem, TreeProblem):
@@ -79,6 +90,7 @@ class TreeReplanner(ClosedLoop):
             fit_lag=fit_lag,
             search=search,
         )
+        self.iterations = None if iterations is None else checked_int("iterations", iterations, 1, MAX_ITERATIONS)
         if plan is None:
             plan = plan_tree(problem)
         if not isinstance(plan, TreeResult):
@@ -106,6 +118,7 @@ class TreeReplanner(ClosedLoop):
             servo_lag=self.servo_lag,
             fit_lag=fit_lag,
             budget=self.budget,
+            iterations=self.iterations,
             search=search,
         )
 
@@ -123,6 +136,7 @@ class TreeReplanner(ClosedLoop):
             rk4_steps=self.rk4_steps,
             servo_lag=self.servo_lag,
             fit_lag=self.fit_lag,
+            iterations=self.iterations,
             search=self.search,
         )
 

@@ -7,6 +7,45 @@ use std::time::Instant;
 use crate::closed_loop::motion::Motion;
 use crate::closed_loop::replanner::Status;
 
+/// The terminal residual `max |q(T) - q_f|` (rad, m) below which a replan that ran out of SQP iterations is
+/// put in force all the same (the real-time iteration): it is the best plan there is from the measured
+/// state, and the next tick improves it further. A stalled polish is never put in force.
+pub const IN_FORCE_RESIDUAL: f64 = 1e-6;
+
+/// How a replan's warm-started polish ended, for the rule of the real-time iteration (a bounded number of SQP
+/// iterations per tick, the rest on the next), whatever the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ending {
+    /// Converged, or out of iterations where it already meets the target within [`IN_FORCE_RESIDUAL`] and
+    /// every limit within the polish's tolerance: put in force.
+    InForce,
+    /// Out of iterations short of that: out of force, the next tick's warm start ([`Horizon::carry`]).
+    Carried,
+    /// Stalled with iterations left (the measured state has left the plan's basin): the continuation in the
+    /// limits, then the search.
+    Stalled,
+}
+
+impl Ending {
+    /// The ending of a polish that `converged` (or not) after `iterations` of at most `max_iterations`, its
+    /// end `residual` from the target and its worst `violation` of a limit against `tolerance`.
+    pub fn of(
+        converged: bool,
+        (iterations, max_iterations): (usize, usize),
+        residual: f64,
+        (violation, tolerance): (f64, f64),
+    ) -> Self {
+        let ran_out = iterations >= max_iterations;
+        if converged || (ran_out && residual <= IN_FORCE_RESIDUAL && violation <= tolerance) {
+            Self::InForce
+        } else if ran_out {
+            Self::Carried
+        } else {
+            Self::Stalled
+        }
+    }
+}
+
 /// A plan in force: its problem and knot values, and the joints' motion they make.
 pub trait Planned {
     /// The joints' motion.

@@ -14,7 +14,7 @@
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use crate::closed_loop::horizon::{admit, repr, within, Horizon};
+use crate::closed_loop::horizon::{admit, repr, within, Ending, Horizon};
 use crate::closed_loop::lag::LagFit;
 use crate::closed_loop::segment::Segment;
 use crate::dynamics::limits::Limits;
@@ -36,11 +36,6 @@ pub const REPLAN_POLISH: PolishSettings = PolishSettings {
     kkt_tolerance: 1e-6,
     max_iterations: 100,
 };
-
-/// The terminal residual `max |q(T) - q_f|` (rad, m) below which a replan that ran out of SQP iterations is
-/// put in force all the same (the real-time iteration): it is the best plan there is from the measured
-/// state, and the next tick improves it further. A stalled polish is never put in force.
-pub const IN_FORCE_RESIDUAL: f64 = 1e-6;
 
 /// How the replanner works; every field checked by the caller.
 #[derive(Debug, Clone, PartialEq)]
@@ -271,24 +266,28 @@ impl Replanner {
         let (planner, polished) =
             replanned(problem, &initial, &self.settings.polish).map_err(refused)?;
         let iterations = polished.iterations;
-        let ran_out = iterations >= self.settings.polish.max_iterations;
-        let residual = (polished.final_state - problem.target).amax();
-        let timely = ran_out
-            && residual <= IN_FORCE_RESIDUAL
-            && polished.violation <= self.settings.polish.constraint_tolerance;
+        let ending = Ending::of(
+            polished.converged,
+            (iterations, self.settings.polish.max_iterations),
+            (polished.final_state - problem.target).amax(),
+            (
+                polished.violation,
+                self.settings.polish.constraint_tolerance,
+            ),
+        );
         let not_spline = |_| {
             (
                 Status::Kept("the replan is not a spline plan".into()),
                 iterations,
             )
         };
-        if polished.converged || timely {
+        if ending == Ending::InForce {
             return Ok((
                 Segment::new(t, &planner, polished.params).map_err(not_spline)?,
                 iterations,
             ));
         }
-        if ran_out {
+        if ending == Ending::Carried {
             // Out of iterations, not stalled: the next tick goes on from here.
             self.horizon
                 .carry(Segment::new(t, &planner, polished.params).ok());

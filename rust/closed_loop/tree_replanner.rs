@@ -5,20 +5,24 @@
 //! its rate), estimates the angular momentum with the planner's tree (`L = J(r) theta' + a(r) . u`), and
 //! polishes the rest of the flight from there to the target in the time left, starting from the rates of the
 //! plan in force (`TreeProblem::start_controls`) so that the motors go on from where they are, warm-started
-//! from the plan in force at the new knots. Where that polish stalls, a search plans it from scratch (where
-//! asked for). A replan that fails, or takes longer than the budget, leaves the plan in force (a late plan is
-//! the next tick's warm start). Near the end the plan in force is held. The servos' command leads their lag,
-//! each joint's fitted from the ticks ([`LagFit`]).
+//! from the plan in force at the new knots, within a bound on its SQP iterations (the real-time iteration: a
+//! replan that runs out is put in force where it already meets the target and every range, otherwise carried
+//! to the next tick as its warm start, [`Ending`]). Where that polish stalls, the continuation in the ranges
+//! from the free optimum ([`replanned_tree_within`]), then a search plans it from scratch (where asked for).
+//! A replan that fails, or takes longer than the budget, leaves the plan in force (a late plan is the next
+//! tick's warm start). Near the end the plan in force is held. The servos' command leads their lag, each
+//! joint's fitted from the ticks ([`LagFit`]).
 
 use std::time::Instant;
 
-use crate::closed_loop::horizon::{admit, repr, within, Horizon};
+use crate::closed_loop::horizon::{admit, repr, within, Ending, Horizon};
 use crate::closed_loop::lag::LagFit;
-use crate::closed_loop::replanner::{Status, Tick};
+use crate::closed_loop::replanner::{Status, Tick, REPLAN_POLISH};
 use crate::closed_loop::tree_segment::TreeSegment;
 use crate::error::{finite_slice, HoprsError, Result};
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::run::tree_plan::{plan_tree, polish_tree_from, TreeOptions};
+use crate::planning::run::tree_replan::replanned_tree_within;
 
 /// How a tree's replanner works; every field checked by the caller.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,7 +43,10 @@ pub struct TreeSettings {
     pub fit_lag: bool,
     /// The time (s) a replan may take; `None`: never late.
     pub budget: Option<f64>,
-    /// Where the warm-started polish stalls, a plan searched from scratch with these options; `None`: the
+    /// The SQP iterations of one tick's polish (each of the continuation's polishes too); the tree polish's
+    /// own bound, [`MAX_ITERATIONS`](crate::planning::solvers::tree_polish::MAX_ITERATIONS), for none.
+    pub iterations: usize,
+    /// Where the warm-started polish and the continuation stall, a plan searched from scratch with these options; `None`: the
     /// plan in force is kept.
     pub search: Option<TreeOptions>,
 }
@@ -213,8 +220,9 @@ impl TreeReplanner {
         self.horizon.settle(found, began, self.settings.budget)
     }
 
-    /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish, or where
-    /// that stalls, the search ([`TreeSettings::search`]); or what to log where neither gives a plan.
+    /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish; where that
+    /// stalls, the continuation in the ranges from the free optimum ([`replanned_tree_within`]), then the
+    /// search ([`TreeSettings::search`]); or what to log where none gives a plan to put in force.
     fn planned(
         &mut self,
         t: f64,
@@ -225,16 +233,45 @@ impl TreeReplanner {
         let initial = self
             .horizon
             .warm_start(t, problem.duration, problem.intervals);
-        let polished = polish_tree_from(problem, &initial).map_err(refused)?;
+        let bound = self.settings.iterations;
+        let polished = polish_tree_from(problem, &initial, bound).map_err(refused)?;
         let iterations = polished.iterations;
-        if polished.converged {
-            let segment = TreeSegment::new(t, problem, polished.params).map_err(refused)?;
-            return Ok((segment, iterations));
-        }
-        if let Some(options) = self.settings.search {
-            let plan = plan_tree(problem, options).map_err(refused)?;
-            let segment = TreeSegment::new(t, problem, plan.polished.params).map_err(refused)?;
-            return Ok((segment, iterations + plan.polished.iterations));
+        let residual = polished
+            .final_state
+            .iter()
+            .zip(&problem.target)
+            .fold(0.0_f64, |worst, (q, target)| worst.max((q - target).abs()));
+        let ending = Ending::of(
+            polished.converged,
+            (iterations, bound),
+            residual,
+            (polished.breach, REPLAN_POLISH.constraint_tolerance),
+        );
+        match ending {
+            Ending::InForce => {
+                let segment = TreeSegment::new(t, problem, polished.params).map_err(refused)?;
+                return Ok((segment, iterations));
+            }
+            // Out of iterations, not stalled: the next tick goes on from here.
+            Ending::Carried => {
+                self.horizon
+                    .carry(TreeSegment::new(t, problem, polished.params).ok());
+            }
+            Ending::Stalled => {
+                if let Some(found) = replanned_tree_within(problem, &initial, bound)
+                    .map_err(refused)?
+                    .filter(|p| p.converged)
+                {
+                    let segment = TreeSegment::new(t, problem, found.params).map_err(refused)?;
+                    return Ok((segment, iterations));
+                }
+                if let Some(options) = self.settings.search {
+                    let plan = plan_tree(problem, options).map_err(refused)?;
+                    let segment =
+                        TreeSegment::new(t, problem, plan.polished.params).map_err(refused)?;
+                    return Ok((segment, iterations + plan.polished.iterations));
+                }
+            }
         }
         Err((
             Status::Kept("the replan did not converge".into()),

@@ -12,6 +12,7 @@ use super::tree::extract_tree;
 use crate::closed_loop::tree_replanner::{TreeReplanner, TreeSettings};
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::run::tree_plan::TreeOptions;
+use crate::planning::solvers::tree_polish::MAX_ITERATIONS;
 
 /// The replanner of one tree's flight (see `hoprs.TreeReplanner`, which checks every setting first).
 #[pyclass(module = "hoprs._hoprs")]
@@ -35,7 +36,7 @@ impl TreeReplanCore {
     )]
     #[pyo3(signature = (
         tree, params, *, joints, duration, intervals, start, target, start_controls, momentum, ranges, steps,
-        hold, tolerance, from_reference, rk4_steps, servo_lag, fit_lag, budget, search
+        hold, tolerance, from_reference, rk4_steps, servo_lag, fit_lag, budget, iterations, search
     ))]
     fn new(
         tree: &Bound<'_, PyAny>,
@@ -56,6 +57,7 @@ impl TreeReplanCore {
         servo_lag: f64,
         fit_lag: bool,
         budget: Option<f64>,
+        iterations: Option<usize>,
         search: bool,
     ) -> PyResult<Self> {
         guard(|| {
@@ -79,6 +81,7 @@ impl TreeReplanCore {
                 servo_lag,
                 fit_lag,
                 budget,
+                iterations: iterations.unwrap_or(MAX_ITERATIONS),
                 search: search.then_some(TreeOptions {
                     seed: 0,
                     starts: 4,

@@ -1,7 +1,8 @@
 //! A run end to end: its options and their checks ([`options`]), what it returns ([`plan`]), the flight's
 //! own time scale ([`scale`]), its planners and its rounds of swarms and polishes (`rounds.rs`), the second
 //! round and the escalation of a limited run ([`escalation`]), the run itself ([`optimize`]) and many rows of
-//! targets planned in parallel ([`batch`]).
+//! targets planned in parallel ([`batch`]); a tree's plan ([`tree_plan`]) and the continuation of its stalled
+//! replan ([`tree_replan`]).
 //!
 //! The top layer of [`crate::planning`]: uses [`crate::planning::solvers`], [`crate::planning::derivatives`]
 //! and [`crate::planning::problem`], [`crate::optim`], [`crate::dynamics`] and [`crate::error`].
@@ -14,3 +15,4 @@ pub mod plan;
 mod rounds;
 pub mod scale;
 pub mod tree_plan;
+pub mod tree_replan;

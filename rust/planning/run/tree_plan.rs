@@ -21,7 +21,7 @@ use crate::planning::problem::tree::TreeProblem;
 use crate::planning::run::options::SETTLE;
 use crate::planning::run::rounds::Known;
 use crate::planning::solvers::tree_polish::{
-    polish_tree, polish_tree_until, TreeOutcome, TreePolished,
+    polish_tree, polish_tree_bounded, polish_tree_until, TreeOutcome, TreePolished, MAX_ITERATIONS,
 };
 use crate::planning::solvers::tree_reach::tree_reach;
 
@@ -133,7 +133,7 @@ pub fn plan_tree_from(
     options: TreeOptions,
     initial: &[f64],
 ) -> Result<TreePlan> {
-    let polished = polish_tree_from(problem, initial)?;
+    let polished = polish_tree_from(problem, initial, MAX_ITERATIONS)?;
     if polished.converged {
         return Ok(TreePlan {
             polished,
@@ -145,14 +145,19 @@ pub fn plan_tree_from(
 }
 
 /// The polish alone of `problem` from the warm start `initial` (knot values), moved onto the motions that meet
-/// every joint's end (its nearest one): converged or not, as [`polish_tree`] left it (a replan's step).
-pub fn polish_tree_from(problem: &TreeProblem, initial: &[f64]) -> Result<TreePolished> {
+/// every joint's end (its nearest one), within `max_iterations` SQP iterations: converged or not, as
+/// [`polish_tree_bounded`] left it (a replan's step).
+pub fn polish_tree_from(
+    problem: &TreeProblem,
+    initial: &[f64],
+    max_iterations: usize,
+) -> Result<TreePolished> {
     problem.validate()?;
     crate::error::finite_slice("initial", initial, problem.dimension())?;
     let subspace = EndSubspace::new(problem)?;
     let offset = DVector::from_column_slice(initial) - &subspace.particular;
     let start = subspace.lift((subspace.basis.transpose() * offset).as_slice());
-    polish_tree(problem, start.as_slice())
+    polish_tree_bounded(problem, start.as_slice(), max_iterations)
 }
 
 /// Plans `problem`: the kept polish, or [`HoprsError::Undecided`] where no polish converged (the search could

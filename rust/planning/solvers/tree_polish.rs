@@ -42,7 +42,7 @@ pub struct TreePolished {
 }
 
 /// Most SQP iterations of one polish.
-const MAX_ITERATIONS: usize = 150;
+pub const MAX_ITERATIONS: usize = 150;
 
 /// `theta(T)` met to this (rad).
 const THETA_TOLERANCE: f64 = 1e-10;
@@ -246,7 +246,17 @@ pub enum TreeOutcome {
 
 /// Polishes `start` (which meets the end rows) for `problem`.
 pub fn polish_tree(problem: &TreeProblem, start: &[f64]) -> Result<TreePolished> {
-    match polish_tree_until(problem, start, |_| None)? {
+    polish_tree_bounded(problem, start, MAX_ITERATIONS)
+}
+
+/// [`polish_tree`], stopped after `max_iterations` SQP iterations (a replan's real-time iteration): not
+/// converged then, with `iterations == max_iterations`.
+pub fn polish_tree_bounded(
+    problem: &TreeProblem,
+    start: &[f64],
+    max_iterations: usize,
+) -> Result<TreePolished> {
+    match polished_until(problem, start, max_iterations, |_| None)? {
         TreeOutcome::Polished(polished) => Ok(polished),
         TreeOutcome::Joined(_) => unreachable!("no optimum to join"),
     }
@@ -256,6 +266,16 @@ pub fn polish_tree(problem: &TreeProblem, start: &[f64]) -> Result<TreePolished>
 pub fn polish_tree_until(
     problem: &TreeProblem,
     start: &[f64],
+    joins: impl Fn(&[f64]) -> Option<usize>,
+) -> Result<TreeOutcome> {
+    polished_until(problem, start, MAX_ITERATIONS, joins)
+}
+
+/// [`polish_tree_until`] within `max_iterations` SQP iterations.
+fn polished_until(
+    problem: &TreeProblem,
+    start: &[f64],
+    max_iterations: usize,
     joins: impl Fn(&[f64]) -> Option<usize>,
 ) -> Result<TreeOutcome> {
     let basis = problem.basis()?;
@@ -272,7 +292,7 @@ pub fn polish_tree_until(
     let mut point = polish.at(DVector::from_column_slice(start), true);
     let (mut multiplier, mut rho) = (0.0_f64, 1.0_f64);
     let mut last: Vec<Pressed> = Vec::new();
-    for iteration in 0..MAX_ITERATIONS {
+    for iteration in 0..max_iterations {
         if let Some(known) = joins(point.x.as_slice()).filter(|_| iteration > 0) {
             return Ok(TreeOutcome::Joined(known));
         }
@@ -326,7 +346,7 @@ pub fn polish_tree_until(
     Ok(TreeOutcome::Polished(finish(
         point,
         multiplier,
-        MAX_ITERATIONS,
+        max_iterations,
         false,
     )))
 }
