@@ -1,6 +1,7 @@
 """The hopper of examples/hopper.xml hops in MuJoCo: 20 hops in a row without falling, in place (after a push)
-and at 0.5 m/s, every touchdown's body angle and leg angle within 0.5 deg of what its stance asked for; the
-stance's laws (hoprs.stance) in arithmetic; bad input refused by name."""
+and at 0.5 m/s, every touchdown's body angle and leg angle within 0.5 deg of what its stance asked for, with
+ideal motors and behind servos that lag 10 ms (believed 8 ms); the stance's laws (hoprs.stance) in arithmetic;
+bad input refused by name."""
 
 from __future__ import annotations
 
@@ -28,12 +29,22 @@ def forward() -> mujoco_hop.Hops:
     return mujoco_hop.hop(HOPPER, hops=20, speed=0.5)
 
 
-def _lands_as_asked(run: mujoco_hop.Hops) -> None:
+@pytest.fixture(scope="module")
+def lagging_in_place() -> mujoco_hop.Hops:
+    return mujoco_hop.hop(HOPPER, hops=20, push=0.3, servo_lag=0.01, believed_lag=0.008)
+
+
+@pytest.fixture(scope="module")
+def lagging_forward() -> mujoco_hop.Hops:
+    return mujoco_hop.hop(HOPPER, hops=20, speed=0.5, servo_lag=0.01, believed_lag=0.008)
+
+
+def _lands_as_asked(run: mujoco_hop.Hops, length_tolerance: float = 2e-3) -> None:
     assert run.fell is None, run.fell
     assert [h.number for h in run.hops] == list(range(1, 21))
     body, leg, length = run.worst
     assert body < HALF_DEGREE and leg < HALF_DEGREE, run.table()
-    assert length < 2e-3
+    assert length < length_tolerance, run.table()
     for h in run.hops:
         assert abs(h.flight_time - h.planned_time) < 5e-3  # the flight lands when its plan ends
         assert h.replans > 0.5 * h.ticks  # replanned every tick but the held end
@@ -59,6 +70,17 @@ def test_it_hops_forward_20_times_at_half_a_metre_a_second(forward: mujoco_hop.H
     assert all(abs(h.speed[0] - 0.5) < 0.1 for h in forward.hops[5:])
     assert all(h.target[0] + h.target[2] < 0 for h in forward.hops[5:])  # the foot placed forward
     assert forward.x[-1] > 0.5 * (forward.t[-1] - 2.0)
+
+
+@pytest.mark.parametrize("case", ["lagging_in_place", "lagging_forward"])
+def test_it_hops_20_times_behind_servos_that_lag_10_ms_believed_8_ms(case: str, request: pytest.FixtureRequest) -> None:
+    # The replanner leads the servos (Replanner.command) and fits their lag from the ticks. The leg lands at the
+    # end of its range, where the command is held within it: the lag's output closes in on the range's end
+    # exponentially, and the leg lands up to 2-3 mm short.
+    run: mujoco_hop.Hops = request.getfixturevalue(case)
+    assert run.servo_lag == 0.01 and run.believed_lag == 0.008
+    print(run.describe())
+    _lands_as_asked(run, length_tolerance=3e-3)
 
 
 def test_the_log_describes_the_hops(forward: mujoco_hop.Hops) -> None:
@@ -106,6 +128,9 @@ def test_the_hip_torque_turns_the_body_back() -> None:
         ("leg_length", 0.3, ValueError),
         ("mass_error", 0.9, ValueError),
         ("push", math.inf, ValueError),
+        ("servo_lag", -0.01, ValueError),
+        ("servo_lag", "10 ms", TypeError),
+        ("believed_lag", math.nan, ValueError),
     ],
 )
 def test_bad_input_is_refused_by_name(field: str, value: object, error: type[Exception]) -> None:
@@ -119,3 +144,22 @@ def test_a_model_that_is_no_springy_planar_hopper_is_refused() -> None:
         mujoco_hop.hop(stiff)
     with pytest.raises(ValueError, match="planar root"):
         mujoco_hop.hop(str(Path(HOPPER).parent / "heavy_thigh.xml"))
+
+
+def test_the_hop_command_flies_behind_lagging_servos_and_refuses_a_bad_lag() -> None:
+    import subprocess
+    import sys
+
+    def hoprs_hop(*args: str) -> subprocess.CompletedProcess[str]:
+        command = [sys.executable, "-m", "hoprs", "hop", HOPPER, "--hops", "3", *args]
+        return subprocess.run(command, capture_output=True, text=True)
+
+    done = hoprs_hop("--push", "0.2", "--servo-lag", "0.01", "--believed-lag", "0.008")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert "servos lagging 0.01 s (believed 0.008 s)" in lines[0]
+    assert len([line for line in lines if line.startswith("| ")]) == 2 + 3
+    assert lines[-2].startswith("3 hops at") and "without falling" in lines[-2]
+    refused = hoprs_hop("--servo-lag", "-0.01")
+    assert refused.returncode == 2
+    assert "servo_lag must be finite and >= 0, got -0.01" in refused.stderr

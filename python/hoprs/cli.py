@@ -503,13 +503,18 @@ def _hop(args: argparse.Namespace) -> int:
             rate=args.rate,
             replan=not args.no_replan,
             mass_error=args.mass_error,
+            servo_lag=args.servo_lag,
+            believed_lag=args.believed_lag,
         )
     )
     loop = "flown open loop" if args.no_replan else f"replanned at {args.rate:g} Hz"
+    servos = (
+        f"servos lagging {run.servo_lag:g} s (believed {run.believed_lag:g} s)" if run.servo_lag else "ideal motors"
+    )
     print(
         f"hoprs hop: {args.mjcf}, {args.hops} hops asked at {args.speed:+g} m/s (pushed at {args.push:+g} m/s), "
         f"takeoff at {args.takeoff_speed:g} m/s, planned with body and thigh masses x {1 + args.mass_error:g}, "
-        f"each flight {loop} (MuJoCo, steps of {run.timestep:.3g} s, {run.wall_time:.1f} s)"
+        f"{servos}, each flight {loop} (MuJoCo, steps of {run.timestep:.3g} s, {run.wall_time:.1f} s)"
     )
     print(run.table())
     print(run.describe())
@@ -707,6 +712,15 @@ def _parser() -> argparse.ArgumentParser:
     hopping.add_argument("--no-replan", action="store_true", help="fly each flight's first plan open loop")
     hopping.add_argument(
         "--mass-error", type=float, default=0.0, metavar="E", help="plan for body and thigh masses x (1 + E)"
+    )
+    hopping.add_argument(
+        "--servo-lag", type=float, default=0.0, metavar="S", help="first-order lag of the servos in flight (default 0)"
+    )
+    hopping.add_argument(
+        "--believed-lag",
+        type=float,
+        metavar="S",
+        help="the lag the replanner leads the servos by, then fits (default: --servo-lag)",
     )
     hopping.add_argument("--out", metavar="DIR", help="write the figure hops.png here")
     return parser

@@ -23,6 +23,10 @@ The loop, per simulation step (``mj_step1``, the forces, ``mj_step2``):
   torques that give the reference's acceleration plus a critically damped PD on the error, solved through
   MuJoCo's mass matrix of the free-flying robot (``mj_solveM``), so the body moves only as the physics says.
   Past the plan's end, with the foot not yet down, the servo holds the touchdown pose.
+- **Real servos** (``servo_lag``): the hip's and the leg's servos follow their position command through a
+  first-order lag ``tau p' = c - p`` (as in :func:`hoprs.mujoco.fly`: the joints follow the lag's output by
+  computed torque), and the replanner, told the lag as ``believed_lag``, leads them:
+  :meth:`hoprs.Replanner.command` ``r + tau r'`` of the planned motion, each joint's lag fitted from the ticks.
 
 Why the leg's range ends at the spring's rest length (``examples/hopper.xml``): the planner knows nothing of
 the floor, and a plan that lengthens the leg beyond its touchdown length to turn the body puts the foot on the
@@ -48,7 +52,7 @@ import numpy.typing as npt
 
 from . import _hoprs
 from .config import Problem, Robot
-from .hop import checked_positive
+from .hop import checked_nonnegative, checked_positive
 from .mjcf import Joints, joints, load_model, mujoco_module
 from .planning import optimize
 from .replan import Replanner
@@ -125,7 +129,8 @@ class Hop:
 class Hops:
     """A run of hops in MuJoCo: the ``hops`` flown (a :class:`Hop` each, in order), ``fell`` (why the run
     ended before its last hop, ``None`` where it did not), the ``desired_speed`` [m/s] and the
-    ``takeoff_speed`` asked for; the trace at every ``sample`` s: the times ``t``, the body's position ``x``
+    ``takeoff_speed`` asked for, the servos' true ``servo_lag`` and the ``believed_lag`` the replanner led them
+    by [s]; the trace at every ``sample`` s: the times ``t``, the body's position ``x``
     and height ``z`` [m] in the world, ``theta`` and the leg angle ``phi`` [rad], the leg's ``l`` [m] and
     ``contact`` (the foot on the floor); ``timestep`` the simulation's step [s] and ``wall_time`` the seconds
     of the run."""
@@ -134,6 +139,8 @@ class Hops:
     fell: str | None
     desired_speed: float
     takeoff_speed: float
+    servo_lag: float
+    believed_lag: float
     t: Array
     x: Array
     z: Array
@@ -306,7 +313,8 @@ def _checked_real(name: str, value: Any) -> float:
 @dataclass(frozen=True)
 class _Asked:
     """What a run asks for: the forward speed, the takeoff's vertical speed, Raibert's gain, the touchdown's
-    body angle and leg length, the replanner's rate and whether it replans, the flight servo's bandwidth."""
+    body angle and leg length, the replanner's rate and whether it replans, the flight servo's bandwidth, the
+    servos' true first-order lag and the lag the replanner believes."""
 
     speed: float
     vertical: float
@@ -316,6 +324,8 @@ class _Asked:
     rate: float
     replan: bool
     bandwidth: float
+    lag: float
+    believed: float
 
 
 class _Run:
@@ -338,6 +348,9 @@ class _Run:
         self.takeoff, self.duration, self.next_tick = 0.0, 0.0, 0.0
         self.speed: tuple[float, float] = (0.0, 0.0)
         self.target: tuple[float, float, float] = (0.0, asked.length, asked.theta)
+        # The servos' lag's output: where the lagging hip and leg are led to (from each takeoff's joints).
+        self.lagged = np.zeros(2)
+        self.keep = math.exp(-float(model.opt.timestep) / asked.lag) if asked.lag > 0 else 0.0
 
     def clamped(self, psi: float, leg: float) -> tuple[float, float]:
         """``psi``, ``l`` moved onto the joints' ranges (a joint limit is soft: it gives by a little)."""
@@ -406,7 +419,8 @@ class _Run:
             target=target,
             start_controls=_inward(s[3:5], start, self.hip_range, self.leg_range),
         )
-        self.replanner = Replanner(problem, asked.rate, plan=optimize(problem), budget=None)
+        self.replanner = Replanner(problem, asked.rate, plan=optimize(problem), budget=None, servo_lag=asked.believed)
+        self.lagged = np.array(start[:2], dtype=np.float64)
         self.takeoff, self.duration, self.next_tick = now, duration, 1.0 / asked.rate
         self.speed = (forward, float(velocity[2]))
         self.target = target
@@ -430,6 +444,8 @@ class _Run:
         if self.asked.replan and self.next_tick <= t < end:
             replanner.step(t, psi=s[0], l=s[1], theta=s[2], psi_rate=s[3], l_rate=s[4], theta_rate=s[5])
             self.next_tick += 1.0 / self.asked.rate
+        if self.asked.lag > 0 or self.asked.believed > 0:
+            return self.servo.torques(data, s, *self.commanded(t, step))
         if t >= end:  # the plan is over and the foot not yet down: hold the touchdown pose
             reference = np.array([*replanner.reference(end)[:2], 0.0, 0.0])
             return self.servo.torques(data, s, reference, np.zeros(2))
@@ -439,6 +455,26 @@ class _Run:
             after - before
         )
         return self.servo.torques(data, s, reference, accel)
+
+    def commanded(self, t: float, step: float) -> tuple[Array, Array]:
+        """What the joints follow at flight time ``t`` behind real servos: the first-order lag's output of
+        :meth:`hoprs.Replanner.command` over this step, exact for a command held on it, with its rate
+        ``(c - p) / tau`` and acceleration ``(c' - p') / tau`` (past the plan's end, the command holds the
+        touchdown pose); without a true lag, the command itself and its slope."""
+        replanner = self.replanner
+        assert replanner is not None
+        end = replanner.end
+
+        def command(at: float) -> Array:
+            return np.array(replanner.command(min(max(at, 0.0), end)), dtype=np.float64)
+
+        target = command(t + 0.5 * step)
+        slope = (command(t + step) - command(t)) / step
+        if self.asked.lag == 0:
+            return np.array([*target, *slope]), np.zeros(2)
+        self.lagged = target + self.keep * (self.lagged - target)
+        rate = (target - self.lagged) / self.asked.lag
+        return np.array([*self.lagged, *rate]), (slope - rate) / self.asked.lag
 
     def stance_forces(self, data: Any, s: Array) -> Array:
         found, parts = self.found, self.parts
@@ -480,6 +516,8 @@ def hop(
     leg_length: float | None = None,
     bandwidth: float = 200.0,
     mass_error: float = 0.0,
+    servo_lag: float = 0.0,
+    believed_lag: float | None = None,
     hip: str | None = None,
     leg: str | None = None,
     sample: float = 0.005,
@@ -495,7 +533,9 @@ def hop(
     replanner's ticks per second of flight (``replan=False``: each flight's first plan is flown as it is),
     ``bandwidth`` the flight servo's [rad/s], ``sample`` the trace's interval [s]. ``mass_error`` makes the
     planner's model (:meth:`hoprs.Robot.from_mjcf` of ``model``) that much heavier in the body and the thigh
-    (``0.1``: 10%), for the replanner to correct. The run stops early, saying
+    (``0.1``: 10%), for the replanner to correct. ``servo_lag`` [s] is the true first-order lag of the hip's and
+    the leg's servos in flight (0: ideal motors), ``believed_lag`` the lag the replanner is told and leads
+    them by (:meth:`hoprs.Replanner.command`; default ``servo_lag``), then fits. The run stops early, saying
     why in ``Hops.fell``, when the body turns beyond 1 rad, a stance lasts a second or a takeoff has no
     flight; a flight that no plan can reach raises :class:`hoprs.InfeasibleError`. A bad value raises
     ``ValueError`` (``TypeError`` for a wrong type) naming it."""
@@ -524,6 +564,8 @@ def hop(
     low, high = robot.limits.leg or (-math.inf, math.inf)
     if not low <= length <= high:
         raise ValueError(f"leg_length must be within the leg's range [{low}, {high}] m, got {length}")
+    lag = checked_nonnegative("servo_lag", servo_lag)
+    believed = lag if believed_lag is None else checked_nonnegative("believed_lag", believed_lag)
     asked = _Asked(
         speed=_checked_real("speed", speed),
         vertical=checked_positive("takeoff_speed", takeoff_speed),
@@ -533,6 +575,8 @@ def hop(
         rate=checked_positive("rate", rate),
         replan=replan,
         bandwidth=checked_positive("bandwidth", bandwidth),
+        lag=lag,
+        believed=believed,
     )
     if own.opt.gravity[2] >= 0.0:
         raise ValueError(f"model: gravity must pull down (-z) to hop, got {tuple(own.opt.gravity)}")
@@ -591,6 +635,8 @@ def hop(
         fell=fell,
         desired_speed=asked.speed,
         takeoff_speed=asked.vertical,
+        servo_lag=asked.lag,
+        believed_lag=asked.believed,
         t=_frozen(trace["t"]),
         x=_frozen(trace["x"]),
         z=_frozen(trace["z"]),
