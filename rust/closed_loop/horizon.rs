@@ -1,11 +1,12 @@
 //! What every shrinking-horizon replanner keeps, whatever its robot: the plans put in force, the one found too
-//! late (or out of iterations) that is the next tick's warm start, and the rule that puts a replan in force
-//! only where it came within its budget.
+//! late (or out of iterations) that is the next tick's warm start, the rules that put a replan in force (only
+//! where it came within its budget; one out of SQP iterations only where it already meets the target,
+//! [`Ending`]), and each tick's record.
 
 use std::time::Instant;
 
 use crate::closed_loop::motion::Motion;
-use crate::closed_loop::replanner::Status;
+use crate::closed_loop::replanner::{Status, Tick};
 
 /// The terminal residual `max |q(T) - q_f|` (rad, m) below which a replan that ran out of SQP iterations is
 /// put in force all the same (the real-time iteration): it is the best plan there is from the measured
@@ -133,6 +134,25 @@ impl<S: Planned> Horizon<S> {
     /// The energy of the plan in force from `t` on.
     pub fn energy_left(&self, t: f64) -> f64 {
         self.in_force(t).motion().energy_from(t)
+    }
+
+    /// The record of a tick at `t` that estimated `momentum`, spent `spent` s and `iterations` SQP iterations
+    /// replanning, and did what `status` says, with the energy of the plan in force from `t` on.
+    pub fn tick(
+        &self,
+        t: f64,
+        momentum: f64,
+        spent: f64,
+        iterations: usize,
+        status: Status,
+    ) -> Tick {
+        Tick {
+            momentum,
+            energy_left: self.energy_left(t),
+            replan_time: spent,
+            iterations,
+            status,
+        }
     }
 }
 

@@ -183,13 +183,13 @@ impl Replanner {
         }
         let (psi, l) = match self.admitted(measured) {
             Ok(joints) => joints,
-            Err(why) => return Ok(self.tick(t, f64::NAN, 0.0, 0, Status::Refused(why))),
+            Err(why) => return Ok(self.horizon.tick(t, f64::NAN, 0.0, 0, Status::Refused(why))),
         };
         let (j, a, b) = self.problem.robot.rate_model().coefficients(psi, l);
         let momentum = j * measured[5] + a * measured[3] + b * measured[4];
         let left = self.problem.duration - t;
         if left < self.settings.hold {
-            return Ok(self.tick(t, momentum, 0.0, 0, Status::Held));
+            return Ok(self.horizon.tick(t, momentum, 0.0, 0, Status::Held));
         }
         let [psi_ref, l_ref, u1, u2] = self.reference(t);
         let mut start = [psi, l, measured[2]];
@@ -214,7 +214,7 @@ impl Replanner {
         problem.accuracy = Accuracy::Steps(self.settings.rk4_steps);
         let (status, iterations) = self.replan(t, &problem, began);
         let spent = began.elapsed().as_secs_f64();
-        Ok(self.tick(t, momentum, spent, iterations, status))
+        Ok(self.horizon.tick(t, momentum, spent, iterations, status))
     }
 
     /// The measured joints, moved onto a limit they are within `tolerance` of; why not, in words, where the
@@ -318,17 +318,6 @@ impl Replanner {
             Status::Kept("the replan did not converge".into()),
             iterations,
         ))
-    }
-
-    /// The tick's record, with the energy of the plan in force from `t` on.
-    fn tick(&self, t: f64, momentum: f64, spent: f64, iterations: usize, status: Status) -> Tick {
-        Tick {
-            momentum,
-            energy_left: self.horizon.energy_left(t),
-            replan_time: spent,
-            iterations,
-            status,
-        }
     }
 }
 

@@ -148,13 +148,13 @@ impl TreeReplanner {
         }
         let r = match self.admitted(measured) {
             Ok(r) => r,
-            Err(why) => return Ok(self.tick(t, f64::NAN, 0.0, 0, Status::Refused(why))),
+            Err(why) => return Ok(self.horizon.tick(t, f64::NAN, 0.0, 0, Status::Refused(why))),
         };
         let (inertia, coupling) = self.problem.tree.momentum_map(&r);
         let momentum = inertia * theta_rate + dot(&coupling, rates);
         let left = self.problem.duration - t;
         if left < self.settings.hold {
-            return Ok(self.tick(t, momentum, 0.0, 0, Status::Held));
+            return Ok(self.horizon.tick(t, momentum, 0.0, 0, Status::Held));
         }
         let (r_ref, u_ref) = self.reference(t);
         let mut start = r.clone();
@@ -179,7 +179,7 @@ impl TreeReplanner {
         };
         let (status, iterations) = self.replan(t, &problem, began);
         let spent = began.elapsed().as_secs_f64();
-        Ok(self.tick(t, momentum, spent, iterations, status))
+        Ok(self.horizon.tick(t, momentum, spent, iterations, status))
     }
 
     /// The measured joints, moved onto a range they are within `tolerance` of; why not, in words, where the
@@ -277,17 +277,6 @@ impl TreeReplanner {
             Status::Kept("the replan did not converge".into()),
             iterations,
         ))
-    }
-
-    /// The tick's record, with the energy of the plan in force from `t` on.
-    fn tick(&self, t: f64, momentum: f64, spent: f64, iterations: usize, status: Status) -> Tick {
-        Tick {
-            momentum,
-            energy_left: self.horizon.energy_left(t),
-            replan_time: spent,
-            iterations,
-            status,
-        }
     }
 }
 
