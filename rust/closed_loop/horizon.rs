@@ -1,11 +1,51 @@
 //! What every shrinking-horizon replanner keeps, whatever its robot: the plans put in force, the one found too
-//! late (or out of iterations) that is the next tick's warm start, and the rule that puts a replan in force
-//! only where it came within its budget.
+//! late (or out of iterations) that is the next tick's warm start, the rules that put a replan in force (only
+//! where it came within its budget; one out of SQP iterations only where it already meets the target,
+//! [`Ending`]), and each tick's record.
 
 use std::time::Instant;
 
 use crate::closed_loop::motion::Motion;
-use crate::closed_loop::replanner::Status;
+use crate::closed_loop::replanner::{Status, Tick};
+
+/// The terminal residual `max |q(T) - q_f|` (rad, m) below which a replan that ran out of SQP iterations is
+/// put in force all the same (the real-time iteration): it is the best plan there is from the measured
+/// state, and the next tick improves it further. A stalled polish is never put in force.
+pub const IN_FORCE_RESIDUAL: f64 = 1e-6;
+
+/// How a replan's warm-started polish ended, for the rule of the real-time iteration (a bounded number of SQP
+/// iterations per tick, the rest on the next), whatever the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ending {
+    /// Converged, or out of iterations where it already meets the target within [`IN_FORCE_RESIDUAL`] and
+    /// every limit within the polish's tolerance: put in force.
+    InForce,
+    /// Out of iterations short of that: out of force, the next tick's warm start ([`Horizon::carry`]).
+    Carried,
+    /// Stalled with iterations left (the measured state has left the plan's basin): the continuation in the
+    /// limits, then the search.
+    Stalled,
+}
+
+impl Ending {
+    /// The ending of a polish that `converged` (or not) after `iterations` of at most `max_iterations`, its
+    /// end `residual` from the target and its worst `violation` of a limit against `tolerance`.
+    pub fn of(
+        converged: bool,
+        (iterations, max_iterations): (usize, usize),
+        residual: f64,
+        (violation, tolerance): (f64, f64),
+    ) -> Self {
+        let ran_out = iterations >= max_iterations;
+        if converged || (ran_out && residual <= IN_FORCE_RESIDUAL && violation <= tolerance) {
+            Self::InForce
+        } else if ran_out {
+            Self::Carried
+        } else {
+            Self::Stalled
+        }
+    }
+}
 
 /// A plan in force: its problem and knot values, and the joints' motion they make.
 pub trait Planned {
@@ -94,6 +134,25 @@ impl<S: Planned> Horizon<S> {
     /// The energy of the plan in force from `t` on.
     pub fn energy_left(&self, t: f64) -> f64 {
         self.in_force(t).motion().energy_from(t)
+    }
+
+    /// The record of a tick at `t` that estimated `momentum`, spent `spent` s and `iterations` SQP iterations
+    /// replanning, and did what `status` says, with the energy of the plan in force from `t` on.
+    pub fn tick(
+        &self,
+        t: f64,
+        momentum: f64,
+        spent: f64,
+        iterations: usize,
+        status: Status,
+    ) -> Tick {
+        Tick {
+            momentum,
+            energy_left: self.energy_left(t),
+            replan_time: spent,
+            iterations,
+            status,
+        }
     }
 }
 

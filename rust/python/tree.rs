@@ -15,6 +15,7 @@ use crate::planning::problem::tree::TreeProblem;
 use crate::planning::run::tree_plan::{
     plan_tree, plan_tree_from, polish_tree_from, TreeOptions, TreePlan,
 };
+use crate::planning::solvers::tree_polish::MAX_ITERATIONS;
 
 /// One field of a `hoprs.PlanarTree`, with a `TypeError` naming it when it has the wrong type.
 fn field<'py, T: FromPyObjectOwned<'py>>(
@@ -306,13 +307,15 @@ pub fn tree_plan<'py>(
         // Without the fallback a warm start is the polish alone, `None` where it does not converge (a motion
         // library's continuation tries its next neighbour rather than search).
         let plan = py.detach(|| match &initial {
-            Some(values) if !fallback => polish_tree_from(&problem, values).map(|polished| {
-                polished.converged.then_some(TreePlan {
-                    polished,
-                    swarms: 0,
-                    evaluations: 0,
+            Some(values) if !fallback => {
+                polish_tree_from(&problem, values, MAX_ITERATIONS).map(|polished| {
+                    polished.converged.then_some(TreePlan {
+                        polished,
+                        swarms: 0,
+                        evaluations: 0,
+                    })
                 })
-            }),
+            }
             Some(values) => plan_tree_from(&problem, options, values).map(Some),
             None => plan_tree(&problem, options).map(Some),
         })?;
