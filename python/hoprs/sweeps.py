@@ -1,7 +1,8 @@
 """Design studies beyond one machine: robot variants x targets planned as Dask tasks, gathered into one table.
 
-Each task is a chunk of rows through :func:`hoprs.plan_many` (numbered as rows of the whole study, so every
-row is the plan the local batch gives, bit for bit), on a ``dask.distributed`` cluster: a ``LocalCluster`` of
+Each task is a chunk of rows through :func:`hoprs.plan_many` (a planar tree's: :func:`hoprs.plan_trees`;
+numbered as rows of the whole study, so every row is the plan the local batch gives, bit for bit), on a
+``dask.distributed`` cluster: a ``LocalCluster`` of
 threads, one per core of this machine, by default, or the scheduler at an address. Needs the ``dask`` extra:
 ``pip install 'hoprs[dask]'`` (dask.distributed, pandas, pyarrow).
 """
@@ -20,7 +21,10 @@ import numpy as np
 import numpy.typing as npt
 
 from .batch import plan_many, target_rows
-from .config import Problem, Robot, Swarm, checked_int, two_joint
+from .config import Problem, Robot, Swarm, checked_int
+from .tree import PlanarTree
+from .tree_batch import plan_trees
+from .tree_planning import TreeProblem
 
 __all__ = ["sweep"]
 
@@ -52,6 +56,15 @@ def _robot_column(robot: Robot, name: str) -> float:
     return float(getattr(robot, name))
 
 
+def _tree_columns(tree: PlanarTree) -> dict[str, float]:
+    """A tree variant's parameters per row: each link's mass and inertia (the base's ``inf`` mass kept), by the
+    joint that carries it (``base`` for the base), and the momentum."""
+    links = ("base", *tree.joints)
+    columns = {f"mass_{link}": float(m) for link, m in zip(links, tree.masses, strict=True)}
+    columns |= {f"inertia_{link}": float(i) for link, i in zip(links, tree.inertias, strict=True)}
+    return columns | {"momentum": float(tree.momentum)}
+
+
 def _needs(module: str) -> Any:
     try:
         return importlib.import_module(module)
@@ -63,20 +76,26 @@ def _task(
     problem: Problem, swarm: Swarm | None, targets: Any, first: int, variant: int, options: dict[str, Any]
 ) -> Any:
     """One chunk of one robot variant: the table of its rows."""
-    batch = plan_many(problem, targets, swarm=swarm, first_index=first, **options)
-    table = batch.to_pandas()
-    table.insert(0, "row", np.arange(first, first + len(batch)))
+    if isinstance(problem.robot, PlanarTree):
+        base = TreeProblem.of(problem)
+        rows = [dataclasses.replace(base, target=tuple(float(v) for v in row)) for row in targets]
+        table = plan_trees(rows, first_index=first, **options).to_pandas()
+        columns = _tree_columns(problem.robot)
+    else:
+        table = plan_many(problem, targets, swarm=swarm, first_index=first, **options).to_pandas()
+        columns = {name: _robot_column(problem.two_joint_robot, name) for name in ROBOT_COLUMNS}
+    table.insert(0, "row", np.arange(first, first + len(targets)))
     table.insert(0, "variant", variant)
-    for name in ROBOT_COLUMNS:
-        table.insert(2, name, _robot_column(problem.two_joint_robot, name))
+    for name, value in reversed(columns.items()):
+        table.insert(2, name, value)
     return table
 
 
 def sweep(
-    problem: Problem | None,
+    problem: Problem[Robot] | Problem[PlanarTree] | None,
     targets: npt.ArrayLike,
     *,
-    robots: Sequence[Robot] | None = None,
+    robots: Sequence[Robot] | Sequence[PlanarTree] | None = None,
     swarm: Swarm | None = None,
     chunk: int = 250,
     scheduler: Any = None,
@@ -92,15 +111,27 @@ def sweep(
     ``__main__`` guard), a string is a scheduler's address, a ``distributed.Client`` is used as it is. ``out``
     writes the table as Parquet. ``options`` are the keywords of :func:`hoprs.plan_many` (``seed``, ``starts``, ...).
     A bad ``chunk`` raises ``ValueError``; a row that cannot be planned is a failed row of the table, as in
-    :func:`hoprs.plan_many`. Without the ``dask`` extra it raises ``ImportError`` saying what to install."""
+    :func:`hoprs.plan_many`. Without the ``dask`` extra it raises ``ImportError`` saying what to install.
+
+    A :class:`hoprs.PlanarTree`'s problem sweeps trees (``robots``: trees with the problem's joints, e.g. one
+    link heavier) over ``targets`` ``(K, k + 1)`` (every joint, then ``theta``) through :func:`hoprs.plan_trees`
+    (``options``: ``seed``, ``starts``, ``samples``; no ``swarm``); the table's robot columns are each link's
+    ``mass_<joint>`` and ``inertia_<joint>`` (``base`` for the base) and the ``momentum``."""
     distributed = _needs("dask.distributed")
     pandas = _needs("pandas")
     problem = Problem() if problem is None else problem
-    two_joint(problem)
-    variants = [problem.robot] if robots is None else list(robots)
-    if not variants or not all(isinstance(r, Robot) for r in variants):
-        raise TypeError("robots must be a non-empty sequence of hoprs.Robot")
-    goals = target_rows(targets)
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem must be a hoprs.Problem, got {type(problem).__name__}")
+    kind = PlanarTree if isinstance(problem.robot, PlanarTree) else Robot
+    variants: list[Any] = [problem.robot] if robots is None else list(robots)
+    if not variants or not all(isinstance(r, kind) for r in variants):
+        raise TypeError(f"robots must be a non-empty sequence of hoprs.{kind.__name__}, as the problem's robot is")
+    if kind is PlanarTree:
+        if swarm is not None:
+            raise TypeError("swarm: a tree's plan takes no swarm (hoprs.optimize plans a tree with its own)")
+        if any(tree.joints != problem.joints for tree in variants):
+            raise ValueError(f"robots must have the problem's joints {problem.joints}")
+    goals = target_rows(targets, "K", len(problem.joints) + 1)
     chunk = checked_int("chunk", chunk, 1, 10**9)
     if out is not None:
         _needs("pyarrow")
