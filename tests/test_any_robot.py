@@ -196,3 +196,20 @@ def test_the_two_joint_robots_planned_as_trees_reach_the_same_optimum(name: str)
     assert two_joint.ok and as_tree.breach <= 1e-10
     assert abs(as_tree.energy - two_joint.energy) <= 1e-9 * two_joint.energy
     np.testing.assert_allclose(as_tree.params, two_joint.params, atol=1e-7)
+
+
+def test_hoprs_mujoco_replays_and_flies_a_tree_as_mujoco_tree_does() -> None:
+    import hoprs.mujoco
+    from hoprs.mujoco_tree import replay_tree
+
+    start, target = CASES["knee_leg"]
+    plan = hoprs.optimize(hoprs.Problem(hoprs.Robot.from_mjcf(KNEE), duration=0.5, start=start, target=target))
+    flown = hoprs.mujoco.replay(plan, KNEE)
+    assert abs(flown.theta_error) < 1e-5
+    again = replay_tree(plan.motion, KNEE)
+    assert np.array_equal(flown.landing_error, again.landing_error)
+    with pytest.raises(TypeError, match="hip and leg name the two-joint robot's joints"):
+        hoprs.mujoco.replay(plan, KNEE, hip="hip")  # type: ignore[call-overload]
+    replanner = hoprs.TreeReplanner(plan.problem, rate=200.0)
+    with pytest.raises(TypeError, match="hip and leg name the two-joint robot's joints"):
+        hoprs.mujoco.fly(KNEE, replanner, leg="knee")  # type: ignore[call-overload]

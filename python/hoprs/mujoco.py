@@ -27,42 +27,25 @@ import copy
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, overload
 
 import numpy as np
 import numpy.typing as npt
 
-from .hop import checked_nonnegative as _nonnegative
+from ._mujoco_root import _disturbances, _flight_steps, _frozen, _pitches, _servo_options, _set_pitch, _spin
 from .hop import checked_positive as _positive
 from .mjcf import Joints, joints, load_model, mujoco_module
+from .mujoco_tree import TreeFlight, TreeReplay, fly_tree, replay_tree
 from .planning import simulate
+from .replan import Replanner
 from .results import Trajectory
+from .tree import TreeMotion
+from .tree_planning import TreeResult
+from .tree_replan import TreeReplanner
 
 __all__ = ["Flight", "Replay", "fly", "replay"]
 
 Array = npt.NDArray[np.float64]
-
-
-class _Root(Protocol):
-    """What the helpers below read of a robot's root: :class:`hoprs.mjcf.Joints` has it, and so does the root of
-    a planar tree (:mod:`hoprs.mujoco_tree`)."""
-
-    @property
-    def root(self) -> str: ...
-    @property
-    def root_body(self) -> int: ...
-    @property
-    def root_qpos(self) -> tuple[int, ...]: ...
-    @property
-    def root_dof(self) -> tuple[int, ...]: ...
-    @property
-    def pitch_sign(self) -> float: ...
-
-
-def _frozen(a: Any) -> Array:
-    out = np.array(a, dtype=np.float64)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True)
@@ -97,62 +80,6 @@ class Replay:
         )
 
 
-def _pitches(found: _Root, qpos: Array, rest: Array) -> Array:
-    """The body's angle about +y relative to its orientation at ``qpos0``, for every row of ``qpos``."""
-    if found.root == "planar":
-        at = found.root_qpos[2]
-        angles: Array = found.pitch_sign * (qpos[:, at] - rest[at])
-        return angles
-    at = found.root_qpos[0] + 3
-    w0, v0 = rest[at], -rest[at + 1 : at + 4]
-    w1, v1 = qpos[:, at], qpos[:, at + 1 : at + 4]
-    # The relative turn q * conj(q0); its angle about y from the rotation matrix's (x, z) entries.
-    w = w1 * w0 - v1 @ v0
-    v = w1[:, None] * v0 + w0 * v1 + np.cross(v1, v0)
-    x, y, z = v[:, 0], v[:, 1], v[:, 2]
-    r02 = 2 * (x * z + w * y)
-    r00 = 1 - 2 * (y * y + z * z)
-    out: Array = np.arctan2(r02, r00)
-    return out
-
-
-def _set_pitch(mujoco: Any, model: Any, found: _Root, qpos: Array, theta: float) -> None:
-    if found.root == "planar":
-        qpos[found.root_qpos[2]] = model.qpos0[found.root_qpos[2]] + found.pitch_sign * theta
-        return
-    start = found.root_qpos[0] + 3
-    turn = np.array([math.cos(theta / 2), 0.0, math.sin(theta / 2), 0.0])
-    out = np.zeros(4)
-    mujoco.mju_mulQuat(out, turn, np.asarray(model.qpos0[start : start + 4], dtype=np.float64))
-    qpos[start : start + 4] = out
-
-
-def _spin(mujoco: Any, model: Any, data: Any, found: _Root, momentum: float) -> None:
-    """Sets the root's velocity so that the robot, at rest in its joints, has zero linear momentum and the
-    angular momentum ``momentum`` about +y through its centre of mass."""
-    root = found.root_body
-    data.qvel[:] = 0.0
-    if momentum == 0.0:
-        return
-    mujoco.mj_forward(model, data)
-    if found.root == "free":
-        frame = data.xmat[root].reshape(3, 3)
-        data.qvel[found.root_dof[0] + 3 : found.root_dof[0] + 6] = frame.T @ np.array([0.0, 1.0, 0.0])
-    else:
-        data.qvel[found.root_dof[2]] = found.pitch_sign
-    mujoco.mj_forward(model, data)
-    mujoco.mj_subtreeVel(model, data)
-    drift = np.array(data.subtree_linvel[root], dtype=np.float64)
-    if found.root == "free":
-        data.qvel[found.root_dof[0] : found.root_dof[0] + 3] -= drift
-    else:
-        axes = np.array([data.xaxis[j] for j in _root_slides(model, found)])[:, [0, 2]]
-        data.qvel[list(found.root_dof[:2])] -= np.linalg.solve(axes.T, drift[[0, 2]])
-    mujoco.mj_forward(model, data)
-    mujoco.mj_subtreeVel(model, data)
-    data.qvel[:] *= momentum / float(data.subtree_angmom[root][1])
-
-
 def _own_inertia(mujoco: Any, model: Any, data: Any, dof: int) -> float:
     """The joint's own inertia, ``M[dof, dof]`` of the mass matrix (MuJoCo 3 and 4 differ in ``mj_fullM``)."""
     unit = np.zeros(model.nv)
@@ -160,10 +87,6 @@ def _own_inertia(mujoco: Any, model: Any, data: Any, dof: int) -> float:
     column = np.zeros(model.nv)
     mujoco.mj_mulM(model, data, column, unit)
     return float(column[dof])
-
-
-def _root_slides(model: Any, found: _Root) -> list[int]:
-    return [j for j in range(model.njnt) if int(model.jnt_dofadr[j]) in found.root_dof[:2]]
 
 
 def _own_copy(model: Any, hip: str | None, leg: str | None) -> tuple[Any, Any, Joints]:
@@ -174,19 +97,19 @@ def _own_copy(model: Any, hip: str | None, leg: str | None) -> tuple[Any, Any, J
     return mujoco, own, joints(own, hip=hip, leg=leg)
 
 
-def _servo_options(mujoco: Any, model: Any, step: float) -> None:
-    """``model``'s options for following a plan: the step, MuJoCo's RK4, constraints and the model's own
-    actuators off, and passive forces (the servos' springs and dampers) on."""
-    model.opt.timestep = step
-    model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
-    flags = mujoco.mjtDisableBit
-    model.opt.disableflags |= int(flags.mjDSBL_CONSTRAINT) | int(flags.mjDSBL_ACTUATION)
-    # The servos are passive forces: MuJoCo 3.2 switches them off as one flag, later versions as two.
-    for passive in ("mjDSBL_PASSIVE", "mjDSBL_SPRING", "mjDSBL_DAMPER"):
-        if hasattr(flags, passive):
-            model.opt.disableflags &= ~int(getattr(flags, passive))
+@overload
+def replay(
+    result: TreeResult | TreeMotion,
+    model: Any,
+    *,
+    hip: None = None,
+    leg: None = None,
+    timestep: float | None = None,
+    bandwidth: float | None = None,
+) -> TreeReplay: ...
 
 
+@overload
 def replay(
     result: Trajectory,
     model: Any,
@@ -195,14 +118,33 @@ def replay(
     leg: str | None = None,
     timestep: float | None = None,
     bandwidth: float | None = None,
-) -> Replay:
+) -> Replay: ...
+
+
+def replay(
+    result: Trajectory | TreeResult | TreeMotion,
+    model: Any,
+    *,
+    hip: str | None = None,
+    leg: str | None = None,
+    timestep: float | None = None,
+    bandwidth: float | None = None,
+) -> Replay | TreeReplay:
     """Executes the plan ``result`` (a :class:`hoprs.Result` or :class:`hoprs.Trajectory`) on the MJCF robot
     ``model`` (a path, MJCF text or a ``mujoco.MjModel``; ``hip`` and ``leg`` name its joints as in
     :meth:`hoprs.Robot.from_mjcf`) and returns what MuJoCo did.
 
     The robot starts at the plan's start state, joints at rest, with the plan's momentum about its centre of
     mass; the servos follow the plan to ``T``. ``timestep`` is MuJoCo's step [s] (default: the model's, made to
-    divide ``T``), ``bandwidth`` the servos' natural frequency [rad/s] (default ``0.1 / timestep``)."""
+    divide ``T``), ``bandwidth`` the servos' natural frequency [rad/s] (default ``0.1 / timestep``).
+
+    A planar tree's plan (a :class:`hoprs.TreeResult` or :class:`hoprs.TreeMotion`) is replayed by
+    :func:`hoprs.mujoco_tree.replay_tree` (its joints found by name; ``hip`` and ``leg`` not given)."""
+    if isinstance(result, TreeResult | TreeMotion):
+        if hip is not None or leg is not None:
+            raise TypeError("hip and leg name the two-joint robot's joints; a tree's are found by name")
+        motion = result.motion if isinstance(result, TreeResult) else result
+        return replay_tree(motion, model, timestep=timestep, bandwidth=bandwidth)
     if not isinstance(result, Trajectory):
         raise TypeError(f"result must be a hoprs.Result or hoprs.Trajectory, got {type(result).__name__}")
     began = time.perf_counter()
@@ -435,29 +377,36 @@ def _flown(
     return q, refs
 
 
-def _disturbances(replanner: Any, body_rate: Any, servo_lag: Any, noise: Any, seed: Any) -> tuple[float, float]:
-    """The true servo lag and the noise's standard deviation of a flight of ``replanner`` (fresh: it has not
-    stepped), each disturbance checked, naming it."""
-    if replanner.log:
-        raise ValueError("replanner must be fresh: it has stepped already (make a new one per flight)")
-    if isinstance(body_rate, bool) or not isinstance(body_rate, (int, float)) or not math.isfinite(body_rate):
-        raise ValueError(f"body_rate must be a finite float, got {body_rate!r}")
-    lag = _nonnegative("servo_lag", servo_lag)
-    sigma = _nonnegative("noise", noise)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed must be an int >= 0, got {seed!r}")
-    return lag, sigma
+@overload
+def fly(
+    model: Any,
+    replanner: TreeReplanner,
+    *,
+    body_rate: float = 0.0,
+    servo_lag: float = 0.0,
+    noise: float = 0.0,
+    seed: int = 0,
+    hip: None = None,
+    leg: None = None,
+    timestep: float | None = None,
+    bandwidth: float | None = None,
+) -> TreeFlight: ...
 
 
-def _flight_steps(duration: float, rate: float, timestep: float | None, own: float) -> tuple[float, int, int]:
-    """MuJoCo's step for a flight of ``duration`` s replanned ``rate`` times a second: ``timestep`` (default the
-    model's ``own``) made to divide the tick, then the flight; with the steps per tick and the flight's steps."""
-    step = _positive("timestep", timestep if timestep is not None else own)
-    tick_time = 1.0 / rate
-    every = max(1, round(tick_time / step))
-    step = tick_time / every
-    steps = max(1, round(duration / step))
-    return duration / steps, every, steps
+@overload
+def fly(
+    model: Any,
+    replanner: Replanner,
+    *,
+    body_rate: float = 0.0,
+    servo_lag: float = 0.0,
+    noise: float = 0.0,
+    seed: int = 0,
+    hip: str | None = None,
+    leg: str | None = None,
+    timestep: float | None = None,
+    bandwidth: float | None = None,
+) -> Flight: ...
 
 
 def fly(
@@ -472,7 +421,7 @@ def fly(
     leg: str | None = None,
     timestep: float | None = None,
     bandwidth: float | None = None,
-) -> Flight:
+) -> Flight | TreeFlight:
     """Flies ``replanner``'s problem on the MJCF robot ``model`` (a path, MJCF text or a ``mujoco.MjModel``)
     with the replanner in the loop, and its first plan open loop beside it.
 
@@ -484,9 +433,23 @@ def fly(
     believes to be its own ``servo_lag`` (0: none, the reference's velocity and acceleration fed forward as in
     :func:`replay`). The open loop sends the first plan's command led by the same believed lag. ``timestep``
     and ``bandwidth`` are :func:`replay`'s; the step is made to divide the tick as well. The replanner is
-    stepped in place: its :attr:`~hoprs.Replanner.log` is the flight's."""
-    from .replan import Replanner
+    stepped in place: its :attr:`~hoprs.Replanner.log` is the flight's.
 
+    A :class:`hoprs.TreeReplanner` flies its tree by :func:`hoprs.mujoco_tree.fly_tree` (``hip`` and ``leg`` not
+    given)."""
+    if isinstance(replanner, TreeReplanner):
+        if hip is not None or leg is not None:
+            raise TypeError("hip and leg name the two-joint robot's joints; a tree's are found by name")
+        return fly_tree(
+            model,
+            replanner,
+            body_rate=body_rate,
+            servo_lag=servo_lag,
+            noise=noise,
+            seed=seed,
+            timestep=timestep,
+            bandwidth=bandwidth,
+        )
     if not isinstance(replanner, Replanner):
         raise TypeError(f"replanner must be a hoprs.Replanner, got {type(replanner).__name__}")
     lag, sigma = _disturbances(replanner, body_rate, servo_lag, noise, seed)

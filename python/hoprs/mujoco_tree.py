@@ -20,9 +20,9 @@ import numpy as np
 import numpy.typing as npt
 
 from . import mjcf_tree
+from ._mujoco_root import _disturbances, _flight_steps, _frozen, _pitches, _servo_options, _set_pitch, _spin
 from .hop import checked_positive as _positive
 from .mjcf import load_model, mujoco_module
-from .mujoco import _disturbances, _flight_steps, _frozen, _pitches, _servo_options, _set_pitch, _spin
 from .tree import MAX_SAMPLES, TreeMotion
 
 __all__ = ["TreeFlight", "TreeReplay", "fly_tree", "replay_tree"]
