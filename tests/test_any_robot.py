@@ -210,6 +210,8 @@ def test_hoprs_mujoco_replays_and_flies_a_tree_as_mujoco_tree_does() -> None:
     assert np.array_equal(flown.landing_error, again.landing_error)
     with pytest.raises(TypeError, match="hip and leg name the two-joint robot's joints"):
         hoprs.mujoco.replay(plan, KNEE, hip="hip")  # type: ignore[call-overload]
-    replanner = hoprs.TreeReplanner(plan.problem, rate=200.0)
+    problem = hoprs.Problem(hoprs.Robot.from_mjcf(KNEE), duration=0.5, start=start, target=target)
+    replanner = hoprs.TreeReplanner(problem, rate=200.0)  # a tree's Problem, as its TreeProblem
+    assert replanner.problem == hoprs.TreeProblem.of(problem) == plan.problem
     with pytest.raises(TypeError, match="hip and leg name the two-joint robot's joints"):
         hoprs.mujoco.fly(KNEE, replanner, leg="knee")  # type: ignore[call-overload]

@@ -20,7 +20,8 @@ import numpy.typing as npt
 
 from . import _hoprs
 from .closed_loop import ClosedLoop, Tick, measured
-from .config import checked_int
+from .config import Problem, checked_int
+from .tree import PlanarTree
 from .tree_planning import TreeProblem, TreeResult, plan_tree
 
 __all__ = ["TreeReplanner"]
@@ -60,7 +61,7 @@ class TreeReplanner(ClosedLoop):
 
     def __init__(
         self,
-        problem: TreeProblem,
+        problem: TreeProblem | Problem[PlanarTree],
         rate: float = 200.0,
         *,
         plan: TreeResult | None = None,
@@ -74,8 +75,13 @@ class TreeReplanner(ClosedLoop):
         iterations: int | None = None,
         search: bool = True,
     ) -> None:
+        if isinstance(problem, Problem) and isinstance(problem.robot, PlanarTree):
+            problem = TreeProblem.of(problem)
         if not isinstance(problem, TreeProblem):
-            raise TypeError(f"problem must be a hoprs.TreeProblem, got {type(problem).__name__}")
+            raise TypeError(
+                f"problem must be a hoprs.TreeProblem or a hoprs.Problem of a hoprs.PlanarTree, got "
+                f"{type(problem).__name__}"
+            )
         self.problem = problem
         self._settle(
             problem.duration,
