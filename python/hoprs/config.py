@@ -196,8 +196,8 @@ class Problem(Generic[R]):
     ``start`` and ``target`` give every joint of ``robot.joints`` and ``theta`` (a target must be given),
     ``start_controls`` one rate per joint, the tree's ranges (:meth:`hoprs.PlanarTree.with_limits`) hold, and
     :func:`hoprs.optimize` plans it as its :class:`hoprs.TreeProblem` (:meth:`hoprs.TreeProblem.of`) into a
-    :class:`hoprs.TreeResult`. Such a problem takes splines and fixed RK4
-    steps only (``penalty``, ``rk4_tolerance``, ``basis`` and ``harmonics`` at their defaults).
+    :class:`hoprs.TreeResult`. Such a problem takes splines and fixed RK4 steps only (``penalty``,
+    ``rk4_tolerance``, ``basis`` and ``harmonics`` at their defaults).
 
     A value of the wrong type raises ``TypeError``, one outside its range ``ValueError`` (``intervals`` in
     ``[2, 1000]``, ``duration`` finite and > 0, a ``start`` or ``target`` within the hip's and the leg's
