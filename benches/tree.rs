@@ -252,6 +252,8 @@ fn cold_plans(c: &mut Criterion) {
             Some((-1.0, 1.0)),
             Some((0.0, 2.4)),
         ],
+        speeds: vec![None; 4],
+        accelerations: vec![None; 4],
         steps: POLISH_STEPS,
     };
     let options = TreeOptions {

@@ -187,4 +187,6 @@ def tree_plan(
     parallel: bool,
     initial: list[float] | None = None,
     start_controls: list[float] | None = None,
+    speeds: list[float | None] | None = None,
+    accelerations: list[float | None] | None = None,
 ) -> dict[str, Any]: ...

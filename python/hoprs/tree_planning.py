@@ -1,7 +1,7 @@
 """Planning a planar tree's motion (SPEC, "Any planar tree"): :class:`TreeProblem` names the target of every
 joint and of ``theta``, and :func:`hoprs.optimize` plans it into a :class:`TreeResult`: the exact constrained
 optimum ``min sum_j integral u_j^2 dt`` subject to every joint's end, ``theta(T) = theta_f`` and every joint's
-range at every instant, found by independent particle swarms over the knot values that meet the joints' ends,
+range, speed and acceleration bound at every instant, found by independent particle swarms over the knot values that meet the joints' ends,
 each best polished by SQP."""
 
 from __future__ import annotations
@@ -34,6 +34,10 @@ Ranges = Union[  # noqa: UP007
     Mapping[str, Union[tuple[float, float], None]],  # noqa: UP007
     Sequence[Union[tuple[float, float], None]],  # noqa: UP007
 ]
+#: The joints' speed (or acceleration) bounds: ``None`` (none), ``{joint: bound or None}`` (a joint left out has
+#: none), or one bound or ``None`` per joint in ``tree.joints`` order; each bound ``> 0`` (rad/s or m/s, rad/s^2
+#: or m/s^2), held as ``|u_j(t)| <= bound`` (``|du_j/dt| <= bound``) at every instant.
+Bounds = Union[None, Mapping[str, Union[float, None]], Sequence[Union[float, None]]]  # noqa: UP007
 
 
 def _number(name: str, value: Any) -> float:
@@ -117,6 +121,35 @@ def _ranges(tree: PlanarTree, value: Ranges) -> tuple[tuple[float, float] | None
     return tuple(out)
 
 
+def _bounds(tree: PlanarTree, name: str, value: Bounds) -> tuple[float | None, ...]:
+    """A speed or acceleration field as one bound or ``None`` per joint, in ``tree.joints`` order."""
+    k = len(tree.joints)
+    if value is None:
+        return (None,) * k
+    if isinstance(value, Sequence | np.ndarray) and not isinstance(value, (str, bytes)):
+        if len(value) != k:
+            raise ValueError(f"TreeProblem.{name} must have one entry per joint {tree.joints}, got {len(value)}")
+        value = dict(zip(tree.joints, value, strict=True))
+    if not isinstance(value, Mapping):
+        raise TypeError(
+            f"TreeProblem.{name} must be None, a mapping by joint or one bound per joint, got {type(value).__name__}"
+        )
+    unknown = sorted(set(value) - set(tree.joints))
+    if unknown:
+        raise ValueError(f"TreeProblem.{name} names joints the tree does not have: {unknown} (it has {tree.joints})")
+    out: list[float | None] = []
+    for joint in tree.joints:
+        bound = value.get(joint)
+        if bound is None:
+            out.append(None)
+            continue
+        b = _number(f"TreeProblem.{name}[{joint!r}]", bound)
+        if b <= 0:
+            raise ValueError(f"TreeProblem.{name}[{joint!r}] must be > 0, got {b}")
+        out.append(b)
+    return tuple(out)
+
+
 @storage.savable
 @dataclass(frozen=True)
 class TreeProblem:
@@ -130,7 +163,11 @@ class TreeProblem:
     planned from mid-flight (the energy then gains a linear and a constant term). ``ranges``: each joint's
     position range held at every instant: ``"tree"`` (the tree's own, read from the MJCF ``range``), ``None``,
     ``{joint: (low, high)}`` or one ``(low, high)`` or ``None`` per joint in order. A start or target outside
-    its range raises :class:`hoprs.InfeasibleError` when planned."""
+    its range raises :class:`hoprs.InfeasibleError` when planned. ``speed`` and ``acceleration`` bound each
+    joint's rate ``|u_j(t)| <= speed[j]`` and its slope ``|du_j/dt| <= acceleration[j]`` at every instant
+    (``None``, ``{joint: bound}`` or one bound or ``None`` per joint in order; rad/s, rad/s^2 for hinges, m/s,
+    m/s^2 for slides); a start rate beyond its speed bound, or a joint no motion within its bounds brings to its
+    target, raises :class:`hoprs.InfeasibleError` when planned."""
 
     tree: PlanarTree
     target: State
@@ -141,6 +178,8 @@ class TreeProblem:
     ranges: Ranges = "tree"
     rk4_steps: int = 200
     start_controls: Mapping[str, float] | Sequence[float] | None = None
+    speed: Bounds = None
+    acceleration: Bounds = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.tree, PlanarTree):
@@ -158,6 +197,8 @@ class TreeProblem:
         object.__setattr__(self, "ranges", _ranges(self.tree, self.ranges))
         object.__setattr__(self, "rk4_steps", checked_int("TreeProblem.rk4_steps", self.rk4_steps, 1, 10_000_000))
         object.__setattr__(self, "start_controls", _rates(self.tree, self.start_controls))
+        object.__setattr__(self, "speed", _bounds(self.tree, "speed", self.speed))
+        object.__setattr__(self, "acceleration", _bounds(self.tree, "acceleration", self.acceleration))
 
     @property
     def rates(self) -> tuple[float, ...]:
@@ -175,6 +216,14 @@ class TreeProblem:
         )
 
     @property
+    def bounds(self) -> tuple[tuple[float | None, ...], tuple[float | None, ...]]:
+        """``(speed, acceleration)`` as checked: one bound or ``None`` per joint each."""
+        return (
+            cast(tuple[Union[float, None], ...], self.speed),  # noqa: UP007
+            cast(tuple[Union[float, None], ...], self.acceleration),  # noqa: UP007
+        )
+
+    @property
     def dimension(self) -> int:
         """``k (N - 1)``: the length of ``params``."""
         return len(self.tree.joints) * (self.intervals - 1)
@@ -185,7 +234,8 @@ class TreeResult:
     """A tree's planned motion: ``params`` ``(k (N - 1),)`` (one joint's knot values after the other, in
     ``tree.joints`` order), its ``energy`` (``sum_j integral u_j^2 dt``, exact), ``final_state`` ``(k + 1,)``
     (the joints then ``theta``, on the problem's RK4 steps), ``multiplier`` (``theta(T)``'s: about ``-dE /
-    dtheta_f``), ``breach`` (the largest breach of a range at any instant, 0 where all hold), ``iterations``
+    dtheta_f``), ``breach`` (the largest breach of a range, a speed or an acceleration bound at any instant, 0
+    where all hold), ``iterations``
     of the kept polish, ``swarms`` and ``evaluations`` of the search, and ``motion``, the flight sampled at
     ``t``, ``q`` ``(samples, k + 1)`` and ``u`` ``(samples, k)``."""
 
@@ -227,15 +277,22 @@ class TreeResult:
         return storage.read(path, cls)
 
     def summary(self) -> str:
-        """The plan in a few lines: energy, each joint's and ``theta``'s end against its target, the ranges."""
+        """The plan in a few lines: energy, each joint's and ``theta``'s end against its target, the ranges, the
+        speed and acceleration bounds (each with the largest reached)."""
         names = (*self.joints, "theta")
         _, target, ranges = self.problem.values
+        speeds, accelerations = self.problem.bounds
         width = max(len(n) for n in names)
         lines = [f"energy {self.energy:.10g}, {self.swarms} swarms, {self.evaluations} evaluations"]
         for j, name in enumerate(names):
             span = ranges[j] if j < len(self.joints) else None
             lowest, highest = self.q[:, j].min(), self.q[:, j].max()
             bound = f"  range [{span[0]:g}, {span[1]:g}]" if span else ""
+            if j < len(self.joints) and speeds[j] is not None:
+                bound += f"  speed |u| <= {speeds[j]:g} (reached {np.abs(self.u[:, j]).max():.4g})"
+            if j < len(self.joints) and accelerations[j] is not None:
+                slope = np.abs(np.gradient(self.u[:, j], self.t)).max()
+                bound += f"  acceleration |du/dt| <= {accelerations[j]:g} (about {slope:.4g})"
             lines.append(
                 f"{name:<{width}}  end {self.final_state[j]: .10f} (target {target[j]: .10f})  "
                 f"spans [{lowest:.4g}, {highest:.4g}]{bound}"
@@ -257,7 +314,8 @@ def plan_tree(
     values ``(k (N - 1),)``, e.g. a nearby target's ``params``) is a warm start: the polish alone runs from
     there (moved onto the motions that meet every joint's end) and ``swarms`` is 0; where it does not
     converge, the search runs as without it. Raises :class:`hoprs.InfeasibleError` where a start or target
-    lies outside its range or ``theta_f`` beyond the reach of ``theta(T)`` within the ranges (the message
+    lies outside its range, a start rate beyond its speed bound, a joint's target beyond what its speed and
+    acceleration bounds allow, or ``theta_f`` beyond the reach of ``theta(T)`` within the limits (the message
     gives the reach found), :class:`hoprs.UndecidedError` where no polish converged and the reach found does
     not exclude the target."""
     if not isinstance(problem, TreeProblem):
@@ -286,6 +344,8 @@ def plan_tree(
         parallel=bool(parallel),
         initial=warm,
         start_controls=list(problem.rates),
+        speeds=list(problem.bounds[0]),
+        accelerations=list(problem.bounds[1]),
     )
     motion = problem.tree.simulate(
         raw["params"],

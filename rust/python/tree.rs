@@ -260,9 +260,10 @@ pub fn tree_flight<'py>(
     })
 }
 
-/// Plans a minimum-energy motion of the tree to `target` (joints then theta) within the joints' `ranges`.
+/// Plans a minimum-energy motion of the tree to `target` (joints then theta) within the joints' `ranges`,
+/// `speeds` and `accelerations` (one bound or `None` per joint each).
 #[pyfunction]
-#[pyo3(signature = (tree, *, duration, intervals, start, target, momentum, ranges, steps, seed, starts, parallel, initial=None, start_controls=None))]
+#[pyo3(signature = (tree, *, duration, intervals, start, target, momentum, ranges, steps, seed, starts, parallel, initial=None, start_controls=None, speeds=None, accelerations=None))]
 #[allow(clippy::needless_pass_by_value)] // pyo3 hands extracted arguments over by value
 #[allow(clippy::too_many_arguments)]
 pub fn tree_plan<'py>(
@@ -280,10 +281,13 @@ pub fn tree_plan<'py>(
     parallel: bool,
     initial: Option<Vec<f64>>,
     start_controls: Option<Vec<f64>>,
+    speeds: Option<Vec<Option<f64>>>,
+    accelerations: Option<Vec<Option<f64>>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
         let tree = extract_tree(tree)?;
-        let start_controls = start_controls.unwrap_or_else(|| vec![0.0; tree.joints()]);
+        let k = tree.joints();
+        let start_controls = start_controls.unwrap_or_else(|| vec![0.0; k]);
         let problem = TreeProblem {
             tree,
             duration,
@@ -293,6 +297,8 @@ pub fn tree_plan<'py>(
             start_controls,
             momentum,
             ranges,
+            speeds: speeds.unwrap_or_else(|| vec![None; k]),
+            accelerations: accelerations.unwrap_or_else(|| vec![None; k]),
             steps,
         };
         let options = TreeOptions {

@@ -59,8 +59,10 @@ impl TreeReplanCore {
         search: bool,
     ) -> PyResult<Self> {
         guard(|| {
+            let tree = extract_tree(tree)?;
+            let k = tree.joints();
             let problem = TreeProblem {
-                tree: extract_tree(tree)?,
+                tree,
                 duration,
                 intervals,
                 start,
@@ -68,6 +70,8 @@ impl TreeReplanCore {
                 start_controls,
                 momentum,
                 ranges,
+                speeds: vec![None; k],
+                accelerations: vec![None; k],
                 steps,
             };
             let settings = TreeSettings {

@@ -12,4 +12,5 @@ pub mod objective;
 pub mod subspace;
 pub mod trajectory;
 pub mod tree;
+pub mod tree_motors;
 pub mod tree_ranges;

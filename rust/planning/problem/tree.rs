@@ -11,6 +11,9 @@
 //! affine in its knot values, `u_j = s_j phi_0 + sum_m lambda_jm phi_m` ([`SplineBasis`]): the end rows' right
 //! side loses `s_j integral phi_0`, the positions gain `s_j Phi_0(t)`, and the energy gains the linear term
 //! `2 s_j g_0^T lambda_j` and a constant. With every `s_j = 0` each is computed exactly as without them.
+//!
+//! A joint's speed `u_j(t)` and acceleration `du_j/dt` are linear in its knot values too: a bound on either is
+//! a pair of linear inequalities at each instant ([`crate::planning::problem::tree_motors`]).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -39,6 +42,10 @@ pub struct TreeProblem {
     pub momentum: f64,
     /// Per joint, its range `(low, high)` held at every instant, or `None`.
     pub ranges: Vec<Option<(f64, f64)>>,
+    /// Per joint, its speed bound `s_j`: `|u_j(t)| <= s_j` at every instant, or `None`.
+    pub speeds: Vec<Option<f64>>,
+    /// Per joint, its acceleration bound `a_j`: `|du_j/dt| <= a_j` at every instant, or `None`.
+    pub accelerations: Vec<Option<f64>>,
     /// RK4 steps of the flight.
     pub steps: usize,
 }
@@ -84,6 +91,7 @@ impl TreeProblem {
                 }
             }
         }
+        self.validate_motors()?;
         if self.steps == 0 || self.steps > 10_000_000 {
             return Err(HoprsError::invalid(
                 "steps",
@@ -92,6 +100,54 @@ impl TreeProblem {
             ));
         }
         Ok(())
+    }
+
+    /// Checks the speed and acceleration bounds: one entry per joint, each finite and `> 0`, and every joint's
+    /// start rate within its speed bound (the control starts there: no motion from it holds the bound).
+    fn validate_motors(&self) -> Result<()> {
+        let k = self.tree.joints();
+        for (field, bounds) in [
+            ("speeds", &self.speeds),
+            ("accelerations", &self.accelerations),
+        ] {
+            if bounds.len() != k {
+                return Err(HoprsError::Shape {
+                    field: field.into(),
+                    expected: k,
+                    got: bounds.len(),
+                });
+            }
+            for (j, bound) in bounds.iter().enumerate() {
+                if let Some(b) = *bound {
+                    if !(b.is_finite() && b > 0.0) {
+                        return Err(HoprsError::invalid(
+                            &format!("{field}[{j}]"),
+                            "finite and > 0",
+                            b,
+                        ));
+                    }
+                }
+            }
+        }
+        for (j, speed) in self.speeds.iter().enumerate() {
+            let rate = self.start_rate(j);
+            if let Some(s) = *speed {
+                if rate.abs() > s {
+                    return Err(HoprsError::Infeasible(format!(
+                        "start_controls[{j}] = {rate} is beyond joint {j}'s speed bound speeds[{j}] = {s}: \
+                         the motion starts there"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// True where any joint has a range, a speed or an acceleration bound.
+    pub fn limited(&self) -> bool {
+        self.ranges.iter().any(Option::is_some)
+            || self.speeds.iter().any(Option::is_some)
+            || self.accelerations.iter().any(Option::is_some)
     }
 
     /// The controls' spline basis.
@@ -174,11 +230,13 @@ impl TreeProblem {
         h
     }
 
-    /// The largest breach of a range at any instant (zero where every range holds): at the extremes of each
-    /// joint's position, where it is highest and lowest.
+    /// The largest breach of a range, a speed or an acceleration bound at any instant (zero where every one
+    /// holds): at the extremes of each joint's position, rate and rate's slope, where each is highest and
+    /// lowest.
     pub fn breach(&self, basis: &SplineBasis, values: &[f64]) -> f64 {
         let mut worst = 0.0_f64;
         self.range_breaches(basis, values, |high, low| worst = worst.max(high).max(low));
+        self.motor_breaches(basis, values, |high, low| worst = worst.max(high).max(low));
         worst
     }
 }

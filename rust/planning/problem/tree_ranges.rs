@@ -24,16 +24,31 @@ pub struct Envelope {
     pub weight: f64,
 }
 
-/// One range row: `sign (r_j(t) - bound) <= 0`, `sign` `+1` for the high bound.
+/// What of a joint a row bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// Its position `r_j(t)`, within its range.
+    Position,
+    /// Its rate `u_j(t)`, within its speed bound.
+    Speed,
+    /// Its rate's slope `du_j/dt`, within its acceleration bound.
+    Acceleration,
+}
+
+/// One limit row: `sign (f(t) - bound) <= 0` of a joint's position, speed or acceleration `f`, `sign` `+1` for
+/// the high bound.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RangeRow {
     /// The joint.
     pub joint: usize,
+    /// What of it the row bounds.
+    pub quantity: Quantity,
     /// The instant.
     pub time: f64,
-    /// `d r_j(t) / d lambda_j`: `Phi_m(t)`.
+    /// `d f(t) / d lambda_j`: `Phi_m(t)` for a position, `phi_m(t)` for a speed, `phi_m'(t)` for an
+    /// acceleration.
     pub row: Vec<f64>,
-    /// `sign (r_j(t) - bound)`: the breach where positive.
+    /// `sign (f(t) - bound)`: the breach where positive.
     pub breach: f64,
     /// `+1` (the high bound) or `-1` (the low).
     pub sign: f64,
@@ -43,7 +58,7 @@ pub struct RangeRow {
 
 /// Rows further than this share of the range from their bound are left out: a step that far is cut by the
 /// line search (whose breach is the exact one) and the next iteration reads the rows again.
-const NEAR: f64 = 0.25;
+pub(crate) const NEAR: f64 = 0.25;
 
 impl TreeProblem {
     /// The rows of every ranged joint near its bounds at `values`: one at each highest (lowest) point of its
@@ -77,6 +92,7 @@ impl TreeProblem {
                     if breach >= near {
                         rows.push(RangeRow {
                             joint: j,
+                            quantity: Quantity::Position,
                             time,
                             row,
                             breach,
@@ -174,7 +190,7 @@ fn extremes(basis: &SplineBasis, rate: f64, own: &[f64]) -> Vec<(f64, f64)> {
 
 /// `per_interval` equally spaced times in each knot interval, its knots among them, the flight's ends not
 /// (the positions there are the start and the target, fixed).
-fn sample_times(basis: &SplineBasis, per_interval: usize) -> Vec<f64> {
+pub(crate) fn sample_times(basis: &SplineBasis, per_interval: usize) -> Vec<f64> {
     let knots = basis.knots();
     let mut times = Vec::new();
     if per_interval == 0 {

@@ -6,7 +6,8 @@
 //! it, and the plan is undecided within it.
 //!
 //! The search's cost is Eq. 6's with the joints' ends exact: `E + mu (theta(T) - theta_f)^2 + mu sum breach^2`
-//! (each bound's worst breach at the position's extremes), on a coarse integrator ([`SEARCH_STEPS_PER_INTERVAL`]
+//! (each bound's worst breach at the extremes of the position, the rate and its slope); a joint whose speed or
+//! acceleration bound leaves no motion to its target is refused first ([`joints_admit`]), on a coarse integrator ([`SEARCH_STEPS_PER_INTERVAL`]
 //! RK4 steps per interval): the swarms pick a basin.
 
 use std::cell::RefCell;
@@ -20,6 +21,7 @@ use crate::optim::Objective;
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::run::options::SETTLE;
 use crate::planning::run::rounds::Known;
+use crate::planning::solvers::tree_admit::joints_admit;
 use crate::planning::solvers::tree_polish::{
     polish_tree, polish_tree_until, TreeOutcome, TreePolished,
 };
@@ -117,10 +119,13 @@ impl Objective for SearchCost<'_> {
         let controls = self.coarse.controls(&self.basis, lambda.as_slice());
         let miss = controls.fly_theta(self.coarse.steps) - self.problem.target[k];
         let mut breaches = 0.0;
+        let mut add = |high: f64, low: f64| {
+            breaches += high.max(0.0).powi(2) + low.max(0.0).powi(2);
+        };
         self.coarse
-            .range_breaches(&self.basis, lambda.as_slice(), |high, low| {
-                breaches += high.max(0.0).powi(2) + low.max(0.0).powi(2);
-            });
+            .range_breaches(&self.basis, lambda.as_slice(), &mut add);
+        self.coarse
+            .motor_breaches(&self.basis, lambda.as_slice(), &mut add);
         controls.energy() + PENALTY * (miss * miss + breaches)
     }
 }
@@ -166,6 +171,7 @@ pub fn plan_tree(problem: &TreeProblem, options: TreeOptions) -> Result<TreePlan
             options.starts,
         ));
     }
+    joints_admit(problem)?;
     let subspace = EndSubspace::new(problem)?;
     let coarse = TreeProblem {
         steps: SEARCH_STEPS_PER_INTERVAL * problem.intervals,
@@ -290,15 +296,21 @@ fn verdict(
     last: Option<&TreePolished>,
 ) -> Result<HoprsError> {
     let k = problem.tree.joints();
+    // The messages name the speed and acceleration bounds only where there are some.
+    let limits = if problem.motors().is_empty() {
+        "range"
+    } else {
+        "range, speed and acceleration bound"
+    };
     // No polish met the target within the ranges: where theta(T)'s reach from every start falls short of it,
     // the request is refused with the reach found.
-    let reach = if problem.ranges.iter().any(Option::is_some) {
+    let reach = if problem.limited() {
         let found = tree_reach(problem, starts)?;
         if found.starts > 0
             && !(found.low - REACHED..=found.high + REACHED).contains(&problem.target[k])
         {
             return Ok(HoprsError::Infeasible(format!(
-                "theta target {:.6} rad is out of reach: within every joint's range theta(T) spans \
+                "theta target {:.6} rad is out of reach: within every joint's {limits} theta(T) spans \
                  [{:.8}, {:.8}] rad (its extremes found by SQP ascent from {} starts: the least-energy motion \
                  that meets the joints' ends, the {} swarms' bests and where their polishes stopped)",
                 problem.target[k], found.low, found.high, found.starts, swarms
@@ -310,7 +322,7 @@ fn verdict(
     };
     Ok(HoprsError::Undecided(format!(
             "no polish of {} swarms' bests converged to a motion that meets the target within every joint's \
-             range (the last stopped {:.3e} rad from theta_f, {:.3e} beyond a range){}: the search cannot \
+             {limits} (the last stopped {:.3e} rad from theta_f, {:.3e} beyond a range){}: the search cannot \
              tell whether one exists",
             swarms,
             last.map_or(f64::NAN, |p| (p.final_state[k] - problem.target[k]).abs()),

@@ -15,6 +15,7 @@ pub mod reach;
 pub mod refusal;
 pub mod search;
 pub mod sqp;
+pub mod tree_admit;
 pub mod tree_polish;
 pub mod tree_program;
 pub mod tree_reach;

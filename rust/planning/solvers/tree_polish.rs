@@ -277,7 +277,7 @@ pub fn polish_tree_until(
             return Ok(TreeOutcome::Joined(known));
         }
         let miss = point.flight.final_state[k] - theta_f;
-        let rows = problem.range_rows(&polish.basis, point.x.as_slice(), SAMPLES);
+        let rows = problem.limit_rows(&polish.basis, point.x.as_slice(), SAMPLES);
         // The envelopes' weights are the bounds' multipliers: carried from the last iteration, then those of
         // this iteration's program once (an extreme that became active or left the set changes them).
         let carried_mu = carried(&rows, &last, spacing);

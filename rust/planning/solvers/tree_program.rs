@@ -1,11 +1,11 @@
 //! One quadratic program of a tree's SQP (the polish and the reach of `theta(T)`): `min g^T d + d^T H d / 2`
-//! subject to linear equalities, by the null-space method, and the joints' range rows as inequalities, as a
+//! subject to linear equalities, by the null-space method, and the joints' limit rows (ranges, speeds, accelerations) as inequalities, as a
 //! least distance program ([`least_distance`]).
 
 use nalgebra::{DMatrix, DVector};
 
 use crate::optim::nnls::least_distance;
-use crate::planning::problem::tree_ranges::RangeRow;
+use crate::planning::problem::tree_ranges::{Quantity, RangeRow};
 
 /// One quadratic program's solution: the step, the equalities' and the range rows' multipliers.
 pub struct Step {
@@ -99,27 +99,29 @@ pub fn range_matrix(rows: &[RangeRow], n: usize, d: usize) -> (DMatrix<f64>, DVe
     (e, f)
 }
 
-/// A bound pressed at a moving extreme: `(joint, sign, time, multiplier)`.
-pub type Pressed = (usize, f64, f64, f64);
+/// A bound pressed at a moving extreme: `(joint, quantity, sign, time, multiplier)`.
+pub type Pressed = (usize, Quantity, f64, f64, f64);
 
 /// The bounds a program's solution presses at moving extremes (a positive multiplier), for [`carried`].
 pub fn pressed(rows: &[RangeRow], mu: &DVector<f64>) -> Vec<Pressed> {
     rows.iter()
         .zip(mu.iter())
         .filter(|(row, &mu)| row.envelope.is_some() && mu > 0.0)
-        .map(|(row, &mu)| (row.joint, row.sign, row.time, mu))
+        .map(|(row, &mu)| (row.joint, row.quantity, row.sign, row.time, mu))
         .collect()
 }
 
 /// A bound's multiplier at a moving extreme, carried over from the last iteration's at the same joint's
-/// same bound within `spacing` (the extreme moves with the step): the weight of its envelope's curvature.
+/// same bound of the same quantity within `spacing` (the extreme moves with the step): the weight of its
+/// envelope's curvature.
 pub fn carried(rows: &[RangeRow], last: &[Pressed], spacing: f64) -> Vec<f64> {
     rows.iter()
         .map(|row| {
             last.iter()
-                .filter(|&&(joint, sign, time, _)| {
+                .filter(|&&(joint, quantity, sign, time, _)| {
                     row.envelope.is_some()
                         && joint == row.joint
+                        && quantity == row.quantity
                         && sign.total_cmp(&row.sign).is_eq()
                         && (time - row.time).abs() < spacing
                 })

@@ -54,7 +54,7 @@ impl Ascent<'_> {
             if self.problem.breach(&self.basis, x.as_slice()) <= HELD {
                 return Some(x);
             }
-            let rows = self.problem.range_rows(&self.basis, x.as_slice(), SAMPLES);
+            let rows = self.problem.limit_rows(&self.basis, x.as_slice(), SAMPLES);
             let (e, f) = range_matrix(&rows, n, d);
             let keep = DVector::zeros(self.ends.nrows());
             let step = program(
@@ -91,7 +91,7 @@ impl Ascent<'_> {
         let spacing = self.problem.duration / (self.problem.intervals * SAMPLES) as f64;
         let mut last: Vec<Pressed> = Vec::new();
         for _ in 0..MAX_STEPS {
-            let rows = self.problem.range_rows(&self.basis, x.as_slice(), SAMPLES);
+            let rows = self.problem.limit_rows(&self.basis, x.as_slice(), SAMPLES);
             let (e, f) = range_matrix(&rows, n, d);
             let keep = DVector::zeros(self.ends.nrows());
             // The bounds pressed at moving extremes curve the set the ascent climbs in: their envelopes'
