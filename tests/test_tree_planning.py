@@ -10,23 +10,12 @@ import re
 import numpy as np
 import pytest
 from scipy.integrate import quad
-from scipy.interpolate import CubicSpline
-from scipy.optimize import minimize
 from tree_cases import CASES, EXAMPLES, problem_of, tree_of
+from tree_reference import slsqp_energy, splines
 
 import hoprs
 
 pytest.importorskip("mujoco")
-
-
-def splines(problem: hoprs.TreeProblem, params: np.ndarray) -> list[CubicSpline]:
-    """Each joint's rate as SciPy's natural cubic spline through zero at both ends and its knot values."""
-    knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
-    per = problem.intervals - 1
-    return [
-        CubicSpline(knots, np.r_[0.0, params[j * per : (j + 1) * per], 0.0], bc_type="natural")
-        for j in range(len(problem.tree.joints))
-    ]
 
 
 @pytest.fixture(scope="module", params=list(CASES))
@@ -97,59 +86,6 @@ def test_an_explicit_seed_gives_the_same_plan_at_any_thread_count() -> None:
     problem = problem_of("quadruped")
     one, many = hoprs.optimize(problem, seed=3, parallel=False), hoprs.optimize(problem, seed=3, parallel=True)
     assert np.array_equal(one.params, many.params) and one.energy == many.energy
-
-
-def slsqp_energy(problem: hoprs.TreeProblem, start: np.ndarray) -> float | None:
-    """SciPy's SLSQP on a SciPy-only flight: SciPy's natural splines, ``theta(T)`` by 8-point Gauss-Legendre on 40
-    pieces of the body rate (the map from the tree's vectors), the energy exactly (4 points per knot interval
-    integrate the sextic ``u^2`` exactly), the ranges at 401 instants and at the positions' exact extremes;
-    ``None`` where SLSQP does not converge."""
-    tree = problem.tree
-    begin, target, ranges = problem.values
-    k = len(tree.joints)
-    samples = np.linspace(0.0, problem.duration, 401)
-    nodes, weights = np.polynomial.legendre.leggauss(8)
-    edges = np.linspace(0.0, problem.duration, 41)
-    half = np.diff(edges) / 2
-    times = ((edges[:-1] + edges[1:]) / 2)[:, None] + half[:, None] * nodes
-    quadrature = (half[:, None] * weights).ravel()
-    e_nodes, e_weights = np.polynomial.legendre.leggauss(4)
-    knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
-    e_half = np.diff(knots) / 2
-    e_times = (((knots[:-1] + knots[1:]) / 2)[:, None] + e_half[:, None] * e_nodes).ravel()
-    e_quadrature = (e_half[:, None] * e_weights).ravel()
-
-    def positions(x: np.ndarray, t: np.ndarray) -> np.ndarray:
-        return np.array([begin[j] + s.antiderivative()(t) for j, s in enumerate(splines(problem, x))])
-
-    def theta(x: np.ndarray) -> float:
-        rates = splines(problem, x)
-        at = times.ravel()
-        r, u = positions(x, at), np.array([s(at) for s in rates])
-        body = [tree.rate(r[:, i], u[:, i], problem.momentum) for i in range(at.size)]
-        return begin[k] + float(np.dot(quadrature, body))
-
-    def energy(x: np.ndarray) -> float:
-        return float(sum(np.dot(e_quadrature, s(e_times) ** 2) for s in splines(problem, x)))
-
-    constraints = [
-        {"type": "eq", "fun": lambda x: positions(x, np.array([problem.duration]))[:, 0] - np.array(target[:k])},
-        {"type": "eq", "fun": lambda x: theta(x) - target[k]},
-    ]
-
-    def held(x: np.ndarray, j: int, span: tuple[float, float]) -> np.ndarray:
-        # The samples, and the exact extremes of the position (SciPy's roots of the rate): SLSQP held at samples
-        # alone would pass a range between them and find a motion of lower energy that breaks it.
-        rate = splines(problem, x)[j]
-        extremes = np.r_[samples, rate.roots(extrapolate=False)]
-        at = begin[j] + rate.antiderivative()(extremes)
-        return np.r_[at[: samples.size] - span[0], span[1] - at[: samples.size], at.min() - span[0], span[1] - at.max()]
-
-    for j, span in enumerate(ranges):
-        if span is not None:
-            constraints.append({"type": "ineq", "fun": lambda x, j=j, span=span: held(x, j, span)})
-    found = minimize(energy, start, method="SLSQP", constraints=constraints, options={"maxiter": 200, "ftol": 1e-12})
-    return float(found.fun) if found.success else None
 
 
 @pytest.mark.slow

@@ -1,6 +1,6 @@
 """TOML problem files for a planar tree (:class:`hoprs.TreeProblem`): the robot's MJCF file, every joint's start
-and target by its name there, the ranges, the flight and the run, as a text file a researcher keeps beside the
-results::
+and target by its name there, the ranges, the speed and acceleration bounds, the flight and the run, as a text
+file a researcher keeps beside the results::
 
     [tree]
     mjcf = "quadruped.xml"      the MJCF robot, relative to the file (hoprs.PlanarTree.from_mjcf)
@@ -11,6 +11,8 @@ results::
     [problem.start]             every joint by name and theta (a missing table: all zeros)
     [problem.target]            every joint by name and theta (required)
     [problem.ranges]            joint = [low, high] or [] (none); a joint left out has none
+    [problem.speed]             joint = bound (rad/s or m/s, > 0); a joint left out (or the table) has none
+    [problem.acceleration]      joint = bound (rad/s^2 or m/s^2, > 0); likewise
 
     [run]                       seed, starts, samples, parallel (the keywords of hoprs.optimize for a tree)
                                 and out (the output folder, relative to the file)
@@ -41,8 +43,8 @@ __all__ = ["TreeConfig", "dumps", "is_tree_file", "load", "loads", "run_options"
 
 #: The keys of the [problem] table besides its inner tables: the fields of TreeProblem a file sets directly.
 PROBLEM_KEYS = ("duration", "intervals", "momentum", "rk4_steps", "ranges")
-#: The inner tables of [problem]: states and ranges by joint name.
-INNER = ("start", "target", "ranges")
+#: The inner tables of [problem]: states, ranges and the speed and acceleration bounds by joint name.
+INNER = ("start", "target", "ranges", "speed", "acceleration")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -158,6 +160,13 @@ def _problem(tree: PlanarTree, table: Mapping[str, Any], source: str) -> TreePro
                     f"[problem.ranges] of joint = [low, high], got {_kind(value)} ({_toml(value)})"
                 )
             kwargs[key] = _ranges(value)
+        elif key in ("speed", "acceleration"):
+            if not isinstance(value, dict):
+                raise ConfigError(
+                    f"{source}: [problem] {key}: must be a table [problem.{key}] of joint = bound, got "
+                    f"{_kind(value)} ({_toml(value)})"
+                )
+            kwargs[key] = value
         else:
             kwargs[key] = value
     if "target" not in kwargs:
@@ -244,6 +253,11 @@ def dumps(config: TreeConfig, *, header: str | None = None, folder: str | Path |
             f"{joint} = {_toml(list(span))}" for joint, span in zip(problem.tree.joints, ranges, strict=True) if span
         ]
         lines.append("")
+    for name, bounds in zip(("speed", "acceleration"), problem.bounds, strict=True):
+        if any(b is not None for b in bounds):
+            lines.append(f"[problem.{name}]")
+            lines += [f"{joint} = {_toml(b)}" for joint, b in zip(problem.tree.joints, bounds, strict=True) if b]
+            lines.append("")
     run = {name: config.run.get(name, default) for name, default in run_options().items() if name != "out"}
     if "out" in config.run:
         run["out"] = config.run["out"]

@@ -1,8 +1,8 @@
 """Planning a planar tree's motion (SPEC, "Any planar tree"): :class:`TreeProblem` names the target of every
 joint and of ``theta``, and :func:`hoprs.optimize` plans it into a :class:`TreeResult`: the exact constrained
 optimum ``min sum_j integral u_j^2 dt`` subject to every joint's end, ``theta(T) = theta_f`` and every joint's
-range, speed and acceleration bound at every instant, found by independent particle swarms over the knot values that meet the joints' ends,
-each best polished by SQP."""
+range, speed and acceleration bound at every instant, found by independent particle swarms over the knot values
+that meet the joints' ends, each best polished by SQP."""
 
 from __future__ import annotations
 
