@@ -226,3 +226,138 @@ fn motor_extremes(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controls::spline::Spline;
+    use crate::dynamics::tree::{JointKind, Link, PlanarTree, TreeJoint};
+
+    /// A base and two hinges in a chain, with a speed bound on the first joint, an acceleration bound on the
+    /// second, and the first moving at the start.
+    fn problem() -> TreeProblem {
+        let hinge = |parent, anchor| TreeJoint {
+            parent,
+            kind: JointKind::Hinge { anchor, sign: 1.0 },
+        };
+        let link = |mass, inertia, centre| Link {
+            mass,
+            inertia,
+            centre,
+        };
+        let tree = PlanarTree::new(
+            vec![hinge(None, [0.0, 0.1]), hinge(Some(0), [-0.3, 0.1])],
+            vec![
+                link(5.0, 0.1, [0.0, 0.0]),
+                link(1.0, 0.01, [-0.15, 0.1]),
+                link(0.5, 0.005, [-0.45, 0.1]),
+            ],
+        )
+        .unwrap();
+        TreeProblem {
+            tree,
+            duration: 0.5,
+            intervals: 5,
+            start: vec![0.0, -0.5, 0.0],
+            target: vec![0.2, -0.3, 0.05],
+            start_controls: vec![0.4, 0.0],
+            momentum: 0.0,
+            ranges: vec![None, None],
+            speeds: vec![Some(1.0), None],
+            accelerations: vec![None, Some(20.0)],
+            steps: 100,
+        }
+    }
+
+    /// Joint `j`'s rate as a natural spline through its start rate, its knot values and zero.
+    fn rate(problem: &TreeProblem, basis: &SplineBasis, values: &[f64], j: usize) -> Spline {
+        let n = basis.len();
+        let mut through = vec![problem.start_rate(j)];
+        through.extend_from_slice(&values[j * n..(j + 1) * n]);
+        through.push(0.0);
+        Spline::natural(basis.knots(), &through).unwrap()
+    }
+
+    const VALUES: [f64; 8] = [1.05, -0.9, 0.9, -0.85, -1.0, 1.5, 0.5, -1.2];
+
+    #[test]
+    fn every_row_is_its_quantity_at_its_time_and_the_breaches_its_extremes() {
+        let problem = problem();
+        let basis = problem.basis().unwrap();
+        let rows = problem.motor_rows(&basis, &VALUES, 8);
+        assert!(rows
+            .iter()
+            .any(|r| r.quantity == Quantity::Speed && r.envelope.is_some()));
+        assert!(rows.iter().any(|r| r.quantity == Quantity::Acceleration));
+        for row in &rows {
+            let spline = rate(&problem, &basis, &VALUES, row.joint);
+            let (f, bound) = match row.quantity {
+                Quantity::Speed => (spline.value(row.time), 1.0),
+                _ => (spline.derivative(row.time), 20.0),
+            };
+            assert!(
+                (row.breach - row.sign * (f - row.sign * bound)).abs() < 1e-12,
+                "{row:?}"
+            );
+        }
+        let mut breaches = Vec::new();
+        problem.motor_breaches(&basis, &VALUES, |high, low| breaches.push((high, low)));
+        for (b, (j, quantity, bound)) in problem.motors().into_iter().enumerate() {
+            let spline = rate(&problem, &basis, &VALUES, j);
+            let (mut highest, mut lowest) = (f64::NEG_INFINITY, f64::INFINITY);
+            for i in 0..=100_000 {
+                let t = problem.duration * f64::from(i) / 100_000.0;
+                let f = match quantity {
+                    Quantity::Speed => spline.value(t),
+                    _ => spline.derivative(t),
+                };
+                (highest, lowest) = (highest.max(f), lowest.min(f));
+            }
+            let (high, low) = breaches[b];
+            // Exact at the extremes: at least the sampled ones' and within the samples' spacing of them.
+            assert!(high >= highest - bound - 1e-12 && high <= highest - bound + 1e-6);
+            assert!(low >= -bound - lowest - 1e-12 && low <= -bound - lowest + 1e-6);
+        }
+    }
+
+    #[test]
+    fn an_envelope_is_the_change_of_its_rows_gradient_as_the_extreme_moves() {
+        let problem = problem();
+        let basis = problem.basis().unwrap();
+        let n = basis.len();
+        let at_extreme = |values: &[f64], quantity: Quantity, sign: f64| {
+            problem
+                .motor_rows(&basis, values, 8)
+                .into_iter()
+                .find(|r| {
+                    r.quantity == quantity
+                        && r.sign.total_cmp(&sign).is_eq()
+                        && r.envelope.is_some()
+                })
+                .unwrap()
+        };
+        for (quantity, joint) in [(Quantity::Speed, 0), (Quantity::Acceleration, 1)] {
+            for sign in [1.0, -1.0] {
+                let row = at_extreme(&VALUES, quantity, sign);
+                let envelope = row.envelope.clone().unwrap();
+                for m in 0..n {
+                    let eps = 1e-6;
+                    let moved = |by: f64| {
+                        let mut v = VALUES;
+                        v[joint * n + m] += by;
+                        at_extreme(&v, quantity, sign).row
+                    };
+                    let (up, down) = (moved(eps), moved(-eps));
+                    for p in 0..n {
+                        let change = sign * (up[p] - down[p]) / (2.0 * eps);
+                        let expected = envelope.weight * envelope.phi[p] * envelope.phi[m];
+                        assert!(
+                            (change - expected).abs() < 1e-5 * (1.0 + expected.abs()),
+                            "{quantity:?} {sign} {m} {p}: {change} vs {expected}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
