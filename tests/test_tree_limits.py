@@ -7,6 +7,7 @@ the bounds go through files."""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from tree_cases import CASES, EXAMPLES, problem_of, tree_of
 from tree_reference import piece_extremes, slsqp_energy, splines
 
 import hoprs
-from hoprs import tree_config
+from hoprs import export, tree_config
 
 pytest.importorskip("mujoco")
 
@@ -176,7 +177,7 @@ def test_the_bounds_are_taken_by_joint_or_in_joint_order() -> None:
     assert problem_of("quadruped").bounds == ((None,) * 4, (None,) * 4)
 
 
-def test_the_bounds_go_through_a_saved_result_and_a_problem_file(
+def test_the_bounds_go_through_a_saved_result_a_problem_file_and_the_json_export(
     tmp_path: Path, planned: tuple[str, hoprs.TreeProblem, hoprs.TreeResult]
 ) -> None:
     name, problem, result = planned
@@ -188,6 +189,8 @@ def test_the_bounds_go_through_a_saved_result_and_a_problem_file(
     assert "[problem.speed]" in text and "[problem.acceleration]" in text
     (tmp_path / "bounded.toml").write_text(text, encoding="utf-8")
     assert tree_config.load(tmp_path / "bounded.toml").problem == problem
+    settings = json.loads(export.to_json(result))["configuration"]["problem"]
+    assert hoprs.TreeProblem(problem.tree, target=problem.target, start=problem.start, **settings) == problem
     bad = text.replace("[problem.speed]\n", "[problem.speed]\nankle = 1.0\n")
     with pytest.raises(hoprs.configfile.ConfigError, match=r"\[problem.speed\].*does not have: \['ankle'\]"):
         tree_config.loads(bad, "q.toml", folder=EXAMPLES)

@@ -191,6 +191,10 @@ def _tree_document(result: TreeResult) -> dict[str, Any]:
                 "momentum": problem.momentum,
                 "rk4_steps": problem.rk4_steps,
                 "ranges": {joint: _plain(span) for joint, span in zip(result.joints, ranges, strict=True)},
+                **{
+                    name: dict(zip(result.joints, bounds, strict=True))
+                    for name, bounds in zip(("speed", "acceleration"), problem.bounds, strict=True)
+                },
             },
             "tree": _finite(_plain(tree)),
         },
