@@ -136,8 +136,41 @@ def test_a_bound_no_motion_meets_is_refused() -> None:
         hoprs.optimize(problem_of("knee_leg", speed={"hip": 0.5}), seed=0)
     with pytest.raises(hoprs.InfeasibleError, match=r"joint 1 cannot move .* acceleration bound accelerations\[1\]"):
         hoprs.optimize(problem_of("knee_leg", acceleration=[None, 2.0]), seed=0)
-    with pytest.raises(hoprs.InfeasibleError, match=r"start_controls\[0\] = 3 is beyond .* speeds\[0\] = 2:"):
-        hoprs.optimize(problem_of("knee_leg", speed={"hip": 2.0}, start_controls={"hip": 3.0}), seed=0)
+    moving = problem_of("knee_leg", speed={"hip": 2.0}, start_controls={"hip": 3.0})
+    beyond = r"TreeProblem.start_controls\['hip'\] = 3.0 is beyond its speed bound TreeProblem.speed\['hip'\] = 2.0"
+    with pytest.raises(hoprs.InfeasibleError, match=beyond):
+        hoprs.optimize(moving, seed=0)
+
+
+def test_the_core_refuses_bad_bounds_itself_naming_the_field() -> None:
+    """The compiled module checks what it is given too: a start rate beyond its bound, a bound not > 0 and a
+    list of the wrong length raise (no panic across the binding)."""
+    problem = problem_of("knee_leg")
+    start, target, ranges = problem.values
+
+    def plan(**fields: object) -> None:
+        settings: dict[str, object] = {"start_controls": [0.0, 0.0], **fields}
+        hoprs._hoprs.tree_plan(
+            problem.tree,
+            duration=0.5,
+            intervals=5,
+            start=list(start),
+            target=list(target),
+            momentum=0.0,
+            ranges=list(ranges),
+            steps=200,
+            seed=0,
+            starts=1,
+            parallel=False,
+            **settings,
+        )
+
+    with pytest.raises(hoprs.InfeasibleError, match=r"start_controls\[0\] = 3 is beyond joint 0's speed bound speeds"):
+        plan(speeds=[2.0, None], start_controls=[3.0, 0.0])
+    with pytest.raises(ValueError, match=r"accelerations\[1\] must be finite and > 0"):
+        plan(accelerations=[None, -1.0])
+    with pytest.raises(ValueError, match=r"speeds"):
+        plan(speeds=[1.0])
 
 
 @pytest.mark.slow

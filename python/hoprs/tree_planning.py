@@ -324,6 +324,12 @@ def plan_tree(
     starts = checked_int("starts", starts, 1, 256)
     samples = checked_int("samples", samples, 2, 1_000_001)
     start, target, ranges = problem.values
+    for joint, rate, speed in zip(problem.tree.joints, problem.rates, problem.bounds[0], strict=True):
+        if speed is not None and abs(rate) > speed:
+            raise _hoprs.InfeasibleError(
+                f"TreeProblem.start_controls[{joint!r}] = {rate} is beyond its speed bound "
+                f"TreeProblem.speed[{joint!r}] = {speed}: the motion starts there"
+            )
     warm = None
     if initial is not None:
         values = np.asarray(initial, dtype=np.float64)
