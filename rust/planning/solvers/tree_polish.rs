@@ -19,7 +19,7 @@ use crate::error::Result;
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::problem::tree_ranges::RangeRow;
 use crate::planning::solvers::tree_program::{
-    carried, envelope_hessian, pressed, program, range_matrix, Pressed, Step,
+    carried, envelope_hessian, pressed, program, range_matrix, restored, Pressed, Step,
 };
 
 /// A polished tree motion.
@@ -62,6 +62,12 @@ const SHORTEST: f64 = 1e-9;
 
 /// Fixed sample times per knot interval of the range rows beside the extremes.
 const SAMPLES: usize = 8;
+
+/// Most programs of the correction of a full step back within the speed and acceleration bounds, and the
+/// breach it must reach (the merit then judges it: the polish's own tolerance, `1e-10`, left the knee leg's
+/// bounded case stalled at steps of `2^-8` from every swarm's best).
+const CORRECTIONS: usize = 3;
+const CORRECTED: f64 = 1e-6;
 
 /// The program with the inequality rows `working` held as equalities, on `hessian` alone; `None` where that is
 /// not positive on what is left free or a held row's multiplier comes out negative (the row would leave).
@@ -269,6 +275,25 @@ pub fn polish_tree_until(
     let k = problem.tree.joints();
     let theta_f = problem.target[k];
     let spacing = problem.duration / (problem.intervals * SAMPLES) as f64;
+    // A full step bends a speed or acceleration bound's extremes (their envelopes) beyond the rows it was
+    // linearised on; where it breaks one, the line search corrects it back within the limits before it
+    // shortens it. Where it breaks none (no such bounds, or none near) the polish is as it was, ranges and all.
+    let restore = |x: DVector<f64>| {
+        let mut beyond = false;
+        problem.motor_breaches(&polish.basis, x.as_slice(), |high, low| {
+            beyond |= high > 0.0 || low > 0.0;
+        });
+        if !beyond {
+            return None;
+        }
+        restored(
+            problem,
+            &polish.basis,
+            (&polish.ends.0, &polish.energy_hessian),
+            x,
+            (CORRECTIONS, SAMPLES, CORRECTED),
+        )
+    };
     let mut point = polish.at(DVector::from_column_slice(start), true);
     let (mut multiplier, mut rho) = (0.0_f64, 1.0_f64);
     let mut last: Vec<Pressed> = Vec::new();
@@ -316,6 +341,7 @@ pub fn polish_tree_until(
             &c,
             (theta_f, k, rho),
             &|x, h| polish.at(x, h),
+            &restore,
         ) else {
             return Ok(TreeOutcome::Polished(finish(
                 point, multiplier, iteration, false,
@@ -333,7 +359,9 @@ pub fn polish_tree_until(
 
 /// The accepted point along `d` from `point`: the l1 merit's Armijo backtracking, after the full step with a
 /// second-order correction of `theta(T)` (along its gradient in the end rows' null space) where the full step
-/// alone is refused; `None` where even a step of [`SHORTEST`] of it is refused (the polish has stalled).
+/// alone is refused, and then the full step moved back within the limits by `restore` where it gives a point
+/// (and that corrected in `theta(T)`); `None` where even a step of [`SHORTEST`] of it is refused (the polish has stalled).
+#[allow(clippy::too_many_arguments)]
 fn line_search(
     point: &Point,
     d: &DVector<f64>,
@@ -341,6 +369,7 @@ fn line_search(
     c: &DMatrix<f64>,
     (theta_f, k, rho): (f64, usize, f64),
     at: &impl Fn(DVector<f64>, bool) -> Point,
+    restore: &dyn Fn(DVector<f64>) -> Option<DVector<f64>>,
 ) -> Option<DVector<f64>> {
     let merit =
         |p: &Point| p.flight.energy + rho * ((p.flight.final_state[k] - theta_f).abs() + p.breach);
@@ -361,12 +390,23 @@ fn line_search(
             * &ends)
         * c.row(k).transpose();
     let share = c.row(k).dot(&along.transpose());
-    if share > 0.0 {
-        let corrected = at(
-            &full.x - &along * ((full.flight.final_state[k] - theta_f) / share),
-            false,
-        );
-        if accepts(&corrected, 1.0) {
+    let corrected = |p: &Point| {
+        (share > 0.0).then(|| {
+            at(
+                &p.x - &along * ((p.flight.final_state[k] - theta_f) / share),
+                false,
+            )
+        })
+    };
+    if let Some(corrected) = corrected(&full).filter(|p| accepts(p, 1.0)) {
+        return Some(corrected.x);
+    }
+    if let Some(within) = restore(full.x.clone()) {
+        let within = at(within, false);
+        if accepts(&within, 1.0) {
+            return Some(within.x);
+        }
+        if let Some(corrected) = corrected(&within).filter(|p| accepts(p, 1.0)) {
             return Some(corrected.x);
         }
     }

@@ -1,10 +1,13 @@
 //! One quadratic program of a tree's SQP (the polish and the reach of `theta(T)`): `min g^T d + d^T H d / 2`
-//! subject to linear equalities, by the null-space method, and the joints' limit rows (ranges, speeds, accelerations) as inequalities, as a
-//! least distance program ([`least_distance`]).
+//! subject to linear equalities, by the null-space method, and the joints' limit rows (ranges, speeds,
+//! accelerations) as inequalities, as a least distance program ([`least_distance`]); and the least change of a
+//! motion into the limits ([`restored`]).
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::controls::basis::SplineBasis;
 use crate::optim::nnls::least_distance;
+use crate::planning::problem::tree::TreeProblem;
 use crate::planning::problem::tree_ranges::{Quantity, RangeRow};
 
 /// One quadratic program's solution: the step, the equalities' and the range rows' multipliers.
@@ -84,6 +87,31 @@ pub fn program(
         nu,
         mu: ldp.multipliers,
     })
+}
+
+/// `x` moved within every limit by the least change in the energy's `metric` that keeps the end rows `ends`
+/// (at most `rounds` programs on the rows at each point reached, [`TreeProblem::limit_rows`] with `samples` per
+/// interval: the rows at the extremes move), or `None` where no motion meets the rows from there or `rounds`
+/// do not bring the breach within `held`.
+pub fn restored(
+    problem: &TreeProblem,
+    basis: &SplineBasis,
+    (ends, metric): (&DMatrix<f64>, &DMatrix<f64>),
+    mut x: DVector<f64>,
+    (rounds, samples, held): (usize, usize, f64),
+) -> Option<DVector<f64>> {
+    let (d, n) = (problem.dimension(), basis.len());
+    for _ in 0..rounds {
+        if problem.breach(basis, x.as_slice()) <= held {
+            return Some(x);
+        }
+        let rows = problem.limit_rows(basis, x.as_slice(), samples);
+        let (e, f) = range_matrix(&rows, n, d);
+        let keep = DVector::zeros(ends.nrows());
+        let step = program(metric, metric, &DVector::zeros(d), (ends, &keep), (&e, &f))?;
+        x += step.d;
+    }
+    (problem.breach(basis, x.as_slice()) <= held).then_some(x)
 }
 
 /// The range rows as `E d <= f`.

@@ -14,7 +14,7 @@ use crate::controls::basis::SplineBasis;
 use crate::error::Result;
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::solvers::tree_program::{
-    carried, envelope_hessian, pressed, program, range_matrix, Pressed,
+    carried, envelope_hessian, pressed, program, range_matrix, restored, Pressed,
 };
 
 /// `theta(T)`'s extremes within the ranges found from `starts`.
@@ -46,27 +46,16 @@ struct Ascent<'a> {
 }
 
 impl Ascent<'_> {
-    /// `x` moved within the ranges by the least change in the energy's metric (a few steps: the rows at the
+    /// `x` moved within the limits by the least change in the energy's metric (a few steps: the rows at the
     /// extremes move), or `None` where no motion meets them from there.
-    fn restored(&self, mut x: DVector<f64>) -> Option<DVector<f64>> {
-        let (d, n) = (self.problem.dimension(), self.basis.len());
-        for _ in 0..5 {
-            if self.problem.breach(&self.basis, x.as_slice()) <= HELD {
-                return Some(x);
-            }
-            let rows = self.problem.limit_rows(&self.basis, x.as_slice(), SAMPLES);
-            let (e, f) = range_matrix(&rows, n, d);
-            let keep = DVector::zeros(self.ends.nrows());
-            let step = program(
-                &self.metric,
-                &self.metric,
-                &DVector::zeros(d),
-                (&self.ends, &keep),
-                (&e, &f),
-            )?;
-            x += step.d;
-        }
-        (self.problem.breach(&self.basis, x.as_slice()) <= HELD).then_some(x)
+    fn restored(&self, x: DVector<f64>) -> Option<DVector<f64>> {
+        restored(
+            self.problem,
+            &self.basis,
+            (&self.ends, &self.metric),
+            x,
+            (5, SAMPLES, HELD),
+        )
     }
 
     /// `s theta(T)` at `x`, with its gradient and Hessian.
