@@ -231,3 +231,11 @@ def test_the_bounds_go_through_a_saved_result_a_problem_file_and_the_json_export
     negative = text.replace(f"[problem.speed]\n{joint} = {bound!r}", f"[problem.speed]\n{joint} = -1.0")
     with pytest.raises(hoprs.configfile.ConfigError, match=rf"\[problem.speed\] {joint}: .*must be > 0"):
         tree_config.loads(negative, "q.toml", folder=EXAMPLES)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(LIMITS))
+def test_every_seed_ends_at_the_same_bounded_optimum(name: str) -> None:
+    problem = problem_of(name, **LIMITS[name])
+    energies = [hoprs.optimize(problem, seed=seed).energy for seed in range(16)]
+    assert max(energies) - min(energies) <= 1e-9 * min(energies), energies

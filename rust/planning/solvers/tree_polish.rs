@@ -1,13 +1,14 @@
 //! The SQP polish of a tree's motion into the exact constrained optimum: minimise `sum_j lambda_j^T G
-//! lambda_j` subject to the end rows `A lambda = b`, `theta(T; lambda) = theta_f` and every joint's range at
-//! every instant (SPEC, "Any planar tree").
+//! lambda_j` subject to the end rows `A lambda = b`, `theta(T; lambda) = theta_f` and every joint's range, speed
+//! and acceleration bound at every instant (SPEC, "Any planar tree").
 //!
 //! Each iteration solves the quadratic program on the Lagrangian's Hessian `2G + nu hess theta + sum mu_i
 //! w_i phi_i phi_i^T` (the last the envelopes of the bounds at their moving extremes, [`RangeRow`]), the
 //! equalities linearised (only `theta(T)` is not linear) by the null-space method and the range rows as a
 //! least distance program. An l1 merit line search on `E + rho (|theta - theta_f| + breach)`, the breach the
-//! exact one at every instant, with a second-order correction of `theta(T)` against the Maratos effect, keeps
-//! the steps honest. Converged: `theta(T)` met to `1e-10`, every range held to `1e-10` at every instant and the
+//! exact one at every instant, with a second-order correction of `theta(T)` against the Maratos effect (and, where
+//! a full step breaks a speed or acceleration bound, its least change back within the limits), keeps the steps
+//! honest. Converged: `theta(T)` met to `1e-10`, every range held to `1e-10` at every instant and the
 //! step below `1e-9` (relative), where Newton's steps have shrunk quadratically, or its energy's change below
 //! `1e-11` (relative).
 
