@@ -4,7 +4,6 @@ either with its states by joint name, ``optimize`` plans a tree's ``Problem`` ex
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 
@@ -158,12 +157,22 @@ def test_a_trees_limits_are_refused_unless_by_its_joints(limits: hoprs.Limits, m
         hoprs.PlanarTree.from_mjcf(KNEE).with_limits(limits)
 
 
-def test_a_trees_speed_limit_is_refused_where_its_plan_would_not_hold_it() -> None:
-    tree = hoprs.PlanarTree.from_mjcf(KNEE).with_limits(hoprs.Limits.by_joint(speed={"hip": 5.0}))
-    assert tree.speeds == (5.0, None)
-    with pytest.raises(ValueError, match=r"PlanarTree.speeds: a tree's plan holds its ranges only"):
-        hoprs.Problem(tree, target=(0.3, -0.6, 0.05))
-    assert dataclasses.replace(tree, speeds=()).speeds == ()
+def test_a_trees_speed_limit_by_joint_name_is_held_by_its_plan() -> None:
+    tree = hoprs.PlanarTree.from_mjcf(KNEE)
+    start, target = CASES["knee_leg"]
+    free = hoprs.optimize(hoprs.Problem(tree, duration=0.5, start=start, target=target), seed=0)
+    fastest = float(np.abs(free.u[:, 1]).max())
+    bounded = tree.with_limits(hoprs.Limits.by_joint(speed={"knee": 0.9 * fastest}))
+    assert bounded.speeds == (None, 0.9 * fastest) and bounded.accelerations == (None, None)
+    problem = hoprs.Problem(bounded, duration=0.5, start=start, target=target)
+    assert hoprs.TreeProblem.of(problem).bounds == ((None, 0.9 * fastest), (None, None))
+    held = hoprs.optimize(problem, seed=0)
+    motion = bounded.simulate(held.params, 0.5, start=np.array(problem.start), samples=20001)
+    assert np.abs(motion.u[:, 1]).max() <= 0.9 * fastest + 1e-9 and held.breach <= 1e-9
+    np.testing.assert_allclose(held.final_state, problem.target, atol=1e-9)
+    assert held.energy > free.energy
+    with pytest.raises(ValueError, match=r"problem.speed: a tree's replans hold its ranges, not yet its speed bounds"):
+        hoprs.TreeReplanner(problem, rate=200.0)
 
 
 def paper_tree() -> hoprs.PlanarTree:

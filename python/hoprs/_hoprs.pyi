@@ -188,5 +188,7 @@ def tree_plan(
     parallel: bool,
     initial: list[float] | None = None,
     start_controls: list[float] | None = None,
+    speeds: list[float | None] | None = None,
+    accelerations: list[float | None] | None = None,
     fallback: bool = True,
 ) -> dict[str, Any] | None: ...

@@ -194,7 +194,8 @@ class Problem(Generic[R]):
 
     ``robot`` may be a :class:`hoprs.PlanarTree` (any planar robot, e.g. from :meth:`Robot.from_mjcf`): then
     ``start`` and ``target`` give every joint of ``robot.joints`` and ``theta`` (a target must be given),
-    ``start_controls`` one rate per joint, the tree's ranges (:meth:`hoprs.PlanarTree.with_limits`) hold, and
+    ``start_controls`` one rate per joint, the tree's ranges, speeds and accelerations
+    (:meth:`hoprs.PlanarTree.with_limits`) hold, and
     :func:`hoprs.optimize` plans it as its :class:`hoprs.TreeProblem` (:meth:`hoprs.TreeProblem.of`) into a
     :class:`hoprs.TreeResult`. Such a problem takes splines and fixed RK4 steps only (``penalty``,
     ``rk4_tolerance``, ``basis`` and ``harmonics`` at their defaults).
@@ -315,9 +316,6 @@ class Problem(Generic[R]):
             raise ValueError(
                 f"Problem.target must be given for a hoprs.PlanarTree: every one of {(*tree.joints, 'theta')}"
             )
-        for name in ("speeds", "accelerations"):
-            if any(bound is not None for bound in getattr(tree, name)):
-                raise ValueError(f"PlanarTree.{name}: a tree's plan holds its ranges only, not yet its {name}")
         _set(self, "target", joints.state("Problem.target", tree.joints, self.target))
         start = (0.0,) * (len(tree.joints) + 1) if self.start is None else self.start
         _set(self, "start", joints.state("Problem.start", tree.joints, start))

@@ -82,6 +82,10 @@ class TreeReplanner(ClosedLoop):
                 f"problem must be a hoprs.TreeProblem or a hoprs.Problem of a hoprs.PlanarTree, got "
                 f"{type(problem).__name__}"
             )
+        for name, bounds in zip(("speed", "acceleration"), problem.bounds, strict=True):
+            # The tick's polish holds the ranges only: a bound it would not hold is refused, never ignored.
+            if any(bound is not None for bound in bounds):
+                raise ValueError(f"problem.{name}: a tree's replans hold its ranges, not yet its {name} bounds")
         self.problem = problem
         self._settle(
             problem.duration,

@@ -70,6 +70,8 @@ mod tests {
             start_controls: vec![0.0, 0.0],
             momentum: 0.0,
             ranges: vec![Some((-1.2, 1.2)), Some((-1.0, 0.0))],
+            speeds: vec![None; 2],
+            accelerations: vec![None; 2],
             steps: 200,
         }
     }

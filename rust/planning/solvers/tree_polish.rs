@@ -1,13 +1,14 @@
 //! The SQP polish of a tree's motion into the exact constrained optimum: minimise `sum_j lambda_j^T G
-//! lambda_j` subject to the end rows `A lambda = b`, `theta(T; lambda) = theta_f` and every joint's range at
-//! every instant (SPEC, "Any planar tree").
+//! lambda_j` subject to the end rows `A lambda = b`, `theta(T; lambda) = theta_f` and every joint's range, speed
+//! and acceleration bound at every instant (SPEC, "Any planar tree").
 //!
 //! Each iteration solves the quadratic program on the Lagrangian's Hessian `2G + nu hess theta + sum mu_i
 //! w_i phi_i phi_i^T` (the last the envelopes of the bounds at their moving extremes, [`RangeRow`]), the
 //! equalities linearised (only `theta(T)` is not linear) by the null-space method and the range rows as a
 //! least distance program. An l1 merit line search on `E + rho (|theta - theta_f| + breach)`, the breach the
-//! exact one at every instant, with a second-order correction of `theta(T)` against the Maratos effect, keeps
-//! the steps honest. Converged: `theta(T)` met to `1e-10`, every range held to `1e-10` at every instant and the
+//! exact one at every instant, with a second-order correction of `theta(T)` against the Maratos effect (and, where
+//! a full step breaks a speed or acceleration bound, its least change back within the limits), keeps the steps
+//! honest. Converged: `theta(T)` met to `1e-10`, every range held to `1e-10` at every instant and the
 //! step below `1e-9` (relative), where Newton's steps have shrunk quadratically, or its energy's change below
 //! `1e-11` (relative).
 
@@ -19,7 +20,7 @@ use crate::error::Result;
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::problem::tree_ranges::RangeRow;
 use crate::planning::solvers::tree_program::{
-    carried, envelope_hessian, pressed, program, range_matrix, Pressed, Step,
+    carried, envelope_hessian, pressed, program, range_matrix, restored, Pressed, Step,
 };
 
 /// A polished tree motion.
@@ -62,6 +63,12 @@ const SHORTEST: f64 = 1e-9;
 
 /// Fixed sample times per knot interval of the range rows beside the extremes.
 const SAMPLES: usize = 8;
+
+/// Most programs of the correction of a full step back within the speed and acceleration bounds, and the
+/// breach it must reach (the merit then judges it: the polish's own tolerance, `1e-10`, left the knee leg's
+/// bounded case stalled at steps of `2^-8` from every swarm's best).
+const CORRECTIONS: usize = 3;
+const CORRECTED: f64 = 1e-6;
 
 /// The program with the inequality rows `working` held as equalities, on `hessian` alone; `None` where that is
 /// not positive on what is left free or a held row's multiplier comes out negative (the row would leave).
@@ -289,6 +296,25 @@ fn polished_until(
     let k = problem.tree.joints();
     let theta_f = problem.target[k];
     let spacing = problem.duration / (problem.intervals * SAMPLES) as f64;
+    // A full step bends a speed or acceleration bound's extremes (their envelopes) beyond the rows it was
+    // linearised on; where it breaks one, the line search corrects it back within the limits before it
+    // shortens it. Where it breaks none (no such bounds, or none near) the polish is as it was, ranges and all.
+    let restore = |x: DVector<f64>| {
+        let mut beyond = false;
+        problem.motor_breaches(&polish.basis, x.as_slice(), |high, low| {
+            beyond |= high > 0.0 || low > 0.0;
+        });
+        if !beyond {
+            return None;
+        }
+        restored(
+            problem,
+            &polish.basis,
+            (&polish.ends.0, &polish.energy_hessian),
+            x,
+            (CORRECTIONS, SAMPLES, CORRECTED),
+        )
+    };
     let mut point = polish.at(DVector::from_column_slice(start), true);
     let (mut multiplier, mut rho) = (0.0_f64, 1.0_f64);
     let mut last: Vec<Pressed> = Vec::new();
@@ -297,7 +323,7 @@ fn polished_until(
             return Ok(TreeOutcome::Joined(known));
         }
         let miss = point.flight.final_state[k] - theta_f;
-        let rows = problem.range_rows(&polish.basis, point.x.as_slice(), SAMPLES);
+        let rows = problem.limit_rows(&polish.basis, point.x.as_slice(), SAMPLES);
         // The envelopes' weights are the bounds' multipliers: carried from the last iteration, then those of
         // this iteration's program once (an extreme that became active or left the set changes them).
         let carried_mu = carried(&rows, &last, spacing);
@@ -336,6 +362,7 @@ fn polished_until(
             &c,
             (theta_f, k, rho),
             &|x, h| polish.at(x, h),
+            &restore,
         ) else {
             return Ok(TreeOutcome::Polished(finish(
                 point, multiplier, iteration, false,
@@ -353,7 +380,9 @@ fn polished_until(
 
 /// The accepted point along `d` from `point`: the l1 merit's Armijo backtracking, after the full step with a
 /// second-order correction of `theta(T)` (along its gradient in the end rows' null space) where the full step
-/// alone is refused; `None` where even a step of [`SHORTEST`] of it is refused (the polish has stalled).
+/// alone is refused, and then the full step moved back within the limits by `restore` where it gives a point
+/// (and that corrected in `theta(T)`); `None` where even a step of [`SHORTEST`] of it is refused (the polish has stalled).
+#[allow(clippy::too_many_arguments)]
 fn line_search(
     point: &Point,
     d: &DVector<f64>,
@@ -361,6 +390,7 @@ fn line_search(
     c: &DMatrix<f64>,
     (theta_f, k, rho): (f64, usize, f64),
     at: &impl Fn(DVector<f64>, bool) -> Point,
+    restore: &dyn Fn(DVector<f64>) -> Option<DVector<f64>>,
 ) -> Option<DVector<f64>> {
     let merit =
         |p: &Point| p.flight.energy + rho * ((p.flight.final_state[k] - theta_f).abs() + p.breach);
@@ -381,12 +411,23 @@ fn line_search(
             * &ends)
         * c.row(k).transpose();
     let share = c.row(k).dot(&along.transpose());
-    if share > 0.0 {
-        let corrected = at(
-            &full.x - &along * ((full.flight.final_state[k] - theta_f) / share),
-            false,
-        );
-        if accepts(&corrected, 1.0) {
+    let corrected = |p: &Point| {
+        (share > 0.0).then(|| {
+            at(
+                &p.x - &along * ((p.flight.final_state[k] - theta_f) / share),
+                false,
+            )
+        })
+    };
+    if let Some(corrected) = corrected(&full).filter(|p| accepts(p, 1.0)) {
+        return Some(corrected.x);
+    }
+    if let Some(within) = restore(full.x.clone()) {
+        let within = at(within, false);
+        if accepts(&within, 1.0) {
+            return Some(within.x);
+        }
+        if let Some(corrected) = corrected(&within).filter(|p| accepts(p, 1.0)) {
             return Some(corrected.x);
         }
     }

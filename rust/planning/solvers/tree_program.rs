@@ -1,11 +1,14 @@
 //! One quadratic program of a tree's SQP (the polish and the reach of `theta(T)`): `min g^T d + d^T H d / 2`
-//! subject to linear equalities, by the null-space method, and the joints' range rows as inequalities, as a
-//! least distance program ([`least_distance`]).
+//! subject to linear equalities, by the null-space method, and the joints' limit rows (ranges, speeds,
+//! accelerations) as inequalities, as a least distance program ([`least_distance`]); and the least change of a
+//! motion into the limits ([`restored`]).
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::controls::basis::SplineBasis;
 use crate::optim::nnls::least_distance;
-use crate::planning::problem::tree_ranges::RangeRow;
+use crate::planning::problem::tree::TreeProblem;
+use crate::planning::problem::tree_ranges::{Quantity, RangeRow};
 
 /// One quadratic program's solution: the step, the equalities' and the range rows' multipliers.
 pub struct Step {
@@ -86,6 +89,31 @@ pub fn program(
     })
 }
 
+/// `x` moved within every limit by the least change in the energy's `metric` that keeps the end rows `ends`
+/// (at most `rounds` programs on the rows at each point reached, [`TreeProblem::limit_rows`] with `samples` per
+/// interval: the rows at the extremes move), or `None` where no motion meets the rows from there or `rounds`
+/// do not bring the breach within `held`.
+pub fn restored(
+    problem: &TreeProblem,
+    basis: &SplineBasis,
+    (ends, metric): (&DMatrix<f64>, &DMatrix<f64>),
+    mut x: DVector<f64>,
+    (rounds, samples, held): (usize, usize, f64),
+) -> Option<DVector<f64>> {
+    let (d, n) = (problem.dimension(), basis.len());
+    for _ in 0..rounds {
+        if problem.breach(basis, x.as_slice()) <= held {
+            return Some(x);
+        }
+        let rows = problem.limit_rows(basis, x.as_slice(), samples);
+        let (e, f) = range_matrix(&rows, n, d);
+        let keep = DVector::zeros(ends.nrows());
+        let step = program(metric, metric, &DVector::zeros(d), (ends, &keep), (&e, &f))?;
+        x += step.d;
+    }
+    (problem.breach(basis, x.as_slice()) <= held).then_some(x)
+}
+
 /// The range rows as `E d <= f`.
 pub fn range_matrix(rows: &[RangeRow], n: usize, d: usize) -> (DMatrix<f64>, DVector<f64>) {
     let mut e = DMatrix::zeros(rows.len(), d);
@@ -99,27 +127,29 @@ pub fn range_matrix(rows: &[RangeRow], n: usize, d: usize) -> (DMatrix<f64>, DVe
     (e, f)
 }
 
-/// A bound pressed at a moving extreme: `(joint, sign, time, multiplier)`.
-pub type Pressed = (usize, f64, f64, f64);
+/// A bound pressed at a moving extreme: `(joint, quantity, sign, time, multiplier)`.
+pub type Pressed = (usize, Quantity, f64, f64, f64);
 
 /// The bounds a program's solution presses at moving extremes (a positive multiplier), for [`carried`].
 pub fn pressed(rows: &[RangeRow], mu: &DVector<f64>) -> Vec<Pressed> {
     rows.iter()
         .zip(mu.iter())
         .filter(|(row, &mu)| row.envelope.is_some() && mu > 0.0)
-        .map(|(row, &mu)| (row.joint, row.sign, row.time, mu))
+        .map(|(row, &mu)| (row.joint, row.quantity, row.sign, row.time, mu))
         .collect()
 }
 
 /// A bound's multiplier at a moving extreme, carried over from the last iteration's at the same joint's
-/// same bound within `spacing` (the extreme moves with the step): the weight of its envelope's curvature.
+/// same bound of the same quantity within `spacing` (the extreme moves with the step): the weight of its
+/// envelope's curvature.
 pub fn carried(rows: &[RangeRow], last: &[Pressed], spacing: f64) -> Vec<f64> {
     rows.iter()
         .map(|row| {
             last.iter()
-                .filter(|&&(joint, sign, time, _)| {
+                .filter(|&&(joint, quantity, sign, time, _)| {
                     row.envelope.is_some()
                         && joint == row.joint
+                        && quantity == row.quantity
                         && sign.total_cmp(&row.sign).is_eq()
                         && (time - row.time).abs() < spacing
                 })
