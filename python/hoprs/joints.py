@@ -1,7 +1,7 @@
 """Values named by joint: a state ``{joint: value, ..., "theta": value}`` (or the values in the robot's joint
 order, then ``theta``), one rate or one bound per joint (``{joint: value}`` or one per joint in order). The
 two-joint robot's joints are ``("hip", "leg")`` (:attr:`hoprs.Robot.joints`), a planar tree's are named as in
-its MJCF file (:attr:`hoprs.PlanarTree.joints`); both take their states, rates and limits through here, so
+its MJCF file (``joints`` of :class:`hoprs.PlanarTree`); both take their states, rates and limits through here, so
 that a misspelt or a missing joint reads the same everywhere."""
 
 from __future__ import annotations
