@@ -140,14 +140,17 @@ impl TreeControls<'_> {
             .enumerate()
             .map(|(j, v)| (self.start_rate(j), v))
             .collect();
+        // Sized once: a flat map's collect would grow the vector piece by piece.
+        let mut pieces = Vec::with_capacity(intervals * k);
+        for i in 0..intervals {
+            pieces.extend(
+                by_joint
+                    .iter()
+                    .map(|&(s, v)| self.basis.piece_from(s, v, i)),
+            );
+        }
         StepRates {
-            pieces: (0..intervals)
-                .flat_map(|i| {
-                    by_joint
-                        .iter()
-                        .map(move |&(s, v)| self.basis.piece_from(s, v, i))
-                })
-                .collect(),
+            pieces,
             u: [vec![0.0; k], vec![0.0; k], vec![0.0; k]],
             phi: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
         }
@@ -167,6 +170,8 @@ impl TreeControls<'_> {
     /// The rates at `t` into `slot` (`0`, `1`, `2`: the step's start, middle, end): `u(t)` from its pieces on
     /// `t`'s knot interval, taken as [`SplineBasis::values_at`] takes it (the end pieces beyond the knots), and
     /// the basis values where they are wanted.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of fly_end
     fn rates_at(&self, rates: &mut StepRates, slot: usize, t: f64) {
         let knots = self.basis.knots();
         let i = knots[1..knots.len() - 1].partition_point(|&knot| knot <= t);
@@ -186,6 +191,8 @@ impl TreeControls<'_> {
     }
 
     /// Moves `rates` on to the step from `t = step h`: the last step's end is its start.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of fly_end
     fn next_rates(&self, rates: &mut StepRates, step: usize, h: f64) {
         rates.u.swap(0, 2);
         rates.phi.swap(0, 2);
@@ -215,6 +222,31 @@ impl TreeControls<'_> {
     /// last bit at a fraction of its cost (no derivative, a step's four maps side by side; nothing allocated
     /// per step).
     pub fn fly_theta(&self, steps: usize) -> f64 {
+        self.fly_end(steps)[self.joints()]
+    }
+
+    /// `(r(T), theta(T))` alone by `steps` RK4 steps, [`TreeControls::fly`]'s `final_state` to the last bit
+    /// (what a line search's trial needs). The AVX2 build runs where the processor has it: a step's four lanes
+    /// in one register, the same operations in the same order (no fused multiply-adds), so the same bits as the
+    /// portable build.
+    pub fn fly_end(&self, steps: usize) -> Vec<f64> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+            if *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2")) {
+                #[allow(unsafe_code)]
+                // SAFETY: the processor supports AVX2, checked just above.
+                return unsafe { fly_end_avx2(self, steps) };
+            }
+        }
+        self.fly_end_portable(steps)
+    }
+
+    /// [`TreeControls::fly_end`] in the portable build (SSE2 on x86_64), which every processor runs; tests
+    /// compare it with the AVX2 build.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build, the map with it
+    pub fn fly_end_portable(&self, steps: usize) -> Vec<f64> {
         let k = self.joints();
         let h = self.duration() / steps as f64;
         let mut b = self.stage_buffers(false);
@@ -226,10 +258,13 @@ impl TreeControls<'_> {
             theta += self.theta_increment(&mut b, &r, h);
             simpson(&mut r, h, &b.rates.u);
         }
-        theta
+        r.push(theta);
+        r
     }
 
     /// The step's four stages' `(r, u)` side by side in `b`, from `r` and the step's rates.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of fly_end
     fn stage_states(b: &mut StageBuffers, r: &[f64], h: f64) {
         let u = &b.rates.u;
         for (l, &(fraction, by, at, _)) in STAGES.iter().enumerate() {
@@ -243,6 +278,8 @@ impl TreeControls<'_> {
 
     /// `theta`'s increment over one step of `h` from `r` under the rates in `b`: `sum_s w_s h/6 g(r_s, u_s)`,
     /// the four stages' rates in one map, summed in the order of [`TreeControls::fly`].
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of fly_end
     fn theta_increment(&self, b: &mut StageBuffers, r: &[f64], h: f64) -> f64 {
         Self::stage_states(b, r, h);
         let map = &mut b.derivatives.map;
@@ -339,6 +376,14 @@ impl TreeControls<'_> {
         theta[0] += self.theta_increment(b, r, h);
         simpson(r, h, &b.rates.u);
     }
+}
+
+/// [`TreeControls::fly_end`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn fly_end_avx2(controls: &TreeControls<'_>, steps: usize) -> Vec<f64> {
+    controls.fly_end_portable(steps)
 }
 
 /// `theta`'s increment over a step of `h` from its four stages' rates: `sum_s w_s h/6 g_s`, stage after stage
@@ -515,7 +560,13 @@ mod tests {
             momentum: 0.15,
         };
         // 37 steps straddle the knots.
+        let bits = |q: Vec<f64>| q.into_iter().map(f64::to_bits).collect::<Vec<_>>();
         for steps in [4, 37] {
+            // The end alone (the dispatched build, AVX2 where the processor has it, and the portable one) is
+            // the derivatives' flight's end to the last bit.
+            let end = bits(controls.fly_end(steps));
+            assert_eq!(end, bits(controls.fly_end_portable(steps)));
+            assert_eq!(end, bits(controls.fly(steps, true).final_state));
             let theta = controls.fly_theta(steps).to_bits();
             assert_eq!(theta, controls.fly(steps, false).final_state[5].to_bits());
             assert_eq!(theta, controls.fly(steps, true).final_state[5].to_bits());

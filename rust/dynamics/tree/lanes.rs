@@ -111,6 +111,8 @@ impl Lane for Stages {
     }
 
     /// `f64`'s in every lane, without a branch per lane where every angle is within the polynomial's range.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of fly_end
     fn cos_sin(self) -> (Self, Self) {
         let (mut cos, mut sin) = ([0.0; STAGE_LANES], [0.0; STAGE_LANES]);
         if self.0.iter().all(|x| x.abs() <= 1e6) {

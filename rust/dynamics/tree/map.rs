@@ -69,6 +69,8 @@ impl<T: Lane> MapBuffers<T> {
 
 impl PlanarTree {
     /// `J(r)` and `a(r)` into `b` (resized where it does not fit the tree); `J` returned.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of fly_end
     pub(super) fn map_into<T: Lane>(&self, b: &mut MapBuffers<T>, r: &[T]) -> T {
         if !b.fits(self) {
             *b = MapBuffers::new(self);
@@ -79,6 +81,8 @@ impl PlanarTree {
     }
 
     /// `g(r, u) = (L0 - a(r) . u) / J(r)` through `b`.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of fly_end
     pub(super) fn rate_into<T: Lane>(
         &self,
         b: &mut MapBuffers<T>,
@@ -92,6 +96,8 @@ impl PlanarTree {
     }
 
     /// Every link's pose, centre `p_i` and arm `q_i`, every joint's axis, at `r`.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of fly_end
     fn place<T: Lane>(&self, b: &mut MapBuffers<T>, r: &[T]) {
         let base = Placed {
             turn: (T::splat(1.0), T::default()),
@@ -144,6 +150,8 @@ impl PlanarTree {
     }
 
     /// `J` and `a` at the placed `r`, every lever kept.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of fly_end
     fn couple<T: Lane>(&self, b: &mut MapBuffers<T>) {
         for (a, &spin_inertia) in b.coupling.iter_mut().zip(&self.spin_inertias) {
             *a = T::splat(spin_inertia);

@@ -162,11 +162,20 @@ impl Polish<'_> {
         TreeProblem::energy_gradient(&self.energy_hessian, self.energy_linear.as_ref(), x)
     }
 
-    fn at(&self, x: DVector<f64>, hessian: bool) -> Point {
-        let flight = self
-            .problem
-            .controls(&self.basis, x.as_slice())
-            .fly(self.problem.steps, hessian);
+    /// The point at `x`: with `theta(T)`'s gradient and Hessian where `derivatives` (an iterate), its end and
+    /// energy alone where not (a line search's trial needs no more, and the accepted one is flown again).
+    fn at(&self, x: DVector<f64>, derivatives: bool) -> Point {
+        let controls = self.problem.controls(&self.basis, x.as_slice());
+        let flight = if derivatives {
+            controls.fly(self.problem.steps, true)
+        } else {
+            TreeFlight {
+                final_state: controls.fly_end(self.problem.steps),
+                gradient: DVector::zeros(0),
+                hessian: None,
+                energy: controls.energy(),
+            }
+        };
         let breach = self.problem.breach(&self.basis, x.as_slice());
         Point { x, flight, breach }
     }
