@@ -58,6 +58,12 @@ impl TreeProblem {
     ) -> Vec<RangeRow> {
         let n = basis.len();
         let mut rows = Vec::new();
+        // The sample times' rows `Phi(t)` (and the first knot value's integral), the same for every joint and
+        // bound: computed once, not per joint and bound.
+        let samples: Vec<(f64, Vec<f64>, f64)> = sample_times(basis, per_interval)
+            .into_iter()
+            .map(|t| (t, integrals_at(basis, t), first_integral_at(basis, t)))
+            .collect();
         for (j, range) in self.ranges.iter().enumerate() {
             let Some((low, high)) = *range else { continue };
             let own = &values[j * n..(j + 1) * n];
@@ -65,20 +71,20 @@ impl TreeProblem {
             let extremes = extremes(basis, rate, own);
             for (sign, bound) in [(1.0, high), (-1.0, low)] {
                 let near = -NEAR * (high - low);
-                // The row at `time`, kept where it is near its bound.
-                let mut push = |time: f64, envelope: Option<Envelope>| {
-                    let row = integrals_at(basis, time);
+                // The row at `time` (`Phi(time)` and the first knot value's integral there), kept where it is
+                // near its bound.
+                let mut push = |time: f64, row: &[f64], first: f64, envelope: Option<Envelope>| {
                     let mut position =
                         self.start[j] + row.iter().zip(own).map(|(p, v)| p * v).sum::<f64>();
                     if rate != 0.0 {
-                        position += rate * first_integral_at(basis, time);
+                        position += rate * first;
                     }
                     let breach = sign * (position - bound);
                     if breach >= near {
                         rows.push(RangeRow {
                             joint: j,
                             time,
-                            row,
+                            row: row.to_vec(),
                             breach,
                             sign,
                             envelope,
@@ -95,15 +101,16 @@ impl TreeProblem {
                     let mut phi = vec![0.0; n];
                     basis.values_at(time, &mut phi);
                     let weight = 1.0 / slope.abs();
-                    push(time, Some(Envelope { phi, weight }));
+                    let (row, first) = (integrals_at(basis, time), first_integral_at(basis, time));
+                    push(time, &row, first, Some(Envelope { phi, weight }));
                 }
                 let spacing = self.duration / (self.intervals * per_interval.max(1)) as f64;
-                for time in sample_times(basis, per_interval) {
+                for (time, row, first) in &samples {
                     if !moving
                         .iter()
                         .any(|&(t, _)| (t - time).abs() < spacing / 2.0)
                     {
-                        push(time, None);
+                        push(*time, row, *first, None);
                     }
                 }
             }

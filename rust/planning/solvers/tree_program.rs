@@ -17,8 +17,51 @@ pub struct Step {
     pub mu: DVector<f64>,
 }
 
-/// The null space of `c`'s rows (`c` of full row rank): the eigenvectors of `c^T c` of eigenvalue zero.
+/// The null space of `c`'s rows (`m x d`). Where they are independent (no eigenvalue of the small `c c^T`
+/// within `1e-10` of the largest, the rank test of [`eigen_null_space`]), the last `d - m` columns of `Q` of
+/// `c^T = Q R` by Householder reflections: an orthonormal complement of `c`'s rows at a small share of the
+/// `d x d` eigen-decomposition's cost (which was a tenth of a cold plan); that decomposition where not.
 fn null_space(c: &DMatrix<f64>) -> DMatrix<f64> {
+    let (m, d) = c.shape();
+    if m == 0 || m >= d {
+        return eigen_null_space(c);
+    }
+    let small = (c * c.transpose()).symmetric_eigenvalues();
+    if small.min() <= 1e-10 * small.amax().max(1e-300) {
+        return eigen_null_space(c);
+    }
+    // Householder reflections `H_j = I - 2 v_j v_j^T` that take `c^T` to upper triangular: `Q = H_0 ... H_{m-1}`,
+    // whose first `m` columns span `c`'s rows (independent) and whose last `d - m` their complement.
+    let mut a = c.transpose();
+    let mut reflections: Vec<DVector<f64>> = Vec::with_capacity(m);
+    for j in 0..m {
+        let mut v = DVector::zeros(d);
+        v.rows_mut(j, d - j).copy_from(&a.view((j, j), (d - j, 1)));
+        let norm = v.norm();
+        v[j] += if v[j] >= 0.0 { norm } else { -norm };
+        let length = v.norm();
+        if length > 0.0 {
+            v /= length;
+        }
+        for col in j..m {
+            let along = 2.0 * v.dot(&a.column(col));
+            a.column_mut(col).axpy(-along, &v, 1.0);
+        }
+        reflections.push(v);
+    }
+    let mut z = DMatrix::zeros(d, d - m);
+    for (i, mut column) in z.column_iter_mut().enumerate() {
+        column[m + i] = 1.0;
+        for v in reflections.iter().rev() {
+            let along = 2.0 * v.dot(&column);
+            column.axpy(-along, v, 1.0);
+        }
+    }
+    z
+}
+
+/// The null space of `c`'s rows (`c` of full row rank): the eigenvectors of `c^T c` of eigenvalue zero.
+fn eigen_null_space(c: &DMatrix<f64>) -> DMatrix<f64> {
     let eigen = (c.transpose() * c).symmetric_eigen();
     let top = eigen.eigenvalues.amax().max(1e-300);
     let columns: Vec<DVector<f64>> = (0..c.ncols())
@@ -145,4 +188,42 @@ pub fn envelope_hessian(rows: &[RangeRow], mu: &[f64], n: usize, d: usize) -> DM
         }
     }
     h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `m` rows of `d` values in `[-1, 1)` from a fixed pseudo-random sequence (independent, almost surely).
+    fn rows(m: usize, d: usize) -> DMatrix<f64> {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        DMatrix::from_fn(m, d, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        })
+    }
+
+    #[test]
+    fn the_reflections_give_the_eigen_decompositions_null_space() {
+        let c = rows(5, 16);
+        let z = null_space(&c);
+        assert_eq!(z.shape(), (16, 11));
+        // Orthonormal, orthogonal to every row, and the same space (the same projector) as the eigenvectors'.
+        assert!((z.transpose() * &z - DMatrix::identity(11, 11)).amax() < 1e-14);
+        assert!((&c * &z).amax() < 1e-13 * c.amax());
+        let eigen = eigen_null_space(&c);
+        assert!((&z * z.transpose() - &eigen * eigen.transpose()).amax() < 1e-12);
+    }
+
+    #[test]
+    fn dependent_rows_leave_the_eigen_decompositions_null_space() {
+        let mut c = rows(4, 9);
+        let sum = c.row(0) + c.row(1);
+        c.row_mut(3).copy_from(&sum);
+        let z = null_space(&c);
+        assert_eq!(z.ncols(), 6, "rank 3 of 9 columns");
+        assert!((&c * &z).amax() < 1e-12 * c.amax());
+    }
 }
