@@ -35,17 +35,22 @@ const REACHED: f64 = 1e-6;
 const STAGES: usize = 4;
 
 /// RK4 steps per knot interval of the search and of the first polish. The two-joint plans' 5 took 20% longer
-/// on a cold plan of the quadruped (criterion, side by side), and 3 left every seed of the slow tests' four
-/// examples at the same optimum: the swarms need the basin only, and the polish on the problem's own
-/// integrator goes on from the coarse optimum.
-const SEARCH_STEPS_PER_INTERVAL: usize = 3;
+/// on a cold plan of the quadruped (criterion, side by side) than 3, and 2 a third fewer flights' maps again
+/// than 3, every seed of the slow tests' four examples still at the same optimum: the swarms need the basin
+/// only, and the polish on the problem's own integrator goes on from the coarse optimum.
+const SEARCH_STEPS_PER_INTERVAL: usize = 2;
+
+/// Particles of each swarm: 12, not the paper's 15 (a fifth fewer evaluations). At 12 every one of 64 seeds of
+/// the slow tests' four examples ended at the same optimum; at 10 and 8 a seed of the knee leg's 16 ended at
+/// another (a basin the fewer particles missed), so 12 keeps a margin.
+const PARTICLES: usize = 12;
 
 /// How a tree's plan is searched.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TreeOptions {
     /// The seed of the swarms' streams: the same seed, the same plan, at any thread count.
     pub seed: u64,
-    /// Independent swarms (15 particles, up to 100 iterations each, settling as the two-joint plans' do).
+    /// Independent swarms (12 particles, up to 100 iterations each, settling as the two-joint plans' do).
     pub starts: usize,
     /// Evaluate the particles in parallel.
     pub parallel: bool,
@@ -185,6 +190,7 @@ pub fn plan_tree(problem: &TreeProblem, options: TreeOptions) -> Result<TreePlan
     let range = (2.0 * std::f64::consts::PI).max(4.0 * reach) / problem.duration;
     let swarm = SwarmConfig {
         iterations: 100,
+        particles: PARTICLES,
         ..SwarmConfig::paper(cost.dimension(), range, range)
     };
     let mut root = Stream::new(options.seed);
