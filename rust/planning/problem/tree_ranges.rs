@@ -141,10 +141,12 @@ impl TreeProblem {
             for i in 0..knots.len() - 1 {
                 let piece = basis.piece_from(rate, own, i);
                 let h = knots[i + 1] - knots[i];
-                // The position moves by at most `h max |u|` over the piece: where that reaches neither bound,
-                // its extremes change neither breach.
+                // The position moves by at most `integral_0^h |u| <= sum_m |c_m| h^(m+1) / (m+1)` over the
+                // piece: where that reaches neither bound, its extremes change no positive breach.
                 let reach = h
-                    * (((piece[3].abs() * h + piece[2].abs()) * h + piece[1].abs()) * h
+                    * (((piece[3].abs() * h / 4.0 + piece[2].abs() / 3.0) * h
+                        + piece[1].abs() / 2.0)
+                        * h
                         + piece[0].abs());
                 if at_knot + reach >= high || at_knot - reach <= low {
                     let (roots, count) = sign_changes_fast(&piece, 0.0, h);
