@@ -145,13 +145,15 @@ pub fn polish_until(
             ));
         }
         iterations += 1;
-        let Some((p, step_mu)) = polisher.step(&a, &c, &g, theta_hessian, &first, &constraints)
-        else {
+        let w = polisher.lagrangian_hessian(theta_hessian, &first);
+        let Some((p, step_mu)) = step(&a, &c, &g, &w, &first, &constraints) else {
             stalled = true;
             continue;
         };
         rho = merit_penalty(rho, &first, step_mu);
-        match polisher.line_search(&x, violation, &p, &a, &c, &g, rho)? {
+        let recut =
+            |trial: &DVector<f64>| polisher.recut(&x, trial, &a, &c, &g, &w, &first, &constraints);
+        match polisher.line_search(&x, violation, &p, &a, &c, &g, rho, recut)? {
             Some(next) => x = next,
             None => stalled = true,
         }
@@ -296,50 +298,6 @@ impl<'a> Polisher<'a> {
         }
     }
 
-    /// The step of one iteration from a point where the terminal rows are `a`, the residual `c` and the
-    /// gradient `g`, and the largest multiplier of its least distance program (0 where none ran); `None`
-    /// where there is none and the polish stops.
-    fn step(
-        &self,
-        a: &DMatrix<f64>,
-        c: &DVector<f64>,
-        g: &DVector<f64>,
-        theta_hessian: DMatrix<f64>,
-        first: &FirstOrder<'_>,
-        constraints: &[Constraint],
-    ) -> Option<(DVector<f64>, f64)> {
-        let (y, z) = range_and_null_space(a);
-        let ay = (a * &y).lu();
-        // Where the terminal condition's Jacobian is rank deficient (theta(T)'s gradient a combination of the
-        // linear rows) there is no Newton step: the polish stops there, not converged, and the plan moves on.
-        let range_step = |c: &DVector<f64>| ay.solve(&(-c)).map(|py| &y * py);
-        let p_range = range_step(c)?;
-        let w = self.lagrangian_hessian(theta_hessian, first);
-        let newton = Newton::new(z, &w, g);
-        let mut p = newton.step(&p_range);
-        let mut step_mu = 0.0_f64;
-        if !constraints.is_empty() {
-            (p, step_mu) = limited_step(&newton, &range_step, c, constraints)?;
-        }
-        // Near the solution the limits with positive multipliers are the active set: the Newton step with them
-        // as equalities, on the true Hessian over their common null space, converges quadratically where the
-        // least distance program's step, on a Hessian made convex over the larger null space of A alone, only
-        // converges linearly. It is taken where that Hessian is positive definite and the step keeps every
-        // other linearised limit.
-        let working = working_set(&first.active, &first.mu);
-        if !working.is_empty() {
-            if let Some(step) = working_set_step(a, c, &w, g, &working) {
-                if constraints
-                    .iter()
-                    .all(|r| r.row.dot(&step) <= r.margin + ACTIVE)
-                {
-                    p = step;
-                }
-            }
-        }
-        Some((p, step_mu))
-    }
-
     /// The Lagrangian's Hessian W = 2 H + nu_theta Hess theta(T) + the active extremes' envelopes: only
     /// theta(T) is nonlinear in lambda, and an extreme's time moves with lambda.
     fn lagrangian_hessian(
@@ -356,9 +314,85 @@ impl<'a> Polisher<'a> {
         w
     }
 
+    /// The step from `x` re-solved where the full step's `trial` point breaks a limit: the rows of the extremes
+    /// broken there (exact linear inequalities at their fixed times, valid at every `lambda`) join the
+    /// program at `x`, for a few rounds, until the re-solved step's trial breaks none (issue 25). Where the
+    /// quantity is nearly flat over a stretch, as a stroke against its bound, a step that presses its
+    /// extreme down lifts a hump beside it that no row at `x` sees: a second extreme is born, and the
+    /// violation, a sum over the extremes, jumps by its size, which the line search only avoids by steps
+    /// halved to nothing. `None` where the trial breaks nothing (or no step is found).
+    #[allow(clippy::too_many_arguments)]
+    fn recut(
+        &self,
+        x: &DVector<f64>,
+        trial: &DVector<f64>,
+        a: &DMatrix<f64>,
+        c: &DVector<f64>,
+        g: &DVector<f64>,
+        w: &DMatrix<f64>,
+        first: &FirstOrder<'_>,
+        constraints: &[Constraint],
+    ) -> Option<DVector<f64>> {
+        let mut rows = constraints.to_vec();
+        let mut trial = trial.clone();
+        let mut recut = None;
+        for _ in 0..RECUT_ROUNDS {
+            let broken: Vec<Constraint> = self
+                .constraints(&trial)
+                .into_iter()
+                .filter(|r| r.margin < -ACTIVE)
+                .map(|r| Constraint {
+                    margin: r.rhs - r.row.dot(x),
+                    turn: None,
+                    ..r
+                })
+                .collect();
+            if broken.is_empty() {
+                break;
+            }
+            rows.extend(broken);
+            let (p, _) = step(a, c, g, w, first, &rows)?;
+            trial = x + &p;
+            recut = Some(p);
+        }
+        recut
+    }
+
+    /// The nearest point to `point` (whose terminal residual is `c`) on the terminal rows `a` and on the
+    /// bounds of the limits it breaks, or `None` where it breaks none: the second-order correction of the
+    /// limits. Beside a start on its bound an extreme's row is tiny and its multiplier, and the merit's
+    /// penalty with it, huge, so that the rounding a step leaves on that row outweighs the energy it saves.
+    fn onto_limits(
+        &self,
+        point: &DVector<f64>,
+        a: &DMatrix<f64>,
+        c: &DVector<f64>,
+    ) -> Option<DVector<f64>> {
+        let broken: Vec<Constraint> = self
+            .constraints(point)
+            .into_iter()
+            .filter(|r| r.margin < 0.0)
+            .collect();
+        if broken.is_empty() {
+            return None;
+        }
+        let m = a.nrows() + broken.len();
+        let mut rows = DMatrix::zeros(m, point.len());
+        let mut rhs = DVector::zeros(m);
+        rows.view_mut((0, 0), (a.nrows(), point.len())).copy_from(a);
+        rhs.rows_mut(0, a.nrows()).copy_from(&(-c));
+        for (k, r) in broken.iter().enumerate() {
+            rows.set_row(a.nrows() + k, &r.row.transpose());
+            rhs[a.nrows() + k] = r.margin;
+        }
+        let y = (&rows * rows.transpose()).lu().solve(&rhs)?;
+        Some(point + rows.transpose() * y)
+    }
+
     /// The point of the backtracking line search on the l1 merit function with penalty `rho` along `p` from
     /// `x`, where the limits' violation is `violation`, the terminal rows are `a`, the residual `c` and the
     /// gradient `g`; `None` where no step moves `x`.
+    #[allow(clippy::too_many_arguments)]
     fn line_search(
         &self,
         x: &DVector<f64>,
@@ -368,26 +402,36 @@ impl<'a> Polisher<'a> {
         c: &DVector<f64>,
         g: &DVector<f64>,
         rho: f64,
+        recut: impl Fn(&DVector<f64>) -> Option<DVector<f64>>,
     ) -> Result<Option<DVector<f64>>> {
         let merit_with = |x: &DVector<f64>, c: &DVector<f64>, violation: f64| {
             self.energy(x) + rho * (c.lp_norm(1) + violation)
         };
         let merit = |x: &DVector<f64>, c: &DVector<f64>| merit_with(x, c, self.violation(x));
         let here = merit_with(x, c, violation);
-        let slope = g.dot(p) - rho * (c.lp_norm(1) + violation);
+        let slope_along = |p: &DVector<f64>| g.dot(p) - rho * (c.lp_norm(1) + violation);
+        let mut p = p.clone();
+        let mut slope = slope_along(&p);
         // Where the predicted decrease is below the merit's rounding, the line search cannot tell a good step
-        // from a bad one: take the Newton step as it is (it is then tiny, and Newton converges there).
-        let below_rounding = slope.abs() <= 1e-13 * here.abs().max(1.0);
+        // from a bad one: take the Newton step as it is (it is then tiny, and Newton converges there). The
+        // merit rounds as the energy does and as the penalty on `q(T)` does, which dominates where the penalty
+        // is huge (the tiny row of an extreme beside a start on its bound, issue 25).
+        let rounding = 1e-13 * here.abs().max(1.0) + rho * RESIDUAL_ROUNDING;
+        let below_rounding = |slope: f64| slope.abs() <= rounding;
         let mut alpha = 1.0;
+        let mut recut = Some(recut);
+        let mut full: Option<DVector<f64>> = None;
         let mut accepted = None;
-        for attempt in 0..40 {
-            let trial = x + p * alpha;
+        for _ in 0..40 {
+            let trial = x + &p * alpha;
             let ct = DVector::from_column_slice(self.residual(&trial)?.as_slice());
-            if below_rounding || merit(&trial, &ct) <= here + 1e-4 * alpha * slope {
+            if below_rounding(slope) || merit(&trial, &ct) <= here + 1e-4 * alpha * slope {
                 accepted = Some(trial);
                 break;
             }
-            if attempt == 0 {
+            #[allow(clippy::float_cmp)]
+            // exactly 1 and exactly a quarter: before any halving and after two
+            if alpha == 1.0 {
                 // Second-order correction: pull the full step back onto the linearised constraint.
                 let correction = a.transpose()
                     * (a * a.transpose())
@@ -400,6 +444,25 @@ impl<'a> Polisher<'a> {
                     accepted = Some(corrected);
                     break;
                 }
+                // And onto the bounds of the limits it breaks, where the rounding of a tiny row does.
+                if let Some(projected) = self.onto_limits(&corrected, a, &cc) {
+                    let cp = DVector::from_column_slice(self.residual(&projected)?.as_slice());
+                    if merit(&projected, &cp) <= here + 1e-4 * slope {
+                        accepted = Some(projected);
+                        break;
+                    }
+                }
+                full.get_or_insert(trial);
+            } else if alpha == RECUT_BELOW {
+                // A step halved twice that breaks the limits still is one the rows at `x` misjudge: the
+                // step re-solved with the rows of the extremes the full step breaks, searched from its
+                // full length in turn.
+                if let Some(recut) = recut.take().zip(full.as_ref()).and_then(|(r, f)| r(f)) {
+                    p = recut;
+                    slope = slope_along(&p);
+                    alpha = 1.0;
+                    continue;
+                }
             }
             alpha *= 0.5;
         }
@@ -407,6 +470,70 @@ impl<'a> Polisher<'a> {
         // linearisation can tell, so the polish stops there.
         let floor = f64::EPSILON * (1.0 + x.amax());
         Ok(accepted.filter(|t| (t - x).amax() > floor))
+    }
+}
+
+/// The step of one iteration from a point where the terminal rows are `a`, the residual `c`, the gradient `g`
+/// and the Lagrangian's Hessian `w`, with the limits' rows `constraints`, and the largest multiplier of its
+/// least distance program (0 where none ran); `None` where there is none and the polish stops.
+fn step(
+    a: &DMatrix<f64>,
+    c: &DVector<f64>,
+    g: &DVector<f64>,
+    w: &DMatrix<f64>,
+    first: &FirstOrder<'_>,
+    constraints: &[Constraint],
+) -> Option<(DVector<f64>, f64)> {
+    let (y, z) = range_and_null_space(a);
+    let ay = (a * &y).lu();
+    // Where the terminal condition's Jacobian is rank deficient (theta(T)'s gradient a combination of the
+    // linear rows) there is no Newton step: the polish stops there, not converged, and the plan moves on.
+    let range_step = |c: &DVector<f64>| ay.solve(&(-c)).map(|py| &y * py);
+    let p_range = range_step(c)?;
+    let newton = Newton::new(z, w, g);
+    let mut p = newton.step(&p_range);
+    let mut step_mu = 0.0_f64;
+    if !constraints.is_empty() {
+        (p, step_mu) = limited_step(&newton, &range_step, c, constraints)?;
+    }
+    // Near the solution the limits with positive multipliers are the active set: the Newton step with them
+    // as equalities, on the true Hessian over their common null space, converges quadratically where the
+    // least distance program's step, on a Hessian made convex over the larger null space of A alone, only
+    // converges linearly. It is taken where that Hessian is positive definite and the step keeps every
+    // other linearised limit.
+    // Each row of the working set at unit length: the step's bases come from the rows' Gram matrix, which
+    // squares their spread of sizes, and an extreme beside a start on its bound has a row a millionth the
+    // size of the terminal rows' (issue 25), whose direction it would leave to a part in 1e4.
+    let working: Vec<Constraint> = working_set(&first.active, &first.mu)
+        .into_iter()
+        .map(unit_row)
+        .collect();
+    let working: Vec<&Constraint> = working.iter().collect();
+    if !working.is_empty() {
+        if let Some(step) = working_set_step(a, c, w, g, &working) {
+            if constraints
+                .iter()
+                .all(|r| r.row.dot(&step) <= r.margin + ACTIVE)
+            {
+                p = step;
+            }
+        }
+    }
+    Some((p, step_mu))
+}
+
+/// The constraint `r` with its row and its margin divided by the row's length: the same inequality.
+fn unit_row(r: &Constraint) -> Constraint {
+    let size = r.row.norm();
+    if size == 0.0 {
+        return r.clone();
+    }
+    Constraint {
+        row: &r.row / size,
+        rhs: r.rhs / size,
+        margin: r.margin / size,
+        turn: None,
+        ..*r
     }
 }
 
@@ -422,6 +549,16 @@ fn merit_penalty(rho: f64, first: &FirstOrder<'_>, step_mu: f64) -> f64 {
         rho.max(needed)
     }
 }
+
+/// The rounding of the terminal residual's l1 norm, `q(T)` computed to some tens of ulps.
+const RESIDUAL_ROUNDING: f64 = 1e-14;
+
+/// The step length after which the line search turns to [`Polisher::recut`]: a full step the merit refuses
+/// twice halved.
+const RECUT_BELOW: f64 = 0.25;
+
+/// Rounds of [`Polisher::recut`]: each adds the extremes its last step breaks.
+const RECUT_ROUNDS: usize = 4;
 
 /// Modified Newton on the null space `z` of the terminal rows, for the Lagrangian's Hessian `w` and the
 /// gradient `g`.
