@@ -84,7 +84,9 @@ def test_constrained_optimum_matches_an_independent_slsqp_solve(name: str) -> No
         assert reports[limit].active and reports[limit].multiplier > 0, reports[limit]
     # The limits hold at 1e5 samples of the motion, computed by SciPy alone.
     assert scipy_limits(problem, 100_001)(res.params).min() >= -1e-9
-    # SLSQP on a SciPy-only model (DOP853 for Eq. 3), the limits at 20001 samples, from near the answer.
+    # SLSQP on a SciPy-only model (DOP853 for Eq. 3), the limits at 20001 samples, from near the answer. Its
+    # iterations from there vary with the start's last digits (its gradients are differences): on "hip, moving"
+    # the answer moved by 1e-14 in a rounding of the polish took it from fewer than 200 to 250.
     energy, g = scipy_energy(problem), scipy_limits(problem, 20_001)
     target = np.asarray(problem.target)
     independent = minimize(
@@ -95,7 +97,7 @@ def test_constrained_optimum_matches_an_independent_slsqp_solve(name: str) -> No
             {"type": "ineq", "fun": g},
         ],
         method="SLSQP",
-        options={"ftol": 1e-14, "maxiter": 200},
+        options={"ftol": 1e-14, "maxiter": 400},
     )
     assert independent.success, independent.message
     assert g(independent.x).min() >= -1e-8
