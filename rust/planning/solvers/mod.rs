@@ -1,8 +1,8 @@
 //! The solvers of the planning problem: what the two SQPs share ([`sqp`]), the SQP polish into the exact
-//! constrained optimum ([`polish`]), a motion within the limits or the proof that none exists
-//! ([`feasibility`]), the continuations ([`continuation`]), the extremes of `theta(T)` within the limits from
-//! one start ([`extreme`]) and from as many as the swarms give ([`reach`]), a request out of reach
-//! ([`refusal`]) and the search before the polish ([`search`]).
+//! constrained optimum ([`polish`], the step of its iterations in `polish_step`), a motion within the limits or
+//! the proof that none exists ([`feasibility`]), the continuations ([`continuation`]), the extremes of
+//! `theta(T)` within the limits from one start ([`extreme`]) and from as many as the swarms give ([`reach`]),
+//! a request out of reach ([`refusal`]) and the search before the polish ([`search`]).
 //!
 //! Uses [`crate::planning::derivatives`] and [`crate::planning::problem`], [`crate::optim`] (the optimisers
 //! and least distance programs they run), [`crate::dynamics`] and [`crate::error`].
@@ -11,6 +11,7 @@ pub mod continuation;
 pub mod extreme;
 pub mod feasibility;
 pub mod polish;
+mod polish_step;
 pub mod reach;
 pub mod refusal;
 pub mod search;
