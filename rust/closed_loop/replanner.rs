@@ -30,11 +30,13 @@ use crate::planning::solvers::polish::PolishSettings;
 /// The tolerances of a replan's polish: the target met to 1e-9 (rad, m), five orders of magnitude below any
 /// sensor's noise, and the KKT residual to 1e-6 of the gradient, which leaves the energy within about 1e-12 of
 /// its optimum; a plan's own polish asks for 1e-12 and 1e-10, which cost a replan one more SQP iteration in
-/// two (median 3 instead of 2 on a 0.4 s hop at 500 Hz).
+/// two (median 3 instead of 2 on a 0.4 s hop at 500 Hz). The line search corrects refused steps for the limits
+/// too ([`PolishSettings::limit_corrections`]).
 pub const REPLAN_POLISH: PolishSettings = PolishSettings {
     constraint_tolerance: 1e-9,
     kkt_tolerance: 1e-6,
     max_iterations: 100,
+    limit_corrections: true,
 };
 
 /// The terminal residual `max |q(T) - q_f|` (rad, m) below which a replan that ran out of SQP iterations is

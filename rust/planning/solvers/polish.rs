@@ -35,6 +35,11 @@ pub struct PolishSettings {
     pub kkt_tolerance: f64,
     /// Most SQP iterations.
     pub max_iterations: usize,
+    /// True: a full step the merit refuses is corrected for the limits as well, re-solved with the extremes it
+    /// breaks and put back onto their bounds (`Polisher::recut`, issue 25). A replan's warm start sits where a
+    /// flat extreme grows a second hump or the leg starts a hair from its bound, where the polish stalled
+    /// without them; a plan's polish, from a search's best, is left as it was.
+    pub limit_corrections: bool,
 }
 
 impl Default for PolishSettings {
@@ -43,6 +48,7 @@ impl Default for PolishSettings {
             constraint_tolerance: 1e-12,
             kkt_tolerance: 1e-10,
             max_iterations: 100,
+            limit_corrections: false,
         }
     }
 }
@@ -419,7 +425,7 @@ impl<'a> Polisher<'a> {
         let rounding = 1e-13 * here.abs().max(1.0) + rho * RESIDUAL_ROUNDING;
         let below_rounding = |slope: f64| slope.abs() <= rounding;
         let mut alpha = 1.0;
-        let mut recut = Some(recut);
+        let mut recut = self.settings.limit_corrections.then_some(recut);
         let mut full: Option<DVector<f64>> = None;
         let mut accepted = None;
         for _ in 0..40 {
@@ -445,7 +451,12 @@ impl<'a> Polisher<'a> {
                     break;
                 }
                 // And onto the bounds of the limits it breaks, where the rounding of a tiny row does.
-                if let Some(projected) = self.onto_limits(&corrected, a, &cc) {
+                let projected = self
+                    .settings
+                    .limit_corrections
+                    .then(|| self.onto_limits(&corrected, a, &cc))
+                    .flatten();
+                if let Some(projected) = projected {
                     let cp = DVector::from_column_slice(self.residual(&projected)?.as_slice());
                     if merit(&projected, &cp) <= here + 1e-4 * slope {
                         accepted = Some(projected);
