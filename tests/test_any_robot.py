@@ -82,7 +82,7 @@ def test_states_and_controls_by_joint_name_equal_the_sequences() -> None:
         ({"target": (0.3, -0.6, 0.0), "basis": "fourier"}, ValueError, "Problem.basis must be left at 'spline'"),
         ({"target": (0.3, -0.6)}, ValueError, r"Problem.target must have 3 values \('hip', 'knee', 'theta'\)"),
         ({"target": (0.3, -0.6, float("nan"))}, ValueError, r"Problem.target\[2\] must be finite"),
-        ({"target": (0.3, -0.6, 0.0), "start_controls": {"toe": 1.0}}, ValueError, r"names joints the robot does not"),
+        ({"target": (0.3, -0.6, 0.0), "start_controls": {"toe": 1.0}}, ValueError, r"names joints the tree does not"),
         ({"target": (0.3, -0.6, 0.0), "duration": -1.0}, ValueError, "duration must be > 0"),
     ],
 )
@@ -147,7 +147,7 @@ def test_a_trees_range_by_joint_name_is_held_by_its_plan() -> None:
     ("limits", "message"),
     [
         (hoprs.Limits(), r"Limits.leg is the two-joint robot's; a tree's limits go by joint name"),
-        (hoprs.Limits.by_joint(ranges={"toe": (0.0, 1.0)}), r"Limits.ranges names joints the robot does not have"),
+        (hoprs.Limits.by_joint(ranges={"toe": (0.0, 1.0)}), r"Limits.ranges names joints the tree does not have"),
         (hoprs.Limits(leg=None, speed=(1.0, 1.0)), r"Limits.speed is a pair, the two-joint robot's"),
         (hoprs.Limits.by_joint(speed={"hip": -1.0}), r"Limits.speed\['hip'\] must be > 0"),
     ],

@@ -81,7 +81,7 @@ def test_zero_start_controls_plan_exactly_as_without_them() -> None:
     ("value", "error", "match"),
     [
         ({"hip": math.nan}, ValueError, r"start_controls\['hip'\] must be finite"),
-        ({"ankle": 1.0}, ValueError, r"start_controls names joints the robot does not have: \['ankle'\]"),
+        ({"ankle": 1.0}, ValueError, r"start_controls names joints the tree does not have: \['ankle'\]"),
         ((1.0,), ValueError, "start_controls must have 2 values"),
         ("fast", TypeError, "start_controls must be a mapping or a sequence"),
     ],

@@ -61,10 +61,15 @@ def _sequence(name: str, value: Any, what: str) -> Any:
     return value
 
 
+def _robot(names: tuple[str, ...]) -> str:
+    """What a message calls the robot of ``names``: the two-joint robot, or a tree."""
+    return "robot" if names == ("hip", "leg") else "tree"
+
+
 def _unknown(name: str, value: Mapping[str, Any], names: tuple[str, ...]) -> None:
     unknown = sorted(str(n) for n in set(value) - set(names))
     if unknown:
-        raise ValueError(f"{name} names joints the robot does not have: {unknown} (it has {names})")
+        raise ValueError(f"{name} names joints the {_robot(names)} does not have: {unknown} (it has {names})")
 
 
 def state(name: str, joints: tuple[str, ...], value: State) -> tuple[float, ...]:
@@ -100,14 +105,23 @@ def rates(name: str, joints: tuple[str, ...], value: Mapping[str, float] | Seque
     return tuple(finite(f"{name}[{i}]", v) for i, v in enumerate(values))
 
 
-def per_joint(name: str, joints: tuple[str, ...], value: Any, check: Callable[[str, Any], T]) -> tuple[T | None, ...]:
+def per_joint(
+    name: str,
+    joints: tuple[str, ...],
+    value: Any,
+    check: Callable[[str, Any], T],
+    what: str = "a mapping by joint or one entry per joint",
+) -> tuple[T | None, ...]:
     """``value`` (``{joint: entry}``, a joint left out ``None``; or one entry per joint in order) as one entry
-    per joint, each ``None`` or ``check(where, entry)``."""
+    per joint, each ``None`` or ``check(where, entry)``; ``what`` says what ``value`` may be where it is
+    neither."""
     if isinstance(value, Mapping):
         _unknown(name, value, joints)
         entries = [value.get(j) for j in joints]
     else:
-        entries = list(_sequence(name, value, "one entry per joint"))
+        if isinstance(value, (str, bytes)) or not isinstance(value, Sequence | np.ndarray):
+            raise TypeError(f"{name} must be {what}, got {type(value).__name__}")
+        entries = list(value)
         if len(entries) != len(joints):
             raise ValueError(f"{name} must have one entry per joint {joints}, got {len(entries)}")
     return tuple(None if e is None else check(f"{name}[{j!r}]", e) for j, e in zip(joints, entries, strict=True))

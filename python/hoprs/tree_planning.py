@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Union, cast
+from typing import Any, Union, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -49,65 +49,30 @@ def _rates(tree: PlanarTree, value: Mapping[str, float] | Sequence[float] | None
     return joints.rates("TreeProblem.start_controls", tree.joints, value)
 
 
+def _span(where: str, span: Any) -> tuple[float, float]:
+    if isinstance(span, (str, bytes)) or not isinstance(span, Sequence | np.ndarray) or len(span) != 2:
+        raise TypeError(f"{where} must be (low, high) or None, got {span!r}")
+    low, high = (_number(where, v) for v in span)
+    if not low < high:
+        raise ValueError(f"{where} must have low < high, got ({low}, {high})")
+    return (low, high)
+
+
 def _ranges(tree: PlanarTree, value: Ranges) -> tuple[tuple[float, float] | None, ...]:
-    k = len(tree.joints)
     if value == "tree":
-        return tree.ranges or (None,) * k
+        return tree.ranges or (None,) * len(tree.joints)
     if value is None:
-        return (None,) * k
-    if isinstance(value, Sequence) and not isinstance(value, str):
-        if len(value) != k:
-            raise ValueError(f"TreeProblem.ranges must have one entry per joint {tree.joints}, got {len(value)}")
-        value = dict(zip(tree.joints, value, strict=True))
-    if not isinstance(value, Mapping):
-        raise TypeError(
-            f'TreeProblem.ranges must be "tree", None, a mapping by joint or one entry per joint, got {value!r}'
-        )
-    unknown = sorted(set(value) - set(tree.joints))
-    if unknown:
-        raise ValueError(f"TreeProblem.ranges names joints the tree does not have: {unknown} (it has {tree.joints})")
-    out: list[tuple[float, float] | None] = []
-    for joint in tree.joints:
-        span = value.get(joint)
-        if span is None:
-            out.append(None)
-            continue
-        if isinstance(span, (str, bytes)) or not isinstance(span, Sequence | np.ndarray) or len(span) != 2:
-            raise TypeError(f"TreeProblem.ranges[{joint!r}] must be (low, high) or None, got {span!r}")
-        low, high = (_number(f"TreeProblem.ranges[{joint!r}]", v) for v in span)
-        if not low < high:
-            raise ValueError(f"TreeProblem.ranges[{joint!r}] must have low < high, got ({low}, {high})")
-        out.append((low, high))
-    return tuple(out)
+        return (None,) * len(tree.joints)
+    allowed = '"tree", None, a mapping by joint or one entry per joint'
+    return joints.per_joint("TreeProblem.ranges", tree.joints, value, _span, allowed)
 
 
 def _bounds(tree: PlanarTree, name: str, value: Bounds) -> tuple[float | None, ...]:
     """A speed or acceleration field as one bound or ``None`` per joint, in ``tree.joints`` order."""
-    k = len(tree.joints)
     if value is None:
-        return (None,) * k
-    if isinstance(value, Sequence | np.ndarray) and not isinstance(value, (str, bytes)):
-        if len(value) != k:
-            raise ValueError(f"TreeProblem.{name} must have one entry per joint {tree.joints}, got {len(value)}")
-        value = dict(zip(tree.joints, value, strict=True))
-    if not isinstance(value, Mapping):
-        raise TypeError(
-            f"TreeProblem.{name} must be None, a mapping by joint or one bound per joint, got {type(value).__name__}"
-        )
-    unknown = sorted(set(value) - set(tree.joints))
-    if unknown:
-        raise ValueError(f"TreeProblem.{name} names joints the tree does not have: {unknown} (it has {tree.joints})")
-    out: list[float | None] = []
-    for joint in tree.joints:
-        bound = value.get(joint)
-        if bound is None:
-            out.append(None)
-            continue
-        b = _number(f"TreeProblem.{name}[{joint!r}]", bound)
-        if b <= 0:
-            raise ValueError(f"TreeProblem.{name}[{joint!r}] must be > 0, got {b}")
-        out.append(b)
-    return tuple(out)
+        return (None,) * len(tree.joints)
+    allowed = "None, a mapping by joint or one bound per joint"
+    return joints.per_joint(f"TreeProblem.{name}", tree.joints, value, joints.positive, allowed)
 
 
 @storage.savable
