@@ -226,11 +226,11 @@ def test_the_bounds_go_through_a_saved_result_a_problem_file_and_the_json_export
     assert hoprs.TreeProblem(problem.tree, target=problem.target, start=problem.start, **settings) == problem
     bad = text.replace("[problem.speed]\n", "[problem.speed]\nankle = 1.0\n")
     with pytest.raises(hoprs.configfile.ConfigError, match=r"\[problem.speed\].*does not have: \['ankle'\]"):
-        tree_config.loads(bad, "q.toml", folder=EXAMPLES)
+        tree_config.loads(bad, "q.toml", folder=tmp_path)
     joint, bound = next(iter(LIMITS[name]["speed"].items()))
     negative = text.replace(f"[problem.speed]\n{joint} = {bound!r}", f"[problem.speed]\n{joint} = -1.0")
     with pytest.raises(hoprs.configfile.ConfigError, match=rf"\[problem.speed\] {joint}: .*must be > 0"):
-        tree_config.loads(negative, "q.toml", folder=EXAMPLES)
+        tree_config.loads(negative, "q.toml", folder=tmp_path)
 
 
 @pytest.mark.slow
