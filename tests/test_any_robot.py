@@ -224,3 +224,14 @@ def test_hoprs_mujoco_replays_and_flies_a_tree_as_mujoco_tree_does() -> None:
     assert replanner.problem == hoprs.TreeProblem.of(problem) == plan.problem
     with pytest.raises(TypeError, match="hip and leg name the two-joint robot's joints"):
         hoprs.mujoco.fly(KNEE, replanner, leg="knee")  # type: ignore[call-overload]
+
+
+def test_the_two_joint_commands_refuse_a_tree_saying_why() -> None:
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-m", "hoprs", "fly", KNEE], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert done.returncode == 2, done.stderr
+    assert "hip: expected one hinge joint below the root, found hinge 'hip', hinge 'knee'" in done.stderr

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import configfile, storage, tree_config
 from ._hoprs import InfeasibleError, UndecidedError, __version__
-from .config import Problem, Robot, Swarm
+from .config import Problem, Swarm, two_joint_from_mjcf
 from .configfile import Config
 from .planning import POLISHED_SWARM, optimize
 from .progress import Progress
@@ -437,7 +437,7 @@ def _fly(args: argparse.Namespace) -> int:
     from .replan import Replanner
 
     model = _inputs(lambda: mjcf.load_model(args.mjcf))
-    truth = _inputs(lambda: Robot.from_mjcf(model, hip=args.hip, leg=args.leg))
+    truth = _inputs(lambda: two_joint_from_mjcf(model, hip=args.hip, leg=args.leg))
     scale = 1.0 + args.mass_error
     if scale <= 0:
         raise UsageError(f"--mass-error must be > -1, got {args.mass_error}")
