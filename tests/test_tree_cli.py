@@ -78,6 +78,8 @@ def test_a_tree_result_exports_plots_and_replays(saved: Path, capsys: pytest.Cap
         ),
         (["--target", "knee=-1", "--range", "knee=0:-1"], "TreeProblem.ranges['knee'] must have low < high"),
         (["--target", "knee=-1", "--intervals", "2"], "TreeProblem.intervals must be an int in [3, 1000], got 2"),
+        (["--target", "knee=-1", "--speed", "knee=-1"], "TreeProblem.speed['knee'] must be > 0, got -1.0"),
+        (["--target", "knee=-1", "--acceleration", "toe=3"], "--acceleration toe=3: expected JOINT=VALUE with JOINT"),
     ],
 )
 def test_bad_input_exits_2_naming_the_option(args: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
@@ -89,3 +91,19 @@ def test_a_target_outside_a_range_fails_the_plan_with_exit_1(capsys: pytest.Capt
     assert cli.main(["tree", KNEE, "--target", "knee=1"]) == 1
     assert "outside its range [-2.2, 0]" in capsys.readouterr().err
     assert cli.main(["tree", KNEE, "--target", "knee=1", "--range", "knee=none", "--seed", "2"]) == 0
+
+
+def test_hoprs_tree_holds_a_speed_bound_by_joint_name(capsys: pytest.CaptureFixture[str]) -> None:
+    bounded = ["tree", KNEE, "--start", "knee=-0.8", "--target", "hip=0.3", "knee=-0.6", "theta=-0.2"]
+    assert cli.main([*bounded, "--speed", "knee=3.0", "--replay"]) == 0
+    printed = capsys.readouterr().out
+    knee = next(line for line in printed.splitlines() if line.startswith("knee   end"))
+    assert "speed |u| <= 3 (reached 3)" in knee
+    free = hoprs.optimize(
+        hoprs.TreeProblem(
+            hoprs.PlanarTree.from_mjcf(KNEE),
+            start={"hip": 0.0, "knee": -0.8, "theta": 0.0},
+            target={"hip": 0.3, "knee": -0.6, "theta": -0.2},
+        )
+    )
+    assert np.abs(free.u[:, 1]).max() > 3.0  # the bound shapes the plan

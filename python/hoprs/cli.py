@@ -414,6 +414,8 @@ def _tree(args: argparse.Namespace) -> int:
             intervals=args.intervals,
             momentum=args.momentum,
             ranges=ranges,
+            speed=_numbers("--speed", args.speed, tree.joints) or None,
+            acceleration=_numbers("--acceleration", args.acceleration, tree.joints) or None,
         )
     )
     print(
@@ -649,6 +651,12 @@ def _parser() -> argparse.ArgumentParser:
         "--range", action="append", default=[], metavar="JOINT=LOW:HIGH", help="a joint's range, or JOINT=none (repeat)"
     )
     planar.add_argument("--no-ranges", action="store_true", help="ignore the MJCF ranges (--range still applies)")
+    planar.add_argument(
+        "--speed", nargs="+", default=[], metavar="JOINT=BOUND", help="|u| <= BOUND at every instant [rad/s, m/s]"
+    )
+    planar.add_argument(
+        "--acceleration", nargs="+", default=[], metavar="JOINT=BOUND", help="|du/dt| <= BOUND [rad/s^2, m/s^2]"
+    )
     planar.add_argument("--seed", type=_nonnegative, default=0, help="seed of the search (default 0)")
     planar.add_argument("--out", metavar="DIR", help="write the result and the TOML file that re-runs it here")
     planar.add_argument("--plot", action="store_true", help="also write the figures and the GIF into the output folder")
