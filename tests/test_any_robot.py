@@ -171,8 +171,7 @@ def test_a_trees_speed_limit_by_joint_name_is_held_by_its_plan() -> None:
     assert np.abs(motion.u[:, 1]).max() <= 0.9 * fastest + 1e-9 and held.breach <= 1e-9
     np.testing.assert_allclose(held.final_state, problem.target, atol=1e-9)
     assert held.energy > free.energy
-    with pytest.raises(ValueError, match=r"problem.speed: a tree's replans hold its ranges, not yet its speed bounds"):
-        hoprs.TreeReplanner(problem, rate=200.0)
+    assert hoprs.TreeReplanner(problem, rate=200.0, plan=held).problem.bounds == ((None, 0.9 * fastest), (None, None))
 
 
 def paper_tree() -> hoprs.PlanarTree:

@@ -225,3 +225,32 @@ def test_bad_iterations_are_refused_by_name(value: object, error: type, match: s
     plan = hoprs.optimize(problem, seed=0)
     with pytest.raises(error, match=match):
         hoprs.TreeReplanner(problem, 500, plan=plan, iterations=value)  # type: ignore[arg-type]
+
+
+def test_a_bounded_trees_closed_loop_holds_its_speed_bound_and_lands() -> None:
+    """The knee leg's knee speed bounded at 0.9 of the unbounded plan's peak: every replan is the bounded
+    problem (its plans hold the bound), and the issue-25 flight lands as the unbounded one does."""
+    from hoprs.mujoco_tree import fly_tree
+
+    base = dataclasses.replace(problem_of("knee_leg"), tree=heavy("knee_leg", 1), target=(0.3, -0.6, 0.0))
+    bound = 0.9 * float(np.abs(hoprs.optimize(base, seed=0).u[:, 1]).max())
+    problem = dataclasses.replace(base, speed={"knee": bound})
+    plan = hoprs.optimize(problem, seed=0)
+    assert abs(np.abs(plan.u[:, 1]).max() - bound) < 1e-3 * bound  # the bound shapes the first plan
+    rp = hoprs.TreeReplanner(problem, 500, plan=plan, budget=None, servo_lag=0.008)
+    flight = fly_tree(os.path.join(EXAMPLES, "knee_leg.xml"), rp, body_rate=0.3, servo_lag=0.010, noise=1e-4, seed=1)
+    assert abs(math.degrees(flight.open_loop_theta_error)) > 3.0
+    assert abs(math.degrees(flight.theta_error)) < 0.1 and np.abs(flight.landing_error[:-1]).max() < 2e-3
+    assert sum(tick.replanned for tick in flight.log) > len(flight.log) // 2
+    last = rp.plan_problem
+    assert last.bounds == problem.bounds
+    motion = last.tree.simulate(
+        rp.plan_params,
+        last.duration,
+        start=np.array(last.start),
+        momentum=last.momentum,
+        steps=last.rk4_steps,
+        samples=5001,
+        start_controls=np.array(last.rates),
+    )
+    assert np.abs(motion.u[:, 1]).max() <= bound + 1e-9

@@ -82,10 +82,6 @@ class TreeReplanner(ClosedLoop):
                 f"problem must be a hoprs.TreeProblem or a hoprs.Problem of a hoprs.PlanarTree, got "
                 f"{type(problem).__name__}"
             )
-        for name, bounds in zip(("speed", "acceleration"), problem.bounds, strict=True):
-            # The tick's polish holds the ranges only: a bound it would not hold is refused, never ignored.
-            if any(bound is not None for bound in bounds):
-                raise ValueError(f"problem.{name}: a tree's replans hold its ranges, not yet its {name} bounds")
         self.problem = problem
         self._settle(
             problem.duration,
@@ -130,6 +126,8 @@ class TreeReplanner(ClosedLoop):
             budget=self.budget,
             iterations=self.iterations,
             search=search,
+            speeds=list(problem.bounds[0]),
+            accelerations=list(problem.bounds[1]),
         )
 
     def open_loop(self) -> TreeReplanner:

@@ -169,6 +169,12 @@ impl TreeReplanner {
             start.push(theta - dot(&coupling, &moved) / inertia);
         }
         let began = Instant::now();
+        // The plan in force holds each speed bound; its rate at `t` may stand a rounding beyond it.
+        let u_ref = u_ref
+            .iter()
+            .zip(&self.problem.speeds)
+            .map(|(&u, bound)| bound.map_or(u, |s| u.clamp(-s, s)))
+            .collect();
         let problem = TreeProblem {
             momentum,
             duration: left,

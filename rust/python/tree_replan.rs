@@ -36,7 +36,8 @@ impl TreeReplanCore {
     )]
     #[pyo3(signature = (
         tree, params, *, joints, duration, intervals, start, target, start_controls, momentum, ranges, steps,
-        hold, tolerance, from_reference, rk4_steps, servo_lag, fit_lag, budget, iterations, search
+        hold, tolerance, from_reference, rk4_steps, servo_lag, fit_lag, budget, iterations, search,
+        speeds=None, accelerations=None
     ))]
     fn new(
         tree: &Bound<'_, PyAny>,
@@ -59,6 +60,8 @@ impl TreeReplanCore {
         budget: Option<f64>,
         iterations: Option<usize>,
         search: bool,
+        speeds: Option<Vec<Option<f64>>>,
+        accelerations: Option<Vec<Option<f64>>>,
     ) -> PyResult<Self> {
         guard(|| {
             let tree = extract_tree(tree)?;
@@ -72,8 +75,8 @@ impl TreeReplanCore {
                 start_controls,
                 momentum,
                 ranges,
-                speeds: vec![None; k],
-                accelerations: vec![None; k],
+                speeds: speeds.unwrap_or_else(|| vec![None; k]),
+                accelerations: accelerations.unwrap_or_else(|| vec![None; k]),
                 steps,
             };
             let settings = TreeSettings {
