@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
+from typing_extensions import Self
 
 from .config import checked_int
 from .hop import checked_nonnegative, checked_positive
@@ -92,6 +93,30 @@ class ClosedLoop:
         self.joints = joints
         self._log: list[Tick] = []
         self._last: float | None = None
+
+    def open_loop(self) -> Self:
+        """A replanner of the same problem, settings and first plan that has not stepped: its ``reference`` and
+        ``command`` are the first plan's, led by the believed lag (the open loop beside this one)."""
+        # The problem, the first plan and the iterations' bound are the replanner's own (each checks its kind).
+        build: Any = type(self)
+        own = vars(self)
+        return cast(
+            Self,
+            build(
+                own["problem"],
+                self.rate,
+                plan=own["_first"],
+                budget=self.budget,
+                hold=self.hold,
+                tolerance=self.tolerance,
+                joints=self.joints,
+                rk4_steps=self.rk4_steps,
+                servo_lag=self.servo_lag,
+                fit_lag=self.fit_lag,
+                iterations=own["iterations"],
+                search=self.search,
+            ),
+        )
 
     @property
     def end(self) -> float:

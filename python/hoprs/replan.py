@@ -145,25 +145,6 @@ class Replanner(ClosedLoop):
         )
         self._plans: dict[int, Result] = {0: plan}
 
-    def open_loop(self) -> Replanner:
-        """A replanner of the same problem and settings with the same first plan that has not stepped: its
-        :meth:`reference` and :meth:`command` are the first plan's, led by the believed lag (the open loop
-        beside this one)."""
-        return Replanner(
-            self.problem,
-            self.rate,
-            plan=self._first,
-            budget=self.budget,
-            hold=self.hold,
-            tolerance=self.tolerance,
-            joints=self.joints,
-            rk4_steps=self.rk4_steps,
-            servo_lag=self.servo_lag,
-            fit_lag=self.fit_lag,
-            iterations=self.iterations,
-            search=self.search,
-        )
-
     @property
     def plan(self) -> Result:
         """The plan in force (its problem's time 0 is flight time :attr:`plan_start`), rebuilt from the core's

@@ -130,24 +130,6 @@ class TreeReplanner(ClosedLoop):
             accelerations=list(problem.bounds[1]),
         )
 
-    def open_loop(self) -> TreeReplanner:
-        """A replanner of the same problem, settings and first plan that has not stepped: its
-        :meth:`reference` and :meth:`command` are the first plan's, led by the believed lag."""
-        return TreeReplanner(
-            self.problem,
-            self.rate,
-            plan=self._first,
-            budget=self.budget,
-            hold=self.hold,
-            tolerance=self.tolerance,
-            joints=self.joints,
-            rk4_steps=self.rk4_steps,
-            servo_lag=self.servo_lag,
-            fit_lag=self.fit_lag,
-            iterations=self.iterations,
-            search=self.search,
-        )
-
     @property
     def first_plan(self) -> TreeResult:
         """The plan of the whole flight the replanner began with."""
