@@ -237,7 +237,8 @@ def test_a_bounded_trees_closed_loop_holds_its_speed_bound_and_lands() -> None:
     problem = dataclasses.replace(base, speed={"knee": bound})
     plan = hoprs.optimize(problem, seed=0)
     assert abs(np.abs(plan.u[:, 1]).max() - bound) < 1e-3 * bound  # the bound shapes the first plan
-    rp = hoprs.TreeReplanner(problem, 500, plan=plan, budget=None, servo_lag=0.008)
+    # The budget is one tick (2 ms), as a robot's loop would have it.
+    rp = hoprs.TreeReplanner(problem, 500, plan=plan, servo_lag=0.008)
     flight = fly_tree(os.path.join(EXAMPLES, "knee_leg.xml"), rp, body_rate=0.3, servo_lag=0.010, noise=1e-4, seed=1)
     assert abs(math.degrees(flight.open_loop_theta_error)) > 3.0
     assert abs(math.degrees(flight.theta_error)) < 0.1 and np.abs(flight.landing_error[:-1]).max() < 2e-3
