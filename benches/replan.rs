@@ -9,7 +9,7 @@ use std::ops::ControlFlow;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use hoprs::closed_loop::replanner::{Replanner, Settings, REPLAN_POLISH};
 use hoprs::dynamics::multibody::Links;
-use hoprs::planning::run::optimize::replanned;
+use hoprs::planning::run::replan::replanned;
 use hoprs::{optimize, Accuracy, Planner, Problem, Robot, RunOptions, SwarmConfig};
 use nalgebra::{Vector2, Vector3};
 
@@ -105,7 +105,7 @@ fn tick(c: &mut Criterion) {
             .chain(samples.iter().map(|v| v[3]))
             .collect();
         group.bench_function(format!("{name}/polish"), |b| {
-            b.iter(|| black_box(replanned(&shrunk, &initial, &REPLAN_POLISH).unwrap()));
+            b.iter(|| black_box(replanned(&shrunk, &initial, &REPLAN_POLISH, None).unwrap()));
         });
     }
     group.finish();

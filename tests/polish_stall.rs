@@ -8,7 +8,8 @@ use std::ops::ControlFlow;
 use hoprs::closed_loop::replanner::REPLAN_POLISH;
 use hoprs::dynamics::limits::Limits;
 use hoprs::dynamics::multibody::Links;
-use hoprs::planning::run::optimize::{optimize, replanned};
+use hoprs::planning::run::optimize::optimize;
+use hoprs::planning::run::replan::replanned;
 use hoprs::{search_dimension, Accuracy, Planner, Problem, Robot, RunOptions, SwarmConfig};
 use nalgebra::{Vector2, Vector3};
 
@@ -62,7 +63,7 @@ fn cold_energy(problem: &Problem) -> f64 {
 /// The warm polish of `problem` from `initial` reaches the cold plan's optimum within 1e-9 in energy, every
 /// limit held and the target met to the replan's tolerances, in at most 10 SQP iterations.
 fn assert_joins_the_cold_optimum(problem: &Problem, initial: &[f64]) {
-    let (_, warm) = replanned(problem, initial, &REPLAN_POLISH).unwrap();
+    let (_, warm, _) = replanned(problem, initial, &REPLAN_POLISH, None).unwrap();
     assert!(warm.converged && warm.iterations <= 10, "{warm:?}");
     assert!(warm.violation <= REPLAN_POLISH.constraint_tolerance);
     assert!((warm.final_state - problem.target).amax() <= REPLAN_POLISH.constraint_tolerance);

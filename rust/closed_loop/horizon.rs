@@ -104,26 +104,36 @@ impl<S: Planned> Horizon<S> {
     }
 
     /// Puts `found` in force where it came within `budget` of `began`; a late plan becomes the next
-    /// replan's warm start. Returns the tick's status and the replan's SQP iterations.
+    /// replan's warm start. Returns the tick's status and the replan's SQP iterations; a tick over its
+    /// budget says so, whatever it found.
     pub fn settle(
         &mut self,
         found: Result<(S, usize), (Status, usize)>,
         began: Instant,
         budget: Option<f64>,
     ) -> (Status, usize) {
-        let (segment, iterations) = match found {
-            Ok(found) => found,
-            Err(kept) => return kept,
-        };
         let spent = began.elapsed().as_secs_f64();
-        if let Some(budget) = budget.filter(|&b| spent > b) {
-            // Too late to be in force, but the best guess there is: the next replan starts from it.
-            self.late = Some(segment);
-            let why = format!(
+        let late = budget.filter(|&b| spent > b).map(|budget| {
+            format!(
                 "the replan took {:.3} ms, over the budget of {:.3} ms",
                 spent * 1e3,
                 budget * 1e3
-            );
+            )
+        });
+        let (segment, iterations) = match found {
+            Ok(found) => found,
+            Err((Status::Kept(why), iterations)) => {
+                let why = match late {
+                    Some(late) => format!("{why}; {late}"),
+                    None => why,
+                };
+                return (Status::Kept(why), iterations);
+            }
+            Err(kept) => return kept,
+        };
+        if let Some(why) = late {
+            // Too late to be in force, but the best guess there is: the next replan starts from it.
+            self.late = Some(segment);
             return (Status::Kept(why), iterations);
         }
         self.segments.push(segment);

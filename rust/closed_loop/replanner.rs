@@ -11,8 +11,7 @@
 //! left to turn the body, the plan in force is held to the end. The servos' command leads their lag
 //! ([`lag`](crate::closed_loop::lag)).
 
-use std::ops::ControlFlow;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::closed_loop::horizon::{admit, repr, within, Ending, Horizon};
 use crate::closed_loop::lag::LagFit;
@@ -23,8 +22,7 @@ use crate::error::{HoprsError, Result};
 use crate::optim::pso::SwarmConfig;
 use crate::planning::problem::definition::Problem;
 use crate::planning::problem::objective::Planner;
-use crate::planning::run::optimize::{optimize, replanned, replanned_within};
-use crate::planning::run::options::RunOptions;
+use crate::planning::run::replan::{replanned, replanned_within, searched, Attempt};
 use crate::planning::solvers::polish::PolishSettings;
 
 /// The tolerances of a replan's polish: the target met to 1e-9 (rad, m), five orders of magnitude below any
@@ -38,6 +36,11 @@ pub const REPLAN_POLISH: PolishSettings = PolishSettings {
     max_iterations: 100,
     limit_corrections: true,
 };
+
+/// The share of a tick's budget its replan may work for: the rest is left for what follows the last SQP
+/// iteration (the plan put in force) and for an iteration longer than the longest before it, so that a
+/// replan the deadline stops still ends within its budget.
+pub const DEADLINE_SHARE: f64 = 0.8;
 
 /// How the replanner works; every field checked by the caller.
 #[derive(Debug, Clone, PartialEq)]
@@ -246,81 +249,129 @@ impl Replanner {
 
     /// Polishes `problem`, the rest of the flight from `t`, warm-started from the plan in force (or from a
     /// later one that was late or ran out of iterations), and puts it in force where it converged in time.
+    /// The work stops at the tick's deadline, [`DEADLINE_SHARE`] of the budget after `began`.
     fn replan(&mut self, t: f64, problem: &Problem, began: Instant) -> (Status, usize) {
-        let found = self.planned(t, problem);
+        let deadline = self
+            .settings
+            .budget
+            .map(|b| began + Duration::from_secs_f64(DEADLINE_SHARE * b));
+        let found = self.planned(t, problem, deadline);
         self.horizon.settle(found, began, self.settings.budget)
     }
 
-    /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish; where that
-    /// stalls, the continuation in the limits from it ([`replanned_within`]), then the search
-    /// ([`Settings::search`], for a basin the measured state has left); or what to log where none gives a plan
-    /// to put in force.
+    /// The plan of `problem` from flight time `t` and the tick's SQP iterations: the warm-started polish,
+    /// where that stalls the rescue ([`Replanner::rescued`]); or what to log where none gives a plan to put
+    /// in force. A polish the deadline stopped is carried to the next tick as one out of iterations is, or
+    /// put in force where it already meets the target (the real-time iteration).
     fn planned(
         &mut self,
         t: f64,
         problem: &Problem,
+        deadline: Option<Instant>,
     ) -> std::result::Result<(Segment, usize), (Status, usize)> {
-        let refused = |e: HoprsError| (Status::Kept(format!("the replan was refused ({e})")), 0);
         problem.validate().map_err(refused)?;
         let initial = self
             .horizon
             .warm_start(t, problem.duration, problem.intervals);
-        let (planner, polished) =
-            replanned(problem, &initial, &self.settings.polish).map_err(refused)?;
+        let (planner, polished, due) =
+            replanned(problem, &initial, &self.settings.polish, deadline).map_err(refused)?;
         let iterations = polished.iterations;
+        let max_iterations = self.settings.polish.max_iterations;
         let ending = Ending::of(
             polished.converged,
-            (iterations, self.settings.polish.max_iterations),
+            // Stopped by the deadline counts as out of iterations: the next tick goes on from here.
+            (
+                if due { max_iterations } else { iterations },
+                max_iterations,
+            ),
             (polished.final_state - problem.target).amax(),
             (
                 polished.violation,
                 self.settings.polish.constraint_tolerance,
             ),
         );
-        let not_spline = |_| {
-            (
-                Status::Kept("the replan is not a spline plan".into()),
+        match ending {
+            Ending::InForce => Ok((
+                in_force(t, &planner, polished.params, iterations)?,
                 iterations,
-            )
-        };
-        if ending == Ending::InForce {
-            return Ok((
-                Segment::new(t, &planner, polished.params).map_err(not_spline)?,
-                iterations,
-            ));
+            )),
+            Ending::Carried => {
+                self.horizon
+                    .carry(Segment::new(t, &planner, polished.params).ok());
+                let why = if due {
+                    format!(
+                        "the replan reached its deadline after {iterations} SQP iterations (carried to the \
+                         next tick)"
+                    )
+                } else {
+                    "the replan did not converge".into()
+                };
+                Err((Status::Kept(why), iterations))
+            }
+            Ending::Stalled => self.rescued(t, problem, &initial, (iterations, deadline)),
         }
-        if ending == Ending::Carried {
-            // Out of iterations, not stalled: the next tick goes on from here.
-            self.horizon
-                .carry(Segment::new(t, &planner, polished.params).ok());
-        } else if let Some((planner, polished)) =
-            replanned_within(problem, &initial, &self.settings.polish)
-                .map_err(refused)?
-                .filter(|(_, p)| p.converged)
-        {
-            return Ok((
-                Segment::new(t, &planner, polished.params).map_err(not_spline)?,
+    }
+
+    /// A replan whose warm-started polish stalled after `iterations`: the continuation in the limits from it
+    /// ([`replanned_within`]), then the search ([`Settings::search`], for a basin the measured state has
+    /// left), each stopped at `deadline` ([`searched`]); the tick's SQP iterations, all of them counted.
+    fn rescued(
+        &self,
+        t: f64,
+        problem: &Problem,
+        initial: &[f64],
+        (iterations, deadline): (usize, Option<Instant>),
+    ) -> std::result::Result<(Segment, usize), (Status, usize)> {
+        let polish = &self.settings.polish;
+        let mut spent = iterations;
+        let within = replanned_within(problem, initial, polish, deadline).map_err(refused)?;
+        let mut attempts = vec![("continuation in the limits", within)];
+        let time_left = deadline.is_none_or(|d| Instant::now() < d);
+        if let Some(swarm) = self.settings.search.as_ref().filter(|_| time_left) {
+            let search = searched(problem, swarm, deadline).map_err(refused)?;
+            attempts.push(("search", search));
+        }
+        for (name, attempt) in attempts {
+            let Attempt {
+                found,
                 iterations,
-            ));
-        } else if let Some(swarm) = &self.settings.search {
-            let options = RunOptions {
-                parallel: false,
-                ..RunOptions::default()
-            };
-            let plan = optimize(problem, swarm, options, |_| ControlFlow::Continue(()))
-                .map_err(refused)?;
-            if plan.polish.as_ref().is_some_and(|p| p.converged) {
-                return Ok((
-                    Segment::new(t, &planner, plan.params).map_err(not_spline)?,
-                    iterations,
-                ));
+                due,
+            } = attempt;
+            spent += iterations;
+            if let Some((planner, polished)) = found {
+                return Ok((in_force(t, &planner, polished.params, spent)?, spent));
+            }
+            if due {
+                let why = format!(
+                    "the replan stalled and its {name} reached the deadline after {spent} SQP iterations"
+                );
+                return Err((Status::Kept(why), spent));
             }
         }
-        Err((
-            Status::Kept("the replan did not converge".into()),
-            iterations,
-        ))
+        Err((Status::Kept("the replan did not converge".into()), spent))
     }
+}
+
+/// A replan refused by the core, as the tick logs it (a `map_err` hands the error over by value).
+#[allow(clippy::needless_pass_by_value)]
+fn refused(e: HoprsError) -> (Status, usize) {
+    (Status::Kept(format!("the replan was refused ({e})")), 0)
+}
+
+/// The plan `params` of `planner`'s problem from `t`, to put in force; what to log where it is not a spline
+/// plan, after `iterations`.
+fn in_force(
+    t: f64,
+    planner: &Planner,
+    params: Vec<f64>,
+    iterations: usize,
+) -> std::result::Result<Segment, (Status, usize)> {
+    Segment::new(t, planner, params).map_err(|_| {
+        (
+            Status::Kept("the replan is not a spline plan".into()),
+            iterations,
+        )
+    })
 }
 
 /// The first knot values `rates` of a replan from `start`, but for a joint on a bound with a rate out of it:

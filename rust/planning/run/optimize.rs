@@ -264,62 +264,6 @@ pub fn warm_start(
         .transpose()
 }
 
-/// A replan's polish: `problem` polished from the knot values `initial` in its own time scale, with no search
-/// and no check first that a motion within the limits exists (a replan that fails keeps the plan in force,
-/// so the check would cost every tick for the rare one it helps). Returns the planner of `problem` and the
-/// polish in its units; `settings.max_iterations` bounds the SQP iterations of one tick.
-pub fn replanned(
-    problem: &Problem,
-    initial: &[f64],
-    settings: &PolishSettings,
-) -> Result<(Planner, Polished)> {
-    let Some((user, scale, scaled)) = rescaled(problem)? else {
-        let planner = Planner::new(problem.clone())?;
-        let polished = polish(&planner, initial, settings)?;
-        return Ok((planner, polished));
-    };
-    let polished = polish(&Planner::new(scaled)?, &scale.params_in(initial), settings)?;
-    let violation = user
-        .limit_set()
-        .map_or(0.0, |l| l.violation(&scale.params_out(&polished.params)));
-    let polished = scale.polished_out(polished, violation);
-    Ok((user, polished))
-}
-
-/// A replan whose polish stalled against the limits, by the continuation in them ([`tighten`]): `problem`
-/// polished from `initial` without its limits, then the limits closed in from ones that hold that motion.
-/// `None` where either stalls; otherwise as [`replanned`].
-pub fn replanned_within(
-    problem: &Problem,
-    initial: &[f64],
-    settings: &PolishSettings,
-) -> Result<Option<(Planner, Polished)>> {
-    let scale = TimeScale::of(problem);
-    let scaled = if scale.is_identity() {
-        problem.clone()
-    } else {
-        scale.problem(problem)
-    };
-    let planner = Planner::new(scaled)?;
-    let Some(limits) = planner.limit_set() else {
-        return Ok(None);
-    };
-    let mut free = planner.problem().clone();
-    free.robot.limits = Limits::NONE;
-    let unlimited = polish(&Planner::new(free)?, &scale.params_in(initial), settings)?;
-    if !unlimited.converged {
-        return Ok(None);
-    }
-    let Some(polished) = tighten(&planner, &limits, &unlimited.params, settings)? else {
-        return Ok(None);
-    };
-    let user = Planner::new(problem.clone())?;
-    let violation = user
-        .limit_set()
-        .map_or(0.0, |l| l.violation(&scale.params_out(&polished.params)));
-    Ok(Some((user, scale.polished_out(polished, violation))))
-}
-
 /// [`warm_start`] in the problem's own units.
 fn warm_started(
     problem: &Problem,

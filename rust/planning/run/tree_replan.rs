@@ -1,5 +1,5 @@
 //! A tree's replan whose warm-started polish stalled against its ranges, retried by the continuation in them
-//! before any search: the two-joint [`replanned_within`](crate::planning::run::optimize::replanned_within)
+//! before any search: the two-joint [`replanned_within`](crate::planning::run::replan::replanned_within)
 //! for k joints.
 
 use crate::error::Result;

@@ -5,12 +5,14 @@
 //! target moves step by step from a motion within the limits ([`continuation`]). The limits themselves are
 //! reached so from the optimum without them ([`tighten`]).
 
+use std::time::Instant;
+
 use crate::dynamics::limits::Limits;
 use crate::error::Result;
 use crate::planning::problem::definition::Problem;
 use crate::planning::problem::limits::{Limit, LimitSet};
 use crate::planning::problem::objective::Planner;
-use crate::planning::solvers::polish::{polish, PolishSettings, Polished};
+use crate::planning::solvers::polish::{polish_before, PolishSettings, Polished};
 
 /// Most polishes of one continuation.
 const MAX_CONTINUATION_STEPS: usize = 60;
@@ -35,6 +37,10 @@ pub struct Homotopy {
     pub reached: Option<Polished>,
     /// The last motion polished on the way (the start where none was).
     pub last: Vec<f64>,
+    /// The SQP iterations of all its polishes.
+    pub iterations: usize,
+    /// True where it stopped for a deadline ([`tighten_before`]).
+    pub due: bool,
 }
 
 /// The one continuation of the plan: polishes the problems `at(s)` for `s` rising from 0 (the problem `start`
@@ -48,7 +54,23 @@ pub fn homotopy(
     min_step: f64,
     at: impl Fn(f64) -> Problem,
 ) -> Result<Homotopy> {
-    let mut last = start.to_vec();
+    homotopy_before(planner, start, settings, (min_step, None), at)
+}
+
+/// [`homotopy`], whose polishes stop at `deadline` ([`polish_before`]): a polish stopped so ends it, `due`.
+fn homotopy_before(
+    planner: &Planner,
+    start: &[f64],
+    settings: &PolishSettings,
+    (min_step, deadline): (f64, Option<Instant>),
+    at: impl Fn(f64) -> Problem,
+) -> Result<Homotopy> {
+    let mut out = Homotopy {
+        reached: None,
+        last: start.to_vec(),
+        iterations: 0,
+        due: false,
+    };
     let (mut done, mut step) = (0.0_f64, 1.0_f64);
     for _ in 0..MAX_CONTINUATION_STEPS {
         let next = (done + step).min(1.0);
@@ -57,15 +79,19 @@ pub fn homotopy(
         } else {
             at(next)
         };
-        let polished = polish(&Planner::new(problem)?, &last, settings)?;
+        let (polished, due) =
+            polish_before(&Planner::new(problem)?, &out.last, settings, deadline)?;
+        out.iterations += polished.iterations;
+        if due {
+            out.due = true;
+            break;
+        }
         if polished.converged {
             if next >= 1.0 {
-                return Ok(Homotopy {
-                    reached: Some(polished),
-                    last,
-                });
+                out.reached = Some(polished);
+                break;
             }
-            last = polished.params;
+            out.last = polished.params;
             done = next;
             step *= 2.0;
         } else {
@@ -78,10 +104,7 @@ pub fn homotopy(
             }
         }
     }
-    Ok(Homotopy {
-        reached: None,
-        last,
-    })
+    Ok(out)
 }
 
 /// The continuation in `theta_f`: from `start` (a motion within the limits) the target's `theta` moves from
@@ -160,12 +183,22 @@ pub fn tighten(
     free: &[f64],
     settings: &PolishSettings,
 ) -> Result<Option<Polished>> {
+    Ok(tighten_before(planner, limits, free, settings, None)?.reached)
+}
+
+/// [`tighten`] within a tick: its polishes stop at `deadline` ([`polish_before`]); how far it got.
+pub fn tighten_before(
+    planner: &Planner,
+    limits: &LimitSet,
+    free: &[f64],
+    settings: &PolishSettings,
+    deadline: Option<Instant>,
+) -> Result<Homotopy> {
     let tight = planner.problem().robot.limits;
     let wide = holding(limits, &tight, free);
-    Ok(homotopy(planner, free, settings, LEAD_MIN_STEP, |s| {
+    homotopy_before(planner, free, settings, (LEAD_MIN_STEP, deadline), |s| {
         let mut p = planner.problem().clone();
         p.robot.limits = between(&wide, &tight, s);
         p
-    })?
-    .reached)
+    })
 }

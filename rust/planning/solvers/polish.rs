@@ -14,6 +14,9 @@
 //! breaks (`Polisher::recut`), globalises it. It stops when the terminal residual, the limits' violation and the KKT
 //! residual `|| grad E + A^T nu + G^T mu ||` (`mu >= 0` on the active limits) are all at the tolerance.
 
+use std::cell::Cell;
+use std::time::{Duration, Instant};
+
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::dynamics::ode::Accuracy;
@@ -115,6 +118,32 @@ pub fn polish_until(
     settings: &PolishSettings,
     joins: impl Fn(&[f64]) -> Option<usize>,
 ) -> Result<Outcome> {
+    polish_within(planner, start, settings, joins, None).map(|(outcome, _)| outcome)
+}
+
+/// [`polish`] within a tick: no SQP iteration begins that would, as long as the longest one so far took,
+/// end after `deadline` (`None`: no deadline). Returns the polish and true where it stopped for the
+/// deadline (neither converged nor stalled nor out of iterations: the next tick may go on from it).
+pub fn polish_before(
+    planner: &Planner,
+    start: &[f64],
+    settings: &PolishSettings,
+    deadline: Option<Instant>,
+) -> Result<(Polished, bool)> {
+    match polish_within(planner, start, settings, |_| None, deadline)? {
+        (Outcome::Polished(polished), due) => Ok((polished, due)),
+        (Outcome::Joined(_), _) => unreachable!("a polish that joins nothing runs to its end"),
+    }
+}
+
+/// [`polish_until`] and [`polish_before`] in one: the SQP iterations, with the deadline's verdict.
+fn polish_within(
+    planner: &Planner,
+    start: &[f64],
+    settings: &PolishSettings,
+    joins: impl Fn(&[f64]) -> Option<usize>,
+    deadline: Option<Instant>,
+) -> Result<(Outcome, bool)> {
     planner.check_params(start)?;
     let d = start.len();
     if d < 3 {
@@ -124,14 +153,16 @@ pub fn polish_until(
             planner.problem().intervals,
         ));
     }
-    let polisher = Polisher::new(planner, settings);
+    let polisher = Polisher::new(planner, settings, deadline);
     let mut x = DVector::from_column_slice(start);
     let mut rho = 1.0;
     let mut iterations = 0;
     let mut stalled = false;
+    let mut began = Instant::now();
+    let mut longest = Duration::ZERO;
     loop {
         if let Some(known) = joins(x.as_slice()).filter(|_| iterations > 0) {
-            return Ok(Outcome::Joined(known));
+            return Ok((Outcome::Joined(known), false));
         }
         let q = planner.final_state(x.as_slice())?;
         let Derivatives {
@@ -145,9 +176,16 @@ pub fn polish_until(
         // The exact violation at `x` once: the check and the line search's merit at `x` both need it.
         let violation = polisher.violation(&x);
         let check = polisher.check(violation, &c, &g, &first);
-        if check.converged || stalled || iterations >= settings.max_iterations {
-            return Ok(Outcome::Polished(
-                polisher.polished(&x, q, &first, &check, iterations),
+        let now = Instant::now();
+        longest = longest.max(now - began);
+        began = now;
+        let due = polisher.due.get()
+            || (!(check.converged || stalled || iterations >= settings.max_iterations)
+                && deadline.is_some_and(|d| now + longest > d));
+        if check.converged || stalled || due || iterations >= settings.max_iterations {
+            return Ok((
+                Outcome::Polished(polisher.polished(&x, q, &first, &check, iterations)),
+                due,
             ));
         }
         iterations += 1;
@@ -179,6 +217,10 @@ struct Polisher<'a> {
     linear: Option<DVector<f64>>,
     /// The KKT residual accepted: the settings', or what adaptive RK4 can certify.
     kkt_tolerance: f64,
+    /// Where no trial of a line search begins after it ([`polish_before`]).
+    deadline: Option<Instant>,
+    /// Set where a line search stopped for the deadline.
+    due: Cell<bool>,
 }
 
 /// How near an iterate is to the optimum.
@@ -192,7 +234,7 @@ struct Check {
 }
 
 impl<'a> Polisher<'a> {
-    fn new(planner: &'a Planner, settings: &'a PolishSettings) -> Self {
+    fn new(planner: &'a Planner, settings: &'a PolishSettings, deadline: Option<Instant>) -> Self {
         let kkt_tolerance = match planner.problem().accuracy {
             Accuracy::Tolerance(tol) => settings.kkt_tolerance.max(100.0 * tol),
             Accuracy::Steps(_) => settings.kkt_tolerance,
@@ -205,6 +247,8 @@ impl<'a> Polisher<'a> {
             h: planner.energy_matrix(),
             linear: planner.energy_linear(),
             kkt_tolerance,
+            deadline,
+            due: Cell::new(false),
         }
     }
 
@@ -429,6 +473,12 @@ impl<'a> Polisher<'a> {
         let mut full: Option<DVector<f64>> = None;
         let mut accepted = None;
         for _ in 0..40 {
+            // A line search of a stalling polish halves the step some 40 times, a simulation each: the
+            // deadline is checked at every trial, not only between iterations.
+            if self.deadline.is_some_and(|d| Instant::now() >= d) {
+                self.due.set(true);
+                return Ok(None);
+            }
             let trial = x + &p * alpha;
             let ct = DVector::from_column_slice(self.residual(&trial)?.as_slice());
             if below_rounding(slope) || merit(&trial, &ct) <= here + 1e-4 * alpha * slope {
