@@ -439,6 +439,62 @@ mod tests {
     }
 
     #[test]
+    fn a_tick_past_its_deadline_carries_its_polish_and_says_it_was_late() {
+        let mut rp = replanner();
+        rp.settings.budget = Some(1e-9);
+        let [psi, l, u1, u2] = rp.reference(1.0);
+        let tick = rp
+            .step(1.0, [psi, l, 0.05, u1, u2, 0.0])
+            .expect("a flight time");
+        let Status::Kept(why) = &tick.status else {
+            panic!("{tick:?}")
+        };
+        assert!(
+            why.starts_with("the replan reached its deadline after 0 SQP iterations")
+                && why.contains("over the budget of 0.000 ms"),
+            "{why}"
+        );
+        assert_eq!((tick.iterations, rp.segments().len()), (0, 1));
+        // The next tick, with time to spare, goes on from the carried polish and puts its plan in force.
+        rp.settings.budget = None;
+        let [psi, l, u1, u2] = rp.reference(1.01);
+        let tick = rp
+            .step(1.01, [psi, l, 0.05, u1, u2, 0.0])
+            .expect("a flight time");
+        assert_eq!(tick.status, Status::Replanned);
+        assert!(tick.iterations > 0);
+    }
+
+    #[test]
+    fn a_replan_that_finds_nothing_keeps_the_plan_with_no_proof_in_the_tick() {
+        // A body turning at 5 rad/s with 4 s left: 20 rad more than the plan, far beyond any motion that the
+        // polish, the continuation or a short search finds within the leg's stroke and the hip's range. The
+        // plan in force is kept, and no refusal is tried in the tick (where `optimize` would go on to one).
+        let mut problem = Problem::default();
+        problem.robot.limits.hip = Some((-1.5, 1.5));
+        let guess = [0.1, -0.3, -0.3, -0.1, 0.05, 0.05, 0.05, 0.05];
+        let plan = warm_start(&problem, &guess, &PolishSettings::default())
+            .expect("the paper's problem within a hip's range")
+            .expect("a converged plan");
+        let mut rp = Replanner::new(problem, plan.params, settings()).expect("a good plan");
+        let dimension = 6;
+        rp.settings.search = Some(SwarmConfig {
+            iterations: 10,
+            ..SwarmConfig::paper(dimension, 0.5, 0.1)
+        });
+        let [psi, l, u1, u2] = rp.reference(1.0);
+        let tick = rp
+            .step(1.0, [psi, l, 0.0, u1, u2, 5.0])
+            .expect("a flight time");
+        assert_eq!(
+            tick.status,
+            Status::Kept("the replan did not converge".into())
+        );
+        assert!(tick.iterations > 0);
+        assert_eq!(rp.segments().len(), 1);
+    }
+
+    #[test]
     fn bad_measurements_are_refused_and_the_end_is_held() {
         let mut rp = replanner();
         let tick = rp

@@ -575,6 +575,24 @@ mod tests {
     }
 
     #[test]
+    fn a_polish_before_a_deadline_is_the_polish_until_the_deadline_comes() {
+        let planner = Planner::new(Problem::default()).unwrap();
+        let start = [-0.05, -0.25, -0.25, -0.2, 0.3, 0.1, 0.0, -0.2];
+        let settings = PolishSettings::default();
+        let whole = polish(&planner, &start, &settings).unwrap();
+        let later = Instant::now() + Duration::from_secs(3600);
+        for deadline in [None, Some(later)] {
+            let (p, due) = polish_before(&planner, &start, &settings, deadline).unwrap();
+            assert!(!due);
+            assert_eq!(p, whole);
+        }
+        // A deadline already past: no SQP iteration begins, and the start is returned as it was.
+        let (p, due) = polish_before(&planner, &start, &settings, Some(Instant::now())).unwrap();
+        assert!(due && !p.converged && p.iterations == 0);
+        assert_eq!(p.params, start);
+    }
+
+    #[test]
     fn converges_where_the_line_search_meets_rounding() {
         // Adaptive RK4 puts the terminal residual at its noise floor while the KKT residual is still large:
         // a stale Hessian used to end in steps halved into rounding, never moving x.
