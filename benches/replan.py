@@ -8,8 +8,9 @@ Two parts. The flight of the replanning tutorial (5 s, 200 Hz, 0.02 rad/s, a 10 
 told of, ``budget=None``), three seeds per robot; it writes ``docs/figures/replan_times.png`` (the replan times)
 and ``docs/figures/replan_flight.png`` (the last robot's flight with seed 0). Then real hops (``--hops``): flights
 of 0.25-0.6 s, a takeoff rate of 0.3 rad/s, true lags of 5-20 ms believed 20% short, loops of 200-1000 Hz with a
-budget of one tick: the landing, the ticks that came late and the tick's time (median, p99).
-Run: ``python benches/replan.py [--core 0] [--seeds 3] [--hops] [--out docs/figures]``."""
+budget of one tick: the landing, the ticks that came late (by the wall clock, and by the tick's own CPU time),
+those that kept the plan in force and the tick's time (median, p99).
+Run: ``python benches/replan.py [--core 0] [--seeds 3] [--hops] [--robots heavy_thigh.xml] [--out docs/figures]``."""
 
 from __future__ import annotations
 
@@ -38,15 +39,19 @@ def mistaken(name: str, **problem: object) -> hoprs.Problem:
     return hoprs.Problem(robot=model, **problem)  # type: ignore[arg-type]
 
 
-def timed(replanner: hoprs.Replanner) -> list[float]:
-    """Wraps ``replanner.step`` to record each tick's wall time [s] on the calling thread."""
+def timed(replanner: hoprs.Replanner, cpu: list[float] | None = None) -> list[float]:
+    """Wraps ``replanner.step`` to record each tick's wall time [s] on the calling thread (and into ``cpu`` its
+    CPU time on that thread, which the core's replan runs on too: what other processes' slices cannot
+    inflate)."""
     ticks: list[float] = []
     step = replanner.step
 
     def stepped(*args: object, **kwargs: float) -> hoprs.Tick:
-        began = time.perf_counter()
+        began, used = time.perf_counter(), time.thread_time()
         out = step(*args, **kwargs)  # type: ignore[arg-type]
         ticks.append(time.perf_counter() - began)
+        if cpu is not None:
+            cpu.append(time.thread_time() - used)
         return out
 
     replanner.step = stepped  # type: ignore[method-assign]
@@ -110,38 +115,46 @@ def tutorial(seeds: int, out: Path) -> None:
     print(f"wrote {save(flight_figure(shown), out / 'replan_flight.png')}")
 
 
-def hops(seeds: int) -> None:
+def hops(seeds: int, robots: tuple[str, ...]) -> None:
     print()
     print("real hops: body rate 0.3 rad/s, true lag believed 0.8x, noise 1e-4, budget one tick; the worst over seeds")
     print(
-        f"{'robot':22} {'T [s]':>6} {'lag':>5} {'rate':>6} {'theta [deg]':>12} {'psi, l':>8} {'late':>5} "
-        f"{'tick median':>12} {'p99':>9} {'core median':>12}"
+        "late: ticks over their budget (wall); CPU late: those whose own CPU time was; kept: ticks that kept the "
+        "plan in force (late, stopped at the deadline or stalled)"
     )
-    for name in ROBOTS:
+    print(
+        f"{'robot':22} {'T [s]':>6} {'lag':>5} {'rate':>6} {'theta [deg]':>12} {'psi, l':>8} {'late':>5} "
+        f"{'CPU late':>8} {'kept':>5} {'tick median':>12} {'p99':>9} {'core median':>12}"
+    )
+    for name in robots:
         for duration in (0.25, 0.4, 0.6):
             problem = mistaken(name, duration=duration, target=(-0.4, 0.15, 0.1))
             plan = hoprs.optimize(problem)
             for lag in (0.005, 0.01, 0.02):
                 for rate in (200.0, 500.0, 1000.0):
                     theta = joints = 0.0
-                    late = 0
+                    late = cpu_late = kept = 0
                     ticks: list[float] = []
                     core: list[float] = []
                     for seed in range(seeds):
                         rp = hoprs.Replanner(problem, rate=rate, plan=plan, servo_lag=0.8 * lag)
-                        walls = timed(rp)
+                        cpu: list[float] = []
+                        walls = timed(rp, cpu)
                         f = fly(EXAMPLES / name, rp, body_rate=0.3, servo_lag=lag, noise=1e-4, seed=seed)
                         theta = max(theta, abs(math.degrees(f.theta_error)))
                         joints = max(joints, float(np.abs(f.landing_error[:2]).max()))
                         late += sum(1 for t in f.log if "over the budget" in t.status)
+                        cpu_late += sum(1 for c in cpu if c > 1.0 / rate)
+                        kept += sum(1 for t in f.log if t.status.startswith("kept"))
                         ran = [k for k, t in enumerate(f.log) if t.replan_time > 0]
                         ticks.extend(walls[k] for k in ran)
                         core.extend(f.log[k].replan_time for k in ran)
                     tick = 1e3 * np.asarray(ticks)
                     print(
                         f"{name:22} {duration:6.2f} {1e3 * lag:3.0f}ms {rate:6.0f} {theta:12.4f} {joints:8.1e} "
-                        f"{late:5d} {np.median(tick):9.3f} ms {np.percentile(tick, 99):6.3f} ms "
-                        f"{1e3 * np.median(core):9.3f} ms"
+                        f"{late:5d} {cpu_late:8d} {kept:5d} {np.median(tick):9.3f} ms "
+                        f"{np.percentile(tick, 99):6.3f} ms {1e3 * np.median(core):9.3f} ms",
+                        flush=True,
                     )
 
 
@@ -150,13 +163,14 @@ def main() -> None:
     parser.add_argument("--core", type=int, default=0, help="the one core to run on (-1: any)")
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--hops", action="store_true", help="real hops only, not the tutorial's flight")
+    parser.add_argument("--robots", nargs="+", default=list(ROBOTS), help="the robots of examples/ to fly")
     parser.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "docs" / "figures"))
     args = parser.parse_args()
     if args.core >= 0 and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {args.core})
     print(f"hoprs {hoprs.__version__}, {platform.machine()}, {os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}")
     if args.hops:
-        hops(args.seeds)
+        hops(args.seeds, tuple(args.robots))
     else:
         tutorial(args.seeds, Path(args.out))
 

@@ -24,7 +24,8 @@ class Tick:
     it, the ``energy_left`` of the plan in force after the tick, the ``replan_time`` [s] spent (0 where none
     ran) and the ``status``: ``"replanned"``, ``"held: ..."`` (too close to the end), ``"kept: ..."`` (the
     replan failed or was late; the plan in force stays) or ``"refused: ..."`` (a measurement kept out of the
-    plan); ``iterations`` are the replan's SQP iterations."""
+    plan); ``iterations`` are the replan's SQP iterations (for a :class:`hoprs.Replanner`, all of the tick's: the
+    warm-started polish's, and the continuation's and the search's where they ran)."""
 
     time: float
     state: tuple[float, ...]

@@ -21,8 +21,14 @@ with ``r' = 0`` there (the plan's zero input), and the body turns as planned. A 
 from the ticks (``fit_lag``): ``tau p' = c - p`` per joint and tick, by least squares with the believed lag as a
 prior (the core's ``closed_loop::lag``).
 
-A replan is not interrupted: lateness is found when the polish returns (its SQP iterations are bounded), so a
-replan can overrun its tick by the polish's own time; its plan is then not put in force.
+A replan works until its tick's deadline (80% of ``budget``, the rest for putting its plan in force): no SQP
+iteration or line-search trial of the polish begins after it, nor any polish of the continuation, nor any
+iteration of the search's swarms. A polish the deadline stopped is the next tick's warm start, as one out of
+iterations is (the real-time iteration); a continuation or a search it stopped is left. A replan never proves
+inside a tick that the target is out of reach (``hoprs.optimize`` does, at length): one that finds nothing
+keeps the plan in force and its tick says why. A tick that still ran over its budget (an SQP iteration
+longer than the rest, or the process preempted) says so in its status whatever it found, and its plan is then
+not put in force.
 """
 
 from __future__ import annotations
@@ -72,9 +78,10 @@ class Replanner(ClosedLoop):
     up to 100, the polish's own bound); a replan that runs out of them is kept out of force and the next tick
     goes on from where it stopped, as a real-time iteration does. With ``search`` (the default) a replan whose
     warm-started polish stalls (the measured state has left the basin of the plan in force, as a takeoff rate
-    the plan was not told of can make it) is planned from scratch as :func:`hoprs.optimize` plans, on one
-    core with seed 0: slower than a tick, so late where there is a budget, and then the next tick's warm
-    start.
+    the plan was not told of can make it) and whose continuation in the limits stalls too is searched from
+    scratch by :func:`hoprs.optimize`'s swarms and polishes, on one core with seed 0, but without its proof
+    that no motion exists: with ``budget=None`` to its end; under a budget its swarms stop at the tick's
+    deadline, and a search so stopped is left (the plan in force stays).
 
     Each :meth:`step` ``(t, psi=, l=, theta=, psi_rate=, l_rate=, theta_rate=)`` is one tick;
     :meth:`reference` ``(t)`` is the plan in force at any ``t``, ``(psi, l, u1, u2)``; :meth:`command` ``(t)``
