@@ -314,10 +314,9 @@ impl Replanner {
 
     /// A replan whose warm-started polish stalled after `iterations`: the continuation in the limits from it
     /// ([`replanned_within`]), then the search ([`Settings::search`], for a basin the measured state has
-    /// left), each stopped at `deadline` ([`searched`]); the tick's SQP iterations, all of them counted. A
-    /// continuation the deadline stopped leaves its last motion as the next tick's warm start.
+    /// left), each stopped at `deadline` ([`searched`]); the tick's SQP iterations, all of them counted.
     fn rescued(
-        &mut self,
+        &self,
         t: f64,
         problem: &Problem,
         initial: &[f64],
@@ -337,15 +336,10 @@ impl Replanner {
                 found,
                 iterations,
                 due,
-                last,
             } = attempt;
             spent += iterations;
             if let Some((planner, polished)) = found {
                 return Ok((in_force(t, &planner, polished.params, spent)?, spent));
-            }
-            if let Some((planner, params)) = last {
-                // Not in force: the next tick's warm start, as a polish out of time is.
-                self.horizon.carry(Segment::new(t, &planner, params).ok());
             }
             if due {
                 let why = format!(

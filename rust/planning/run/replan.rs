@@ -28,9 +28,6 @@ pub struct Attempt {
     pub iterations: usize,
     /// True where the deadline stopped it.
     pub due: bool,
-    /// Where the deadline stopped a continuation on its way: the user's planner and the last motion it
-    /// polished (in the user's units), for the next tick to go on from.
-    pub last: Option<(Planner, Vec<f64>)>,
 }
 
 impl Attempt {
@@ -40,7 +37,6 @@ impl Attempt {
             found: None,
             iterations,
             due,
-            last: None,
         }
     }
 }
@@ -123,20 +119,12 @@ pub fn replanned_within(
     let tightened = tighten_before(&planner, &limits, &unlimited.params, settings, deadline)?;
     let iterations = unlimited.iterations + tightened.iterations;
     let Some(polished) = tightened.reached else {
-        let mut attempt = Attempt::none(iterations, tightened.due);
-        if tightened.due {
-            // The limits part of the way closed in: a motion in the basin the continuation follows, nearer
-            // the limited optimum than the stalled warm start.
-            let user = Planner::new(problem.clone())?;
-            attempt.last = Some((user, scale.params_out(&tightened.last)));
-        }
-        return Ok(attempt);
+        return Ok(Attempt::none(iterations, tightened.due));
     };
     Ok(Attempt {
         found: Some(in_units(problem, scale, polished)?),
         iterations,
         due: false,
-        last: None,
     })
 }
 
@@ -193,6 +181,5 @@ pub fn searched(
             .transpose()?,
         iterations,
         due: found.stopped(),
-        last: None,
     })
 }
