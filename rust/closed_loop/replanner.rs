@@ -5,9 +5,11 @@
 //! model (`L = J theta' + a psi' + b l'`, SPEC "The robot as built"), and polishes the rest of the flight from
 //! there to the target in the time left, starting from the control of the plan in force
 //! (`Problem::start_controls`) so that the motors go on from where they are, warm-started from the plan in
-//! force at the new knots, with no search. A replan that fails, or takes longer than the budget, leaves the
-//! plan in force (a late plan, or one whose SQP iterations ran out, is the next tick's warm start, so that a
-//! large change converges over a few ticks: the real-time iteration). Near the end, where too little time is
+//! force at the new knots, with no search. Its work stops at the tick's deadline ([`DEADLINE_SHARE`] of the
+//! budget; [`replan`](crate::planning::run::replan)). A replan that fails, or takes longer than the budget,
+//! leaves the plan in force (a late plan, or one whose SQP iterations or time ran out, is the next tick's warm
+//! start, so that a large change converges over a few ticks: the real-time iteration); one that finds nothing
+//! says why, and no tick proves a target out of reach. Near the end, where too little time is
 //! left to turn the body, the plan in force is held to the end. The servos' command leads their lag
 //! ([`lag`](crate::closed_loop::lag)).
 
@@ -63,9 +65,10 @@ pub struct Settings {
     pub budget: Option<f64>,
     /// The polish's tolerances and the SQP iterations of one tick.
     pub polish: PolishSettings,
-    /// Where the warm-started polish stalls (the measured state has left the basin of the plan in force), a
-    /// plan searched from scratch by these swarms (`hoprs.optimize`'s run on one core, seed 0), put in force
-    /// as any replan is; `None`: the plan in force is kept.
+    /// Where the warm-started polish and the continuation in the limits stall (the measured state has left
+    /// the basin of the plan in force), a plan searched from scratch by these swarms (`hoprs.optimize`'s
+    /// swarms and polishes on one core, seed 0, without its refusal; the swarms stopped at the deadline), put
+    /// in force as any replan is; `None`: the plan in force is kept.
     pub search: Option<SwarmConfig>,
 }
 

@@ -164,7 +164,11 @@ pub fn searched(
     }
     let round = run.polish_all(&bests, &mut found.known, &settings)?;
     found.add(bests, runs, round);
-    search_on(&run, &mut found, second, &mut root, &settings, &mut observe)?;
+    // The second round's swarms would stop at their first iteration, but its polishes of the free optimum
+    // and of their bests would not: past the deadline it does not begin.
+    if deadline.is_none_or(|d| Instant::now() < d) {
+        search_on(&run, &mut found, second, &mut root, &settings, &mut observe)?;
+    }
     let iterations = found.polished.iter().map(|p| p.iterations).sum();
     let kept =
         found
@@ -180,6 +184,6 @@ pub fn searched(
             .map(|k| in_units(problem, scale, k.clone()))
             .transpose()?,
         iterations,
-        due: found.stopped(),
+        due: found.stopped() || deadline.is_some_and(|d| Instant::now() >= d),
     })
 }
