@@ -5,14 +5,15 @@
 //! model (`L = J theta' + a psi' + b l'`, SPEC "The robot as built"), and polishes the rest of the flight from
 //! there to the target in the time left, starting from the control of the plan in force
 //! (`Problem::start_controls`) so that the motors go on from where they are, warm-started from the plan in
-//! force at the new knots, with no search. A replan that fails, or takes longer than the budget, leaves the
-//! plan in force (a late plan, or one whose SQP iterations ran out, is the next tick's warm start, so that a
-//! large change converges over a few ticks: the real-time iteration). Near the end, where too little time is
+//! force at the new knots, with no search. Its work stops at the tick's deadline ([`DEADLINE_SHARE`] of the
+//! budget; [`replan`](crate::planning::run::replan)). A replan that fails, or takes longer than the budget,
+//! leaves the plan in force (a late plan, or one whose SQP iterations or time ran out, is the next tick's warm
+//! start, so that a large change converges over a few ticks: the real-time iteration); one that finds nothing
+//! says why, and no tick proves a target out of reach. Near the end, where too little time is
 //! left to turn the body, the plan in force is held to the end. The servos' command leads their lag
 //! ([`lag`](crate::closed_loop::lag)).
 
-use std::ops::ControlFlow;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::closed_loop::horizon::{admit, repr, within, Ending, Horizon};
 use crate::closed_loop::lag::LagFit;
@@ -23,8 +24,7 @@ use crate::error::{HoprsError, Result};
 use crate::optim::pso::SwarmConfig;
 use crate::planning::problem::definition::Problem;
 use crate::planning::problem::objective::Planner;
-use crate::planning::run::optimize::{optimize, replanned, replanned_within};
-use crate::planning::run::options::RunOptions;
+use crate::planning::run::replan::{replanned, replanned_within, searched, Attempt};
 use crate::planning::solvers::polish::PolishSettings;
 
 /// The tolerances of a replan's polish: the target met to 1e-9 (rad, m), five orders of magnitude below any
@@ -38,6 +38,11 @@ pub const REPLAN_POLISH: PolishSettings = PolishSettings {
     max_iterations: 100,
     limit_corrections: true,
 };
+
+/// The share of a tick's budget its replan may work for: the rest is left for what follows the last SQP
+/// iteration (the plan put in force) and for an iteration longer than the longest before it, so that a
+/// replan the deadline stops still ends within its budget.
+pub const DEADLINE_SHARE: f64 = 0.8;
 
 /// How the replanner works; every field checked by the caller.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,9 +65,10 @@ pub struct Settings {
     pub budget: Option<f64>,
     /// The polish's tolerances and the SQP iterations of one tick.
     pub polish: PolishSettings,
-    /// Where the warm-started polish stalls (the measured state has left the basin of the plan in force), a
-    /// plan searched from scratch by these swarms (`hoprs.optimize`'s run on one core, seed 0), put in force
-    /// as any replan is; `None`: the plan in force is kept.
+    /// Where the warm-started polish and the continuation in the limits stall (the measured state has left
+    /// the basin of the plan in force), a plan searched from scratch by these swarms (`hoprs.optimize`'s
+    /// swarms and polishes on one core, seed 0, without its refusal; the swarms stopped at the deadline), put
+    /// in force as any replan is; `None`: the plan in force is kept.
     pub search: Option<SwarmConfig>,
 }
 
@@ -246,81 +252,129 @@ impl Replanner {
 
     /// Polishes `problem`, the rest of the flight from `t`, warm-started from the plan in force (or from a
     /// later one that was late or ran out of iterations), and puts it in force where it converged in time.
+    /// The work stops at the tick's deadline, [`DEADLINE_SHARE`] of the budget after `began`.
     fn replan(&mut self, t: f64, problem: &Problem, began: Instant) -> (Status, usize) {
-        let found = self.planned(t, problem);
+        let deadline = self
+            .settings
+            .budget
+            .map(|b| began + Duration::from_secs_f64(DEADLINE_SHARE * b));
+        let found = self.planned(t, problem, deadline);
         self.horizon.settle(found, began, self.settings.budget)
     }
 
-    /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish; where that
-    /// stalls, the continuation in the limits from it ([`replanned_within`]), then the search
-    /// ([`Settings::search`], for a basin the measured state has left); or what to log where none gives a plan
-    /// to put in force.
+    /// The plan of `problem` from flight time `t` and the tick's SQP iterations: the warm-started polish,
+    /// where that stalls the rescue ([`Replanner::rescued`]); or what to log where none gives a plan to put
+    /// in force. A polish the deadline stopped is carried to the next tick as one out of iterations is, or
+    /// put in force where it already meets the target (the real-time iteration).
     fn planned(
         &mut self,
         t: f64,
         problem: &Problem,
+        deadline: Option<Instant>,
     ) -> std::result::Result<(Segment, usize), (Status, usize)> {
-        let refused = |e: HoprsError| (Status::Kept(format!("the replan was refused ({e})")), 0);
         problem.validate().map_err(refused)?;
         let initial = self
             .horizon
             .warm_start(t, problem.duration, problem.intervals);
-        let (planner, polished) =
-            replanned(problem, &initial, &self.settings.polish).map_err(refused)?;
+        let (planner, polished, due) =
+            replanned(problem, &initial, &self.settings.polish, deadline).map_err(refused)?;
         let iterations = polished.iterations;
+        let max_iterations = self.settings.polish.max_iterations;
         let ending = Ending::of(
             polished.converged,
-            (iterations, self.settings.polish.max_iterations),
+            // Stopped by the deadline counts as out of iterations: the next tick goes on from here.
+            (
+                if due { max_iterations } else { iterations },
+                max_iterations,
+            ),
             (polished.final_state - problem.target).amax(),
             (
                 polished.violation,
                 self.settings.polish.constraint_tolerance,
             ),
         );
-        let not_spline = |_| {
-            (
-                Status::Kept("the replan is not a spline plan".into()),
+        match ending {
+            Ending::InForce => Ok((
+                in_force(t, &planner, polished.params, iterations)?,
                 iterations,
-            )
-        };
-        if ending == Ending::InForce {
-            return Ok((
-                Segment::new(t, &planner, polished.params).map_err(not_spline)?,
-                iterations,
-            ));
+            )),
+            Ending::Carried => {
+                self.horizon
+                    .carry(Segment::new(t, &planner, polished.params).ok());
+                let why = if due {
+                    format!(
+                        "the replan reached its deadline after {iterations} SQP iterations (carried to the \
+                         next tick)"
+                    )
+                } else {
+                    "the replan did not converge".into()
+                };
+                Err((Status::Kept(why), iterations))
+            }
+            Ending::Stalled => self.rescued(t, problem, &initial, (iterations, deadline)),
         }
-        if ending == Ending::Carried {
-            // Out of iterations, not stalled: the next tick goes on from here.
-            self.horizon
-                .carry(Segment::new(t, &planner, polished.params).ok());
-        } else if let Some((planner, polished)) =
-            replanned_within(problem, &initial, &self.settings.polish)
-                .map_err(refused)?
-                .filter(|(_, p)| p.converged)
-        {
-            return Ok((
-                Segment::new(t, &planner, polished.params).map_err(not_spline)?,
+    }
+
+    /// A replan whose warm-started polish stalled after `iterations`: the continuation in the limits from it
+    /// ([`replanned_within`]), then the search ([`Settings::search`], for a basin the measured state has
+    /// left), each stopped at `deadline` ([`searched`]); the tick's SQP iterations, all of them counted.
+    fn rescued(
+        &self,
+        t: f64,
+        problem: &Problem,
+        initial: &[f64],
+        (iterations, deadline): (usize, Option<Instant>),
+    ) -> std::result::Result<(Segment, usize), (Status, usize)> {
+        let polish = &self.settings.polish;
+        let mut spent = iterations;
+        let within = replanned_within(problem, initial, polish, deadline).map_err(refused)?;
+        let mut attempts = vec![("continuation in the limits", within)];
+        let time_left = deadline.is_none_or(|d| Instant::now() < d);
+        if let Some(swarm) = self.settings.search.as_ref().filter(|_| time_left) {
+            let search = searched(problem, swarm, deadline).map_err(refused)?;
+            attempts.push(("search", search));
+        }
+        for (name, attempt) in attempts {
+            let Attempt {
+                found,
                 iterations,
-            ));
-        } else if let Some(swarm) = &self.settings.search {
-            let options = RunOptions {
-                parallel: false,
-                ..RunOptions::default()
-            };
-            let plan = optimize(problem, swarm, options, |_| ControlFlow::Continue(()))
-                .map_err(refused)?;
-            if plan.polish.as_ref().is_some_and(|p| p.converged) {
-                return Ok((
-                    Segment::new(t, &planner, plan.params).map_err(not_spline)?,
-                    iterations,
-                ));
+                due,
+            } = attempt;
+            spent += iterations;
+            if let Some((planner, polished)) = found {
+                return Ok((in_force(t, &planner, polished.params, spent)?, spent));
+            }
+            if due {
+                let why = format!(
+                    "the replan stalled and its {name} reached the deadline after {spent} SQP iterations"
+                );
+                return Err((Status::Kept(why), spent));
             }
         }
-        Err((
-            Status::Kept("the replan did not converge".into()),
-            iterations,
-        ))
+        Err((Status::Kept("the replan did not converge".into()), spent))
     }
+}
+
+/// A replan refused by the core, as the tick logs it (a `map_err` hands the error over by value).
+#[allow(clippy::needless_pass_by_value)]
+fn refused(e: HoprsError) -> (Status, usize) {
+    (Status::Kept(format!("the replan was refused ({e})")), 0)
+}
+
+/// The plan `params` of `planner`'s problem from `t`, to put in force; what to log where it is not a spline
+/// plan, after `iterations`.
+fn in_force(
+    t: f64,
+    planner: &Planner,
+    params: Vec<f64>,
+    iterations: usize,
+) -> std::result::Result<Segment, (Status, usize)> {
+    Segment::new(t, planner, params).map_err(|_| {
+        (
+            Status::Kept("the replan is not a spline plan".into()),
+            iterations,
+        )
+    })
 }
 
 /// The first knot values `rates` of a replan from `start`, but for a joint on a bound with a rate out of it:
@@ -385,6 +439,62 @@ mod tests {
         let target = Problem::default().target;
         assert!((end[0] - target.x).abs() < 1e-9 && (end[1] - target.y).abs() < 1e-9);
         assert!(end[2].abs() < 1e-12 && end[3].abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_tick_past_its_deadline_carries_its_polish_and_says_it_was_late() {
+        let mut rp = replanner();
+        rp.settings.budget = Some(1e-9);
+        let [psi, l, u1, u2] = rp.reference(1.0);
+        let tick = rp
+            .step(1.0, [psi, l, 0.05, u1, u2, 0.0])
+            .expect("a flight time");
+        let Status::Kept(why) = &tick.status else {
+            panic!("{tick:?}")
+        };
+        assert!(
+            why.starts_with("the replan reached its deadline after 0 SQP iterations")
+                && why.contains("over the budget of 0.000 ms"),
+            "{why}"
+        );
+        assert_eq!((tick.iterations, rp.segments().len()), (0, 1));
+        // The next tick, with time to spare, goes on from the carried polish and puts its plan in force.
+        rp.settings.budget = None;
+        let [psi, l, u1, u2] = rp.reference(1.01);
+        let tick = rp
+            .step(1.01, [psi, l, 0.05, u1, u2, 0.0])
+            .expect("a flight time");
+        assert_eq!(tick.status, Status::Replanned);
+        assert!(tick.iterations > 0);
+    }
+
+    #[test]
+    fn a_replan_that_finds_nothing_keeps_the_plan_with_no_proof_in_the_tick() {
+        // A body turning at 5 rad/s with 4 s left: 20 rad more than the plan, far beyond any motion that the
+        // polish, the continuation or a short search finds within the leg's stroke and the hip's range. The
+        // plan in force is kept, and no refusal is tried in the tick (where `optimize` would go on to one).
+        let mut problem = Problem::default();
+        problem.robot.limits.hip = Some((-1.5, 1.5));
+        let guess = [0.1, -0.3, -0.3, -0.1, 0.05, 0.05, 0.05, 0.05];
+        let plan = warm_start(&problem, &guess, &PolishSettings::default())
+            .expect("the paper's problem within a hip's range")
+            .expect("a converged plan");
+        let mut rp = Replanner::new(problem, plan.params, settings()).expect("a good plan");
+        let dimension = 6;
+        rp.settings.search = Some(SwarmConfig {
+            iterations: 10,
+            ..SwarmConfig::paper(dimension, 0.5, 0.1)
+        });
+        let [psi, l, u1, u2] = rp.reference(1.0);
+        let tick = rp
+            .step(1.0, [psi, l, 0.0, u1, u2, 5.0])
+            .expect("a flight time");
+        assert_eq!(
+            tick.status,
+            Status::Kept("the replan did not converge".into())
+        );
+        assert!(tick.iterations > 0);
+        assert_eq!(rp.segments().len(), 1);
     }
 
     #[test]
