@@ -1,9 +1,10 @@
 """Closed loop in flight for a planar tree (SPEC, "Any planar tree"): :class:`TreeReplanner` is
 :class:`hoprs.Replanner` for a :class:`hoprs.TreeProblem`, each tick one call into the core
-(``hoprs._hoprs.TreeReplanCore``): the momentum estimated with the planner's tree (``L = J(r) theta' + a(r) .
-u``), the rest of the flight replanned from the measured state to the target in the time left, starting from
-the rates of the plan in force (``TreeProblem.start_controls``) and warm-started from it, the servos'
-command led by their lag (each joint's fitted from the ticks).
+(``hoprs._hoprs.TreeReplanCore``): the tree's masses fitted to the ticks (whose momentum is conserved), the
+momentum estimated with that tree (``L = J(r) theta' + a(r) . u``), the rest of the flight replanned from the
+measured state to the target in the time left, starting from the rates of the plan in force
+(``TreeProblem.start_controls``) and warm-started from it, the servos' command led by their lag (each
+joint's fitted from the ticks).
 
 A class of its own rather than :class:`hoprs.Replanner` taking a tree: a tree's measurement is a joint per
 name (``joints=``, ``joint_rates=``), its reference and command are arrays of ``k`` joints, and its plans are
@@ -44,12 +45,16 @@ class TreeReplanner(ClosedLoop):
     ``rk4_steps`` the replans' RK4 steps, ``tolerance`` how far outside its range a measured joint is taken as
     on it (farther: refused). ``joints`` (``"reference"`` or ``"measured"``) says where a replan starts the
     joints, ``servo_lag`` the believed first-order lag [s] that :meth:`command` leads, ``fit_lag`` whether each
-    joint's lag is fitted from the ticks. ``iterations`` bounds the SQP iterations of one replan (``None``: up
-    to 150, the tree polish's own bound), the real-time iteration: a replan that runs out of them is put in
-    force where it already meets the target within ``1e-6`` and every range, otherwise the next tick goes on
-    from where it stopped. A replan whose warm-started polish stalls is retried by the continuation in the
-    ranges from the optimum without them (each polish within ``iterations`` too), then, with ``search``,
-    searched from scratch (4 swarms, one core, seed 0).
+    joint's lag is fitted from the ticks, ``fit_masses`` whether the links' masses are: the momentum is
+    conserved, so the scales on the tree's link masses and inertias that keep the measured momentum constant
+    over the ticks are the robot's (:attr:`link_scales`), and the replans plan with that tree and the momentum
+    it gives, a fixed quantity averaged over the ticks (``False``: the problem's tree and each tick's own
+    estimate, which swings with the joints' rates wherever a mass is off). ``iterations`` bounds the SQP
+    iterations of one replan (``None``: up to 150, the tree polish's own bound), the real-time iteration: a
+    replan that runs out of them is put in force where it already meets the target within ``1e-6`` and every
+    range, otherwise the next tick goes on from where it stopped. A replan whose warm-started polish stalls is
+    retried by the continuation in the ranges from the optimum without them (each polish within
+    ``iterations`` too), then, with ``search``, searched from scratch (4 swarms, one core, seed 0).
 
     Each :meth:`step` ``(t, joints=, theta=, joint_rates=, theta_rate=)`` is one tick (``joints`` and
     ``joint_rates`` a mapping by joint name or a sequence in ``tree.joints`` order); :meth:`reference` ``(t)``
@@ -72,6 +77,7 @@ class TreeReplanner(ClosedLoop):
         rk4_steps: int = 50,
         servo_lag: float = 0.0,
         fit_lag: bool = True,
+        fit_masses: bool = True,
         iterations: int | None = None,
         search: bool = True,
     ) -> None:
@@ -128,6 +134,7 @@ class TreeReplanner(ClosedLoop):
             search=search,
             speeds=list(problem.bounds[0]),
             accelerations=list(problem.bounds[1]),
+            fit_masses=bool(fit_masses),
         )
 
     @property
@@ -165,6 +172,13 @@ class TreeReplanner(ClosedLoop):
         """The lags [s] the commands lead each joint's servo by (as fitted so far where ``fit_lag``)."""
         lags: Array = self._core.servo_lags()
         return lags
+
+    @property
+    def link_scales(self) -> Array:
+        """Each link's scale on the masses and inertias of ``problem.tree`` as fitted so far where ``fit_masses``
+        (the base first, its scale 1: only the links' ratios show in a motion); all 1 before the joints move."""
+        scales: Array = self._core.link_scales()
+        return scales
 
     def reference(self, t: float) -> tuple[Array, Array]:
         """``(r, u)`` of the plan in force at flight time ``t``: every joint's position and rate, in

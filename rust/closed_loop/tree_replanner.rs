@@ -2,11 +2,12 @@
 //! [`Replanner`](crate::closed_loop::replanner::Replanner)'s tick for k joints, every tick in the core.
 //!
 //! Each [`TreeReplanner::step`] takes what the robot measures (every joint's position and rate, `theta` and
-//! its rate), estimates the angular momentum with the planner's tree (`L = J(r) theta' + a(r) . u`), and
-//! polishes the rest of the flight from there to the target in the time left, starting from the rates of the
-//! plan in force (`TreeProblem::start_controls`) so that the motors go on from where they are, warm-started
-//! from the plan in force at the new knots, within a bound on its SQP iterations (the real-time iteration: a
-//! replan that runs out is put in force where it already meets the target and every range, otherwise carried
+//! its rate), fits the tree's masses to the ticks so far ([`MassFit`]: the scales on the links' masses that
+//! keep the measured momentum constant), estimates the angular momentum with that tree (`J(r) theta' +
+//! a(r) . u`, averaged over the ticks), and polishes the rest of the flight from there to the target in the
+//! time left, starting from the rates of the plan in force (`TreeProblem::start_controls`) so that the
+//! motors go on from where they are, warm-started from the plan in force at the new knots, within a bound on
+//! its SQP iterations (the real-time iteration: a replan that runs out is put in force where it already meets the target and every range, otherwise carried
 //! to the next tick as its warm start, [`Ending`]). Where that polish stalls, the continuation in the ranges
 //! from the free optimum ([`replanned_tree_within`]), then a search plans it from scratch (where asked for).
 //! A replan that fails, or takes longer than the budget, leaves the plan in force (a late plan is the next
@@ -17,8 +18,10 @@ use std::time::Instant;
 
 use crate::closed_loop::horizon::{admit, repr, within, Ending, Horizon};
 use crate::closed_loop::lag::LagFit;
+use crate::closed_loop::mass_fit::MassFit;
 use crate::closed_loop::replanner::{Status, Tick, REPLAN_POLISH};
 use crate::closed_loop::tree_segment::TreeSegment;
+use crate::dynamics::tree::PlanarTree;
 use crate::error::{finite_slice, HoprsError, Result};
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::run::tree_plan::{plan_tree, polish_tree_from, TreeOptions};
@@ -41,6 +44,9 @@ pub struct TreeSettings {
     pub servo_lag: f64,
     /// True: each joint's lag is fitted from the ticks.
     pub fit_lag: bool,
+    /// True: the links' masses are fitted from the ticks ([`MassFit`]), and the replans plan with them and
+    /// the momentum they give; false: with the problem's tree and each tick's own estimate.
+    pub fit_masses: bool,
     /// The time (s) a replan may take; `None`: never late.
     pub budget: Option<f64>,
     /// The SQP iterations of one tick's polish (each of the continuation's polishes too); the tree polish's
@@ -59,6 +65,7 @@ pub struct TreeReplanner {
     horizon: Horizon<TreeSegment>,
     last: Option<f64>,
     lags: LagFit,
+    masses: MassFit,
 }
 
 impl TreeReplanner {
@@ -75,8 +82,10 @@ impl TreeReplanner {
             });
         }
         let first = TreeSegment::new(0.0, &problem, params)?;
+        let (inertia, _) = problem.tree.momentum_map(&problem.start[..k]);
         Ok(Self {
             lags: LagFit::new(settings.servo_lag, k),
+            masses: MassFit::new(k + 1, inertia),
             problem,
             settings,
             horizon: Horizon::new(first),
@@ -101,6 +110,12 @@ impl TreeReplanner {
         } else {
             vec![self.settings.servo_lag; self.problem.tree.joints()]
         }
+    }
+
+    /// Each link's scale on the problem's masses and inertias as fitted so far (the base's 1; all 1 where
+    /// the masses are not fitted).
+    pub fn link_scales(&self) -> &[f64] {
+        self.masses.scales()
     }
 
     /// The servos' position command at `t`: the plan in force led by each servo's lag, `r + tau r'`, within
@@ -150,8 +165,11 @@ impl TreeReplanner {
             Ok(r) => r,
             Err(why) => return Ok(self.horizon.tick(t, f64::NAN, 0.0, 0, Status::Refused(why))),
         };
-        let (inertia, coupling) = self.problem.tree.momentum_map(&r);
-        let momentum = inertia * theta_rate + dot(&coupling, rates);
+        // The tick's time counts the fit of the masses too: it is the tick's work as much as the replan.
+        let began = Instant::now();
+        let (tree, momentum) = self.estimated(since, position, rates, theta_rate);
+        let (inertia, coupling) = tree.momentum_map(&r);
+        let momentum = momentum.unwrap_or_else(|| inertia * theta_rate + dot(&coupling, rates));
         let left = self.problem.duration - t;
         if left < self.settings.hold {
             return Ok(self.horizon.tick(t, momentum, 0.0, 0, Status::Held));
@@ -168,7 +186,6 @@ impl TreeReplanner {
                 .collect();
             start.push(theta - dot(&coupling, &moved) / inertia);
         }
-        let began = Instant::now();
         // The plan in force holds each speed bound; its rate at `t` may stand a rounding beyond it.
         let u_ref = u_ref
             .iter()
@@ -176,6 +193,7 @@ impl TreeReplanner {
             .map(|(&u, bound)| bound.map_or(u, |s| u.clamp(-s, s)))
             .collect();
         let problem = TreeProblem {
+            tree,
             momentum,
             duration: left,
             start,
@@ -186,6 +204,33 @@ impl TreeReplanner {
         let (status, iterations) = self.replan(t, &problem, began);
         let spent = began.elapsed().as_secs_f64();
         Ok(self.horizon.tick(t, momentum, spent, iterations, status))
+    }
+
+    /// The tree the replans plan with and the momentum it gives where the masses are fitted
+    /// ([`TreeSettings::fit_masses`]), this tick's measurement (standing for `since` s) added to the fit;
+    /// the problem's tree and `None` (the tick's own estimate) where they are not, or where the base is
+    /// infinitely heavy.
+    fn estimated(
+        &mut self,
+        since: f64,
+        position: &[f64],
+        rates: &[f64],
+        theta_rate: f64,
+    ) -> (PlanarTree, Option<f64>) {
+        let features = self
+            .settings
+            .fit_masses
+            .then(|| self.problem.tree.link_momenta(position, rates, theta_rate))
+            .flatten();
+        let Some(features) = features else {
+            return (self.problem.tree.clone(), None);
+        };
+        self.masses.add(since, features);
+        // Scales within their range keep every mass and inertia >= 0: the tree is valid.
+        match self.problem.tree.scaled(self.masses.scales()) {
+            Ok(tree) => (tree, self.masses.momentum()),
+            Err(_) => (self.problem.tree.clone(), None),
+        }
     }
 
     /// The measured joints, moved onto a range they are within `tolerance` of; why not, in words, where the

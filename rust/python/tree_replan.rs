@@ -37,7 +37,7 @@ impl TreeReplanCore {
     #[pyo3(signature = (
         tree, params, *, joints, duration, intervals, start, target, start_controls, momentum, ranges, steps,
         hold, tolerance, from_reference, rk4_steps, servo_lag, fit_lag, budget, iterations, search,
-        speeds=None, accelerations=None
+        speeds=None, accelerations=None, fit_masses=false
     ))]
     fn new(
         tree: &Bound<'_, PyAny>,
@@ -62,6 +62,7 @@ impl TreeReplanCore {
         search: bool,
         speeds: Option<Vec<Option<f64>>>,
         accelerations: Option<Vec<Option<f64>>>,
+        fit_masses: bool,
     ) -> PyResult<Self> {
         guard(|| {
             let tree = extract_tree(tree)?;
@@ -87,6 +88,7 @@ impl TreeReplanCore {
                 rk4_steps,
                 servo_lag,
                 fit_lag,
+                fit_masses,
                 budget,
                 iterations: iterations.unwrap_or(MAX_ITERATIONS),
                 search: search.then_some(TreeOptions {
@@ -120,6 +122,11 @@ impl TreeReplanCore {
     /// The lags (s) the commands lead each joint's servo by.
     fn servo_lags<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array(py, self.inner.servo_lags())
+    }
+
+    /// Each link's scale on the problem's masses and inertias as fitted so far (the base first).
+    fn link_scales<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array(py, self.inner.link_scales().to_vec())
     }
 
     /// One tick with the measured `(r, theta, u, theta')`; returns `(kind, why, momentum, energy_left,

@@ -26,9 +26,11 @@
 mod closed;
 pub mod flight;
 mod lanes;
+mod links;
 mod map;
 mod workspace;
 
+pub use links::LinkMomenta;
 pub use workspace::TreeWorkspace;
 
 use nalgebra::{DMatrix, DVector, Dyn};
