@@ -2,7 +2,7 @@
 splines, quadrature and DOP853, a replan from the plan's own state that reproduces the plan, and the closed loop
 flown in MuJoCo (``hoprs.mujoco_tree.fly_tree``) on a planner's model 10% heavy in one body, an untold takeoff
 rate, a servo lag believed 20% short and noisy measurements: the open loop misses by degrees, the closed loop
-lands."""
+(which fits the model's masses to the momentum the ticks conserve) lands, whichever link is heavy."""
 
 from __future__ import annotations
 
@@ -172,12 +172,18 @@ def test_the_closed_loop_lands_where_the_open_loop_misses_by_degrees(name: str, 
 def flown(name: str, body: int, duration: float, seed: int, **settings: object) -> object:
     """The issue-25 flight of an example: the planner's tree 10% heavy in ``body``, the servos lagging 10 ms
     believed 8 ms, an untold takeoff rate of 0.3 rad/s, noise 1e-4 at 500 Hz; ``settings`` the replanner's."""
+    return flown_with(name, body, duration, seed, **settings)[0]
+
+
+def flown_with(name: str, body: int, duration: float, seed: int, **settings: object) -> tuple[object, object]:
+    """:func:`flown`'s flight and its replanner."""
     from hoprs.mujoco_tree import fly_tree
 
     problem = dataclasses.replace(problem_of(name), tree=heavy(name, body), duration=duration)
     plan = hoprs.optimize(problem, seed=0)
     rp = hoprs.TreeReplanner(problem, 500, plan=plan, servo_lag=0.008, **settings)  # type: ignore[arg-type]
-    return fly_tree(os.path.join(EXAMPLES, f"{name}.xml"), rp, body_rate=0.3, servo_lag=0.010, noise=1e-4, seed=seed)
+    flight = fly_tree(os.path.join(EXAMPLES, f"{name}.xml"), rp, body_rate=0.3, servo_lag=0.010, noise=1e-4, seed=seed)
+    return flight, rp
 
 
 @pytest.mark.parametrize("seed", [1, 2])
@@ -195,6 +201,69 @@ def test_the_quadruped_and_the_diver_land_behind_real_servos_within_a_tick(
     assert abs(math.degrees(flight.theta_error)) < 0.1
     assert np.abs(flight.landing_error[:-1]).max() < 2e-3
     assert np.all(flight.breach == 0.0)
+
+
+# The flights where the model's own momentum estimate swung with the joints (a limb or the knee leg's body 10%
+# heavy: 0.15-1.9 deg off before the masses were fitted), at the ends of issue 25's range of flights.
+HEAVY_LIMBS = [
+    ("diver", 1, 0.6),  # the arms
+    ("diver", 2, 0.4),  # the legs
+    ("knee_leg", 0, 0.3),  # the body
+    ("knee_leg", 2, 0.5),  # the shank
+]
+SLOW_HEAVY_LIMBS = [
+    ("diver", 1, 0.3),
+    ("diver", 2, 0.6),
+    ("knee_leg", 0, 0.6),
+    ("knee_leg", 2, 0.3),
+    ("quadruped", 2, 0.3),  # the front shank
+    ("quadruped", 4, 0.6),  # the rear shank
+    ("tailed_hopper", 1, 0.4),  # the hip's link
+]
+
+
+def lands_with_the_masses_found(name: str, body: int, duration: float, seed: int) -> None:
+    flight, rp = flown_with(name, body, duration, seed)
+    print(flight.describe())  # type: ignore[attr-defined]
+    assert abs(math.degrees(flight.open_loop_theta_error)) > 3.0  # type: ignore[attr-defined]
+    assert abs(math.degrees(flight.theta_error)) < 0.1  # type: ignore[attr-defined]
+    assert np.abs(flight.landing_error[:-1]).max() < 2e-3  # type: ignore[attr-defined]
+    assert np.all(flight.breach == 0.0)  # type: ignore[attr-defined]
+    # The fit finds the robot's masses (the MJCF's) against the model's, as ratios to the base's: 1/1.1 on the
+    # heavy link, 1.1 on every other where the base is heavy.
+    truth = np.array(tree_of(name).masses) / np.array(heavy(name, body).masses)
+    scales = rp.link_scales  # type: ignore[attr-defined]
+    np.testing.assert_allclose(scales / scales[0], truth / truth[0], rtol=2e-2)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize(("name", "body", "duration"), HEAVY_LIMBS)
+def test_a_heavy_limb_or_body_is_found_by_the_fit_and_the_flight_lands(
+    name: str, body: int, duration: float, seed: int
+) -> None:
+    lands_with_the_masses_found(name, body, duration, seed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize(("name", "body", "duration"), SLOW_HEAVY_LIMBS)
+def test_every_tree_lands_with_any_link_heavy_at_both_ends_of_the_flights(
+    name: str, body: int, duration: float, seed: int
+) -> None:
+    lands_with_the_masses_found(name, body, duration, seed)
+
+
+def test_without_the_fit_the_heavy_arms_swing_the_momentum_and_the_diver_misses() -> None:
+    # The cause the fit removes: the model's per-tick estimate swings with the arms' rate (the true momentum
+    # is constant), and the last replans chase it.
+    flight, rp = flown_with("diver", 1, 0.6, 1, fit_masses=False, budget=None)
+    momenta = np.array([tick.momentum for tick in flight.log if tick.status == "replanned"])  # type: ignore[attr-defined]
+    assert momenta.max() - momenta.min() > 0.5 * abs(np.median(momenta))
+    assert abs(math.degrees(flight.theta_error)) > 0.5  # type: ignore[attr-defined]
+    np.testing.assert_array_equal(rp.link_scales, 1.0)  # type: ignore[attr-defined]
+    fitted, _ = flown_with("diver", 1, 0.6, 1, budget=None)
+    momenta = np.array([tick.momentum for tick in fitted.log if tick.status == "replanned"])  # type: ignore[attr-defined]
+    assert momenta[len(momenta) // 4 :].max() - momenta[len(momenta) // 4 :].min() < 1e-2 * np.median(momenta)
 
 
 def test_a_real_time_iteration_bounds_each_tree_tick_and_still_lands() -> None:

@@ -61,7 +61,8 @@ impl MassFit {
         &self.scales
     }
 
-    /// The momentum the ticks so far give at the fitted scales: their weighted mean.
+    /// The momentum the ticks so far give at the fitted scales, their weighted mean; `None` before a tick
+    /// that stands for some time.
     pub fn momentum(&self) -> Option<f64> {
         self.momentum
     }
@@ -90,6 +91,10 @@ impl MassFit {
                     outer[(i, j)] += w * g[i] * g[j];
                 }
             }
+        }
+        if weight <= 0.0 {
+            // Ticks that stand for no time (the first at the flight's start) weigh nothing: no fit yet.
+            return;
         }
         mean /= weight;
         slope /= weight;
@@ -186,6 +191,9 @@ mod tests {
     fn joints_at_rest_keep_the_models_masses() {
         let model = knee_leg(1.1);
         let mut fit = MassFit::new(3, 0.2);
+        // A tick at the flight's start stands for no time: no momentum yet.
+        fit.add(0.0, model.link_momenta(&[0.1, -0.5], &[0.0, 0.0], 0.3).expect("a finite base"));
+        assert!(fit.momentum().is_none());
         for _ in 0..20 {
             let features = model
                 .link_momenta(&[0.1, -0.5], &[0.0, 0.0], 0.3)
