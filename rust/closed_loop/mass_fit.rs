@@ -37,8 +37,11 @@ pub const SCALE_RANGE: (f64, f64) = (0.5, 2.0);
 pub struct MassFit {
     /// Each tick's time weight and features.
     ticks: Vec<(f64, LinkMomenta)>,
-    /// Per link, the base first (always 1).
+    /// Per link, the base first (always 1): the scales the momentum is the mean at.
     scales: Vec<f64>,
+    /// The scales one Gauss-Newton step on from `scales`, which the next tick starts from (so that each tick
+    /// passes over the ticks once: its momentum and its step at the same scales).
+    next: Vec<f64>,
     /// `lambda`.
     prior: f64,
     /// `Lbar` at the scales, `None` before any tick.
@@ -51,6 +54,7 @@ impl MassFit {
         Self {
             ticks: Vec::new(),
             scales: vec![1.0; links],
+            next: vec![1.0; links],
             prior: PRIOR_TIME * inertia * inertia,
             momentum: None,
         }
@@ -67,10 +71,11 @@ impl MassFit {
         self.momentum
     }
 
-    /// Adds a tick's features, weighted by the time `dt` (s) it stands for, and moves the scales by one
-    /// Gauss-Newton step of the fit.
+    /// Adds a tick's features, weighted by the time `dt` (s) it stands for, takes the scales the last tick's
+    /// Gauss-Newton step reached, the ticks' mean momentum there, and the step from there for the next tick.
     pub fn add(&mut self, dt: f64, features: LinkMomenta) {
         self.ticks.push((dt, features));
+        self.scales.clone_from(&self.next);
         let links = self.scales.len();
         let free = links - 1;
         // One pass: the weighted sums of L, of dL/ds over the free scales and of their products.
@@ -110,15 +115,13 @@ impl MassFit {
         let Some(step) = normal.cholesky().map(|c| c.solve(&residual)) else {
             return;
         };
-        for (s, d) in self.scales[1..].iter_mut().zip(step.iter()) {
-            *s = (*s - d).clamp(SCALE_RANGE.0, SCALE_RANGE.1);
+        for ((next, s), d) in self.next[1..]
+            .iter_mut()
+            .zip(&self.scales[1..])
+            .zip(step.iter())
+        {
+            *next = (s - d).clamp(SCALE_RANGE.0, SCALE_RANGE.1);
         }
-        let moved: f64 = self
-            .ticks
-            .iter()
-            .map(|(w, tick)| w * tick.momentum_into(&self.scales, &mut gradient))
-            .sum();
-        self.momentum = Some(moved / weight);
     }
 }
 
@@ -192,7 +195,12 @@ mod tests {
         let model = knee_leg(1.1);
         let mut fit = MassFit::new(3, 0.2);
         // A tick at the flight's start stands for no time: no momentum yet.
-        fit.add(0.0, model.link_momenta(&[0.1, -0.5], &[0.0, 0.0], 0.3).expect("a finite base"));
+        fit.add(
+            0.0,
+            model
+                .link_momenta(&[0.1, -0.5], &[0.0, 0.0], 0.3)
+                .expect("a finite base"),
+        );
         assert!(fit.momentum().is_none());
         for _ in 0..20 {
             let features = model
