@@ -234,6 +234,19 @@ def lands_with_the_masses_found(name: str, body: int, duration: float, seed: int
     truth = np.array(tree_of(name).masses) / np.array(heavy(name, body).masses)
     scales = rp.link_scales  # type: ignore[attr-defined]
     np.testing.assert_allclose(scales / scales[0], truth / truth[0], rtol=2e-2)
+    # The plan in force is its problem's, on the tree it was planned with (the masses as fitted then): flown
+    # there it meets the target.
+    last = rp.plan_problem  # type: ignore[attr-defined]
+    assert last.tree.masses != heavy(name, body).masses
+    motion = last.tree.simulate(
+        rp.plan_params,  # type: ignore[attr-defined]
+        last.duration,
+        start=np.array(last.start),
+        momentum=last.momentum,
+        steps=last.rk4_steps,
+        start_controls=np.array(last.rates),
+    )
+    assert abs(motion.final_state[-1] - last.values[1][-1]) < 1e-6
 
 
 @pytest.mark.parametrize("seed", [1, 2])

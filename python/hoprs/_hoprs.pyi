@@ -112,6 +112,7 @@ class TreeReplanCore:
     def segment(
         self, index: int
     ) -> tuple[float, npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], float, float]: ...
+    def segment_links(self, index: int) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 
 def optimize(
     problem: Any,

@@ -145,10 +145,18 @@ class TreeReplanner(ClosedLoop):
     @property
     def plan_problem(self) -> TreeProblem:
         """The problem of the plan in force (its time 0 is flight time :attr:`plan_start`): the rest of the
-        flight from the state it began at, with its momentum and the joints' rates there."""
+        flight from the state it began at, with its momentum and the joints' rates there, on the tree it was
+        planned with (``problem.tree`` with its masses and inertias as fitted by then, where ``fit_masses``)."""
         _, _, q0, u0, momentum, duration = self._core.segment(-1)
+        masses, inertias = self._core.segment_links(-1)
+        tree = dataclasses.replace(
+            self.problem.tree,
+            masses=tuple(float(m) for m in masses),
+            inertias=tuple(float(i) for i in inertias),
+        )
         return dataclasses.replace(
             self.problem,
+            tree=tree,
             start=tuple(float(v) for v in q0),
             start_controls=tuple(float(v) for v in u0),
             momentum=float(momentum),

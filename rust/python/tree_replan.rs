@@ -10,6 +10,7 @@ use super::replan::ticked;
 use super::tree::extract_tree;
 
 use crate::closed_loop::tree_replanner::{TreeReplanner, TreeSettings};
+use crate::closed_loop::tree_segment::TreeSegment;
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::run::tree_plan::TreeOptions;
 use crate::planning::solvers::tree_polish::MAX_ITERATIONS;
@@ -166,14 +167,7 @@ impl TreeReplanCore {
         f64,
         f64,
     )> {
-        let segments = self.inner.segments();
-        let n = segments.len().cast_signed();
-        let at = if index < 0 { n + index } else { index };
-        let Some(s) = usize::try_from(at).ok().and_then(|i| segments.get(i)) else {
-            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
-                "segment index {index} out of range for {n} plans"
-            )));
-        };
+        let s = self.plan(index)?;
         let p = &s.problem;
         Ok((
             s.motion.start,
@@ -183,5 +177,37 @@ impl TreeReplanCore {
             p.momentum,
             p.duration,
         ))
+    }
+
+    /// The masses and inertias of the tree plan `index` in force (negative from the last) was planned with:
+    /// the problem's, or as fitted by then.
+    #[allow(clippy::type_complexity)]
+    fn segment_links<'py>(
+        &self,
+        py: Python<'py>,
+        index: isize,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let links = self.plan(index)?.problem.tree.links();
+        Ok((
+            array(py, links.iter().map(|l| l.mass).collect()),
+            array(py, links.iter().map(|l| l.inertia).collect()),
+        ))
+    }
+}
+
+impl TreeReplanCore {
+    /// Plan `index` in force, negative from the last.
+    fn plan(&self, index: isize) -> PyResult<&TreeSegment> {
+        let segments = self.inner.segments();
+        let n = segments.len().cast_signed();
+        let at = if index < 0 { n + index } else { index };
+        usize::try_from(at)
+            .ok()
+            .and_then(|i| segments.get(i))
+            .ok_or_else(|| {
+                pyo3::exceptions::PyIndexError::new_err(format!(
+                    "segment index {index} out of range for {n} plans"
+                ))
+            })
     }
 }

@@ -143,6 +143,11 @@ impl PlanarTree {
         Some(features)
     }
 
+    /// The links, the base first.
+    pub fn links(&self) -> &[Link] {
+        &self.links
+    }
+
     /// This tree with link `i`'s mass and inertia scaled by `scales[i]` (the base first; each `> 0`).
     pub fn scaled(&self, scales: &[f64]) -> Result<Self> {
         let links = self
