@@ -15,7 +15,11 @@
 //!
 //! one Gauss-Newton step per tick from the last tick's scales (the problem is nearly linear in `s`), with
 //! the prior `lambda` ([`PRIOR_TIME`]) holding the model's own masses until the joints move. On the example
-//! trees 10% heavy in any one link, it finds the link's `1/1.1` within 1e-3 after 0.1 s of flight.
+//! trees 10% heavy in any one link (its mass and inertia), it finds the link's `1/1.1` within 0.5% (1.3% at
+//! worst, the quadruped's front thigh) and every flight lands (`benches/tree_replan.md`). A link's mass and
+//! inertia off apart are beyond the fit's one scale per link: with every link's mass and inertia off by up to
+//! 10% each, independently, 7 of 8 flights of 0.4 s landed within 0.1 deg and 2e-3 (the diver 0.104 deg and
+//! 2.6e-3 off), 3 of 8 without the fit.
 
 use nalgebra::{DMatrix, DVector};
 
