@@ -1,8 +1,9 @@
 """The trees' closed loop in MuJoCo on issue 25's flights, every link of every tree of ``examples/`` 10% heavy
 in the planner's model in turn: an untold takeoff rate of 0.3 rad/s, servos lagging 10 ms believed 8 ms,
 noise 1e-4, a 500 Hz loop with a budget of one tick. Per flight: the open loop's theta miss, the closed loop's
-theta and worst joint error, the largest range breach, the late ticks, the heavy link's fitted scale (the truth
-is 1/1.1, or 1.1 on every other link where the base is heavy: only ratios show), and the ticks' time (median,
+theta and worst joint error, the largest range breach, the late ticks, the heavy link's fitted scale on its mass
+(the truth is 1/1.1, or 1.1 on every other link where the base is heavy; only ratios show, and the fit of the
+masses and the inertias together is good in the motion it makes more than in each scale), and the ticks' time (median,
 p99, of the core's step: the fit of the masses and the replan). ``--compare`` flies each case with the masses
 fitted and without (``fit_masses=False``), interleaved.
 
@@ -50,7 +51,7 @@ def flown(name: str, body: int, duration: float, seed: int, fit_masses: bool) ->
     rp = hoprs.TreeReplanner(problem, 500, plan=plan, servo_lag=0.008, fit_masses=fit_masses)
     flight = fly_tree(os.path.join(EXAMPLES, f"{name}.xml"), rp, body_rate=0.3, servo_lag=0.010, noise=1e-4, seed=seed)
     times = np.array([tick.replan_time for tick in flight.log if tick.replan_time > 0])
-    scales = rp.link_scales
+    scales = rp.link_scales[0]  # on the masses
     return {
         "open": math.degrees(flight.open_loop_theta_error),
         "theta": math.degrees(flight.theta_error),

@@ -229,15 +229,27 @@ def lands_with_the_masses_found(name: str, body: int, duration: float, seed: int
     assert abs(math.degrees(flight.theta_error)) < 0.1  # type: ignore[attr-defined]
     assert np.abs(flight.landing_error[:-1]).max() < 2e-3  # type: ignore[attr-defined]
     assert np.all(flight.breach == 0.0)  # type: ignore[attr-defined]
-    # The fit finds the robot's masses (the MJCF's) against the model's, as ratios to the base's: 1/1.1 on the
-    # heavy link, 1.1 on every other where the base is heavy.
-    truth = np.array(tree_of(name).masses) / np.array(heavy(name, body).masses)
-    scales = rp.link_scales  # type: ignore[attr-defined]
-    np.testing.assert_allclose(scales / scales[0], truth / truth[0], rtol=2e-2)
-    # The plan in force is its problem's, on the tree it was planned with (the masses as fitted then): flown
-    # there it meets the target.
+    # The plan in force is its problem's, on the tree it was planned with (the masses and inertias as fitted
+    # then), which turns the body as the robot (the MJCF's tree) does, with its momentum from takeoff (the
+    # joints at rest, the body at 0.3 rad/s), at any joint positions and rates, where the model 10% heavy does not.
     last = rp.plan_problem  # type: ignore[attr-defined]
-    assert last.tree.masses != heavy(name, body).masses
+    truth, model = tree_of(name), heavy(name, body)
+    start = np.array(problem_of(name).values[0][:-1])
+    momentum = truth.momentum_map(start)[0] * 0.3
+    rng = np.random.default_rng(0)
+    rates, fitted, modelled = [], [], []
+    for _ in range(50):
+        r = np.array([rng.uniform(*span) for span in truth.ranges])
+        u = rng.uniform(-5.0, 5.0, r.size)
+        rates.append(truth.rate(r, u, momentum))
+        fitted.append(last.tree.rate(r, u, last.momentum))
+        modelled.append(model.rate(r, u, momentum))
+    scale = np.abs(rates).max()
+    fitted_error = np.abs(np.subtract(fitted, rates)).max() / scale
+    model_error = np.abs(np.subtract(modelled, rates)).max() / scale
+    print(f"body rate off by {fitted_error:.1e} (fitted), {model_error:.1e} (model) of its largest")
+    assert fitted_error < 5e-3 < model_error
+    assert rp.link_scales.shape == (2, len(truth.masses))  # type: ignore[attr-defined]
     motion = last.tree.simulate(
         rp.plan_params,  # type: ignore[attr-defined]
         last.duration,
@@ -274,9 +286,12 @@ def test_without_the_fit_the_heavy_arms_swing_the_momentum_and_the_diver_misses(
     assert momenta.max() - momenta.min() > 0.5 * abs(np.median(momenta))
     assert abs(math.degrees(flight.theta_error)) > 0.5  # type: ignore[attr-defined]
     np.testing.assert_array_equal(rp.link_scales, 1.0)  # type: ignore[attr-defined]
-    fitted, _ = flown_with("diver", 1, 0.6, 1, budget=None)
-    momenta = np.array([tick.momentum for tick in fitted.log if tick.status == "replanned"])  # type: ignore[attr-defined]
-    assert momenta[len(momenta) // 4 :].max() - momenta[len(momenta) // 4 :].min() < 1e-2 * np.median(momenta)
+    # With the fit, the momentum and the tree agree with the takeoff: the joints at rest, the body at 0.3 rad/s.
+    fitted, rp = flown_with("diver", 1, 0.6, 1, budget=None)
+    assert abs(math.degrees(fitted.theta_error)) < 0.1  # type: ignore[attr-defined]
+    last = rp.plan_problem  # type: ignore[attr-defined]
+    start = np.array(problem_of("diver").values[0][:-1])
+    assert abs(last.tree.rate(start, np.zeros(2), last.momentum) - 0.3) < 3e-3
 
 
 def test_a_real_time_iteration_bounds_each_tree_tick_and_still_lands() -> None:

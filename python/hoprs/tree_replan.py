@@ -1,10 +1,10 @@
 """Closed loop in flight for a planar tree (SPEC, "Any planar tree"): :class:`TreeReplanner` is
 :class:`hoprs.Replanner` for a :class:`hoprs.TreeProblem`, each tick one call into the core
-(``hoprs._hoprs.TreeReplanCore``): the tree's masses fitted to the ticks (whose momentum is conserved), the
-momentum estimated with that tree (``L = J(r) theta' + a(r) . u``), the rest of the flight replanned from the
-measured state to the target in the time left, starting from the rates of the plan in force
-(``TreeProblem.start_controls``) and warm-started from it, the servos' command led by their lag (each
-joint's fitted from the ticks).
+(``hoprs._hoprs.TreeReplanCore``): the tree's masses and inertias fitted to the ticks (whose momentum is
+conserved), the momentum estimated with that tree (``L = J(r) theta' + a(r) . u``), the rest of the flight
+replanned from the measured state to the target in the time left, starting from the rates of the plan in force
+(``TreeProblem.start_controls``) and warm-started from it, the servos' command led by their lag (each joint's
+fitted from the ticks).
 
 A class of its own rather than :class:`hoprs.Replanner` taking a tree: a tree's measurement is a joint per
 name (``joints=``, ``joint_rates=``), its reference and command are arrays of ``k`` joints, and its plans are
@@ -45,11 +45,12 @@ class TreeReplanner(ClosedLoop):
     ``rk4_steps`` the replans' RK4 steps, ``tolerance`` how far outside its range a measured joint is taken as
     on it (farther: refused). ``joints`` (``"reference"`` or ``"measured"``) says where a replan starts the
     joints, ``servo_lag`` the believed first-order lag [s] that :meth:`command` leads, ``fit_lag`` whether each
-    joint's lag is fitted from the ticks, ``fit_masses`` whether the links' masses are: the momentum is
-    conserved, so the scales on the tree's link masses and inertias that keep the measured momentum constant
-    over the ticks are the robot's (:attr:`link_scales`), and the replans plan with that tree and the momentum
-    it gives, a fixed quantity averaged over the ticks (``False``: the problem's tree and each tick's own
-    estimate, which swings with the joints' rates wherever a mass is off). ``iterations`` bounds the SQP
+    joint's lag is fitted from the ticks, ``fit_masses`` whether the links' masses and inertias are: the
+    momentum is conserved, so the scales on the tree's link masses and on their inertias that keep the measured
+    momentum constant over the ticks make a tree that moves as the robot does (:attr:`link_scales`), and the
+    replans plan with that tree and the momentum it gives, a fixed quantity averaged over the ticks (``False``:
+    the problem's tree and each tick's own estimate, which swings with the joints' rates wherever a mass is
+    off). ``iterations`` bounds the SQP
     iterations of one replan (``None``: up to 150, the tree polish's own bound), the real-time iteration: a
     replan that runs out of them is put in force where it already meets the target within ``1e-6`` and every
     range, otherwise the next tick goes on from where it stopped. A replan whose warm-started polish stalls is
@@ -183,9 +184,11 @@ class TreeReplanner(ClosedLoop):
 
     @property
     def link_scales(self) -> Array:
-        """Each link's scale on the masses and inertias of ``problem.tree`` as fitted so far where ``fit_masses``
-        (the base first, its scale 1: only the links' ratios show in a motion); all 1 before the joints move."""
-        scales: Array = self._core.link_scales()
+        """The scales on the masses (row 0) and the inertias (row 1) of ``problem.tree``'s links as fitted so far
+        where ``fit_masses``, ``(2, k + 1)``, the base first (its mass's scale 1: only ratios show in a motion,
+        and a short flight shows not every one of them, but the fitted tree turns the body as the robot does);
+        all 1 before the joints move."""
+        scales: Array = self._core.link_scales().reshape(2, -1)
         return scales
 
     def reference(self, t: float) -> tuple[Array, Array]:

@@ -1,25 +1,29 @@
-//! The planner's masses fitted to the flight: the angular momentum is conserved, so the links' masses that
-//! make the measured momentum constant over the ticks are the robot's (up to one common factor, which no
-//! motion shows: the base's is kept).
+//! The planner's masses and inertias fitted to the flight: the angular momentum is conserved, so the links'
+//! masses and inertias that make the measured momentum constant over the ticks make a tree that moves as the
+//! robot does (up to one common factor, which no motion shows: the base's mass is kept).
 //!
 //! With the model's masses off, the per-tick estimate `J(r) theta' + a(r) . u` swings with the joints' rates
 //! (`examples/diver.xml` with its arms 10% heavy: from 4.35 to 5.07 to 19.8 where the true momentum stays at
 //! 4.23), and each replan plans with a momentum and a map that the next ticks contradict; the last replans,
 //! with the least time left, ask the lagging servos for ever faster corrections and the body lands 1.9 deg
-//! off. Each tick's measurement fixes the momentum as a function of each link's scale `s_i` on its mass and
-//! inertia ([`LinkMomenta`]); the fit is the least-squares spread of those momenta over the ticks,
+//! off. Each tick's measurement fixes the momentum as a function of a scale on each link's mass and one on
+//! its inertia, `x = (s, sigma)` ([`LinkMomenta`]); the fit is the least-squares spread of those momenta over
+//! the ticks,
 //!
 //! ```text
-//! min_s  sum_t dt_t (L_t(s) - Lbar(s))^2 + lambda |s - 1|^2,    Lbar(s) = sum_t dt_t L_t(s) / sum_t dt_t
+//! min_x  sum_t dt_t (L_t(x) - Lbar(x))^2 + lambda |x - 1|^2,    Lbar(x) = sum_t dt_t L_t(x) / sum_t dt_t
 //! ```
 //!
-//! one Gauss-Newton step per tick from the last tick's scales (the problem is nearly linear in `s`), with
-//! the prior `lambda` ([`PRIOR_TIME`]) holding the model's own masses until the joints move. On the example
-//! trees 10% heavy in any one link (its mass and inertia), it finds the link's `1/1.1` within 0.5% (1.3% at
-//! worst, the quadruped's front thigh) and every flight lands (`benches/tree_replan.md`). A link's mass and
-//! inertia off apart are beyond the fit's one scale per link: with every link's mass and inertia off by up to
-//! 10% each, independently, 7 of 8 flights of 0.4 s landed within 0.1 deg and 2e-3 (the diver 0.104 deg and
-//! 2.6e-3 off), 3 of 8 without the fit.
+//! one Gauss-Newton step per tick from the last tick's scales (the problem is nearly linear in `x`), with
+//! the prior `lambda` ([`PRIOR_TIME`]) holding the model's own masses until the joints move. A flight need
+//! not show every scale apart (a link's mass against its inertia, where it turns about a point near its own
+//! centre), but the tree they make turns the body as the robot does: on the example trees 10% heavy in any one
+//! link, every flight lands (`benches/tree_replan.md`), the fitted tree's body rate within 2e-3 of the truth's
+//! largest at any joint positions and rates (the model's 1-4% off). One scale per link on both (a heavy link of
+//! the same shape) found the heavy link's `1/1.1` within 1.3% but fell short where a link's mass and inertia
+//! are off apart: with every link's mass and inertia off by up to 10% each, independently, 7 of 8 flights of
+//! 0.4 s landed within 0.1 deg and 2e-3 (the diver 0.104 deg off), 8 of 8 with a scale on each, 3 of 8
+//! without the fit.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -36,12 +40,13 @@ pub const PRIOR_TIME: f64 = 1e-6;
 /// not a model of the robot, and the fit's noise is kept from reaching a massless link.
 pub const SCALE_RANGE: (f64, f64) = (0.5, 2.0);
 
-/// The least-squares fit of the links' scales, and the momentum they give.
+/// The least-squares fit of the links' mass and inertia scales, and the momentum they give.
 #[derive(Debug, Clone)]
 pub struct MassFit {
     /// Each tick's time weight and features.
     ticks: Vec<(f64, LinkMomenta)>,
-    /// Per link, the base first (always 1): the scales the momentum is the mean at.
+    /// Per link, the base first, the scale on its mass (the base's always 1), then per link the scale on its
+    /// inertia: the scales the momentum is the mean at.
     scales: Vec<f64>,
     /// The scales one Gauss-Newton step on from `scales`, which the next tick starts from (so that each tick
     /// passes over the ticks once: its momentum and its step at the same scales).
@@ -53,18 +58,19 @@ pub struct MassFit {
 }
 
 impl MassFit {
-    /// A fit of `links` links' scales, the prior's weight set by `inertia`, the model's `J` at the start.
+    /// A fit of `links` links' mass and inertia scales, the prior's weight set by `inertia`, the model's `J`
+    /// at the start.
     pub fn new(links: usize, inertia: f64) -> Self {
         Self {
             ticks: Vec::new(),
-            scales: vec![1.0; links],
-            next: vec![1.0; links],
+            scales: vec![1.0; 2 * links],
+            next: vec![1.0; 2 * links],
             prior: PRIOR_TIME * inertia * inertia,
             momentum: None,
         }
     }
 
-    /// The links' scales fitted so far (the base's 1).
+    /// The links' scales fitted so far: on their masses (the base's 1), then on their inertias.
     pub fn scales(&self) -> &[f64] {
         &self.scales
     }
@@ -80,14 +86,15 @@ impl MassFit {
     pub fn add(&mut self, dt: f64, features: LinkMomenta) {
         self.ticks.push((dt, features));
         self.scales.clone_from(&self.next);
-        let links = self.scales.len();
-        let free = links - 1;
+        let count = self.scales.len();
+        // Every scale but the base's mass: a common factor on every mass and inertia shows in no motion.
+        let free = count - 1;
         // One pass: the weighted sums of L, of dL/ds over the free scales and of their products.
         let (mut weight, mut mean) = (0.0, 0.0);
         let mut slope: DVector<f64> = DVector::zeros(free);
         let mut outer: DMatrix<f64> = DMatrix::zeros(free, free);
         let mut cross: DVector<f64> = DVector::zeros(free);
-        let mut gradient = vec![0.0; links];
+        let mut gradient = vec![0.0; count];
         for (w, tick) in &self.ticks {
             let l = tick.momentum_into(&self.scales, &mut gradient);
             let g = &gradient[1..];
@@ -175,23 +182,17 @@ mod tests {
                     .expect("a finite base"),
             );
         }
-        // Only the ratios show: the thigh's scale against the base's and the shank's, within the prior's bias.
-        let s = fit.scales();
-        assert!(
-            (s[1] - 1.0 / 1.1).abs() < 2e-3 && (s[2] - 1.0).abs() < 2e-3,
-            "{s:?}"
-        );
-        let m = fit.momentum().expect("ticks");
-        assert!((m - momentum).abs() < 2e-3 * momentum, "{m}");
-        // The fitted tree turns the body as the truth does, where the model 10% heavy turns it 2% off.
+        // The fitted tree turns the body as the truth does wherever the joints go (only the ratios of the
+        // masses and inertias show, and not every one of them in a motion this short), where the model 10%
+        // heavy turns it 2% off.
+        let (s, m) = (fit.scales(), fit.momentum().expect("ticks"));
         let fitted = model.scaled(s).expect("a tree");
-        let (r, u) = ([0.2, -1.1], [2.0, -3.0]);
-        let rate = truth.rate(&r, &u, momentum);
-        assert!(
-            (fitted.rate(&r, &u, m) - rate).abs() < 1e-3 * rate.abs(),
-            "{rate}"
-        );
-        assert!((model.rate(&r, &u, momentum) - rate).abs() > 1e-2 * rate.abs());
+        for (r, u) in [([0.2, -1.1], [2.0, -3.0]), ([-0.3, -0.4], [-1.0, 2.5])] {
+            let rate = truth.rate(&r, &u, momentum);
+            let error = (fitted.rate(&r, &u, m) - rate).abs();
+            assert!(error < 1e-3 * rate.abs(), "{s:?}: {error} of {rate}");
+            assert!((model.rate(&r, &u, momentum) - rate).abs() > 1e-2 * rate.abs());
+        }
     }
 
     #[test]

@@ -2,8 +2,8 @@
 //! [`Replanner`](crate::closed_loop::replanner::Replanner)'s tick for k joints, every tick in the core.
 //!
 //! Each [`TreeReplanner::step`] takes what the robot measures (every joint's position and rate, `theta` and
-//! its rate), fits the tree's masses to the ticks so far ([`MassFit`]: the scales on the links' masses that
-//! keep the measured momentum constant), estimates the angular momentum with that tree (`J(r) theta' +
+//! its rate), fits the tree's masses and inertias to the ticks so far ([`MassFit`]: the scales on them
+//! that keep the measured momentum constant), estimates the angular momentum with that tree (`J(r) theta' +
 //! a(r) . u`, averaged over the ticks), and polishes the rest of the flight from there to the target in the
 //! time left, starting from the rates of the plan in force (`TreeProblem::start_controls`) so that the
 //! motors go on from where they are, warm-started from the plan in force at the new knots, within a bound on
@@ -44,8 +44,8 @@ pub struct TreeSettings {
     pub servo_lag: f64,
     /// True: each joint's lag is fitted from the ticks.
     pub fit_lag: bool,
-    /// True: the links' masses are fitted from the ticks ([`MassFit`]), and the replans plan with them and
-    /// the momentum they give; false: with the problem's tree and each tick's own estimate.
+    /// True: the links' masses and inertias are fitted from the ticks ([`MassFit`]), and the replans plan
+    /// with them and the momentum they give; false: with the problem's tree and each tick's own estimate.
     pub fit_masses: bool,
     /// The time (s) a replan may take; `None`: never late.
     pub budget: Option<f64>,
@@ -112,8 +112,8 @@ impl TreeReplanner {
         }
     }
 
-    /// Each link's scale on the problem's masses and inertias as fitted so far (the base's 1; all 1 where
-    /// the masses are not fitted).
+    /// The scales on the problem's link masses (the base's 1), then on their inertias, as fitted so far (all
+    /// 1 where they are not fitted).
     pub fn link_scales(&self) -> &[f64] {
         self.masses.scales()
     }

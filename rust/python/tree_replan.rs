@@ -125,7 +125,7 @@ impl TreeReplanCore {
         array(py, self.inner.servo_lags())
     }
 
-    /// Each link's scale on the problem's masses and inertias as fitted so far (the base first).
+    /// The scales on the problem's link masses, then on their inertias, as fitted so far (the base first).
     fn link_scales<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array(py, self.inner.link_scales().to_vec())
     }

@@ -2,17 +2,19 @@
 //! tree"): what identifies a model's masses from a flight, since the true momentum stays constant while a
 //! model's estimate of it, `J(r) theta' + a(r) . u`, swings with the joints wherever a mass is off.
 //!
-//! With link `i`'s mass and inertia scaled by `s_i`, the momentum about the centre of mass `c` at one instant
-//! is, in the base's frame (`p_i` link `i`'s centre, `p_i'` its velocity there, `omega_i` its absolute rate),
+//! With link `i`'s mass scaled by `s_i` and its inertia by `sigma_i`, the momentum about the centre of mass
+//! `c` at one instant is, in the base's frame (`p_i` link `i`'s centre, `p_i'` its velocity there, `omega_i`
+//! its absolute rate),
 //!
 //! ```text
-//! L(s) = sum_i s_i A_i - (theta' |P(s)|^2 + P(s) x V(s)) / M(s)
-//! A_i = I_i omega_i + m_i theta' |p_i|^2 + m_i p_i x p_i',   P(s) = sum_i s_i m_i p_i,
+//! L(s, sigma) = sum_i (sigma_i I_i omega_i + s_i B_i) - (theta' |P(s)|^2 + P(s) x V(s)) / M(s)
+//! B_i = m_i theta' |p_i|^2 + m_i p_i x p_i',   P(s) = sum_i s_i m_i p_i,
 //! V(s) = sum_i s_i m_i p_i',   M(s) = sum_i s_i m_i
 //! ```
 //!
 //! (`sum_i m_i (p_i - c) x (p_i' + theta' (p_i - c)^perp)` expanded about the base's origin): the features
-//! `A_i`, `m_i p_i`, `m_i p_i'` are fixed by one measurement, so `L(s)` and its gradient cost `O(links)`.
+//! `I_i omega_i`, `B_i`, `m_i p_i`, `m_i p_i'` are fixed by one measurement, so `L` and its gradient cost
+//! `O(links)`.
 
 use super::{JointKind, Link, PlanarTree, Pose};
 use crate::error::Result;
@@ -20,8 +22,10 @@ use crate::error::Result;
 /// One instant's features of the momentum ([module docs](self)), per link, at the tree's own masses.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinkMomenta {
-    /// `A_i`.
-    own: Vec<f64>,
+    /// `I_i omega_i`.
+    spin: Vec<f64>,
+    /// `B_i`.
+    orbit: Vec<f64>,
     /// `m_i p_i`.
     moment: Vec<[f64; 2]>,
     /// `m_i p_i'`.
@@ -37,20 +41,22 @@ fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 impl LinkMomenta {
-    /// The momentum with each link's mass and inertia scaled by `scales` (one per link, the base first).
+    /// The momentum with each link's mass and inertia scaled by `scales`: the links' mass scales `s` (the
+    /// base first), then their inertia scales `sigma`.
     pub fn momentum(&self, scales: &[f64]) -> f64 {
-        self.momentum_into(scales, &mut vec![0.0; self.own.len()])
+        self.momentum_into(scales, &mut vec![0.0; scales.len()])
     }
 
-    /// `L(s)` and `dL/ds_i`, exact.
+    /// `L(s, sigma)` and its gradient in `(s, sigma)`, exact.
     pub fn momentum_gradient(&self, scales: &[f64]) -> (f64, Vec<f64>) {
-        let mut gradient = vec![0.0; self.own.len()];
+        let mut gradient = vec![0.0; scales.len()];
         (self.momentum_into(scales, &mut gradient), gradient)
     }
 
-    /// `L(s)`, with `dL/ds_i` written into `gradient` (one per link): the fit's pass over its ticks, which
-    /// allocates nothing.
+    /// `L(s, sigma)`, with its gradient in `(s, sigma)` written into `gradient`: the fit's pass over its
+    /// ticks, which allocates nothing.
     pub fn momentum_into(&self, scales: &[f64], gradient: &mut [f64]) -> f64 {
+        let (scales, inertias) = scales.split_at(self.spin.len());
         let sum = |v: &[[f64; 2]]| {
             v.iter().zip(scales).fold([0.0, 0.0], |acc, (x, s)| {
                 [acc[0] + s * x[0], acc[1] + s * x[1]]
@@ -60,12 +66,17 @@ impl LinkMomenta {
         let mass: f64 = self.masses.iter().zip(scales).map(|(m, s)| m * s).sum();
         let w = self.theta_rate;
         let quadratic = w * (p[0] * p[0] + p[1] * p[1]) + cross(p, v);
-        let own: f64 = self.own.iter().zip(scales).map(|(a, s)| a * s).sum();
-        for (i, slot) in gradient.iter_mut().enumerate() {
+        let own: f64 = (self.orbit.iter().zip(scales))
+            .chain(self.spin.iter().zip(inertias))
+            .map(|(a, s)| a * s)
+            .sum();
+        let (by_mass, by_inertia) = gradient.split_at_mut(self.spin.len());
+        for (i, slot) in by_mass.iter_mut().enumerate() {
             let (pi, vi) = (self.moment[i], self.motion[i]);
             let d = 2.0 * w * (p[0] * pi[0] + p[1] * pi[1]) + cross(pi, v) + cross(p, vi);
-            *slot = self.own[i] - d / mass + quadratic * self.masses[i] / (mass * mass);
+            *slot = self.orbit[i] - d / mass + quadratic * self.masses[i] / (mass * mass);
         }
+        by_inertia.copy_from_slice(&self.spin);
         own - quadratic / mass
     }
 }
@@ -112,7 +123,8 @@ impl PlanarTree {
             poses.push(above.then(&own));
         }
         let mut features = LinkMomenta {
-            own: Vec::with_capacity(k + 1),
+            spin: Vec::with_capacity(k + 1),
+            orbit: Vec::with_capacity(k + 1),
             moment: Vec::with_capacity(k + 1),
             motion: Vec::with_capacity(k + 1),
             masses: self.links.iter().map(|l| l.mass).collect(),
@@ -132,11 +144,10 @@ impl PlanarTree {
                 velocity = [velocity[0] + dp[0] * u[j], velocity[1] + dp[1] * u[j]];
             }
             let m = link.mass;
-            features.own.push(
-                link.inertia * omega
-                    + m * theta_rate * (p[0] * p[0] + p[1] * p[1])
-                    + m * cross(p, velocity),
-            );
+            features.spin.push(link.inertia * omega);
+            features
+                .orbit
+                .push(m * theta_rate * (p[0] * p[0] + p[1] * p[1]) + m * cross(p, velocity));
             features.moment.push([m * p[0], m * p[1]]);
             features.motion.push([m * velocity[0], m * velocity[1]]);
         }
@@ -148,15 +159,17 @@ impl PlanarTree {
         &self.links
     }
 
-    /// This tree with link `i`'s mass and inertia scaled by `scales[i]` (the base first; each `> 0`).
+    /// This tree with link `i`'s mass scaled by `scales[i]` and its inertia by `scales[links + i]` (the base
+    /// first; each `> 0`).
     pub fn scaled(&self, scales: &[f64]) -> Result<Self> {
+        let (masses, inertias) = scales.split_at(self.links.len());
         let links = self
             .links
             .iter()
-            .zip(scales)
-            .map(|(link, s)| Link {
+            .zip(masses.iter().zip(inertias))
+            .map(|(link, (s, sigma))| Link {
                 mass: link.mass * s,
-                inertia: link.inertia * s,
+                inertia: link.inertia * sigma,
                 centre: link.centre,
             })
             .collect();
@@ -177,7 +190,9 @@ mod tests {
             -0.4,
         );
         let features = tree.link_momenta(&r, &u, w).expect("a finite base");
-        let scales = [1.0, 0.9, 1.2, 1.05, 0.8, 1.1];
+        let scales = [
+            1.0, 0.9, 1.2, 1.05, 0.8, 1.1, 0.95, 1.1, 0.9, 1.3, 1.0, 0.85,
+        ];
         let scaled = tree.scaled(&scales).expect("a tree");
         let (inertia, coupling) = scaled.momentum_map(&r);
         let map = inertia * w + coupling.iter().zip(&u).map(|(a, v)| a * v).sum::<f64>();
