@@ -102,6 +102,8 @@ impl<T: Lane> Derivatives<T> {
 }
 
 /// `v` as `len` zeros, reusing its allocation.
+#[inline(always)]
+#[allow(clippy::inline_always)] // inlined whole into the AVX2 build of the derivatives' flight
 fn zeroed<V: Copy + Default>(v: &mut Vec<V>, len: usize) {
     v.clear();
     v.resize(len, V::default());
@@ -109,6 +111,8 @@ fn zeroed<V: Copy + Default>(v: &mut Vec<V>, len: usize) {
 
 impl PlanarTree {
     /// `DJ` and the centre's levers `M C_j` from the levers.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of the derivatives' flight
     pub(super) fn first_order<T: Lane>(&self, ws: &mut Derivatives<T>) {
         zeroed(&mut ws.inertia_gradient, self.joints());
         zeroed(&mut ws.joints, self.joints());
@@ -124,6 +128,8 @@ impl PlanarTree {
 
     /// Every link's turn rate and velocity under `u`, every pair's `D_j V_i`, their sums over the links, and
     /// `DT`, from the levers.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of the derivatives' flight
     pub(super) fn velocities<T: Lane>(&self, ws: &mut Derivatives<T>, u: &[T]) {
         let k = self.joints();
         zeroed(&mut ws.motions, k + 1);
@@ -164,6 +170,8 @@ impl PlanarTree {
     }
 
     /// `D2J` and `Da` from the levers, over each path's pairs `l` at or above `n`.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of the derivatives' flight
     pub(super) fn curvature<T: Lane>(&self, ws: &mut Derivatives<T>) {
         let k = self.joints();
         zeroed(&mut ws.inertia_hessian, k * k);
@@ -203,6 +211,8 @@ impl PlanarTree {
     }
 
     /// `D2T` from the levers and the velocities.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of the derivatives' flight
     pub(super) fn transfer_curvature<T: Lane>(&self, ws: &mut Derivatives<T>) {
         let k = self.joints();
         zeroed(&mut ws.transfer_hessian, k * k);
@@ -242,6 +252,8 @@ impl PlanarTree {
 
     /// The body rate `g = (L0 - a . u) / J` and its exact gradient in `(r, u)` into `ws.gradient`: `g_u = -a /
     /// J`, `g_r = -(D(a.u) + g DJ) / J` (no Hessian: one order of the map fewer). `g` returned.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of the derivatives' flight
     pub(super) fn rate_gradient_into<T: Lane>(
         &self,
         ws: &mut Derivatives<T>,
@@ -272,6 +284,8 @@ impl PlanarTree {
     /// The body rate `g`, its exact gradient and Hessian in `(r, u)` (the `2k` variables `r` then `u`) into
     /// `ws.gradient` and `ws.hessian`: `g_uu = 0`, `g_{u_j r_l} = -(D_l a_j + g_{u_j} D_l J) / J`, and `g_rr =
     /// -(D2(a.u) + g D2J + DJ g_r^T + g_r DJ^T) / J` (from `J g = L0 - a . u` differentiated). `g` returned.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of the derivatives' flight
     pub(super) fn rate_jet_into<T: Lane>(
         &self,
         ws: &mut Derivatives<T>,

@@ -231,13 +231,10 @@ impl TreeControls<'_> {
     /// portable build.
     pub fn fly_end(&self, steps: usize) -> Vec<f64> {
         #[cfg(target_arch = "x86_64")]
-        {
-            static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-            if *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2")) {
-                #[allow(unsafe_code)]
-                // SAFETY: the processor supports AVX2, checked just above.
-                return unsafe { fly_end_avx2(self, steps) };
-            }
+        if has_avx2() {
+            #[allow(unsafe_code)]
+            // SAFETY: the processor supports AVX2, checked just above.
+            return unsafe { fly_end_avx2(self, steps) };
         }
         self.fly_end_portable(steps)
     }
@@ -287,8 +284,22 @@ impl TreeControls<'_> {
     }
 
     /// The flight's end by `steps` RK4 steps, with `theta(T)`'s exact gradient and (where `hessian`) Hessian; a
-    /// step's four stages' rate gradients (or jets) side by side.
+    /// step's four stages' rate gradients (or jets) side by side. The AVX2 build runs where the processor has
+    /// it, with the same bits as the portable build (as [`TreeControls::fly_end`]'s).
     pub fn fly(&self, steps: usize, hessian: bool) -> TreeFlight {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            #[allow(unsafe_code)]
+            // SAFETY: the processor supports AVX2, checked just above.
+            return unsafe { fly_avx2(self, steps, hessian) };
+        }
+        self.fly_portable(steps, hessian)
+    }
+
+    /// [`TreeControls::fly`] in the portable build; tests compare it with the AVX2 build.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build, the derivatives with it
+    pub fn fly_portable(&self, steps: usize, hessian: bool) -> TreeFlight {
         let (k, n) = (self.joints(), self.basis.len());
         let h = self.duration() / steps as f64;
         let mut b = self.stage_buffers(true);
@@ -378,6 +389,13 @@ impl TreeControls<'_> {
     }
 }
 
+/// Whether the processor has AVX2 (asked once).
+#[cfg(target_arch = "x86_64")]
+fn has_avx2() -> bool {
+    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+}
+
 /// [`TreeControls::fly_end`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
@@ -386,8 +404,18 @@ fn fly_end_avx2(controls: &TreeControls<'_>, steps: usize) -> Vec<f64> {
     controls.fly_end_portable(steps)
 }
 
+/// [`TreeControls::fly`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn fly_avx2(controls: &TreeControls<'_>, steps: usize, hessian: bool) -> TreeFlight {
+    controls.fly_portable(steps, hessian)
+}
+
 /// `theta`'s increment over a step of `h` from its four stages' rates: `sum_s w_s h/6 g_s`, stage after stage
 /// (the same sum in every flight, so that their `theta(T)` agree to the bit).
+#[inline(always)]
+#[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
 fn increment(rates: Stages, h: f64) -> f64 {
     let mut sum = 0.0;
     for (l, &(.., w)) in STAGES.iter().enumerate() {
@@ -397,6 +425,8 @@ fn increment(rates: Stages, h: f64) -> f64 {
 }
 
 /// RK4's (Simpson's) step of `x' = v(t)`: `x += h/6 (v(t) + 4 v(t + h/2) + v(t + h))`.
+#[inline(always)]
+#[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
 fn simpson(x: &mut [f64], h: f64, v: &[Vec<f64>; 3]) {
     for (m, x) in x.iter_mut().enumerate() {
         *x += h / 6.0 * (v[0][m] + 4.0 * v[1][m] + v[2][m]);
@@ -415,6 +445,8 @@ struct StepRows<'a> {
 }
 
 impl<'a> StepRows<'a> {
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
     fn new(dr: &'a [f64], phi: &'a [Vec<f64>; 3], h: f64) -> Self {
         Self {
             v: [dr, &phi[0], &phi[1], &phi[2]],
@@ -430,6 +462,8 @@ impl<'a> StepRows<'a> {
     }
 
     /// `x += sum_alpha c_alpha v_alpha[..]` (`x` one joint's `n` columns).
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
     fn add(&self, x: &mut [f64], c: [f64; 4]) {
         let [v0, v1, v2, v3] = self.v;
         for ((((x, a), b), p), q) in x.iter_mut().zip(v0).zip(v1).zip(v2).zip(v3) {
@@ -438,6 +472,8 @@ impl<'a> StepRows<'a> {
     }
 
     /// Adds the step's `sum_s w_s grad g_s . [A_s; B_s]` (`g` the stages' rate gradients, `r` then `u`).
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
     fn add_gradient(&self, gradient: &mut [f64], g: &[Stages]) {
         let k = g.len() / 2;
         for (j, columns) in gradient.chunks_exact_mut(self.v[0].len()).enumerate() {
@@ -457,6 +493,8 @@ impl<'a> StepRows<'a> {
     /// flight mirrors the blocks at its end): block `(a, b)`'s `C` gains `w_s (g_{r_a r_b} d_s d_s^T + g_{r_a
     /// u_b} d_s f_s^T + g_{u_a r_b} f_s d_s^T)` from each stage (`d_s`, `f_s` its rows' coordinates in `v`,
     /// `g_uu = 0`).
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
     fn add_hessian(&self, hessian: &mut [f64], k: usize, hg: &[Stages]) {
         let n = self.v[0].len();
         let (d, two_k) = (k * n, 2 * k);
@@ -567,6 +605,21 @@ mod tests {
             let end = bits(controls.fly_end(steps));
             assert_eq!(end, bits(controls.fly_end_portable(steps)));
             assert_eq!(end, bits(controls.fly(steps, true).final_state));
+            // The derivatives' flight likewise, gradient and Hessian and all.
+            for hessian in [false, true] {
+                let (fast, portable) = (
+                    controls.fly(steps, hessian),
+                    controls.fly_portable(steps, hessian),
+                );
+                assert_eq!(bits(fast.final_state), bits(portable.final_state));
+                assert_eq!(
+                    bits(fast.gradient.as_slice().to_vec()),
+                    bits(portable.gradient.as_slice().to_vec())
+                );
+                let hessians = [fast.hessian, portable.hessian]
+                    .map(|h| h.map(|h| bits(h.as_slice().to_vec())));
+                assert_eq!(hessians[0], hessians[1]);
+            }
             let theta = controls.fly_theta(steps).to_bits();
             assert_eq!(theta, controls.fly(steps, false).final_state[5].to_bits());
             assert_eq!(theta, controls.fly(steps, true).final_state[5].to_bits());
