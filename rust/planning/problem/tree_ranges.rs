@@ -164,7 +164,9 @@ impl TreeProblem {
                         + piece[1].abs() / 2.0)
                         * h
                         + piece[0].abs());
-                if at_knot + reach >= high || at_knot - reach <= low {
+                if (at_knot + reach >= high || at_knot - reach <= low)
+                    && swing_reaches(&piece, h, (high - at_knot, low - at_knot))
+                {
                     let (roots, count) = sign_changes_fast(&piece, 0.0, h);
                     for &s in &roots[..count] {
                         let r = at_knot + piece_integral(&piece, s);
@@ -177,6 +179,32 @@ impl TreeProblem {
             each(highest - high, low - lowest);
         }
     }
+}
+
+/// Whether the position's change over a piece, `P(s) = integral_0^s u` on `[0, h]`, may reach `high` or `low`
+/// (relative to the piece's start): `P` lies between the least and the greatest of its Bernstein coefficients
+/// on `[0, h]`, a bound far tighter than [`TreeProblem::range_breaches`]'s first one where `u` changes sign
+/// (their rounding covered by a margin of `1e-9` of their size). Where it cannot, the piece's extremes change
+/// no positive breach.
+fn swing_reaches(piece: &[f64; 4], h: f64, (high, low): (f64, f64)) -> bool {
+    // P(h tau) = sum_m a_m tau^(m + 1), then its degree-4 Bernstein coefficients b_0 = 0, ..., b_4 = P(h).
+    let a = [
+        piece[0] * h,
+        piece[1] * h * h / 2.0,
+        piece[2] * h * h * h / 3.0,
+        piece[3] * h * h * h * h / 4.0,
+    ];
+    let b = [
+        a[0] / 4.0,
+        a[0] / 2.0 + a[1] / 6.0,
+        0.75 * a[0] + a[1] / 2.0 + a[2] / 4.0,
+        a[0] + a[1] + a[2] + a[3],
+    ];
+    let (most, least) = b
+        .iter()
+        .fold((0.0_f64, 0.0_f64), |(hi, lo), &x| (hi.max(x), lo.min(x)));
+    let margin = 1e-9 * (a.iter().map(|x| x.abs()).sum::<f64>() + high.abs() + low.abs());
+    most + margin >= high || least - margin <= low
 }
 
 /// The instants inside each knot interval where the control of first knot value `rate` and interior values
@@ -211,4 +239,55 @@ pub(crate) fn sample_times(basis: &SplineBasis, per_interval: usize) -> Vec<f64>
     }
     times.remove(0);
     times
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controls::spline::piece_integral;
+
+    #[test]
+    fn a_piece_whose_swing_is_said_to_stay_within_stays_within() {
+        // Pseudo-random cubics on pieces of several lengths, against their integrals densely sampled.
+        let mut seed = 12_345_u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut skipped = 0;
+        for _ in 0..2000 {
+            let piece = [
+                10.0 * next(),
+                200.0 * next(),
+                3000.0 * next(),
+                20_000.0 * next(),
+            ];
+            let h = 0.02 + 0.2 * next().abs();
+            let (most, least) = (0..=2000)
+                .map(|i| piece_integral(&piece, h * f64::from(i) / 2000.0))
+                .fold((0.0_f64, 0.0_f64), |(hi, lo), p| (hi.max(p), lo.min(p)));
+            // A bound just inside the swing is reached.
+            if most > 0.0 {
+                assert!(
+                    swing_reaches(&piece, h, (0.999 * most, -1e9)),
+                    "{piece:?} {h}"
+                );
+            }
+            if least < 0.0 {
+                assert!(
+                    swing_reaches(&piece, h, (1e9, 0.999 * least)),
+                    "{piece:?} {h}"
+                );
+            }
+            // Bounds about the swing's own size: where the swing is said to stay within, every sample does.
+            let size = most - least;
+            let (high, low) = (size * (0.5 + next().abs()), -size * (0.5 + next().abs()));
+            if !swing_reaches(&piece, h, (high, low)) {
+                assert!(most < high && least > low, "{piece:?} {h}");
+                skipped += 1;
+            }
+        }
+        // The bound is tight enough to leave many such pieces out.
+        assert!(skipped > 500, "{skipped}");
+    }
 }
