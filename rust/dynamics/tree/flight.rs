@@ -14,6 +14,8 @@
 //! `t + h/2`), but the map at `4S` states: stages 2 and 3 move `r` along different rates (`u(t)` and `u(t +
 //! h/2)`), and a step's end `r + h/6 (u0 + 4 um + u1)` is not its stage 4's `r + h um`.
 
+use std::cell::Cell;
+
 use nalgebra::{DMatrix, DVector};
 
 use super::closed::Derivatives;
@@ -131,40 +133,45 @@ impl TreeControls<'_> {
         *self.basis.knots().last().unwrap_or(&0.0)
     }
 
-    /// The rates' buffers; the basis values' only `with_rows`.
-    fn step_rates(&self, with_rows: bool) -> StepRates {
+    /// The buffers of a flight, the thread's spare ones where it has them (a flight gives them back with
+    /// [`give_back`]), sized and filled for these controls: the rates' pieces, and the basis values (the rows in
+    /// `lambda`) only `with_rows`. Every value a flight reads is written before, so that old contents change
+    /// nothing.
+    fn stage_buffers(&self, with_rows: bool) -> StageBuffers {
         let (k, n) = (self.joints(), if with_rows { self.basis.len() } else { 0 });
+        let mut b = SPARE.with(Cell::take).unwrap_or_else(|| StageBuffers {
+            derivatives: Derivatives::new(self.tree),
+            rates: StepRates {
+                pieces: Vec::new(),
+                u: Default::default(),
+                phi: Default::default(),
+            },
+            r: Vec::new(),
+            u: Vec::new(),
+        });
         let intervals = self.basis.knots().len() - 1;
-        let values = self.values.chunks_exact(self.basis.len());
-        let by_joint: Vec<(f64, &[f64])> = values
-            .enumerate()
-            .map(|(j, v)| (self.start_rate(j), v))
-            .collect();
-        // Sized once: a flat map's collect would grow the vector piece by piece.
-        let mut pieces = Vec::with_capacity(intervals * k);
+        let pieces = &mut b.rates.pieces;
+        pieces.clear();
+        pieces.reserve(intervals * k);
         for i in 0..intervals {
+            let values = self.values.chunks_exact(self.basis.len());
             pieces.extend(
-                by_joint
-                    .iter()
-                    .map(|&(s, v)| self.basis.piece_from(s, v, i)),
+                values
+                    .enumerate()
+                    .map(|(j, v)| self.basis.piece_from(self.start_rate(j), v, i)),
             );
         }
-        StepRates {
-            pieces,
-            u: [vec![0.0; k], vec![0.0; k], vec![0.0; k]],
-            phi: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+        for (u, phi) in b.rates.u.iter_mut().zip(&mut b.rates.phi) {
+            u.clear();
+            u.resize(k, 0.0);
+            phi.clear();
+            phi.resize(n, 0.0);
         }
-    }
-
-    /// The buffers of a flight; of the basis values (the rows in `lambda`) only `with_rows`.
-    fn stage_buffers(&self, with_rows: bool) -> StageBuffers {
-        let k = self.joints();
-        StageBuffers {
-            derivatives: Derivatives::new(self.tree),
-            rates: self.step_rates(with_rows),
-            r: vec![Stages::default(); k],
-            u: vec![Stages::default(); k],
+        for stages in [&mut b.r, &mut b.u] {
+            stages.clear();
+            stages.resize(k, Stages::default());
         }
+        b
     }
 
     /// The rates at `t` into `slot` (`0`, `1`, `2`: the step's start, middle, end): `u(t)` from its pieces on
@@ -255,6 +262,7 @@ impl TreeControls<'_> {
             theta += self.theta_increment(&mut b, &r, h);
             simpson(&mut r, h, &b.rates.u);
         }
+        give_back(b);
         r.push(theta);
         r
     }
@@ -328,6 +336,7 @@ impl TreeControls<'_> {
             simpson(&mut r, h, &b.rates.u);
             simpson(&mut dr, h, &b.rates.phi);
         }
+        give_back(b);
         if let Some(hess) = hess.as_mut() {
             // The blocks below the diagonal, and the lower halves of the diagonal ones: exactly symmetric.
             hess.fill_lower_triangle_with_upper_triangle();
@@ -373,6 +382,7 @@ impl TreeControls<'_> {
             self.rates_at(&mut b.rates, 0, t);
             motion.rates.push(b.rates.u[0].clone());
         }
+        give_back(b);
         debug_assert_eq!(state.len(), k + 1);
         motion
     }
@@ -387,6 +397,17 @@ impl TreeControls<'_> {
         theta[0] += self.theta_increment(b, r, h);
         simpson(r, h, &b.rates.u);
     }
+}
+
+thread_local! {
+    /// The buffers of the thread's last flight, for its next: the search's flights are short (a few RK4 steps)
+    /// and allocating their buffers took a twelfth of one (criterion-like timing of a 10-step flight).
+    static SPARE: Cell<Option<StageBuffers>> = const { Cell::new(None) };
+}
+
+/// Keeps a flight's buffers for the thread's next flight.
+fn give_back(b: StageBuffers) {
+    SPARE.with(|spare| spare.set(Some(b)));
 }
 
 /// Whether the processor has AVX2 (asked once).
