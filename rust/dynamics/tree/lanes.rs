@@ -53,6 +53,8 @@ pub(super) const STAGE_LANES: usize = 4;
 pub(super) struct Stages(pub(super) [f64; STAGE_LANES]);
 
 impl Stages {
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
     fn map(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
         Self(std::array::from_fn(|l| f(self.0[l], other.0[l])))
     }
@@ -60,6 +62,8 @@ impl Stages {
 
 impl Add for Stages {
     type Output = Self;
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     fn add(self, other: Self) -> Self {
         self.map(other, |a, b| a + b)
     }
@@ -67,6 +71,8 @@ impl Add for Stages {
 
 impl Sub for Stages {
     type Output = Self;
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     fn sub(self, other: Self) -> Self {
         self.map(other, |a, b| a - b)
     }
@@ -74,6 +80,8 @@ impl Sub for Stages {
 
 impl Mul for Stages {
     type Output = Self;
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     fn mul(self, other: Self) -> Self {
         self.map(other, |a, b| a * b)
     }
@@ -81,18 +89,24 @@ impl Mul for Stages {
 
 impl Div for Stages {
     type Output = Self;
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     fn div(self, other: Self) -> Self {
         self.map(other, |a, b| a / b)
     }
 }
 
 impl AddAssign for Stages {
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     fn add_assign(&mut self, other: Self) {
         *self = *self + other;
     }
 }
 
 impl SubAssign for Stages {
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     fn sub_assign(&mut self, other: Self) {
         *self = *self - other;
     }
@@ -100,6 +114,8 @@ impl SubAssign for Stages {
 
 impl Neg for Stages {
     type Output = Self;
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
     fn neg(self) -> Self {
         Self(self.0.map(|a| -a))
     }
@@ -131,42 +147,60 @@ impl Lane for Stages {
 /// A vector of the plane.
 pub(super) type Vec2<T = f64> = [T; 2];
 
+#[inline(always)]
+#[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
 pub(super) fn add<T: Lane>(a: Vec2<T>, b: Vec2<T>) -> Vec2<T> {
     [a[0] + b[0], a[1] + b[1]]
 }
 
+#[inline(always)]
+#[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
 pub(super) fn sub<T: Lane>(a: Vec2<T>, b: Vec2<T>) -> Vec2<T> {
     [a[0] - b[0], a[1] - b[1]]
 }
 
+#[inline(always)]
+#[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
 pub(super) fn scale<T: Lane>(a: Vec2<T>, s: T) -> Vec2<T> {
     [a[0] * s, a[1] * s]
 }
 
 /// `a + s b`.
+#[inline(always)]
+#[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
 pub(super) fn add_scaled<T: Lane>(a: Vec2<T>, s: T, b: Vec2<T>) -> Vec2<T> {
     [a[0] + s * b[0], a[1] + s * b[1]]
 }
 
+#[inline(always)]
+#[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
 pub(super) fn dot<T: Lane>(a: Vec2<T>, b: Vec2<T>) -> T {
     a[0] * b[0] + a[1] * b[1]
 }
 
+#[inline(always)]
+#[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
 pub(super) fn cross<T: Lane>(a: Vec2<T>, b: Vec2<T>) -> T {
     a[0] * b[1] - a[1] * b[0]
 }
 
 /// `P v`, `P` the quarter turn (`a . P b = -(a x b)`, `a x P b = a . b`).
+#[inline(always)]
+#[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
 pub(super) fn quarter<T: Lane>(v: Vec2<T>) -> Vec2<T> {
     [-v[1], v[0]]
 }
 
 /// `R(angle) v` from the angle's cosine and sine.
+#[inline(always)]
+#[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
 pub(super) fn turn<T: Lane>((cos, sin): (T, T), v: Vec2<T>) -> Vec2<T> {
     [cos * v[0] - sin * v[1], sin * v[0] + cos * v[1]]
 }
 
 /// A constant vector in every lane.
+#[inline(always)]
+#[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
 pub(super) fn splat<T: Lane>(v: Vec2) -> Vec2<T> {
     [T::splat(v[0]), T::splat(v[1])]
 }
