@@ -254,17 +254,19 @@ impl TreeControls<'_> {
         let k = self.joints();
         let h = self.duration() / steps as f64;
         let mut b = self.stage_buffers(false);
-        let mut r = self.start[..k].to_vec();
+        // `r` then `theta`, in one vector sized once.
+        let mut end = self.start.to_vec();
+        let r = &mut end[..k];
         let mut theta = self.start[k];
         self.first_rates(&mut b.rates);
         for step in 0..steps {
             self.next_rates(&mut b.rates, step, h);
-            theta += self.theta_increment(&mut b, &r, h);
-            simpson(&mut r, h, &b.rates.u);
+            theta += self.theta_increment(&mut b, r, h);
+            simpson(r, h, &b.rates.u);
         }
         give_back(b);
-        r.push(theta);
-        r
+        end[k] = theta;
+        end
     }
 
     /// The step's four stages' `(r, u)` side by side in `b`, from `r` and the step's rates.
@@ -311,7 +313,8 @@ impl TreeControls<'_> {
         let (k, n) = (self.joints(), self.basis.len());
         let h = self.duration() / steps as f64;
         let mut b = self.stage_buffers(true);
-        let mut r = self.start[..k].to_vec();
+        let mut final_state = self.start.to_vec();
+        let r = &mut final_state[..k];
         // dr/dlambda: joint j's row has its own n columns only, the same for every joint: one row kept.
         let mut dr = vec![0.0; n];
         let mut theta = self.start[k];
@@ -320,7 +323,7 @@ impl TreeControls<'_> {
         self.first_rates(&mut b.rates);
         for step in 0..steps {
             self.next_rates(&mut b.rates, step, h);
-            Self::stage_states(&mut b, &r, h);
+            Self::stage_states(&mut b, r, h);
             let (ws, momentum) = (&mut b.derivatives, self.momentum);
             let rates = if hessian {
                 self.tree.rate_jet_into(ws, &b.r, &b.u, momentum)
@@ -333,7 +336,7 @@ impl TreeControls<'_> {
             if let Some(hess) = hess.as_mut() {
                 rows.add_hessian(hess.as_mut_slice(), k, &ws.hessian);
             }
-            simpson(&mut r, h, &b.rates.u);
+            simpson(r, h, &b.rates.u);
             simpson(&mut dr, h, &b.rates.phi);
         }
         give_back(b);
@@ -341,8 +344,7 @@ impl TreeControls<'_> {
             // The blocks below the diagonal, and the lower halves of the diagonal ones: exactly symmetric.
             hess.fill_lower_triangle_with_upper_triangle();
         }
-        let mut final_state = r;
-        final_state.push(theta);
+        final_state[k] = theta;
         TreeFlight {
             final_state,
             gradient,
