@@ -161,6 +161,8 @@ struct Polish<'a> {
     energy_hessian: DMatrix<f64>,
     /// The energy's linear term, where a joint starts moving.
     energy_linear: Option<DVector<f64>>,
+    /// `I - A^T (A A^T)^-1 A`, onto the end rows' null space (the second-order correction's direction).
+    projector: DMatrix<f64>,
 }
 
 impl Polish<'_> {
@@ -295,8 +297,10 @@ fn polished_until(
     joins: impl Fn(&[f64]) -> Option<usize>,
 ) -> Result<TreeOutcome> {
     let basis = problem.basis()?;
+    let ends = problem.end_rows(&basis);
     let polish = Polish {
-        ends: problem.end_rows(&basis),
+        projector: projector(&ends.0),
+        ends,
         energy_hessian: problem.energy_hessian(&basis),
         energy_linear: problem.energy_linear(&basis),
         basis,
@@ -368,7 +372,7 @@ fn polished_until(
             &point,
             &step.d,
             &gradient,
-            &c,
+            (&c, &polish.projector),
             (theta_f, k, rho),
             &|x, h| polish.at(x, h),
             &restore,
@@ -396,7 +400,7 @@ fn line_search(
     point: &Point,
     d: &DVector<f64>,
     gradient: &DVector<f64>,
-    c: &DMatrix<f64>,
+    (c, projector): (&DMatrix<f64>, &DMatrix<f64>),
     (theta_f, k, rho): (f64, usize, f64),
     at: &impl Fn(DVector<f64>, bool) -> Point,
     restore: &dyn Fn(DVector<f64>) -> Option<DVector<f64>>,
@@ -411,14 +415,7 @@ fn line_search(
     if accepts(&full, 1.0) {
         return Some(full.x);
     }
-    let ends = c.rows(0, k).into_owned();
-    let along = (DMatrix::identity(d.len(), d.len())
-        - ends.transpose()
-            * (&ends * ends.transpose())
-                .try_inverse()
-                .unwrap_or_else(|| DMatrix::zeros(k, k))
-            * &ends)
-        * c.row(k).transpose();
+    let along = projector * c.row(k).transpose();
     let share = c.row(k).dot(&along.transpose());
     let corrected = |p: &Point| {
         (share > 0.0).then(|| {
@@ -449,6 +446,18 @@ fn line_search(
         t *= 0.5;
     }
     None
+}
+
+/// `I - A^T (A A^T)^-1 A` of the end rows `A` (the identity where `A A^T` is singular): the same at every
+/// iteration of a polish, so formed once.
+fn projector(ends: &DMatrix<f64>) -> DMatrix<f64> {
+    let (k, d) = ends.shape();
+    DMatrix::identity(d, d)
+        - ends.transpose()
+            * (ends * ends.transpose())
+                .try_inverse()
+                .unwrap_or_else(|| DMatrix::zeros(k, k))
+            * ends
 }
 
 fn finish(point: Point, multiplier: f64, iterations: usize, converged: bool) -> TreePolished {
