@@ -14,6 +14,8 @@
 //! `t + h/2`), but the map at `4S` states: stages 2 and 3 move `r` along different rates (`u(t)` and `u(t +
 //! h/2)`), and a step's end `r + h/6 (u0 + 4 um + u1)` is not its stage 4's `r + h um`.
 
+use std::cell::Cell;
+
 use nalgebra::{DMatrix, DVector};
 
 use super::closed::Derivatives;
@@ -131,40 +133,45 @@ impl TreeControls<'_> {
         *self.basis.knots().last().unwrap_or(&0.0)
     }
 
-    /// The rates' buffers; the basis values' only `with_rows`.
-    fn step_rates(&self, with_rows: bool) -> StepRates {
+    /// The buffers of a flight, the thread's spare ones where it has them (a flight gives them back with
+    /// [`give_back`]), sized and filled for these controls: the rates' pieces, and the basis values (the rows in
+    /// `lambda`) only `with_rows`. Every value a flight reads is written before, so that old contents change
+    /// nothing.
+    fn stage_buffers(&self, with_rows: bool) -> StageBuffers {
         let (k, n) = (self.joints(), if with_rows { self.basis.len() } else { 0 });
+        let mut b = SPARE.with(Cell::take).unwrap_or_else(|| StageBuffers {
+            derivatives: Derivatives::new(self.tree),
+            rates: StepRates {
+                pieces: Vec::new(),
+                u: Default::default(),
+                phi: Default::default(),
+            },
+            r: Vec::new(),
+            u: Vec::new(),
+        });
         let intervals = self.basis.knots().len() - 1;
-        let values = self.values.chunks_exact(self.basis.len());
-        let by_joint: Vec<(f64, &[f64])> = values
-            .enumerate()
-            .map(|(j, v)| (self.start_rate(j), v))
-            .collect();
-        // Sized once: a flat map's collect would grow the vector piece by piece.
-        let mut pieces = Vec::with_capacity(intervals * k);
+        let pieces = &mut b.rates.pieces;
+        pieces.clear();
+        pieces.reserve(intervals * k);
         for i in 0..intervals {
+            let values = self.values.chunks_exact(self.basis.len());
             pieces.extend(
-                by_joint
-                    .iter()
-                    .map(|&(s, v)| self.basis.piece_from(s, v, i)),
+                values
+                    .enumerate()
+                    .map(|(j, v)| self.basis.piece_from(self.start_rate(j), v, i)),
             );
         }
-        StepRates {
-            pieces,
-            u: [vec![0.0; k], vec![0.0; k], vec![0.0; k]],
-            phi: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+        for (u, phi) in b.rates.u.iter_mut().zip(&mut b.rates.phi) {
+            u.clear();
+            u.resize(k, 0.0);
+            phi.clear();
+            phi.resize(n, 0.0);
         }
-    }
-
-    /// The buffers of a flight; of the basis values (the rows in `lambda`) only `with_rows`.
-    fn stage_buffers(&self, with_rows: bool) -> StageBuffers {
-        let k = self.joints();
-        StageBuffers {
-            derivatives: Derivatives::new(self.tree),
-            rates: self.step_rates(with_rows),
-            r: vec![Stages::default(); k],
-            u: vec![Stages::default(); k],
+        for stages in [&mut b.r, &mut b.u] {
+            stages.clear();
+            stages.resize(k, Stages::default());
         }
+        b
     }
 
     /// The rates at `t` into `slot` (`0`, `1`, `2`: the step's start, middle, end): `u(t)` from its pieces on
@@ -231,13 +238,10 @@ impl TreeControls<'_> {
     /// portable build.
     pub fn fly_end(&self, steps: usize) -> Vec<f64> {
         #[cfg(target_arch = "x86_64")]
-        {
-            static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-            if *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2")) {
-                #[allow(unsafe_code)]
-                // SAFETY: the processor supports AVX2, checked just above.
-                return unsafe { fly_end_avx2(self, steps) };
-            }
+        if has_avx2() {
+            #[allow(unsafe_code)]
+            // SAFETY: the processor supports AVX2, checked just above.
+            return unsafe { fly_end_avx2(self, steps) };
         }
         self.fly_end_portable(steps)
     }
@@ -250,16 +254,19 @@ impl TreeControls<'_> {
         let k = self.joints();
         let h = self.duration() / steps as f64;
         let mut b = self.stage_buffers(false);
-        let mut r = self.start[..k].to_vec();
+        // `r` then `theta`, in one vector sized once.
+        let mut end = self.start.to_vec();
+        let r = &mut end[..k];
         let mut theta = self.start[k];
         self.first_rates(&mut b.rates);
         for step in 0..steps {
             self.next_rates(&mut b.rates, step, h);
-            theta += self.theta_increment(&mut b, &r, h);
-            simpson(&mut r, h, &b.rates.u);
+            theta += self.theta_increment(&mut b, r, h);
+            simpson(r, h, &b.rates.u);
         }
-        r.push(theta);
-        r
+        give_back(b);
+        end[k] = theta;
+        end
     }
 
     /// The step's four stages' `(r, u)` side by side in `b`, from `r` and the step's rates.
@@ -287,12 +294,27 @@ impl TreeControls<'_> {
     }
 
     /// The flight's end by `steps` RK4 steps, with `theta(T)`'s exact gradient and (where `hessian`) Hessian; a
-    /// step's four stages' rate gradients (or jets) side by side.
+    /// step's four stages' rate gradients (or jets) side by side. The AVX2 build runs where the processor has
+    /// it, with the same bits as the portable build (as [`TreeControls::fly_end`]'s).
     pub fn fly(&self, steps: usize, hessian: bool) -> TreeFlight {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            #[allow(unsafe_code)]
+            // SAFETY: the processor supports AVX2, checked just above.
+            return unsafe { fly_avx2(self, steps, hessian) };
+        }
+        self.fly_portable(steps, hessian)
+    }
+
+    /// [`TreeControls::fly`] in the portable build; tests compare it with the AVX2 build.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build, the derivatives with it
+    pub fn fly_portable(&self, steps: usize, hessian: bool) -> TreeFlight {
         let (k, n) = (self.joints(), self.basis.len());
         let h = self.duration() / steps as f64;
         let mut b = self.stage_buffers(true);
-        let mut r = self.start[..k].to_vec();
+        let mut final_state = self.start.to_vec();
+        let r = &mut final_state[..k];
         // dr/dlambda: joint j's row has its own n columns only, the same for every joint: one row kept.
         let mut dr = vec![0.0; n];
         let mut theta = self.start[k];
@@ -301,7 +323,7 @@ impl TreeControls<'_> {
         self.first_rates(&mut b.rates);
         for step in 0..steps {
             self.next_rates(&mut b.rates, step, h);
-            Self::stage_states(&mut b, &r, h);
+            Self::stage_states(&mut b, r, h);
             let (ws, momentum) = (&mut b.derivatives, self.momentum);
             let rates = if hessian {
                 self.tree.rate_jet_into(ws, &b.r, &b.u, momentum)
@@ -314,15 +336,15 @@ impl TreeControls<'_> {
             if let Some(hess) = hess.as_mut() {
                 rows.add_hessian(hess.as_mut_slice(), k, &ws.hessian);
             }
-            simpson(&mut r, h, &b.rates.u);
+            simpson(r, h, &b.rates.u);
             simpson(&mut dr, h, &b.rates.phi);
         }
+        give_back(b);
         if let Some(hess) = hess.as_mut() {
             // The blocks below the diagonal, and the lower halves of the diagonal ones: exactly symmetric.
             hess.fill_lower_triangle_with_upper_triangle();
         }
-        let mut final_state = r;
-        final_state.push(theta);
+        final_state[k] = theta;
         TreeFlight {
             final_state,
             gradient,
@@ -362,6 +384,7 @@ impl TreeControls<'_> {
             self.rates_at(&mut b.rates, 0, t);
             motion.rates.push(b.rates.u[0].clone());
         }
+        give_back(b);
         debug_assert_eq!(state.len(), k + 1);
         motion
     }
@@ -378,6 +401,24 @@ impl TreeControls<'_> {
     }
 }
 
+thread_local! {
+    /// The buffers of the thread's last flight, for its next: the search's flights are short (a few RK4 steps)
+    /// and allocating their buffers took a twelfth of one (criterion-like timing of a 10-step flight).
+    static SPARE: Cell<Option<StageBuffers>> = const { Cell::new(None) };
+}
+
+/// Keeps a flight's buffers for the thread's next flight.
+fn give_back(b: StageBuffers) {
+    SPARE.with(|spare| spare.set(Some(b)));
+}
+
+/// Whether the processor has AVX2 (asked once).
+#[cfg(target_arch = "x86_64")]
+fn has_avx2() -> bool {
+    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+}
+
 /// [`TreeControls::fly_end`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
@@ -386,8 +427,18 @@ fn fly_end_avx2(controls: &TreeControls<'_>, steps: usize) -> Vec<f64> {
     controls.fly_end_portable(steps)
 }
 
+/// [`TreeControls::fly`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn fly_avx2(controls: &TreeControls<'_>, steps: usize, hessian: bool) -> TreeFlight {
+    controls.fly_portable(steps, hessian)
+}
+
 /// `theta`'s increment over a step of `h` from its four stages' rates: `sum_s w_s h/6 g_s`, stage after stage
 /// (the same sum in every flight, so that their `theta(T)` agree to the bit).
+#[inline(always)]
+#[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
 fn increment(rates: Stages, h: f64) -> f64 {
     let mut sum = 0.0;
     for (l, &(.., w)) in STAGES.iter().enumerate() {
@@ -397,6 +448,8 @@ fn increment(rates: Stages, h: f64) -> f64 {
 }
 
 /// RK4's (Simpson's) step of `x' = v(t)`: `x += h/6 (v(t) + 4 v(t + h/2) + v(t + h))`.
+#[inline(always)]
+#[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
 fn simpson(x: &mut [f64], h: f64, v: &[Vec<f64>; 3]) {
     for (m, x) in x.iter_mut().enumerate() {
         *x += h / 6.0 * (v[0][m] + 4.0 * v[1][m] + v[2][m]);
@@ -415,6 +468,8 @@ struct StepRows<'a> {
 }
 
 impl<'a> StepRows<'a> {
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
     fn new(dr: &'a [f64], phi: &'a [Vec<f64>; 3], h: f64) -> Self {
         Self {
             v: [dr, &phi[0], &phi[1], &phi[2]],
@@ -430,6 +485,8 @@ impl<'a> StepRows<'a> {
     }
 
     /// `x += sum_alpha c_alpha v_alpha[..]` (`x` one joint's `n` columns).
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
     fn add(&self, x: &mut [f64], c: [f64; 4]) {
         let [v0, v1, v2, v3] = self.v;
         for ((((x, a), b), p), q) in x.iter_mut().zip(v0).zip(v1).zip(v2).zip(v3) {
@@ -438,6 +495,8 @@ impl<'a> StepRows<'a> {
     }
 
     /// Adds the step's `sum_s w_s grad g_s . [A_s; B_s]` (`g` the stages' rate gradients, `r` then `u`).
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
     fn add_gradient(&self, gradient: &mut [f64], g: &[Stages]) {
         let k = g.len() / 2;
         for (j, columns) in gradient.chunks_exact_mut(self.v[0].len()).enumerate() {
@@ -457,6 +516,8 @@ impl<'a> StepRows<'a> {
     /// flight mirrors the blocks at its end): block `(a, b)`'s `C` gains `w_s (g_{r_a r_b} d_s d_s^T + g_{r_a
     /// u_b} d_s f_s^T + g_{u_a r_b} f_s d_s^T)` from each stage (`d_s`, `f_s` its rows' coordinates in `v`,
     /// `g_uu = 0`).
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
     fn add_hessian(&self, hessian: &mut [f64], k: usize, hg: &[Stages]) {
         let n = self.v[0].len();
         let (d, two_k) = (k * n, 2 * k);
@@ -567,6 +628,21 @@ mod tests {
             let end = bits(controls.fly_end(steps));
             assert_eq!(end, bits(controls.fly_end_portable(steps)));
             assert_eq!(end, bits(controls.fly(steps, true).final_state));
+            // The derivatives' flight likewise, gradient and Hessian and all.
+            for hessian in [false, true] {
+                let (fast, portable) = (
+                    controls.fly(steps, hessian),
+                    controls.fly_portable(steps, hessian),
+                );
+                assert_eq!(bits(fast.final_state), bits(portable.final_state));
+                assert_eq!(
+                    bits(fast.gradient.as_slice().to_vec()),
+                    bits(portable.gradient.as_slice().to_vec())
+                );
+                let hessians = [fast.hessian, portable.hessian]
+                    .map(|h| h.map(|h| bits(h.as_slice().to_vec())));
+                assert_eq!(hessians[0], hessians[1]);
+            }
             let theta = controls.fly_theta(steps).to_bits();
             assert_eq!(theta, controls.fly(steps, false).final_state[5].to_bits());
             assert_eq!(theta, controls.fly(steps, true).final_state[5].to_bits());
