@@ -71,6 +71,7 @@ class ReplanCore:
     def segment(
         self, index: int
     ) -> tuple[float, npt.NDArray[np.float64], tuple[float, float, float], tuple[float, float], float, float]: ...
+    def command_lead(self, index: int) -> tuple[float, float] | None: ...
 
 @final
 class TreeReplanCore:

@@ -51,7 +51,11 @@ class Limits:
     ``leg=(low, high)``: the leg extension ``low <= l(t) <= high`` [m] (the paper's ``l = 0.5 m`` read as the
     stroke); ``hip=(low, high)``: the leg angle ``low <= psi(t) <= high`` [rad]; ``speed=(s1, s2)``: the motors'
     speeds ``|u1(t)| <= s1`` [rad/s], ``|u2(t)| <= s2`` [m/s]; ``acceleration=(a1, a2)``: ``|du1/dt| <= a1``
-    [rad/s^2], ``|du2/dt| <= a2`` [m/s^2], the torque proxy.
+    [rad/s^2], ``|du2/dt| <= a2`` [m/s^2], the torque proxy; ``command_lead=(tau1, tau2)``: the servos' position
+    commands ``psi(t) + tau1 u1(t)`` within ``hip`` and ``l(t) + tau2 u2(t)`` within ``leg``, ``tau`` [s] each
+    servo's first-order lag (``p' = (c - p) / tau``, which follows the motion itself under that command, and
+    only while it stays within the range; 0 adds nothing). A target on a bound of a range a command must keep
+    within is refused (the servo reaches it only as ``t -> infinity``), as is a Fourier basis with a lead.
 
     By joint name, for any robot (its ``joints``: ``("hip", "leg")`` for :class:`Robot`, the MJCF names for a
     :class:`hoprs.PlanarTree`): ``ranges={joint: (low, high)}`` bounds the joints' positions, ``speed={joint:
@@ -68,9 +72,10 @@ class Limits:
     speed: tuple[float, float] | Mapping[str, float] | None = None
     acceleration: tuple[float, float] | Mapping[str, float] | None = None
     ranges: Mapping[str, tuple[float, float] | None] | None = None
+    command_lead: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        for name in ("leg", "hip"):
+        for name in ("leg", "hip", "command_lead"):
             _set(self, name, _pair(name, getattr(self, name)))
         for name in ("speed", "acceleration"):
             _set(self, name, _bound_pair(name, getattr(self, name)))
@@ -96,7 +101,9 @@ class Limits:
     @property
     def is_empty(self) -> bool:
         """True when no limit is set."""
-        return all(getattr(self, name) is None for name in ("leg", "hip", "speed", "acceleration", "ranges"))
+        return all(
+            getattr(self, name) is None for name in ("leg", "hip", "speed", "acceleration", "ranges", "command_lead")
+        )
 
     def pair(self, name: str) -> tuple[float, float] | None:
         """``speed`` or ``acceleration`` as the two-joint robot's pair (a :class:`Robot`'s limits always are);
@@ -114,6 +121,7 @@ class Limits:
         if unknown:
             raise ValueError(f"Limits.ranges names joints the robot does not have: {unknown} (it has {TWO_JOINTS})")
         pairs: dict[str, Any] = {joint: spans.get(joint, getattr(self, joint)) for joint in TWO_JOINTS}
+        pairs["command_lead"] = self.command_lead
         for name in ("speed", "acceleration"):
             value = getattr(self, name)
             if isinstance(value, Mapping):

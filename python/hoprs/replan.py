@@ -148,13 +148,16 @@ class Replanner(ClosedLoop):
     @property
     def plan(self) -> Result:
         """The plan in force (its problem's time 0 is flight time :attr:`plan_start`), rebuilt from the core's
-        knot values by a polish that starts at its optimum."""
+        knot values by a polish that starts at its optimum (a replan's robot carries the servos' command lead it
+        held, ``Limits.command_lead``)."""
         index = len(self._core) - 1
         if index not in self._plans:
             _, params, q0, u0, momentum, duration = self._core.segment(index)
+            robot = self.problem.two_joint_robot
+            limits = dataclasses.replace(robot.limits, command_lead=self._core.command_lead(index))
             problem = dataclasses.replace(
                 self.problem,
-                robot=dataclasses.replace(self.problem.two_joint_robot, momentum=momentum),
+                robot=dataclasses.replace(robot, momentum=momentum, limits=limits),
                 duration=duration,
                 start=q0,
                 start_controls=u0,
@@ -188,7 +191,11 @@ class Replanner(ClosedLoop):
         servos' lag, ``r(t) + servo_lag * r'(t)``, under which a servo of that first-order lag follows
         :meth:`reference` itself, within the robot's hip and leg limits (a first-order lag's output is a
         running average of its input, so a command within a joint's range keeps the joint within it;
-        :attr:`servo_lags` are the lags fitted so far). Without a lag it is the reference's ``(psi, l)``."""
+        :attr:`servo_lags` are the lags fitted so far). Every replan keeps this command within the ranges
+        itself (its robot's ``Limits.command_lead`` is the lags), so that the servos follow the plan to the
+        end; the clamp acts only on the first plan, on a joint whose target is on a bound (which a servo with
+        its command in range reaches only as ``t -> infinity``) and on a lag fitted since the plan in force
+        began. Without a lag it is the reference's ``(psi, l)``."""
         out: tuple[float, float] = self._core.command(self._time("t", t))
         return out
 

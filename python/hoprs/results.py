@@ -98,9 +98,10 @@ class LimitReport:
     @property
     def unit(self) -> str:
         """The unit of the limited quantity."""
-        control = 0 if self.name in ("hip", "speed[0]", "acceleration[0]") else 1
+        control = 0 if self.name in ("hip", "speed[0]", "acceleration[0]", "command[0]") else 1
         base = ("rad", "m")[control]
-        return base + {"hip": "", "leg": "", "speed": "/s", "acceleration": "/s^2"}[self.name.split("[")[0]]
+        kind = self.name.split("[")[0]
+        return base + {"hip": "", "leg": "", "speed": "/s", "acceleration": "/s^2", "command": ""}[kind]
 
     def describe(self) -> str:
         """One line: the bounds, the extremes and when, and the state: broken (which bound, by how much),
@@ -135,7 +136,8 @@ def _shown(value: float) -> str:
 
 
 def _limit_names(problem: Problem) -> list[tuple[str, float, float, int, int]]:
-    """``(name, low, high, control, order)`` of each limit that is set; order 0 position, 1 speed, 2 slope."""
+    """``(name, low, high, control, order)`` of each limit that is set; order 0 position, 1 speed, 2 slope, 3 a
+    servo's command ``r + tau u`` (``Limits.command_lead``, its ``tau`` in :func:`_sampled_extents`)."""
     limits = problem.two_joint_robot.limits
     out: list[tuple[str, float, float, int, int]] = []
     if limits.hip is not None:
@@ -147,14 +149,22 @@ def _limit_names(problem: Problem) -> list[tuple[str, float, float, int, int]]:
         out += [(f"speed[{k}]", -s, s, k, 1) for k, s in enumerate(speed)]
     if acceleration is not None:
         out += [(f"acceleration[{k}]", -a, a, k, 2) for k, a in enumerate(acceleration)]
+    leads = limits.command_lead or (0.0, 0.0)
+    for k, span in enumerate((limits.hip, limits.leg)):
+        if span is not None and leads[k] > 0:
+            out.append((f"command[{k}]", *span, k, 3))
     return out
 
 
 def _sampled_extents(problem: Problem, t: Array, q: Array, u: Array) -> tuple[tuple[Any, ...], ...]:
     """The limits' extremes from the samples of a motion (a Fourier basis, whose extremes are not exact)."""
     out = []
+    leads = problem.two_joint_robot.limits.command_lead or (0.0, 0.0)
     for name, low, high, control, order in _limit_names(problem):
-        f = [q[:, control], u[:, control], np.gradient(u[:, control], t)][order]
+        if order == 3:
+            f = q[:, control] + leads[control] * u[:, control]
+        else:
+            f = [q[:, control], u[:, control], np.gradient(u[:, control], t)][order]
         i, j = int(np.argmin(f)), int(np.argmax(f))
         out.append((name, low, high, float(f[i]), float(t[i]), float(f[j]), float(t[j]), 0.0, 0.0, False))
     return tuple(out)

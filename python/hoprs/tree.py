@@ -128,7 +128,7 @@ class PlanarTree:
         saying so, as does a joint the tree does not have."""
         if not isinstance(limits, Limits):
             raise TypeError(f"limits must be a hoprs.Limits, got {type(limits).__name__}")
-        for name in ("hip", "leg"):
+        for name in ("hip", "leg", "command_lead"):
             if getattr(limits, name) is not None:
                 raise ValueError(
                     f"Limits.{name} is the two-joint robot's; a tree's limits go by joint name: "

@@ -9,7 +9,8 @@
 //! plan in force (a late plan, or one whose SQP iterations ran out, is the next tick's warm start, so that a
 //! large change converges over a few ticks: the real-time iteration). Near the end, where too little time is
 //! left to turn the body, the plan in force is held to the end. The servos' command leads their lag
-//! ([`lag`](crate::closed_loop::lag)).
+//! ([`lag`](crate::closed_loop::lag)), and every replan keeps that command within the joints' ranges
+//! (`Limits::command_lead`), so that the lagging servos follow the plan to its end.
 
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -108,8 +109,10 @@ pub struct Replanner {
 }
 
 impl Replanner {
-    /// The replanner of `problem`'s whole flight with `params` (a plan of `problem`) in force at time 0.
-    pub fn new(problem: Problem, params: Vec<f64>, settings: Settings) -> Result<Self> {
+    /// The replanner of `problem`'s whole flight with `params` (a plan of `problem`) in force at time 0; with
+    /// a servo lag, its replans keep the servos' commands within the joints' ranges ([`command_lead`]).
+    pub fn new(mut problem: Problem, params: Vec<f64>, settings: Settings) -> Result<Self> {
+        problem.robot.limits.command_lead = command_lead(&problem, [settings.servo_lag; 2]);
         let planner = Planner::new(problem.clone())?;
         planner.check_params(&params)?;
         let first = Segment::new(0.0, &planner, params)?;
@@ -144,8 +147,10 @@ impl Replanner {
 
     /// The servos' position command `(psi, l)` at `t`: the plan in force led by the servos' lag,
     /// `r + tau r'`, within the hip's and the leg's limits (a first-order lag's output is a running average
-    /// of its input, so a command within a joint's range keeps the joint within it, where the lead alone
-    /// would overshoot a range the plan touches). Without a lag, the reference's `(psi, l)`.
+    /// of its input, so a command within a joint's range keeps the joint within it). A replan holds the
+    /// command within them itself ([`command_lead`]); the clamp acts only on the first plan, planned without
+    /// the lead, on a joint whose target is on a bound, and on a lag fitted since the plan in force began.
+    /// Without a lag, the reference's `(psi, l)`.
     pub fn command(&self, t: f64) -> [f64; 2] {
         let [psi, l, u1, u2] = self.reference(t);
         if self.settings.servo_lag == 0.0 {
@@ -182,6 +187,7 @@ impl Replanner {
                 &[measured[0], measured[1]],
                 &[measured[3], measured[4]],
             );
+            self.problem.robot.limits.command_lead = command_lead(&self.problem, self.servo_lags());
         }
         let (psi, l) = match self.admitted(measured) {
             Ok(joints) => joints,
@@ -323,15 +329,40 @@ impl Replanner {
     }
 }
 
+/// The servos' lags as the replans' command leads (`Limits::command_lead`): `None` without a lag, and no
+/// lead for a joint without a range or whose target is on a bound of it, which a servo with its command
+/// within the range reaches only as `t -> infinity` (`Problem` refuses it); there the command is clamped.
+fn command_lead(problem: &Problem, lags: [f64; 2]) -> Option<(f64, f64)> {
+    if lags == [0.0; 2] {
+        return None;
+    }
+    let limits = &problem.robot.limits;
+    let lead = |k: usize, range: Option<(f64, f64)>| {
+        let target = problem.target[k];
+        range
+            .filter(|&(low, high)| low < target && target < high)
+            .map_or(0.0, |_| lags[k])
+    };
+    Some((lead(0, limits.hip), lead(1, limits.leg)))
+}
+
 /// The first knot values `rates` of a replan from `start`, but for a joint on a bound with a rate out of it:
 /// the plan in force arrived there at rest to its polish's tolerance (a rate of 1e-6), and a rate out of the
-/// bound a joint sits on would be refused; it is zero.
+/// bound a joint sits on would be refused; it is zero. With a command lead `tau`, a rate that leads the
+/// command `start + tau rate` out of the range (the plan in force held it for the lag it was planned with,
+/// to its polish's tolerance) is cut to lead it a billionth of the way short of the bound.
 fn into_limits(start: [f64; 3], rates: [f64; 2], limits: &Limits) -> [f64; 2] {
     let mut out = rates;
+    let leads = limits.leads();
     for (k, bounds) in [limits.hip, limits.leg].into_iter().enumerate() {
         if let Some((low, high)) = bounds {
             if (start[k] <= low && out[k] < 0.0) || (start[k] >= high && out[k] > 0.0) {
                 out[k] = 0.0;
+            }
+            let lead = leads[k];
+            if lead > 0.0 && !(low..=high).contains(&(start[k] + lead * out[k])) {
+                let room = if out[k] > 0.0 { high } else { low } - start[k];
+                out[k] = room / lead * (1.0 - 1e-9);
             }
         }
     }

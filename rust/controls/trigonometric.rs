@@ -80,6 +80,21 @@ impl Trigonometric {
         )
     }
 
+    /// `g + lead g'`: the derivative of a servo's command `r + lead r'` where `g = r'`.
+    #[must_use]
+    pub fn led(&self, lead: f64) -> Self {
+        let slope = self.derivative();
+        Self::new(
+            self.omega,
+            self.constant,
+            self.harmonics
+                .iter()
+                .zip(&slope.harmonics)
+                .map(|((a, b), (da, db))| (a + lead * da, b + lead * db))
+                .collect(),
+        )
+    }
+
     /// `g^(j)(t)` for `j = 0..=ORDERS`, sharing the harmonics (one `sin_cos` and the angle-addition
     /// recurrence).
     pub fn derivatives_at(&self, t: f64) -> [f64; ORDERS + 1] {

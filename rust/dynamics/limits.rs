@@ -1,6 +1,6 @@
 //! The robot's limits (beyond the paper): the leg's stroke, the hip's range, the motors' speed and
-//! acceleration. Each holds at every instant of the flight; the planning layer turns them into linear
-//! inequalities in the knot values.
+//! acceleration, and the servos' position commands within the ranges. Each holds at every instant of the
+//! flight; the planning layer turns them into linear inequalities in the knot values.
 
 use crate::error::{number, HoprsError, Result};
 
@@ -19,6 +19,12 @@ pub struct Limits {
     /// Motor accelerations, the torque proxy: `|du1/dt| <= acceleration.0` rad/s^2,
     /// `|du2/dt| <= acceleration.1` m/s^2.
     pub acceleration: Option<Range>,
+    /// The servos' lags `(tau_1, tau_2)` in s that their position commands lead the motion by: the hip's
+    /// command `psi(t) + tau_1 u1(t)` within `hip` and the leg's `l(t) + tau_2 u2(t)` within `leg`. A
+    /// first-order lag `p' = (c - p) / tau` follows the motion itself under that command (the lag's exact
+    /// inverse), and only while the command stays within the range: clamped, the servo falls behind. A lag of
+    /// zero, or a joint without a range, adds nothing.
+    pub command_lead: Option<Range>,
 }
 
 impl Default for Limits {
@@ -34,6 +40,9 @@ impl Default for Limits {
 /// Largest magnitude of a limit's value: beyond it the knot values that meet it overflow the energy.
 const LARGEST: f64 = 1e6;
 
+/// Longest command lead, in s: a servo a minute behind its command is not one a flight can use.
+const MAX_LEAD: f64 = 60.0;
+
 impl Limits {
     /// No limit at all.
     pub const NONE: Self = Self {
@@ -41,6 +50,7 @@ impl Limits {
         hip: None,
         speed: None,
         acceleration: None,
+        command_lead: None,
     };
 
     /// True when no limit is set.
@@ -48,8 +58,13 @@ impl Limits {
         *self == Self::NONE
     }
 
+    /// The command leads `(tau_1, tau_2)` (zero where none is set).
+    pub fn leads(&self) -> [f64; 2] {
+        self.command_lead.map_or([0.0; 2], |(a, b)| [a, b])
+    }
+
     /// Refuses contradictory or non-finite limits: a range needs `low < high`, a speed or acceleration
-    /// bound is `> 0`.
+    /// bound is `> 0`, a command lead is `>= 0`.
     pub fn validate(&self) -> Result<()> {
         for (name, range) in [("leg", self.leg), ("hip", self.hip)] {
             if let Some((low, high)) = range {
@@ -62,6 +77,17 @@ impl Limits {
                             "(low, high) with finite low < high in [-{LARGEST:e}, {LARGEST:e}]"
                         ),
                         format!("({}, {})", number(low), number(high)),
+                    ));
+                }
+            }
+        }
+        if let Some((t1, t2)) = self.command_lead {
+            for (k, t) in [t1, t2].into_iter().enumerate() {
+                if !(t.is_finite() && (0.0..=MAX_LEAD).contains(&t)) {
+                    return Err(HoprsError::invalid(
+                        &format!("Robot.limits.command_lead[{k}]"),
+                        &format!("finite and in [0, {MAX_LEAD}] s"),
+                        t,
                     ));
                 }
             }
@@ -117,6 +143,20 @@ mod tests {
                     ..Limits::NONE
                 },
                 "Robot.limits.acceleration[0]",
+            ),
+            (
+                Limits {
+                    command_lead: Some((0.01, -1e-3)),
+                    ..Limits::NONE
+                },
+                "Robot.limits.command_lead[1]",
+            ),
+            (
+                Limits {
+                    command_lead: Some((f64::INFINITY, 0.0)),
+                    ..Limits::NONE
+                },
+                "Robot.limits.command_lead[0]",
             ),
         ];
         for (limits, field) in cases {

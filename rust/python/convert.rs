@@ -90,6 +90,7 @@ fn extract_limits(l: &Bound<'_, PyAny>) -> PyResult<Limits> {
         hip: range("hip")?,
         speed: range("speed")?,
         acceleration: range("acceleration")?,
+        command_lead: range("command_lead")?,
     })
 }
 

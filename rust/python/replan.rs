@@ -119,6 +119,23 @@ impl ReplanCore {
         })
     }
 
+    /// The servos' command leads `(tau_1, tau_2)` (s) plan `index` (negative from the last) held its
+    /// commands within the joints' ranges by, `None` where none: its `Robot.limits.command_lead`.
+    fn command_lead(&self, index: isize) -> PyResult<Option<(f64, f64)>> {
+        let segments = self.inner.segments();
+        let n = segments.len().cast_signed();
+        let at = if index < 0 { n + index } else { index };
+        usize::try_from(at)
+            .ok()
+            .and_then(|i| segments.get(i))
+            .map(|s| s.problem.robot.limits.command_lead)
+            .ok_or_else(|| {
+                pyo3::exceptions::PyIndexError::new_err(format!(
+                    "segment index {index} out of range for {n} plans"
+                ))
+            })
+    }
+
     /// How many plans have been put in force, the first included.
     fn __len__(&self) -> usize {
         self.inner.segments().len()

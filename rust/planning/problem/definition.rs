@@ -133,6 +133,50 @@ impl Problem {
         Ok(())
     }
 
+    /// Refuses a servo's command `r + tau u` (`Robot.limits.command_lead`) that starts outside its joint's
+    /// range, or a target on a bound of a range a command must keep within: behind a first-order lag, whose
+    /// output is a running average of its command, the joint reaches that bound only as `t -> infinity` (with
+    /// `e = r - high` the joint's distance from it, the command `r + tau r' <= high` is `tau e' + e <= 0`,
+    /// which from `e(T) = 0` back in time gives `e >= 0`: the joint stays on the bound). A lead of zero for
+    /// that joint sends the plan itself.
+    fn check_command_lead(&self) -> Result<()> {
+        let limits = &self.robot.limits;
+        let leads = limits.leads();
+        for (k, (name, range, unit)) in [("hip", limits.hip, "rad"), ("leg", limits.leg, "m")]
+            .into_iter()
+            .enumerate()
+        {
+            let Some((low, high)) = range.filter(|_| leads[k] > 0.0) else {
+                continue;
+            };
+            let target = self.target[k];
+            if target <= low || target >= high {
+                return Err(HoprsError::invalid(
+                    &format!("Problem.target[{k}]"),
+                    &format!(
+                        "inside Robot.limits.{name} = [{low}, {high}] {unit}, not on a bound, for \
+                         Robot.limits.command_lead[{k}] = {} s (a servo whose command keeps within the \
+                         range reaches its bound only as t -> infinity; a lead of 0 sends the plan itself)",
+                        leads[k]
+                    ),
+                    target,
+                ));
+            }
+            let command = self.start[k] + leads[k] * self.start_controls[k];
+            if !(low..=high).contains(&command) {
+                return Err(HoprsError::invalid(
+                    &format!("Problem.start_controls[{k}]"),
+                    &format!(
+                        "a servo command Problem.start[{k}] + Robot.limits.command_lead[{k}] * \
+                         start_controls[{k}] within Robot.limits.{name} = [{low}, {high}] {unit}"
+                    ),
+                    self.start_controls[k],
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks every setting; called before any work starts.
     pub fn validate(&self) -> Result<()> {
         self.robot.validate()?;
@@ -169,6 +213,7 @@ impl Problem {
         self.robot.limits.validate()?;
         self.check_within_limits()?;
         self.check_start_controls()?;
+        self.check_command_lead()?;
         positive("Problem.penalty", self.penalty)?;
         match self.accuracy {
             Accuracy::Steps(steps) if steps < self.intervals || steps > MAX_STEPS => {

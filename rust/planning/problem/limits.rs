@@ -1,6 +1,7 @@
 //! The robot's limits as linear inequalities in the control values (SPEC "Structure worth exploiting").
 //!
-//! `u(t)` and `du/dt` are linear in `lambda`, and `psi(t) - psi_0`, `l(t) - l_0` are integrals of `u`. On a
+//! `u(t)` and `du/dt` are linear in `lambda`, and `psi(t) - psi_0`, `l(t) - l_0` are integrals of `u`, so a
+//! servo's command `r + tau u` is linear in `lambda` too. On a
 //! knot interval a spline control is a cubic, so each limited quantity is a polynomial of degree at most 4
 //! whose extremes lie at the interval's ends or where its derivative (degree at most 3) changes sign. A
 //! Fourier control and its slope are trigonometric polynomials over all of `[0, T]` (a position adds
@@ -31,6 +32,8 @@ pub enum Limit {
     Speed(usize),
     /// `|du_k/dt| <= Limits.acceleration[k]`.
     Acceleration(usize),
+    /// Joint `k`'s servo command `r_k(t) + tau_k u_k(t)` within its range (`Limits.command_lead[k]`).
+    Command(usize),
 }
 
 /// What of a control a limit bounds.
@@ -38,6 +41,8 @@ pub enum Limit {
 enum Order {
     /// Its integral, the joint's position.
     Integral,
+    /// Its integral led by a multiple of its value, `r + tau u`: a servo's position command.
+    Led,
     /// Its value, the motor's speed.
     Value,
     /// Its slope, the motor's acceleration.
@@ -46,10 +51,14 @@ enum Order {
 
 impl Order {
     /// The quantity and its second time derivative at `s` on a piece whose control is `p`, from `position`
-    /// (the integral at the interval's start).
-    fn value(self, p: &Piece, position: f64, s: f64) -> (f64, f64) {
+    /// (the integral at the interval's start); `lead` is the `tau` of [`Order::Led`].
+    fn value(self, p: &Piece, position: f64, s: f64, lead: f64) -> (f64, f64) {
         match self {
             Self::Integral => (position + piece_integral(p, s), piece_derivative(p, s)),
+            Self::Led => (
+                position + piece_integral(p, s) + lead * piece_value(p, s),
+                piece_derivative(p, s) + lead * (2.0 * p[2] + 6.0 * p[3] * s),
+            ),
             Self::Value => (piece_value(p, s), 2.0 * p[2] + 6.0 * p[3] * s),
             Self::Slope => (piece_derivative(p, s), 6.0 * p[3]),
         }
@@ -57,9 +66,15 @@ impl Order {
 
     /// The quantity's time derivative as a polynomial of degree at most 3, whose sign changes are the
     /// quantity's interior extremes.
-    fn slope(self, p: &Piece) -> [f64; 4] {
+    fn slope(self, p: &Piece, lead: f64) -> [f64; 4] {
         match self {
             Self::Integral => *p,
+            Self::Led => [
+                p[0] + lead * p[1],
+                p[1] + lead * 2.0 * p[2],
+                p[2] + lead * 3.0 * p[3],
+                p[3],
+            ],
             Self::Value => [p[1], 2.0 * p[2], 3.0 * p[3], 0.0],
             Self::Slope => [2.0 * p[2], 6.0 * p[3], 0.0, 0.0],
         }
@@ -74,6 +89,7 @@ impl Limit {
             Self::Leg => "leg".into(),
             Self::Speed(k) => format!("speed[{k}]"),
             Self::Acceleration(k) => format!("acceleration[{k}]"),
+            Self::Command(k) => format!("command[{k}]"),
         }
     }
 
@@ -82,7 +98,7 @@ impl Limit {
         match self {
             Self::Hip => 0,
             Self::Leg => 1,
-            Self::Speed(k) | Self::Acceleration(k) => k,
+            Self::Speed(k) | Self::Acceleration(k) | Self::Command(k) => k,
         }
     }
 
@@ -91,6 +107,7 @@ impl Limit {
             Self::Hip | Self::Leg => Order::Integral,
             Self::Speed(_) => Order::Value,
             Self::Acceleration(_) => Order::Slope,
+            Self::Command(_) => Order::Led,
         }
     }
 }
@@ -104,6 +121,8 @@ pub struct Bounded {
     pub low: f64,
     /// The upper bound.
     pub high: f64,
+    /// The servo's lag `tau` (s) a [`Limit::Command`] leads the joint by; zero for the others.
+    pub lead: f64,
 }
 
 impl Bounded {
@@ -123,14 +142,31 @@ impl Bounded {
             Limit::Acceleration(k) => {
                 format!("acceleration |du{}/dt| <= {} {unit}/s^2", k + 1, self.high)
             }
+            Limit::Command(k) => format!(
+                "{} {} + {} s u{} in [{}, {}] {unit}",
+                self.limit.name(),
+                ["psi", "l"][k],
+                self.lead,
+                k + 1,
+                self.low,
+                self.high
+            ),
         }
     }
 }
 
-/// Every limit that is set, in a fixed order: hip, leg, speeds, accelerations.
+/// Every limit that is set, in a fixed order: hip, leg, speeds, accelerations, the servos' commands (a
+/// command lead of zero, or one of a joint without a range, adds nothing).
 pub fn bounded(limits: &Limits) -> Vec<Bounded> {
     let mut out = Vec::new();
-    let mut push = |limit, (low, high)| out.push(Bounded { limit, low, high });
+    let mut push = |limit, (low, high)| {
+        out.push(Bounded {
+            limit,
+            low,
+            high,
+            lead: 0.0,
+        });
+    };
     if let Some(r) = limits.hip {
         push(Limit::Hip, r);
     }
@@ -144,6 +180,20 @@ pub fn bounded(limits: &Limits) -> Vec<Bounded> {
     if let Some((a1, a2)) = limits.acceleration {
         push(Limit::Acceleration(0), (-a1, a1));
         push(Limit::Acceleration(1), (-a2, a2));
+    }
+    for (k, (range, lead)) in [limits.hip, limits.leg]
+        .into_iter()
+        .zip(limits.leads())
+        .enumerate()
+    {
+        if let Some((low, high)) = range.filter(|_| lead > 0.0) {
+            out.push(Bounded {
+                limit: Limit::Command(k),
+                low,
+                high,
+                lead,
+            });
+        }
     }
     out
 }
@@ -227,13 +277,19 @@ enum Shape {
 }
 
 /// The coefficients over one control's Fourier coefficients of a limited quantity of `order` at `t`, and of
-/// its first and second time derivatives: `1, cos(k w t), sin(k w t)` and their derivatives and integrals.
-fn fourier_rows(basis: &FourierBasis, order: Order, t: f64) -> [DVector<f64>; 3] {
+/// its first and second time derivatives: `1, cos(k w t), sin(k w t)` and their derivatives and integrals
+/// (for a servo's command, the position's led by `lead` times the control's).
+fn fourier_rows(basis: &FourierBasis, order: Order, t: f64, lead: f64) -> [DVector<f64>; 3] {
+    if order == Order::Led {
+        let [p, dp, ddp] = fourier_rows(basis, Order::Integral, t, 0.0);
+        let [u, du, ddu] = fourier_rows(basis, Order::Value, t, 0.0);
+        return [p + &u * lead, dp + du * lead, ddp + ddu * lead];
+    }
     let n = basis.len();
     let omega = 2.0 * std::f64::consts::PI / basis.duration();
     // The derivatives of order -1 (the integral from 0) to 3 of the constant and of cos and sin.
     let first = match order {
-        Order::Integral => 0,
+        Order::Integral | Order::Led => 0,
         Order::Value => 1,
         Order::Slope => 2,
     };
@@ -348,7 +404,7 @@ impl LimitSet {
     fn offset(&self, bound: &Bounded, span: usize, s: f64) -> f64 {
         let order = bound.limit.order();
         let k = bound.limit.control();
-        let base = if order == Order::Integral {
+        let base = if matches!(order, Order::Integral | Order::Led) {
             self.start[k]
         } else {
             0.0
@@ -369,6 +425,9 @@ impl LimitSet {
         base + start
             * match order {
                 Order::Integral => first_cumulative[span] + piece_integral(c, s),
+                Order::Led => {
+                    first_cumulative[span] + piece_integral(c, s) + bound.lead * piece_value(c, s)
+                }
                 Order::Value => piece_value(c, s),
                 Order::Slope => piece_derivative(c, s),
             }
@@ -390,8 +449,8 @@ impl LimitSet {
                     let mut position = self.start[k];
                     for (i, &h) in widths.iter().enumerate() {
                         let p = basis.control_piece(k, values, i);
-                        let f = |s: f64| order.value(&p, position, s);
-                        let slope = order.slope(&p);
+                        let f = |s: f64| order.value(&p, position, s, bound.lead);
+                        let slope = order.slope(&p, bound.lead);
                         if i > 0 || order == Order::Slope {
                             let (v, c) = f(0.0);
                             visit(b, i, 0.0, v, c);
@@ -420,6 +479,7 @@ impl LimitSet {
                     let control = Trigonometric::from_coefficients(omega, values.as_slice());
                     let slope = match order {
                         Order::Integral => control,
+                        Order::Led => control.led(bound.lead),
                         Order::Value => control.derivative(),
                         Order::Slope => control.derivative().derivative(),
                     };
@@ -428,7 +488,7 @@ impl LimitSet {
                         .chain(slope.sign_changes(0.0, duration))
                         .chain(std::iter::once(duration));
                     for t in times {
-                        let [value, _, curve] = fourier_rows(basis, order, t);
+                        let [value, _, curve] = fourier_rows(basis, order, t, bound.lead);
                         visit(b, 0, t, offset + value.dot(&values), curve.dot(&values));
                     }
                 }
@@ -440,7 +500,7 @@ impl LimitSet {
     /// time derivative.
     fn rows(&self, bound: usize, span: usize, s: f64) -> (DVector<f64>, DVector<f64>) {
         let n = self.len();
-        let limit = self.bounds[bound].limit;
+        let Bounded { limit, lead, .. } = self.bounds[bound];
         let offset = limit.control() * n;
         let mut row = DVector::zeros(2 * n);
         let mut turn = DVector::zeros(2 * n);
@@ -455,6 +515,10 @@ impl LimitSet {
                             cumulative[span * n + j] + piece_integral(c, s),
                             piece_value(c, s),
                         ),
+                        Order::Led => (
+                            cumulative[span * n + j] + piece_integral(c, s) + lead * piece_value(c, s),
+                            piece_value(c, s) + lead * piece_derivative(c, s),
+                        ),
                         Order::Value => (piece_value(c, s), piece_derivative(c, s)),
                         Order::Slope => (piece_derivative(c, s), 2.0 * c[2] + 6.0 * c[3] * s),
                     };
@@ -463,7 +527,7 @@ impl LimitSet {
                 }
             }
             Shape::Fourier { basis, .. } => {
-                let [value, slope, _] = fourier_rows(basis, limit.order(), s);
+                let [value, slope, _] = fourier_rows(basis, limit.order(), s, lead);
                 row.rows_mut(offset, n).copy_from(&value);
                 turn.rows_mut(offset, n).copy_from(&slope);
             }
@@ -690,6 +754,11 @@ impl LimitSet {
                     (Shape::Spline { .. }, Order::Integral) => {
                         let q = self.start[bounded.limit.control()];
                         (q, q)
+                    }
+                    (Shape::Spline { .. }, Order::Led) => {
+                        let k = bounded.limit.control();
+                        let c = self.start[k] + bounded.lead * self.start_control(k);
+                        (c, c)
                     }
                     (Shape::Spline { .. }, Order::Value) => {
                         let u = self.start_control(bounded.limit.control());

@@ -387,6 +387,7 @@ mod tests {
             hip: Some((-1.2, 1.2)),
             speed: Some((0.4 * k, 0.2 * k)),
             acceleration: Some((1.0 * k * k, 0.3 * k * k)),
+            command_lead: None,
         };
         p
     }
@@ -407,7 +408,7 @@ mod tests {
         assert_eq!(p.active.len(), r.active.len());
         for (a, b) in p.active.iter().zip(&r.active) {
             let unit = match a.limit {
-                Limit::Hip | Limit::Leg => s,
+                Limit::Hip | Limit::Leg | Limit::Command(_) => s,
                 Limit::Speed(_) => 1.0,
                 Limit::Acceleration(_) => 1.0 / s,
             };

@@ -4,7 +4,7 @@
 //! With `t' = s t` and `u' = u / s` every path in `(psi, l, theta)`, the start, the target and the position
 //! limits (leg, hip) stay the same; the knot values (the given first ones too) become `lambda / s`, the energy
 //! `E / s`, speed limits `v / s`, acceleration limits `a / s^2` and the momentum `L0 / s` (SPEC "Structure
-//! worth exploiting").
+//! worth exploiting"); a servo's lag is a time, and the command `r + tau u` the same with the lead `s tau`.
 //! The planner takes `s = T_ref / T`, so the flight it plans always lasts [`REFERENCE_DURATION`], and maps
 //! what it found back to the user's units. Invariant under the change, so stated for the reference flight:
 //! the swarm's box and velocity clamp (knot values of `u'`), the penalty `mu` (weighing the reference
@@ -43,7 +43,8 @@ impl TimeScale {
     }
 
     /// `problem` seen in the reference flight's time: the duration `T_ref`, speed limits, the first knot
-    /// values (`start_controls`, speeds) and the momentum divided by `s`, acceleration limits by `s^2`.
+    /// values (`start_controls`, speeds) and the momentum divided by `s`, acceleration limits by `s^2`, the
+    /// command leads multiplied by `s`.
     pub fn problem(self, problem: &Problem) -> Problem {
         let s = self.factor;
         let mut scaled = problem.clone();
@@ -53,6 +54,7 @@ impl TimeScale {
         let limits = &mut scaled.robot.limits;
         limits.speed = limits.speed.map(|(a, b)| (a / s, b / s));
         limits.acceleration = limits.acceleration.map(|(a, b)| (a / (s * s), b / (s * s)));
+        limits.command_lead = limits.command_lead.map(|(a, b)| (a * s, b * s));
         scaled
     }
 
@@ -88,7 +90,7 @@ impl TimeScale {
                 .map(|mut a| {
                     a.time /= s;
                     a.multiplier *= match a.limit {
-                        Limit::Hip | Limit::Leg => s,
+                        Limit::Hip | Limit::Leg | Limit::Command(_) => s,
                         Limit::Speed(_) => 1.0,
                         Limit::Acceleration(_) => 1.0 / s,
                     };

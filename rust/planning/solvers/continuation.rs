@@ -115,10 +115,12 @@ fn between(wide: &Limits, tight: &Limits, fraction: f64) -> Limits {
         hip: mix(wide.hip, tight.hip),
         speed: mix(wide.speed, tight.speed),
         acceleration: mix(wide.acceleration, tight.acceleration),
+        command_lead: tight.command_lead,
     }
 }
 
-/// The robot's limits widened just enough to hold the motion `lambda` (with a small margin).
+/// The robot's limits widened just enough to hold the motion `lambda` (with a small margin); a servo's
+/// command shares its joint's range, which widens to hold both.
 fn holding(limits: &LimitSet, tight: &Limits, lambda: &[f64]) -> Limits {
     let mut wide = *tight;
     for e in limits.extents(lambda) {
@@ -127,9 +129,14 @@ fn holding(limits: &LimitSet, tight: &Limits, lambda: &[f64]) -> Limits {
             e.bounded.low.min(e.lowest.0 - margin),
             e.bounded.high.max(e.highest.0 + margin),
         );
+        let hold = |range: &mut Option<(f64, f64)>| {
+            *range = Some(range.map_or((low, high), |(l, h)| (l.min(low), h.max(high))));
+        };
         match e.bounded.limit {
             Limit::Hip => wide.hip = Some((low, high)),
             Limit::Leg => wide.leg = Some((low, high)),
+            Limit::Command(0) => hold(&mut wide.hip),
+            Limit::Command(_) => hold(&mut wide.leg),
             Limit::Speed(k) | Limit::Acceleration(k) => {
                 let bounds = if matches!(e.bounded.limit, Limit::Speed(_)) {
                     &mut wide.speed

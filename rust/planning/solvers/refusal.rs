@@ -142,6 +142,7 @@ mod tests {
                     hip: Some((-1.0, 1.0)),
                     speed: Some((15.0, 3.0)),
                     acceleration: Some((300.0, 60.0)),
+                    command_lead: None,
                 },
                 ..crate::Robot::default()
             },
