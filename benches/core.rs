@@ -197,6 +197,7 @@ fn limits(c: &mut Criterion) {
                         hip: Some((-0.7, 0.2)),
                         speed: Some((0.3, 0.25)),
                         acceleration: Some((0.3, 0.3)),
+                        command_lead: None,
                     },
                     ..hoprs::Robot::default()
                 },

@@ -105,7 +105,8 @@ def assert_jacobian_matches_differences(problem: hoprs.Problem, lam: np.ndarray,
 
 def scipy_limits(problem: hoprs.Problem, samples: int):  # type: ignore[no-untyped-def]
     """Every limit of ``problem`` at ``samples`` times, as SciPy alone computes them: the controls and their
-    slopes from ``CubicSpline``, ``psi`` and ``l`` from its exact antiderivative. Returns ``g(lam) >= 0``."""
+    slopes from ``CubicSpline``, ``psi`` and ``l`` from its exact antiderivative, the servos' commands
+    ``r + tau u`` from both (``Limits.command_lead``). Returns ``g(lam) >= 0``."""
     knots = np.linspace(0.0, problem.duration, problem.intervals + 1)
     n = problem.intervals - 1
     t = np.linspace(0.0, problem.duration, samples)
@@ -120,6 +121,10 @@ def scipy_limits(problem: hoprs.Problem, samples: int):  # type: ignore[no-untyp
             bounds = limits.hip if c == 0 else limits.leg
             if bounds is not None:
                 out += [position - bounds[0], bounds[1] - position]
+                lead = (limits.command_lead or (0.0, 0.0))[c]
+                if lead > 0:
+                    command = position + lead * s(t)
+                    out += [command - bounds[0], bounds[1] - command]
             if limits.speed is not None:
                 out += [limits.speed[c] - np.abs(s(t))]
             if limits.acceleration is not None:

@@ -32,6 +32,8 @@ CASES = {
         ["leg", "acceleration[0]", "acceleration[1]"],
     ),
     "momentum": (limited((-0.4, 0.2, 0.5), momentum=0.3), ["leg"]),
+    "command": (limited(HARD, command_lead=(0.5, 0.5)), ["command[1]"]),
+    "hip command": (limited(HARD, leg=None, hip=(-0.3, 0.9), command_lead=(0.2, 0.2)), ["command[0]"]),
 }
 # The same from motors already moving (Problem.start_controls, as a replan from mid-flight starts).
 CASES |= {
@@ -46,6 +48,10 @@ CASES |= {
         ["speed[1]", "acceleration[0]", "acceleration[1]"],
     ),
     "momentum, moving": (replace(CASES["momentum"][0], start_controls=(-0.15, 0.2)), ["leg"]),
+    "command, moving": (
+        replace(limited(HARD, command_lead=(0.2, 0.2)), start_controls=(0.2, 0.1)),
+        ["command[1]"],
+    ),
 }
 
 

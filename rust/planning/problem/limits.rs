@@ -915,6 +915,7 @@ impl SampledLimits {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::controls::spline::Spline;
     use crate::controls::BasisKind;
     use crate::Robot;
 
@@ -943,6 +944,7 @@ mod tests {
             hip: Some((-0.9, 0.2)),
             speed: Some((0.5, 0.3)),
             acceleration: Some((1.0, 0.5)),
+            command_lead: Some((0.05, 0.1)),
         };
         let set = limit_set(&Problem {
             robot: Robot {
@@ -973,6 +975,60 @@ mod tests {
             let e = extents.iter().find(|e| e.bounded.limit == limit).unwrap();
             assert!(e.lowest.0 <= at && e.highest.0 >= at);
         }
+    }
+
+    #[test]
+    fn a_servo_command_is_at_its_extremes_where_a_dense_search_finds_them() {
+        let (tau, duration, intervals) = ([0.4, 0.3], 5.0, 5);
+        let set = limit_set(&Problem {
+            robot: Robot {
+                limits: Limits {
+                    hip: Some((-0.9, 0.9)),
+                    command_lead: Some((tau[0], tau[1])),
+                    ..Limits::default()
+                },
+                ..Robot::default()
+            },
+            ..Problem::default()
+        });
+        let lambda = [0.3, -0.2, 0.1, 0.25, 0.05, -0.1, 0.2, -0.15];
+        // The controls as natural splines through the knot values (pinned to zero at both ends), their
+        // integrals by the trapezoidal rule on a fine grid: r + tau u, sampled.
+        let knots: Vec<f64> = (0..=intervals)
+            .map(|i| duration * f64::from(i) / f64::from(intervals))
+            .collect();
+        let steps = 200_000;
+        let h = duration / f64::from(steps);
+        for (k, values) in lambda.chunks(4).enumerate() {
+            let mut all = vec![0.0];
+            all.extend_from_slice(values);
+            all.push(0.0);
+            let u = Spline::natural(&knots, &all).unwrap();
+            let (mut r, mut lowest, mut highest) = (0.0, f64::INFINITY, f64::NEG_INFINITY);
+            for i in 0..=steps {
+                let t = h * f64::from(i);
+                if i > 0 {
+                    r += 0.5 * h * (u.value(t - h) + u.value(t));
+                }
+                let command = r + tau[k] * u.value(t);
+                lowest = lowest.min(command);
+                highest = highest.max(command);
+            }
+            let e = set
+                .extents(&lambda)
+                .into_iter()
+                .find(|e| e.bounded.limit == Limit::Command(k))
+                .unwrap();
+            assert!((e.lowest.0 - lowest).abs() < 1e-9, "{e:?} against {lowest}");
+            assert!((e.highest.0 - highest).abs() < 1e-9, "{e:?} against {highest}");
+        }
+        // No lead, no limit: the ranges alone.
+        let plain = bounded(&Limits {
+            command_lead: Some((0.0, 0.3)),
+            ..Limits::default()
+        });
+        assert_eq!(plain.last().unwrap().limit, Limit::Command(1));
+        assert_eq!(plain.len(), 2);
     }
 
     #[test]
