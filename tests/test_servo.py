@@ -21,11 +21,11 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 TARGET = (-0.4, 0.15, 0.1)
 
 
-def mistaken(path: Path, duration: float) -> hoprs.Problem:
+def mistaken(path: Path, duration: float, target: tuple[float, float, float] = TARGET) -> hoprs.Problem:
     truth = hoprs.Robot.from_mjcf(path)
     assert truth.body_mass is not None
     model = dataclasses.replace(truth, body_mass=1.1 * truth.body_mass, thigh_mass=1.1 * truth.thigh_mass)
-    return hoprs.Problem(duration=duration, target=TARGET, robot=model)
+    return hoprs.Problem(duration=duration, target=target, robot=model)
 
 
 @pytest.fixture(scope="module")
@@ -93,16 +93,53 @@ def test_the_lag_fit_finds_a_lag_believed_too_short_from_the_ticks(hop: hoprs.Re
     assert fixed.servo_lags == (0.008, 0.008)
 
 
-@pytest.mark.parametrize("name", ["paper_20kg.xml", "heavy_thigh.xml"])
+def test_a_replan_keeps_the_servos_command_within_the_range_and_unclamped() -> None:
+    # The plan of test_the_command_stays_within_the_joints_limits presses the leg's stop, where its command is
+    # clamped; a replan, which knows the lag, keeps r + tau r' within the range itself.
+    robot = hoprs.Robot.from_mjcf(EXAMPLES / "heavy_thigh.xml")
+    problem = hoprs.Problem(duration=0.45, target=(-0.4, 0.15, 0.2), robot=robot)
+    lag = 0.05
+    rp = hoprs.Replanner(problem, rate=500.0, plan=hoprs.optimize(problem), servo_lag=lag, fit_lag=False, budget=None)
+    psi, leg, u1, u2 = rp.reference(0.01)
+    assert rp.step(0.01, psi=psi, l=leg, theta=1e-3, psi_rate=u1, l_rate=u2, theta_rate=0.0).replanned
+    times = np.linspace(0.01, problem.duration, 4001)
+    references = np.array([rp.reference(float(t)) for t in times])
+    led = references[:, :2] + lag * references[:, 2:]
+    commands = np.array([rp.command(float(t)) for t in times])
+    low, high = robot.limits.leg
+    assert led[:, 1].max() == pytest.approx(high, abs=1e-6) and led[:, 1].max() <= high + 1e-9
+    assert led[:, 1].min() >= low - 1e-9
+    np.testing.assert_allclose(commands, led, rtol=0, atol=1e-9)
+    # The plan in force says so: its robot's command lead is the lag, and the leg's command is on its stop.
+    assert rp.plan.problem.robot.limits.command_lead == (lag, lag)
+    (report,) = (r for r in rp.plan.limits if r.name == "command[1]")
+    assert report.active
+
+
+# Each robot of examples/ with two joints and its target: the hopper's leg (0 to 0.15 m) lands mid-stroke (a
+# target on a range's end is one a lagging servo whose command keeps within the range reaches only as
+# t -> infinity).
+LANDINGS = {
+    "paper_20kg.xml": TARGET,
+    "paper_20kg_planar.xml": TARGET,
+    "heavy_thigh.xml": TARGET,
+    "hopper.xml": (-0.4, 0.1, 0.1),
+}
+
+
+@pytest.mark.parametrize("name", list(LANDINGS))
 @pytest.mark.parametrize("duration", [0.3, 0.6])
 def test_a_hop_behind_lagging_servos_lands_on_target(name: str, duration: float) -> None:
     path = EXAMPLES / name
-    problem = mistaken(path, duration)
+    problem = mistaken(path, duration, LANDINGS[name])
     plan = hoprs.optimize(problem)
     limits = hoprs.Robot.from_mjcf(path).limits
-    for seed in (0, 1):
+    for seed in (0, 1, 2):
         replanner = hoprs.Replanner(problem, rate=500.0, plan=plan, servo_lag=0.008)  # budget: one tick
-        flight = fly(path, replanner, body_rate=0.3, servo_lag=0.01, noise=1e-4, seed=seed)
+        # Every robot flown at MuJoCo's step of 2e-4 s (hopper.xml's own 2.5e-4 s is its stance's): the stiff
+        # servo that plays the lag's output trails a joint stopping from 10 rad/s in the last 10 ms, as the
+        # hopper's does, by 1.6e-3 rad at 2e-4 s and 2.1e-3 rad at 2.5e-4 s (6.7e-4 at 1e-4 s).
+        flight = fly(path, replanner, body_rate=0.3, servo_lag=0.01, noise=1e-4, seed=seed, timestep=2e-4)
         assert abs(math.degrees(flight.open_loop_theta_error)) > 3.0
         assert abs(math.degrees(flight.theta_error)) < 0.1
         assert np.abs(flight.landing_error[:2]).max() < 2e-3
