@@ -333,7 +333,7 @@ impl Replanner {
 /// lead for a joint without a range or whose target is on a bound of it, which a servo with its command
 /// within the range reaches only as `t -> infinity` (`Problem` refuses it); there the command is clamped.
 fn command_lead(problem: &Problem, lags: [f64; 2]) -> Option<(f64, f64)> {
-    if lags == [0.0; 2] {
+    if lags.iter().all(|&lag| lag <= 0.0) {
         return None;
     }
     let limits = &problem.robot.limits;

@@ -516,7 +516,9 @@ impl LimitSet {
                             piece_value(c, s),
                         ),
                         Order::Led => (
-                            cumulative[span * n + j] + piece_integral(c, s) + lead * piece_value(c, s),
+                            cumulative[span * n + j]
+                                + piece_integral(c, s)
+                                + lead * piece_value(c, s),
                             piece_value(c, s) + lead * piece_derivative(c, s),
                         ),
                         Order::Value => (piece_value(c, s), piece_derivative(c, s)),
@@ -1020,7 +1022,10 @@ mod tests {
                 .find(|e| e.bounded.limit == Limit::Command(k))
                 .unwrap();
             assert!((e.lowest.0 - lowest).abs() < 1e-9, "{e:?} against {lowest}");
-            assert!((e.highest.0 - highest).abs() < 1e-9, "{e:?} against {highest}");
+            assert!(
+                (e.highest.0 - highest).abs() < 1e-9,
+                "{e:?} against {highest}"
+            );
         }
         // No lead, no limit: the ranges alone.
         let plain = bounded(&Limits {
