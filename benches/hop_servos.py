@@ -4,7 +4,8 @@ first-order lag ``tau`` and the replanner told 0.8 ``tau``. First one hop (``hea
 10 ms) with the servos sent the reference itself, led by the believed lag, led and fitted, and led by the true
 lag; then flights of 0.25-0.6 s, lags of 5-20 ms and loops of 200-1000 Hz, led and fitted, each with its worst
 landing error over ``--seeds`` seeds. Replans are never late here (``budget=None``), so the landings do not
-depend on the machine's load. Run: ``python benches/hop_servos.py [--seeds 2]``."""
+depend on the machine's load. Every robot is flown at MuJoCo's step of 2e-4 s (``hopper.xml``'s own 2.5e-4 s is
+its stance's), and the hopper lands its leg mid-stroke. Run: ``python benches/hop_servos.py [--seeds 2]``."""
 
 from __future__ import annotations
 
@@ -22,20 +23,27 @@ import hoprs
 from hoprs.mujoco import fly
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-ROBOTS = ("paper_20kg.xml", "paper_20kg_planar.xml", "heavy_thigh.xml")
 TARGET = (-0.4, 0.15, 0.1)
+# Each robot and its target: the hopper's leg strokes 0 to 0.15 m, and a target on a range's end is one a lagging
+# servo whose command keeps within the range reaches only as t -> infinity.
+ROBOTS = {
+    "paper_20kg.xml": TARGET,
+    "paper_20kg_planar.xml": TARGET,
+    "heavy_thigh.xml": TARGET,
+    "hopper.xml": (-0.4, 0.1, 0.1),
+}
 
 
 def mistaken(name: str, duration: float) -> hoprs.Problem:
     truth = hoprs.Robot.from_mjcf(EXAMPLES / name)
     assert truth.body_mass is not None
     model = dataclasses.replace(truth, body_mass=1.1 * truth.body_mass, thigh_mass=1.1 * truth.thigh_mass)
-    return hoprs.Problem(robot=model, duration=duration, target=TARGET)
+    return hoprs.Problem(robot=model, duration=duration, target=ROBOTS[name])
 
 
 def landing(name: str, plan: hoprs.Result, rate: float, lag: float, believed: float, fit: bool, seed: int) -> Row:
     rp = hoprs.Replanner(plan.problem, rate=rate, plan=plan, budget=None, servo_lag=believed, fit_lag=fit)
-    flight = fly(EXAMPLES / name, rp, body_rate=0.3, servo_lag=lag, noise=1e-4, seed=seed)
+    flight = fly(EXAMPLES / name, rp, body_rate=0.3, servo_lag=lag, noise=1e-4, seed=seed, timestep=2e-4)
     return flight.open_loop_error, flight.landing_error
 
 

@@ -419,6 +419,33 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::float_cmp)] // leads copied, rates left as they are
+    fn the_servos_lags_lead_the_replans_commands_within_the_ranges() {
+        let mut problem = Problem::default();
+        // The paper's robot: no hip range (no lead there), the leg's target inside its stroke.
+        assert_eq!(command_lead(&problem, [0.01, 0.02]), Some((0.0, 0.02)));
+        assert_eq!(command_lead(&problem, [0.0; 2]), None);
+        // A target on the stroke's end: no lead, the command clamped instead.
+        problem.target.y = 0.5;
+        assert_eq!(command_lead(&problem, [0.01, 0.02]), Some((0.0, 0.0)));
+        // A start whose rate leads the command past the stroke's end is cut to lead it just short of it.
+        let limits = Limits {
+            command_lead: Some((0.0, 0.01)),
+            ..Limits::default()
+        };
+        let rates = into_limits([0.0, 0.495, 0.0], [0.3, 1.0], &limits);
+        assert_eq!(rates[0], 0.3);
+        assert!(
+            0.495 + 0.01 * rates[1] <= 0.5 && rates[1] > 0.5 - 1e-6,
+            "{rates:?}"
+        );
+        assert_eq!(
+            into_limits([0.0, 0.2, 0.0], [0.3, 1.0], &limits),
+            [0.3, 1.0]
+        );
+    }
+
+    #[test]
     fn bad_measurements_are_refused_and_the_end_is_held() {
         let mut rp = replanner();
         let tick = rp
