@@ -116,6 +116,24 @@ def test_a_replan_keeps_the_servos_command_within_the_range_and_unclamped() -> N
     assert report.active
 
 
+def test_replans_no_motion_within_the_led_commands_meets_drop_the_lead() -> None:
+    # The hopper's 0.15 m leg behind 16 ms servos, the body turning at 0.3 rad/s it was not told of: no motion
+    # keeps r + tau r' within the ranges to the target, so the replan, and every later one, plans without the
+    # lead (its commands clamped as before) rather than keep the first plan to the end.
+    problem = hoprs.Problem(duration=0.6, target=(-0.4, 0.1, 0.1), robot=hoprs.Robot.from_mjcf(EXAMPLES / "hopper.xml"))
+    rp = hoprs.Replanner(problem, rate=200.0, plan=hoprs.optimize(problem), servo_lag=0.016, fit_lag=False, budget=None)
+    psi, leg, _, _ = rp.reference(0.005)
+    assert rp.step(0.005, psi=psi, l=leg, theta=0.0, psi_rate=0.0, l_rate=0.0, theta_rate=0.3).replanned
+    unled = rp.plan.problem
+    assert unled.robot.limits.command_lead is None
+    limits = dataclasses.replace(unled.robot.limits, command_lead=(0.016, 0.016))
+    with pytest.raises(hoprs.InfeasibleError, match=r"command\[1\] l \+ 0\.016 s u2 in \[0, 0\.15\] m"):
+        hoprs.optimize(dataclasses.replace(unled, robot=dataclasses.replace(unled.robot, limits=limits)))
+    psi, leg, u1, u2 = rp.reference(0.01)
+    assert rp.step(0.01, psi=psi, l=leg, theta=1.5e-3, psi_rate=u1, l_rate=u2, theta_rate=0.3).replanned
+    assert rp.plan.problem.robot.limits.command_lead is None
+
+
 # Each robot of examples/ with two joints and its target: the hopper's leg (0 to 0.15 m) lands mid-stroke (a
 # target on a range's end is one a lagging servo whose command keeps within the range reaches only as
 # t -> infinity).

@@ -95,6 +95,9 @@ pub struct Tick {
     pub status: Status,
 }
 
+/// How [`Replanner::planned`] begins the reason of a replan that was refused (no motion meets its problem).
+const REFUSED: &str = "the replan was refused";
+
 /// The names of a measurement's six values, in order.
 const MEASURED: [&str; 6] = ["psi", "l", "theta", "psi_rate", "l_rate", "theta_rate"];
 
@@ -106,6 +109,9 @@ pub struct Replanner {
     horizon: Horizon<Segment>,
     last: Option<f64>,
     lags: LagFit,
+    /// True while the replans keep the servos' commands within the ranges ([`command_lead`]); false from the
+    /// first replan that no motion within them meets.
+    leading: bool,
 }
 
 impl Replanner {
@@ -118,6 +124,7 @@ impl Replanner {
         let first = Segment::new(0.0, &planner, params)?;
         Ok(Self {
             lags: LagFit::new(settings.servo_lag, 2),
+            leading: true,
             problem,
             settings,
             horizon: Horizon::new(first),
@@ -187,7 +194,7 @@ impl Replanner {
                 &[measured[0], measured[1]],
                 &[measured[3], measured[4]],
             );
-            self.problem.robot.limits.command_lead = command_lead(&self.problem, self.servo_lags());
+            self.problem.robot.limits.command_lead = self.command_lead();
         }
         let (psi, l) = match self.admitted(measured) {
             Ok(joints) => joints,
@@ -252,9 +259,31 @@ impl Replanner {
 
     /// Polishes `problem`, the rest of the flight from `t`, warm-started from the plan in force (or from a
     /// later one that was late or ran out of iterations), and puts it in force where it converged in time.
+    /// Where no motion keeps the servos' commands within the ranges from here (the lags too long for the
+    /// strokes, as 20 ms is on `examples/hopper.xml`'s 0.15 m leg after an untold takeoff rate), the replan and
+    /// every later one plan without the lead, their commands clamped: the joints then trail the plan near a
+    /// stop, where they would otherwise keep the plan in force to the end.
     fn replan(&mut self, t: f64, problem: &Problem, began: Instant) -> (Status, usize) {
-        let found = self.planned(t, problem);
+        let mut found = self.planned(t, problem);
+        let refused = matches!(&found, Err((Status::Kept(why), _)) if why.starts_with(REFUSED));
+        if refused && problem.robot.limits.command_lead.is_some() {
+            self.leading = false;
+            self.problem.robot.limits.command_lead = None;
+            let mut unled = problem.clone();
+            unled.robot.limits.command_lead = None;
+            found = self.planned(t, &unled);
+        }
         self.horizon.settle(found, began, self.settings.budget)
+    }
+
+    /// The leads of the replans' commands: the servos' lags as fitted ([`command_lead`]), `None` once a replan
+    /// within them was refused ([`Replanner::replan`]).
+    fn command_lead(&self) -> Option<(f64, f64)> {
+        if self.leading {
+            command_lead(&self.problem, self.servo_lags())
+        } else {
+            None
+        }
     }
 
     /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish; where that
