@@ -118,8 +118,8 @@ def test_a_replan_keeps_the_servos_command_within_the_range_and_unclamped() -> N
 
 def test_replans_no_motion_within_the_led_commands_meets_drop_the_lead() -> None:
     # The hopper's 0.15 m leg behind 16 ms servos, the body turning at 0.3 rad/s it was not told of: no motion
-    # keeps r + tau r' within the ranges to the target, so the replan, and every later one, plans without the
-    # lead (its commands clamped as before) rather than keep the first plan to the end.
+    # keeps r + tau r' within the ranges to the target, so the replan goes without the lead (its commands
+    # clamped as before) rather than keep the first plan; the next tick tries the lead again.
     problem = hoprs.Problem(duration=0.6, target=(-0.4, 0.1, 0.1), robot=hoprs.Robot.from_mjcf(EXAMPLES / "hopper.xml"))
     rp = hoprs.Replanner(problem, rate=200.0, plan=hoprs.optimize(problem), servo_lag=0.016, fit_lag=False, budget=None)
     psi, leg, _, _ = rp.reference(0.005)
@@ -131,7 +131,6 @@ def test_replans_no_motion_within_the_led_commands_meets_drop_the_lead() -> None
         hoprs.optimize(dataclasses.replace(unled, robot=dataclasses.replace(unled.robot, limits=limits)))
     psi, leg, u1, u2 = rp.reference(0.01)
     assert rp.step(0.01, psi=psi, l=leg, theta=1.5e-3, psi_rate=u1, l_rate=u2, theta_rate=0.3).replanned
-    assert rp.plan.problem.robot.limits.command_lead is None
 
 
 # Each robot of examples/ with two joints and its target: the hopper's leg (0 to 0.15 m) lands mid-stroke (a

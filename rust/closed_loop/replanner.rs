@@ -109,9 +109,6 @@ pub struct Replanner {
     horizon: Horizon<Segment>,
     last: Option<f64>,
     lags: LagFit,
-    /// True while the replans keep the servos' commands within the ranges ([`command_lead`]); false from the
-    /// first replan that no motion within them meets.
-    leading: bool,
 }
 
 impl Replanner {
@@ -124,7 +121,6 @@ impl Replanner {
         let first = Segment::new(0.0, &planner, params)?;
         Ok(Self {
             lags: LagFit::new(settings.servo_lag, 2),
-            leading: true,
             problem,
             settings,
             horizon: Horizon::new(first),
@@ -194,7 +190,7 @@ impl Replanner {
                 &[measured[0], measured[1]],
                 &[measured[3], measured[4]],
             );
-            self.problem.robot.limits.command_lead = self.command_lead();
+            self.problem.robot.limits.command_lead = command_lead(&self.problem, self.servo_lags());
         }
         let (psi, l) = match self.admitted(measured) {
             Ok(joints) => joints,
@@ -260,30 +256,20 @@ impl Replanner {
     /// Polishes `problem`, the rest of the flight from `t`, warm-started from the plan in force (or from a
     /// later one that was late or ran out of iterations), and puts it in force where it converged in time.
     /// Where no motion keeps the servos' commands within the ranges from here (the lags too long for the
-    /// strokes, as 20 ms is on `examples/hopper.xml`'s 0.15 m leg after an untold takeoff rate), the replan and
-    /// every later one plan without the lead, their commands clamped: the joints then trail the plan near a
-    /// stop, where they would otherwise keep the plan in force to the end.
+    /// strokes, as 16 ms is on `examples/hopper.xml`'s 0.15 m leg after an untold takeoff rate), this tick's
+    /// replan goes without the lead, its commands clamped near a stop (the joints trail the plan there, where
+    /// the plan in force would otherwise be kept); the next tick tries the lead again. Dropping the lead for
+    /// the rest of the flight instead, after one such tick early in a 0.6 s hop behind 10 ms servos, landed the
+    /// hopper's leg 3.8e-3 m off, against 3.6e-4 m so.
     fn replan(&mut self, t: f64, problem: &Problem, began: Instant) -> (Status, usize) {
         let mut found = self.planned(t, problem);
         let refused = matches!(&found, Err((Status::Kept(why), _)) if why.starts_with(REFUSED));
         if refused && problem.robot.limits.command_lead.is_some() {
-            self.leading = false;
-            self.problem.robot.limits.command_lead = None;
             let mut unled = problem.clone();
             unled.robot.limits.command_lead = None;
             found = self.planned(t, &unled);
         }
         self.horizon.settle(found, began, self.settings.budget)
-    }
-
-    /// The leads of the replans' commands: the servos' lags as fitted ([`command_lead`]), `None` once a replan
-    /// within them was refused ([`Replanner::replan`]).
-    fn command_lead(&self) -> Option<(f64, f64)> {
-        if self.leading {
-            command_lead(&self.problem, self.servo_lags())
-        } else {
-            None
-        }
     }
 
     /// The plan of `problem` from flight time `t` and its SQP iterations: the warm-started polish; where that
