@@ -115,10 +115,12 @@ impl Replanner {
     /// The replanner of `problem`'s whole flight with `params` (a plan of `problem`) in force at time 0; with
     /// a servo lag, its replans keep the servos' commands within the joints' ranges ([`command_lead`]).
     pub fn new(mut problem: Problem, params: Vec<f64>, settings: Settings) -> Result<Self> {
-        problem.robot.limits.command_lead = command_lead(&problem, [settings.servo_lag; 2]);
+        // The first plan is in force as it was planned; the replans lead the servos' commands.
         let planner = Planner::new(problem.clone())?;
         planner.check_params(&params)?;
         let first = Segment::new(0.0, &planner, params)?;
+        problem.robot.limits.command_lead = command_lead(&problem, [settings.servo_lag; 2]);
+        problem.validate()?;
         Ok(Self {
             lags: LagFit::new(settings.servo_lag, 2),
             problem,
@@ -256,15 +258,18 @@ impl Replanner {
     /// Polishes `problem`, the rest of the flight from `t`, warm-started from the plan in force (or from a
     /// later one that was late or ran out of iterations), and puts it in force where it converged in time.
     /// Where no motion keeps the servos' commands within the ranges from here (the lags too long for the
-    /// strokes, as 16 ms is on `examples/hopper.xml`'s 0.15 m leg after an untold takeoff rate), this tick's
-    /// replan goes without the lead, its commands clamped near a stop (the joints trail the plan there, where
-    /// the plan in force would otherwise be kept); the next tick tries the lead again. Dropping the lead for
-    /// the rest of the flight instead, after one such tick early in a 0.6 s hop behind 10 ms servos, landed the
-    /// hopper's leg 3.8e-3 m off, against 3.6e-4 m so.
+    /// strokes, as 16 ms is on `examples/hopper.xml`'s 0.15 m leg after an untold takeoff rate) and the plan
+    /// in force does not lead them either (the first plan, or such a replan), this tick's replan goes without
+    /// the lead, its commands clamped near a stop (the joints trail the plan there, where the first plan would
+    /// otherwise be kept to the end); the next tick tries the lead again. A plan in force that leads them is
+    /// kept instead: replacing it by one that does not, late in a hop, leaves the servos clamped to the end
+    /// (dropping the lead for the rest of the flight after one such tick early in a 0.6 s hop behind 10 ms
+    /// servos landed the hopper's leg 3.8e-3 m off).
     fn replan(&mut self, t: f64, problem: &Problem, began: Instant) -> (Status, usize) {
         let mut found = self.planned(t, problem);
         let refused = matches!(&found, Err((Status::Kept(why), _)) if why.starts_with(REFUSED));
-        if refused && problem.robot.limits.command_lead.is_some() {
+        let unled = |p: &Problem| p.robot.limits.command_lead.is_none();
+        if refused && !unled(problem) && unled(&self.horizon.in_force(t).problem) {
             let mut unled = problem.clone();
             unled.robot.limits.command_lead = None;
             found = self.planned(t, &unled);
