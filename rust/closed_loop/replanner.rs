@@ -11,7 +11,8 @@
 //! start, so that a large change converges over a few ticks: the real-time iteration); one that finds nothing
 //! says why, and no tick proves a target out of reach. Near the end, where too little time is
 //! left to turn the body, the plan in force is held to the end. The servos' command leads their lag
-//! ([`lag`](crate::closed_loop::lag)).
+//! ([`lag`](crate::closed_loop::lag)), and every replan keeps that command within the joints' ranges
+//! (`Limits::command_lead`), so that the lagging servos follow the plan to its end.
 
 use std::time::{Duration, Instant};
 
@@ -100,6 +101,9 @@ pub struct Tick {
     pub status: Status,
 }
 
+/// How [`Replanner::planned`] begins the reason of a replan that was refused (no motion meets its problem).
+const REFUSED: &str = "the replan was refused";
+
 /// The names of a measurement's six values, in order.
 const MEASURED: [&str; 6] = ["psi", "l", "theta", "psi_rate", "l_rate", "theta_rate"];
 
@@ -114,11 +118,15 @@ pub struct Replanner {
 }
 
 impl Replanner {
-    /// The replanner of `problem`'s whole flight with `params` (a plan of `problem`) in force at time 0.
-    pub fn new(problem: Problem, params: Vec<f64>, settings: Settings) -> Result<Self> {
+    /// The replanner of `problem`'s whole flight with `params` (a plan of `problem`) in force at time 0; with
+    /// a servo lag, its replans keep the servos' commands within the joints' ranges ([`command_lead`]).
+    pub fn new(mut problem: Problem, params: Vec<f64>, settings: Settings) -> Result<Self> {
+        // The first plan is in force as it was planned; the replans lead the servos' commands.
         let planner = Planner::new(problem.clone())?;
         planner.check_params(&params)?;
         let first = Segment::new(0.0, &planner, params)?;
+        problem.robot.limits.command_lead = command_lead(&problem, [settings.servo_lag; 2]);
+        problem.validate()?;
         Ok(Self {
             lags: LagFit::new(settings.servo_lag, 2),
             problem,
@@ -150,8 +158,10 @@ impl Replanner {
 
     /// The servos' position command `(psi, l)` at `t`: the plan in force led by the servos' lag,
     /// `r + tau r'`, within the hip's and the leg's limits (a first-order lag's output is a running average
-    /// of its input, so a command within a joint's range keeps the joint within it, where the lead alone
-    /// would overshoot a range the plan touches). Without a lag, the reference's `(psi, l)`.
+    /// of its input, so a command within a joint's range keeps the joint within it). A replan holds the
+    /// command within them itself ([`command_lead`]); the clamp acts only on the first plan, planned without
+    /// the lead, on a joint whose target is on a bound, and on a lag fitted since the plan in force began.
+    /// Without a lag, the reference's `(psi, l)`.
     pub fn command(&self, t: f64) -> [f64; 2] {
         let [psi, l, u1, u2] = self.reference(t);
         if self.settings.servo_lag == 0.0 {
@@ -188,6 +198,7 @@ impl Replanner {
                 &[measured[0], measured[1]],
                 &[measured[3], measured[4]],
             );
+            self.problem.robot.limits.command_lead = command_lead(&self.problem, self.servo_lags());
         }
         let (psi, l) = match self.admitted(measured) {
             Ok(joints) => joints,
@@ -252,13 +263,28 @@ impl Replanner {
 
     /// Polishes `problem`, the rest of the flight from `t`, warm-started from the plan in force (or from a
     /// later one that was late or ran out of iterations), and puts it in force where it converged in time.
-    /// The work stops at the tick's deadline, [`DEADLINE_SHARE`] of the budget after `began`.
+    /// The work stops at the tick's deadline, [`DEADLINE_SHARE`] of the budget after `began`. Where no motion
+    /// keeps the servos' commands within the ranges from here (the lags too long for the strokes, as 16 ms is
+    /// on `examples/hopper.xml`'s 0.15 m leg after an untold takeoff rate) and the plan in force does not lead
+    /// them either (the first plan, or such a replan), this tick's replan goes without the lead, its commands
+    /// clamped near a stop (the joints trail the plan there, where the first plan would otherwise be kept to
+    /// the end); the next tick tries the lead again. A plan in force that leads them is kept instead:
+    /// replacing it by one that does not, late in a hop, leaves the servos clamped to the end (dropping the
+    /// lead for the rest of the flight after one such tick early in a 0.6 s hop behind 10 ms servos landed
+    /// the hopper's leg 3.8e-3 m off).
     fn replan(&mut self, t: f64, problem: &Problem, began: Instant) -> (Status, usize) {
         let deadline = self
             .settings
             .budget
             .map(|b| began + Duration::from_secs_f64(DEADLINE_SHARE * b));
-        let found = self.planned(t, problem, deadline);
+        let mut found = self.planned(t, problem, deadline);
+        let was_refused = matches!(&found, Err((Status::Kept(why), _)) if why.starts_with(REFUSED));
+        let unled = |p: &Problem| p.robot.limits.command_lead.is_none();
+        if was_refused && !unled(problem) && unled(&self.horizon.in_force(t).problem) {
+            let mut unled = problem.clone();
+            unled.robot.limits.command_lead = None;
+            found = self.planned(t, &unled, deadline);
+        }
         self.horizon.settle(found, began, self.settings.budget)
     }
 
@@ -358,7 +384,7 @@ impl Replanner {
 /// A replan refused by the core, as the tick logs it (a `map_err` hands the error over by value).
 #[allow(clippy::needless_pass_by_value)]
 fn refused(e: HoprsError) -> (Status, usize) {
-    (Status::Kept(format!("the replan was refused ({e})")), 0)
+    (Status::Kept(format!("{REFUSED} ({e})")), 0)
 }
 
 /// The plan `params` of `planner`'s problem from `t`, to put in force; what to log where it is not a spline
@@ -377,15 +403,40 @@ fn in_force(
     })
 }
 
+/// The servos' lags as the replans' command leads (`Limits::command_lead`): `None` without a lag, and no
+/// lead for a joint without a range or whose target is on a bound of it, which a servo with its command
+/// within the range reaches only as `t -> infinity` (`Problem` refuses it); there the command is clamped.
+fn command_lead(problem: &Problem, lags: [f64; 2]) -> Option<(f64, f64)> {
+    if lags.iter().all(|&lag| lag <= 0.0) {
+        return None;
+    }
+    let limits = &problem.robot.limits;
+    let lead = |k: usize, range: Option<(f64, f64)>| {
+        let target = problem.target[k];
+        range
+            .filter(|&(low, high)| low < target && target < high)
+            .map_or(0.0, |_| lags[k])
+    };
+    Some((lead(0, limits.hip), lead(1, limits.leg)))
+}
+
 /// The first knot values `rates` of a replan from `start`, but for a joint on a bound with a rate out of it:
 /// the plan in force arrived there at rest to its polish's tolerance (a rate of 1e-6), and a rate out of the
-/// bound a joint sits on would be refused; it is zero.
+/// bound a joint sits on would be refused; it is zero. With a command lead `tau`, a rate that leads the
+/// command `start + tau rate` out of the range (the plan in force held it for the lag it was planned with,
+/// to its polish's tolerance) is cut to lead it a billionth of the way short of the bound.
 fn into_limits(start: [f64; 3], rates: [f64; 2], limits: &Limits) -> [f64; 2] {
     let mut out = rates;
+    let leads = limits.leads();
     for (k, bounds) in [limits.hip, limits.leg].into_iter().enumerate() {
         if let Some((low, high)) = bounds {
             if (start[k] <= low && out[k] < 0.0) || (start[k] >= high && out[k] > 0.0) {
                 out[k] = 0.0;
+            }
+            let lead = leads[k];
+            if lead > 0.0 && !(low..=high).contains(&(start[k] + lead * out[k])) {
+                let room = if out[k] > 0.0 { high } else { low } - start[k];
+                out[k] = room / lead * (1.0 - 1e-9);
             }
         }
     }
@@ -495,6 +546,33 @@ mod tests {
         );
         assert!(tick.iterations > 0);
         assert_eq!(rp.segments().len(), 1);
+    }
+
+    #[test]
+    #[allow(clippy::float_cmp)] // leads copied, rates left as they are
+    fn the_servos_lags_lead_the_replans_commands_within_the_ranges() {
+        let mut problem = Problem::default();
+        // The paper's robot: no hip range (no lead there), the leg's target inside its stroke.
+        assert_eq!(command_lead(&problem, [0.01, 0.02]), Some((0.0, 0.02)));
+        assert_eq!(command_lead(&problem, [0.0; 2]), None);
+        // A target on the stroke's end: no lead, the command clamped instead.
+        problem.target.y = 0.5;
+        assert_eq!(command_lead(&problem, [0.01, 0.02]), Some((0.0, 0.0)));
+        // A start whose rate leads the command past the stroke's end is cut to lead it just short of it.
+        let limits = Limits {
+            command_lead: Some((0.0, 0.01)),
+            ..Limits::default()
+        };
+        let rates = into_limits([0.0, 0.495, 0.0], [0.3, 1.0], &limits);
+        assert_eq!(rates[0], 0.3);
+        assert!(
+            0.495 + 0.01 * rates[1] <= 0.5 && rates[1] > 0.5 - 1e-6,
+            "{rates:?}"
+        );
+        assert_eq!(
+            into_limits([0.0, 0.2, 0.0], [0.3, 1.0], &limits),
+            [0.3, 1.0]
+        );
     }
 
     #[test]
