@@ -121,12 +121,18 @@ impl Replanner {
     /// The replanner of `problem`'s whole flight with `params` (a plan of `problem`) in force at time 0; with
     /// a servo lag, its replans keep the servos' commands within the joints' ranges ([`command_lead`]).
     pub fn new(mut problem: Problem, params: Vec<f64>, settings: Settings) -> Result<Self> {
-        // The first plan is in force as it was planned; the replans lead the servos' commands.
         let planner = Planner::new(problem.clone())?;
         planner.check_params(&params)?;
-        let first = Segment::new(0.0, &planner, params)?;
         problem.robot.limits.command_lead = command_lead(&problem, [settings.servo_lag; 2]);
         problem.validate()?;
+        // The first plan led too, before the flight (no tick's deadline): a plan in force that does not
+        // lead the commands leaves every replan's warm start outside the led limits, where on
+        // `examples/hopper.xml` behind 10 ms servos each tick's polish stalled and its continuation ran out of
+        // time to the end. Where no led motion is found, the first plan is in force as it was planned.
+        let first = match led(&problem, &params, &settings.polish) {
+            Some(first) => first,
+            None => Segment::new(0.0, &planner, params)?,
+        };
         Ok(Self {
             lags: LagFit::new(settings.servo_lag, 2),
             problem,
@@ -379,6 +385,22 @@ impl Replanner {
         }
         Err((Status::Kept("the replan did not converge".into()), spent))
     }
+}
+
+/// The plan `params` of the whole flight re-planned under `problem`'s command lead from it (the polish,
+/// then the continuation in the limits, neither bounded in time), `None` without a lead or where neither
+/// converges.
+fn led(problem: &Problem, params: &[f64], polish: &PolishSettings) -> Option<Segment> {
+    problem.robot.limits.command_lead?;
+    let polished = replanned(problem, params, polish, None)
+        .ok()
+        .filter(|(_, p, _)| p.converged)
+        .map(|(planner, p, _)| (planner, p));
+    let (planner, polished) = match polished {
+        Some(found) => found,
+        None => replanned_within(problem, params, polish, None).ok()?.found?,
+    };
+    Segment::new(0.0, &planner, polished.params).ok()
 }
 
 /// A replan refused by the core, as the tick logs it (a `map_err` hands the error over by value).
