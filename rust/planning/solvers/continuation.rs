@@ -209,3 +209,26 @@ pub fn tighten_before(
         p
     })
 }
+
+/// The continuation from a warm start `near` of `planner`'s problem that misses its target and breaks its
+/// limits by a little (a plan in force resampled at a replan's knots): the target moves from `near`'s own end
+/// state and the limits close in from ones that hold `near`, both at once, so that `near` solves the first
+/// problem exactly; its polishes stop at `deadline`.
+pub fn approach_before(
+    planner: &Planner,
+    limits: &LimitSet,
+    near: &[f64],
+    settings: &PolishSettings,
+    deadline: Option<Instant>,
+) -> Result<Homotopy> {
+    let tight = planner.problem().robot.limits;
+    let wide = holding(limits, &tight, near);
+    let from = planner.final_state(near)?;
+    let target = planner.problem().target;
+    homotopy_before(planner, near, settings, (LEAD_MIN_STEP, deadline), |s| {
+        let mut p = planner.problem().clone();
+        p.robot.limits = between(&wide, &tight, s);
+        p.target = from + s * (target - from);
+        p
+    })
+}
