@@ -7,42 +7,9 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use hoprs::closed_loop::mass_fit::MassFit;
-use hoprs::dynamics::tree::{JointKind, Link, PlanarTree, TreeJoint};
 
-fn hinge(parent: Option<usize>, anchor: [f64; 2]) -> TreeJoint {
-    TreeJoint {
-        parent,
-        kind: JointKind::Hinge { anchor, sign: 1.0 },
-    }
-}
-
-fn link(mass: f64, inertia: f64, centre: [f64; 2]) -> Link {
-    Link {
-        mass,
-        inertia,
-        centre,
-    }
-}
-
-/// The quadruped of `benches/tree.rs`: a body, two thighs and two shanks on four hinges.
-fn quadruped() -> PlanarTree {
-    PlanarTree::new(
-        vec![
-            hinge(None, [-0.05, 0.22]),
-            hinge(Some(0), [-0.25, 0.22]),
-            hinge(None, [-0.05, -0.22]),
-            hinge(Some(2), [-0.25, -0.22]),
-        ],
-        vec![
-            link(10.0, 0.22, [0.0, 0.0]),
-            link(1.2, 0.005, [-0.15, 0.22]),
-            link(0.4, 0.0014, [-0.35, 0.22]),
-            link(1.2, 0.005, [-0.15, -0.22]),
-            link(0.4, 0.0014, [-0.35, -0.22]),
-        ],
-    )
-    .unwrap()
-}
+mod trees;
+use trees::quadruped;
 
 /// Tick `n`'s joint positions and rates of a swing of every joint.
 fn state(n: usize) -> ([f64; 4], [f64; 4]) {

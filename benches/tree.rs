@@ -9,10 +9,13 @@ use std::ops::ControlFlow;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hoprs::dynamics::tree::flight::TreeControls;
-use hoprs::dynamics::tree::{JointKind, Link, PlanarTree, TreeJoint, TreeWorkspace};
+use hoprs::dynamics::tree::{JointKind, PlanarTree, TreeJoint, TreeWorkspace};
 use hoprs::planning::problem::tree::TreeProblem;
 use hoprs::planning::run::tree_plan::{plan_tree, TreeOptions};
 use hoprs::{optimize, Robot, RunOptions, SplineBasis, SwarmConfig};
+
+mod trees;
+use trees::{hinge, link, quadruped};
 
 /// A typical decision vector of the Sec. 5 problem (near its optimum), 4 knot values per joint.
 const LAMBDA: [f64; 8] = [-0.05, -0.23, -0.26, -0.22, 0.30, 0.12, 0.03, -0.21];
@@ -22,21 +25,6 @@ const INTERVALS: usize = 5;
 const SEARCH_STEPS: usize = 5 * INTERVALS;
 /// RK4 steps of the polish's flight (a tree motion's default).
 const POLISH_STEPS: usize = 200;
-
-fn hinge(parent: Option<usize>, anchor: [f64; 2]) -> TreeJoint {
-    TreeJoint {
-        parent,
-        kind: JointKind::Hinge { anchor, sign: 1.0 },
-    }
-}
-
-fn link(mass: f64, inertia: f64, centre: [f64; 2]) -> Link {
-    Link {
-        mass,
-        inertia,
-        centre,
-    }
-}
 
 /// The paper's robot: an infinitely heavy body, the hip at its centre, a 10 kg point foot at `0.5 + l`.
 fn paper() -> PlanarTree {
@@ -52,26 +40,6 @@ fn paper() -> PlanarTree {
             link(f64::INFINITY, 16.66, [0.0, 0.0]),
             link(0.0, 0.0, [0.0, 0.0]),
             link(10.0, 0.0, [0.5, 0.0]),
-        ],
-    )
-    .unwrap()
-}
-
-/// A quadruped shaped like `examples/quadruped.xml`, in the plane's `(z, x)`: a torso, two hips, two knees.
-fn quadruped() -> PlanarTree {
-    PlanarTree::new(
-        vec![
-            hinge(None, [-0.05, 0.22]),
-            hinge(Some(0), [-0.25, 0.22]),
-            hinge(None, [-0.05, -0.22]),
-            hinge(Some(2), [-0.25, -0.22]),
-        ],
-        vec![
-            link(10.0, 0.22, [0.0, 0.0]),
-            link(1.2, 0.005, [-0.15, 0.22]),
-            link(0.4, 0.0014, [-0.35, 0.22]),
-            link(1.2, 0.005, [-0.15, -0.22]),
-            link(0.4, 0.0014, [-0.35, -0.22]),
         ],
     )
     .unwrap()
