@@ -324,6 +324,13 @@ def test_bad_iterations_are_refused_by_name(value: object, error: type, match: s
         hoprs.TreeReplanner(problem, 500, plan=plan, iterations=value)  # type: ignore[arg-type]
 
 
+def test_a_fit_masses_that_is_not_a_bool_is_refused_by_name() -> None:
+    problem = problem_of("knee_leg")
+    plan = hoprs.optimize(problem, seed=0)
+    with pytest.raises(TypeError, match="fit_masses must be a bool, got str"):
+        hoprs.TreeReplanner(problem, 500, plan=plan, fit_masses="no")  # type: ignore[arg-type]
+
+
 def test_a_bounded_trees_closed_loop_holds_its_speed_bound_and_lands() -> None:
     """The knee leg's knee speed bounded at 0.9 of the unbounded plan's peak: every replan is the bounded
     problem (its plans hold the bound), and the issue-25 flight lands as the unbounded one does."""

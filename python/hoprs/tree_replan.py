@@ -61,7 +61,7 @@ class TreeReplanner(ClosedLoop):
     ``joint_rates`` a mapping by joint name or a sequence in ``tree.joints`` order); :meth:`reference` ``(t)``
     is the plan in force, ``(r, u)``; :meth:`command` ``(t)`` the servos' position command; :attr:`log` has a
     :class:`hoprs.Tick` per step. A setting out of range raises ``ValueError`` naming it (``TypeError`` for an
-    ``iterations`` that is not an integer)."""
+    ``iterations`` that is not an integer or a ``fit_masses`` that is not a bool)."""
 
     _owner = "TreeReplanner"
 
@@ -110,6 +110,8 @@ class TreeReplanner(ClosedLoop):
             raise TypeError(f"plan must be a hoprs.TreeResult, got {type(plan).__name__}")
         if plan.problem != problem:
             raise ValueError("plan must be a plan of problem (its problem differs)")
+        if not isinstance(fit_masses, bool):
+            raise TypeError(f"fit_masses must be a bool, got {type(fit_masses).__name__}")
         self._first = plan
         start, target, ranges = problem.values
         self._core = _hoprs.TreeReplanCore(
@@ -135,7 +137,7 @@ class TreeReplanner(ClosedLoop):
             search=search,
             speeds=list(problem.bounds[0]),
             accelerations=list(problem.bounds[1]),
-            fit_masses=bool(fit_masses),
+            fit_masses=fit_masses,
         )
 
     @property
