@@ -113,6 +113,22 @@ def test_a_hop_behind_lagging_servos_lands_on_target(name: str, duration: float)
         np.testing.assert_allclose(replanner.servo_lags, 0.01, rtol=0.02)
 
 
+def test_the_hopper_behind_lagging_servos_lands_its_longest_hop() -> None:
+    # examples/hopper.xml's 0.6 s hop under the same conditions: its replans stall often, and the continuation in
+    # the limits that rescues them takes longer than a tick; cut at the deadline, none ever finished and the
+    # first plan was kept to the end, 0.6 deg off.
+    path = EXAMPLES / "hopper.xml"
+    problem = dataclasses.replace(mistaken(path, 0.6), target=(-0.4, 0.1, 0.1))
+    plan = hoprs.optimize(problem)
+    for seed in (0, 1):
+        replanner = hoprs.Replanner(problem, rate=500.0, plan=plan, servo_lag=0.008)  # budget: one tick
+        flight = fly(path, replanner, body_rate=0.3, servo_lag=0.01, noise=1e-4, seed=seed, timestep=2e-4)
+        assert abs(math.degrees(flight.open_loop_theta_error)) > 3.0
+        assert abs(math.degrees(flight.theta_error)) < 0.1
+        assert np.abs(flight.landing_error[:2]).max() < 2e-3
+        assert sum(tick.replanned for tick in replanner.log) > len(replanner.log) // 4
+
+
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [

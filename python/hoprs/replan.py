@@ -22,9 +22,12 @@ from the ticks (``fit_lag``): ``tau p' = c - p`` per joint and tick, by least sq
 prior (the core's ``closed_loop::lag``).
 
 A replan works until its tick's deadline (80% of ``budget``, the rest for putting its plan in force): no SQP
-iteration or line-search trial of the polish begins after it, nor any polish of the continuation, nor any
-iteration of the search's swarms. A polish the deadline stopped is the next tick's warm start, as one out of
-iterations is (the real-time iteration); a continuation or a search it stopped is left. A replan never proves
+iteration or line-search trial of the polish begins after it, nor any iteration of the search's swarms; the
+continuation in the limits that rescues a stalled polish may work four budgets longer (cut at the deadline,
+none ever finished on ``examples/hopper.xml``'s 0.6 s hop, which then kept its first plan and landed 0.6 deg
+off), and one that finishes late is the next tick's warm start. A polish the deadline stopped is the next
+tick's warm start, as one out of iterations is (the real-time iteration); a continuation or a search stopped
+is left. A replan never proves
 inside a tick that the target is out of reach (``hoprs.optimize`` does, at length): one that finds nothing
 keeps the plan in force and its tick says why. A tick that still ran over its budget (an SQP iteration
 longer than the rest, or the process preempted) says so in its status whatever it found, and its plan is then

@@ -44,6 +44,14 @@ pub const REPLAN_POLISH: PolishSettings = PolishSettings {
 /// replan the deadline stops still ends within its budget.
 pub const DEADLINE_SHARE: f64 = 0.8;
 
+/// The ticks' budgets a stalled replan's continuation in the limits may work for past the tick's own
+/// deadline. A continuation cut at the deadline is dropped (its last motion, carried as the next warm start,
+/// stalled again tick after tick on `examples/heavy_thigh.xml`'s 0.6 s hop), and on `examples/hopper.xml`'s
+/// 0.6 s hop behind lagging servos no continuation then ever finished within a tick: the first plan was kept
+/// to the end, 0.6 deg off. One that finishes late is the next tick's warm start (the tick reported late);
+/// bounded, so that no tick blocks the loop for more than a few ticks.
+pub const CONTINUATION_BUDGETS: f64 = 4.0;
+
 /// How the replanner works; every field checked by the caller.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
@@ -317,7 +325,8 @@ impl Replanner {
 
     /// A replan whose warm-started polish stalled after `iterations`: the continuation in the limits from it
     /// ([`replanned_within`]), then the search ([`Settings::search`], for a basin the measured state has
-    /// left), each stopped at `deadline` ([`searched`]); the tick's SQP iterations, all of them counted.
+    /// left), the search stopped at `deadline` ([`searched`]), the continuation [`CONTINUATION_BUDGETS`] later;
+    /// the tick's SQP iterations, all of them counted.
     fn rescued(
         &self,
         t: f64,
@@ -327,7 +336,10 @@ impl Replanner {
     ) -> std::result::Result<(Segment, usize), (Status, usize)> {
         let polish = &self.settings.polish;
         let mut spent = iterations;
-        let within = replanned_within(problem, initial, polish, deadline).map_err(refused)?;
+        let leash = deadline
+            .zip(self.settings.budget)
+            .map(|(d, budget)| d + Duration::from_secs_f64(CONTINUATION_BUDGETS * budget));
+        let within = replanned_within(problem, initial, polish, leash).map_err(refused)?;
         let mut attempts = vec![("continuation in the limits", within)];
         let time_left = deadline.is_none_or(|d| Instant::now() < d);
         if let Some(swarm) = self.settings.search.as_ref().filter(|_| time_left) {
