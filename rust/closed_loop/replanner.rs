@@ -45,12 +45,12 @@ pub const REPLAN_POLISH: PolishSettings = PolishSettings {
 /// replan the deadline stops still ends within its budget.
 pub const DEADLINE_SHARE: f64 = 0.8;
 
-/// The ticks' budgets a stalled replan's continuation in the limits may work for, past the tick's own
-/// deadline: a continuation cut at the deadline is dropped (its last motion, carried as the next warm start,
-/// stalled again tick after tick on `examples/heavy_thigh.xml`'s 0.6 s hop), and one that may not finish
-/// leaves a replan whose commands the servos' lag must lead (`Limits::command_lead`) stalled to the end, as
-/// on `examples/hopper.xml`'s hops; one that finishes late is the next tick's warm start. Bounded, so that no
-/// tick blocks the loop for more than a few ticks.
+/// The ticks' budgets a stalled replan's continuation in the limits may work for past the tick's own
+/// deadline. A continuation cut at the deadline is dropped (its last motion, carried as the next warm start,
+/// stalled again tick after tick on `examples/heavy_thigh.xml`'s 0.6 s hop), and on `examples/hopper.xml`'s
+/// 0.6 s hop behind lagging servos no continuation then ever finished within a tick: the first plan was kept
+/// to the end, 0.6 deg off. One that finishes late is the next tick's warm start (the tick reported late);
+/// bounded, so that no tick blocks the loop for more than a few ticks.
 pub const CONTINUATION_BUDGETS: f64 = 4.0;
 
 /// How the replanner works; every field checked by the caller.
