@@ -153,16 +153,22 @@ def test_a_hop_behind_lagging_servos_lands_on_target(name: str, duration: float)
     limits = hoprs.Robot.from_mjcf(path).limits
     for seed in (0, 1, 2):
         replanner = hoprs.Replanner(problem, rate=500.0, plan=plan, servo_lag=0.008)  # budget: one tick
-        # Every robot flown at MuJoCo's step of 2e-4 s (hopper.xml's own 2.5e-4 s is its stance's): the stiff
-        # servo that plays the lag's output trails a joint stopping from 10 rad/s in the last 10 ms, as the
-        # hopper's does, by 1.6e-3 rad at 2e-4 s and 2.1e-3 rad at 2.5e-4 s (6.7e-4 at 1e-4 s).
-        flight = fly(path, replanner, body_rate=0.3, servo_lag=0.01, noise=1e-4, seed=seed, timestep=2e-4)
+        # Every robot flown at MuJoCo's step of 1e-4 s (hopper.xml's own 2.5e-4 s is its stance's): the stiff
+        # servo that plays the lag's output trails a joint that stops fast at the end of the flight, as the
+        # hopper's hip does at 0.3 s, by more the longer the step: its hip lands 0.8-1.1e-3 rad off at 1e-4 s and
+        # 1.8-2.3e-3 at 2e-4 s (seeds 0-3, four flights at once on two cores), 1e-4 rad with no deadline.
+        flight = fly(path, replanner, body_rate=0.3, servo_lag=0.01, noise=1e-4, seed=seed, timestep=1e-4)
         assert abs(math.degrees(flight.open_loop_theta_error)) > 3.0
         assert abs(math.degrees(flight.theta_error)) < 0.1
         assert np.abs(flight.landing_error[:2]).max() < 2e-3
+        # Every plan in force holds the ranges; the flown joints hold them to the softness of MuJoCo's joint
+        # limits (the hopper's leg, commanded onto its stop, presses it by up to 6e-5 m).
+        times = np.linspace(0.0, problem.duration, 1501)
+        references = np.array([replanner.reference(float(t))[:2] for t in times])
         for c, bounds in ((0, limits.hip), (1, limits.leg)):
             if bounds is not None:
-                assert bounds[0] - 1e-9 <= flight.q[:, c].min() and flight.q[:, c].max() <= bounds[1] + 1e-9
+                assert bounds[0] - 1e-9 <= references[:, c].min() and references[:, c].max() <= bounds[1] + 1e-9
+                assert bounds[0] - 1e-4 <= flight.q[:, c].min() and flight.q[:, c].max() <= bounds[1] + 1e-4
         # The fit found the true lag of both servos.
         np.testing.assert_allclose(replanner.servo_lags, 0.01, rtol=0.02)
 
@@ -176,7 +182,7 @@ def test_the_hopper_behind_lagging_servos_lands_its_longest_hop() -> None:
     plan = hoprs.optimize(problem)
     for seed in (0, 1):
         replanner = hoprs.Replanner(problem, rate=500.0, plan=plan, servo_lag=0.008)  # budget: one tick
-        flight = fly(path, replanner, body_rate=0.3, servo_lag=0.01, noise=1e-4, seed=seed, timestep=2e-4)
+        flight = fly(path, replanner, body_rate=0.3, servo_lag=0.01, noise=1e-4, seed=seed, timestep=1e-4)
         assert abs(math.degrees(flight.open_loop_theta_error)) > 3.0
         assert abs(math.degrees(flight.theta_error)) < 0.1
         assert np.abs(flight.landing_error[:2]).max() < 2e-3

@@ -277,12 +277,13 @@ impl Replanner {
 
     /// Polishes `problem`, the rest of the flight from `t`, warm-started from the plan in force (or from a
     /// later one that was late or ran out of iterations), and puts it in force where it converged in time.
-    /// The work stops at the tick's deadline, [`DEADLINE_SHARE`] of the budget after `began`. Where no motion
-    /// keeps the servos' commands within the ranges from here (the lags too long for the strokes, as 16 ms is
-    /// on `examples/hopper.xml`'s 0.15 m leg after an untold takeoff rate) and the plan in force does not lead
-    /// them either (the first plan, or such a replan), this tick's replan goes without the lead, its commands
+    /// The work stops at the tick's deadline, [`DEADLINE_SHARE`] of the budget after `began`. Where the replan
+    /// finds no motion that keeps the servos' commands within the ranges from here, with time left before the
+    /// deadline (the lags too long for the strokes, as 16 ms is on `examples/hopper.xml`'s 0.15 m leg after an
+    /// untold takeoff rate), and the plan in force is the first plan (led for a flight that did not happen) or
+    /// does not lead them either (such a replan), this tick's replan goes without the lead, its commands
     /// clamped near a stop (the joints trail the plan there, where the first plan would otherwise be kept to
-    /// the end); the next tick tries the lead again. A plan in force that leads them is kept instead:
+    /// the end); the next tick tries the lead again. A later plan in force that leads them is kept instead:
     /// replacing it by one that does not, late in a hop, leaves the servos clamped to the end (dropping the
     /// lead for the rest of the flight after one such tick early in a 0.6 s hop behind 10 ms servos landed
     /// the hopper's leg 3.8e-3 m off).
@@ -292,9 +293,13 @@ impl Replanner {
             .budget
             .map(|b| began + Duration::from_secs_f64(DEADLINE_SHARE * b));
         let mut found = self.planned(t, problem, deadline);
-        let was_refused = matches!(&found, Err((Status::Kept(why), _)) if why.starts_with(REFUSED));
+        // No tick proves that no led motion exists (the deadline leaves the proof out): a led replan that
+        // found nothing with time left is taken as one.
+        let failed = matches!(&found, Err((Status::Kept(why), _)) if !why.contains("deadline"))
+            && deadline.is_none_or(|d| Instant::now() < d);
         let unled = |p: &Problem| p.robot.limits.command_lead.is_none();
-        if was_refused && !unled(problem) && unled(&self.horizon.in_force(t).problem) {
+        let first = self.horizon.segments().len() == 1;
+        if failed && !unled(problem) && (first || unled(&self.horizon.in_force(t).problem)) {
             let mut unled = problem.clone();
             unled.robot.limits.command_lead = None;
             found = self.planned(t, &unled, deadline);

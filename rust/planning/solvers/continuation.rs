@@ -232,3 +232,61 @@ pub fn approach_before(
         p
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::problem::limits::Extent;
+    use crate::planning::run::optimize::warm_start;
+
+    /// The paper's problem with its motors' speeds within `speed`.
+    fn within_speed(speed: (f64, f64)) -> Planner {
+        let mut problem = Problem::default();
+        problem.robot.limits.speed = Some(speed);
+        Planner::new(problem).expect("the paper's problem within speed limits")
+    }
+
+    #[test]
+    fn the_approach_from_a_motion_that_misses_and_breaks_the_limits_reaches_the_optimum() {
+        let settings = PolishSettings::default();
+        let guess = [0.1, -0.3, -0.3, -0.1, 0.05, 0.05, 0.05, 0.05];
+        let free = warm_start(&Problem::default(), &guess, &settings)
+            .expect("the paper's problem")
+            .expect("a converged plan");
+        // Both motors' speeds at 80% of the free optimum's: active at the optimum within them.
+        let extents = within_speed((100.0, 100.0))
+            .limit_set()
+            .expect("speed limits")
+            .extents(&free.params);
+        let fastest = |e: &Extent| 0.8 * e.lowest.0.abs().max(e.highest.0.abs());
+        let speeds: Vec<f64> = extents.iter().map(fastest).collect();
+        let planner = within_speed((speeds[0], speeds[1]));
+        let limits = planner.limit_set().expect("speed limits");
+        let optimum = tighten(&planner, &limits, &free.params, &settings)
+            .expect("a problem")
+            .expect("the continuation from the free optimum");
+        assert!(!optimum.active.is_empty());
+        // The optimum moved off: it misses the target and breaks the limits, as a resampled plan does.
+        let near: Vec<f64> = optimum
+            .params
+            .iter()
+            .enumerate()
+            .map(|(i, x)| x + 0.03 * (1.7 * i as f64).sin())
+            .collect();
+        let miss = (planner.final_state(&near).unwrap() - planner.problem().target).amax();
+        let broken = limits.violation(&near);
+        assert!(miss > 1e-3 && broken > 1e-4, "{miss} {broken}");
+        let approach =
+            approach_before(&planner, &limits, &near, &settings, None).expect("a problem");
+        let reached = approach
+            .reached
+            .expect("the approach reaches the problem itself");
+        assert!(reached.converged && reached.violation <= 1e-12);
+        assert!(
+            (reached.energy - optimum.energy).abs() <= 1e-9 * optimum.energy,
+            "{} {}",
+            reached.energy,
+            optimum.energy
+        );
+    }
+}
