@@ -237,7 +237,6 @@ pub fn approach_before(
 mod tests {
     use super::*;
     use crate::planning::problem::limits::Extent;
-    use crate::planning::run::optimize::warm_start;
 
     /// The paper's problem with its motors' speeds within `speed`.
     fn within_speed(speed: (f64, f64)) -> Planner {
@@ -250,9 +249,10 @@ mod tests {
     fn the_approach_from_a_motion_that_misses_and_breaks_the_limits_reaches_the_optimum() {
         let settings = PolishSettings::default();
         let guess = [0.1, -0.3, -0.3, -0.1, 0.05, 0.05, 0.05, 0.05];
-        let free = warm_start(&Problem::default(), &guess, &settings)
-            .expect("the paper's problem")
-            .expect("a converged plan");
+        let paper = Planner::new(Problem::default()).expect("the paper's problem");
+        let (free, _) =
+            polish_before(&paper, &guess, &settings, None).expect("the paper's problem");
+        assert!(free.converged);
         // Both motors' speeds at 80% of the free optimum's: active at the optimum within them.
         let extents = within_speed((100.0, 100.0))
             .limit_set()
