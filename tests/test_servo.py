@@ -155,8 +155,8 @@ def test_a_hop_behind_lagging_servos_lands_on_target(name: str, duration: float)
         replanner = hoprs.Replanner(problem, rate=500.0, plan=plan, servo_lag=0.008)  # budget: one tick
         # Every robot flown at MuJoCo's step of 1e-4 s (hopper.xml's own 2.5e-4 s is its stance's): the stiff
         # servo that plays the lag's output trails a joint that stops fast at the end of the flight, as the
-        # hopper's hip does at 0.3 s, by more the longer the step: its hip lands 0.8-1.1e-3 rad off at 1e-4 s and
-        # 1.8-2.3e-3 at 2e-4 s (seeds 0-3, four flights at once on two cores), 1e-4 rad with no deadline.
+        # hopper's hip does at 0.3 s, by more the longer the step: its hip lands 0.85-1.04e-3 rad off at 1e-4 s
+        # and 2.0-2.3e-3 at 2e-4 s (seeds 0-3, four flights at once on two cores).
         flight = fly(path, replanner, body_rate=0.3, servo_lag=0.01, noise=1e-4, seed=seed, timestep=1e-4)
         assert abs(math.degrees(flight.open_loop_theta_error)) > 3.0
         assert abs(math.degrees(flight.theta_error)) < 0.1

@@ -16,7 +16,7 @@ use crate::planning::run::escalation::search_on;
 use crate::planning::run::options::RunOptions;
 use crate::planning::run::rounds::{Found, Run};
 use crate::planning::run::scale::TimeScale;
-use crate::planning::solvers::continuation::{approach_before, tighten_before};
+use crate::planning::solvers::continuation::tighten_before;
 use crate::planning::solvers::polish::{polish_before, PolishSettings, Polished};
 
 /// What one part of a replan found and what it cost.
@@ -105,32 +105,27 @@ pub fn replanned_within(
     let Some(limits) = planner.limit_set() else {
         return Ok(Attempt::none(0, false));
     };
-    let warm = scale.params_in(initial);
-    let near = approach_before(&planner, &limits, &warm, settings, deadline)?;
-    let mut attempt = Attempt::none(near.iterations, near.due);
-    if let Some(polished) = near.reached {
-        attempt.found = Some(in_units(problem, scale, polished)?);
-        return Ok(attempt);
-    }
-    if near.due {
-        return Ok(attempt);
-    }
     let mut free = planner.problem().clone();
     free.robot.limits = Limits::NONE;
-    let (unlimited, due) = polish_before(&Planner::new(free)?, &warm, settings, deadline)?;
-    attempt.iterations += unlimited.iterations;
-    attempt.due = due;
+    let (unlimited, due) = polish_before(
+        &Planner::new(free)?,
+        &scale.params_in(initial),
+        settings,
+        deadline,
+    )?;
     if !unlimited.converged {
-        return Ok(attempt);
+        return Ok(Attempt::none(unlimited.iterations, due));
     }
     let tightened = tighten_before(&planner, &limits, &unlimited.params, settings, deadline)?;
-    attempt.iterations += tightened.iterations;
-    attempt.due = tightened.due;
-    if let Some(polished) = tightened.reached {
-        attempt.found = Some(in_units(problem, scale, polished)?);
-        attempt.due = false;
-    }
-    Ok(attempt)
+    let iterations = unlimited.iterations + tightened.iterations;
+    let Some(polished) = tightened.reached else {
+        return Ok(Attempt::none(iterations, tightened.due));
+    };
+    Ok(Attempt {
+        found: Some(in_units(problem, scale, polished)?),
+        iterations,
+        due: false,
+    })
 }
 
 /// A replan searched from scratch, for a basin the measured state has left: `swarm`'s swarms and their
