@@ -122,18 +122,7 @@ impl ReplanCore {
     /// The servos' command leads `(tau_1, tau_2)` (s) plan `index` (negative from the last) held its
     /// commands within the joints' ranges by, `None` where none: its `Robot.limits.command_lead`.
     fn command_lead(&self, index: isize) -> PyResult<Option<(f64, f64)>> {
-        let segments = self.inner.segments();
-        let n = segments.len().cast_signed();
-        let at = if index < 0 { n + index } else { index };
-        usize::try_from(at)
-            .ok()
-            .and_then(|i| segments.get(i))
-            .map(|s| s.problem.robot.limits.command_lead)
-            .ok_or_else(|| {
-                pyo3::exceptions::PyIndexError::new_err(format!(
-                    "segment index {index} out of range for {n} plans"
-                ))
-            })
+        nth_plan(self.inner.segments(), index).map(|s| s.problem.robot.limits.command_lead)
     }
 
     /// How many plans have been put in force, the first included.
@@ -156,14 +145,7 @@ impl ReplanCore {
         f64,
         f64,
     )> {
-        let segments = self.inner.segments();
-        let n = segments.len().cast_signed();
-        let at = if index < 0 { n + index } else { index };
-        let Some(s) = usize::try_from(at).ok().and_then(|i| segments.get(i)) else {
-            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
-                "segment index {index} out of range for {n} plans"
-            )));
-        };
+        let s = nth_plan(self.inner.segments(), index)?;
         let p = &s.problem;
         Ok((
             s.motion.start,
@@ -193,4 +175,18 @@ pub(super) fn ticked(tick: Tick) -> (&'static str, String, f64, f64, f64, usize)
         tick.replan_time,
         tick.iterations,
     )
+}
+
+/// Plan `index` of `segments` (negative from the last), or `IndexError`.
+pub(crate) fn nth_plan<T>(segments: &[T], index: isize) -> PyResult<&T> {
+    let n = segments.len().cast_signed();
+    let at = if index < 0 { n + index } else { index };
+    usize::try_from(at)
+        .ok()
+        .and_then(|i| segments.get(i))
+        .ok_or_else(|| {
+            pyo3::exceptions::PyIndexError::new_err(format!(
+                "segment index {index} out of range for {n} plans"
+            ))
+        })
 }

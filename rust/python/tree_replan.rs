@@ -198,16 +198,6 @@ impl TreeReplanCore {
 impl TreeReplanCore {
     /// Plan `index` in force, negative from the last.
     fn plan(&self, index: isize) -> PyResult<&TreeSegment> {
-        let segments = self.inner.segments();
-        let n = segments.len().cast_signed();
-        let at = if index < 0 { n + index } else { index };
-        usize::try_from(at)
-            .ok()
-            .and_then(|i| segments.get(i))
-            .ok_or_else(|| {
-                pyo3::exceptions::PyIndexError::new_err(format!(
-                    "segment index {index} out of range for {n} plans"
-                ))
-            })
+        super::replan::nth_plan(self.inner.segments(), index)
     }
 }
