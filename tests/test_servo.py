@@ -238,3 +238,12 @@ def test_a_real_time_iteration_bounds_each_tick_and_still_lands() -> None:
     assert any(tick.status == "kept: the replan did not converge" for tick in ran)
     assert abs(math.degrees(flight.theta_error)) < 0.1
     assert np.abs(flight.landing_error[:2]).max() < 2e-3
+
+
+def test_a_plan_index_out_of_range_raises_index_error_across_the_binding(hop: hoprs.Result) -> None:
+    rp = hoprs.Replanner(hop.problem, plan=hop, servo_lag=0.01)
+    assert rp._core.command_lead(-1) == rp._core.command_lead(0)
+    for call in (rp._core.segment, rp._core.command_lead):
+        for index in (1, -2):
+            with pytest.raises(IndexError, match=rf"segment index {index} out of range for 1 plans"):
+                call(index)
