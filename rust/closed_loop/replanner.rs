@@ -53,6 +53,13 @@ pub const DEADLINE_SHARE: f64 = 0.8;
 /// bounded, so that no tick blocks the loop for more than a few ticks.
 pub const CONTINUATION_BUDGETS: f64 = 4.0;
 
+/// The SQP iterations a stalled replan's continuation in the limits may always spend, whatever the clock says
+/// ([`CONTINUATION_BUDGETS`] past the deadline bounds it only beyond these): measured by the wall clock alone,
+/// another process's slices took its work away, and under the test suite's load `examples/hopper.xml`'s 0.6 s
+/// hop behind lagging servos kept its first plan to the end (9.5 deg off) where, alone, its continuations of
+/// 17-52 iterations within the leash had rescued it.
+pub const CONTINUATION_FLOOR: usize = 40;
+
 /// How the replanner works; every field checked by the caller.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
@@ -376,7 +383,8 @@ impl Replanner {
         let leash = deadline
             .zip(self.settings.budget)
             .map(|(d, budget)| d + Duration::from_secs_f64(CONTINUATION_BUDGETS * budget));
-        let within = replanned_within(problem, initial, polish, leash).map_err(refused)?;
+        let within = replanned_within(problem, initial, polish, (leash, CONTINUATION_FLOOR))
+            .map_err(refused)?;
         let mut attempts = vec![("continuation in the limits", within)];
         let time_left = deadline.is_none_or(|d| Instant::now() < d);
         if let Some(swarm) = self.settings.search.as_ref().filter(|_| time_left) {
@@ -416,7 +424,7 @@ fn led(problem: &Problem, params: &[f64], polish: &PolishSettings) -> Option<Seg
     let (planner, polished) = match polished {
         Some(found) => found,
         None => {
-            replanned_within(problem, params, polish, None)
+            replanned_within(problem, params, polish, (None, 0))
                 .ok()?
                 .found?
         }

@@ -92,13 +92,13 @@ pub fn replanned(
 /// A replan whose polish stalled against the limits, by the continuation in them
 /// ([`tighten_before`](crate::planning::solvers::continuation::tighten_before)): `problem` polished from
 /// `initial` without its limits, then the limits closed in from ones that hold that motion, every polish
-/// stopped at `deadline`. Nothing found where `problem` has no limit, where either stalls or where the
-/// deadline came first.
+/// stopped at `deadline` once the two have spent `floor` SQP iterations. Nothing found where `problem` has
+/// no limit, where either stalls or where the deadline came first.
 pub fn replanned_within(
     problem: &Problem,
     initial: &[f64],
     settings: &PolishSettings,
-    deadline: Option<Instant>,
+    (deadline, floor): (Option<Instant>, usize),
 ) -> Result<Attempt> {
     let (scale, reference) = scaled(problem);
     let planner = Planner::new(reference)?;
@@ -111,12 +111,19 @@ pub fn replanned_within(
         &Planner::new(free)?,
         &scale.params_in(initial),
         settings,
-        deadline,
+        deadline.filter(|_| floor == 0),
     )?;
     if !unlimited.converged {
         return Ok(Attempt::none(unlimited.iterations, due));
     }
-    let tightened = tighten_before(&planner, &limits, &unlimited.params, settings, deadline)?;
+    let rest = floor.saturating_sub(unlimited.iterations);
+    let tightened = tighten_before(
+        &planner,
+        &limits,
+        &unlimited.params,
+        settings,
+        (deadline, rest),
+    )?;
     let iterations = unlimited.iterations + tightened.iterations;
     let Some(polished) = tightened.reached else {
         return Ok(Attempt::none(iterations, tightened.due));

@@ -54,15 +54,16 @@ pub fn homotopy(
     min_step: f64,
     at: impl Fn(f64) -> Problem,
 ) -> Result<Homotopy> {
-    homotopy_before(planner, start, settings, (min_step, None), at)
+    homotopy_before(planner, start, settings, (min_step, None, 0), at)
 }
 
-/// [`homotopy`], whose polishes stop at `deadline` ([`polish_before`]): a polish stopped so ends it, `due`.
+/// [`homotopy`], whose polishes stop at `deadline` ([`polish_before`]) once it has spent `floor` SQP
+/// iterations: a polish stopped so ends it, `due`.
 fn homotopy_before(
     planner: &Planner,
     start: &[f64],
     settings: &PolishSettings,
-    (min_step, deadline): (f64, Option<Instant>),
+    (min_step, deadline, floor): (f64, Option<Instant>, usize),
     at: impl Fn(f64) -> Problem,
 ) -> Result<Homotopy> {
     let mut out = Homotopy {
@@ -79,8 +80,8 @@ fn homotopy_before(
         } else {
             at(next)
         };
-        let (polished, due) =
-            polish_before(&Planner::new(problem)?, &out.last, settings, deadline)?;
+        let due_at = deadline.filter(|_| out.iterations >= floor);
+        let (polished, due) = polish_before(&Planner::new(problem)?, &out.last, settings, due_at)?;
         out.iterations += polished.iterations;
         if due {
             out.due = true;
@@ -190,22 +191,29 @@ pub fn tighten(
     free: &[f64],
     settings: &PolishSettings,
 ) -> Result<Option<Polished>> {
-    Ok(tighten_before(planner, limits, free, settings, None)?.reached)
+    Ok(tighten_before(planner, limits, free, settings, (None, 0))?.reached)
 }
 
-/// [`tighten`] within a tick: its polishes stop at `deadline` ([`polish_before`]); how far it got.
+/// [`tighten`] within a tick: its polishes stop at `deadline` ([`polish_before`]) once it has spent `floor`
+/// SQP iterations (a floor of work that another process's slices cannot take away); how far it got.
 pub fn tighten_before(
     planner: &Planner,
     limits: &LimitSet,
     free: &[f64],
     settings: &PolishSettings,
-    deadline: Option<Instant>,
+    (deadline, floor): (Option<Instant>, usize),
 ) -> Result<Homotopy> {
     let tight = planner.problem().robot.limits;
     let wide = holding(limits, &tight, free);
-    homotopy_before(planner, free, settings, (LEAD_MIN_STEP, deadline), |s| {
-        let mut p = planner.problem().clone();
-        p.robot.limits = between(&wide, &tight, s);
-        p
-    })
+    homotopy_before(
+        planner,
+        free,
+        settings,
+        (LEAD_MIN_STEP, deadline, floor),
+        |s| {
+            let mut p = planner.problem().clone();
+            p.robot.limits = between(&wide, &tight, s);
+            p
+        },
+    )
 }
