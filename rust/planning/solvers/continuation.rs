@@ -217,3 +217,48 @@ pub fn tighten_before(
         },
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::solvers::polish::polish_before;
+
+    #[test]
+    fn a_continuation_past_its_deadline_still_spends_its_floor_of_iterations() {
+        let settings = PolishSettings::default();
+        let paper = Planner::new(Problem::default()).expect("the paper's problem");
+        let guess = [0.1, -0.3, -0.3, -0.1, 0.05, 0.05, 0.05, 0.05];
+        let (free, _) =
+            polish_before(&paper, &guess, &settings, None).expect("the paper's problem");
+        assert!(free.converged);
+        // Both motors' speeds at 80% of the free optimum's: the continuation has a way to go.
+        let mut problem = Problem::default();
+        problem.robot.limits.speed = Some((100.0, 100.0));
+        let extents = Planner::new(problem.clone())
+            .expect("speed limits")
+            .limit_set()
+            .expect("speed limits")
+            .extents(&free.params);
+        let fastest = |k: usize| 0.8 * extents[k].lowest.0.abs().max(extents[k].highest.0.abs());
+        problem.robot.limits.speed = Some((fastest(0), fastest(1)));
+        let planner = Planner::new(problem).expect("speed limits");
+        let limits = planner.limit_set().expect("speed limits");
+        let unbounded =
+            tighten_before(&planner, &limits, &free.params, &settings, (None, 0)).unwrap();
+        let reached = unbounded
+            .reached
+            .clone()
+            .expect("the continuation reaches the limits");
+        // A deadline already past: with no floor the first polish stops at once; with a floor above what the
+        // whole continuation spends, it runs as if there were none, to the bit.
+        let past = Some(Instant::now());
+        let stopped =
+            tighten_before(&planner, &limits, &free.params, &settings, (past, 0)).unwrap();
+        assert!(stopped.due && stopped.reached.is_none() && stopped.iterations == 0);
+        let floor = unbounded.iterations + 1;
+        let floored =
+            tighten_before(&planner, &limits, &free.params, &settings, (past, floor)).unwrap();
+        assert_eq!(floored.iterations, unbounded.iterations);
+        assert_eq!(floored.reached.expect("reached").params, reached.params);
+    }
+}
