@@ -10,7 +10,9 @@ pub fn nnls(m: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
     let n = m.ncols();
     let mut u = DVector::zeros(n);
     let mut passive = vec![false; n];
-    let scale = m.amax().max(b.amax()).max(1.0);
+    // The largest entry of `m`, read once: the tolerances below scale with it, and it does not change.
+    let largest = m.amax();
+    let scale = largest.max(b.amax()).max(1.0);
     let tolerance = 1e3 * f64::EPSILON * scale * scale * (m.nrows() + n) as f64;
     // The transpose once: the gradient below is the same product every outer iteration.
     let mt = m.transpose();
@@ -25,7 +27,7 @@ pub fn nnls(m: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
         };
         passive[t] = true;
         loop {
-            let z = passive_solution(m, b, &passive);
+            let z = passive_solution(m, b, &passive, largest);
             if (0..n).all(|j| !passive[j] || z[j] > 0.0) {
                 u = z;
                 break;
@@ -50,13 +52,18 @@ pub fn nnls(m: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
     u
 }
 
-/// The least-squares solution on the passive columns, zero elsewhere.
-fn passive_solution(m: &DMatrix<f64>, b: &DVector<f64>, passive: &[bool]) -> DVector<f64> {
+/// The least-squares solution on the passive columns, zero elsewhere (`largest`: `m`'s largest entry).
+fn passive_solution(
+    m: &DMatrix<f64>,
+    b: &DVector<f64>,
+    passive: &[bool],
+    largest: f64,
+) -> DVector<f64> {
     let columns: Vec<usize> = (0..passive.len()).filter(|&j| passive[j]).collect();
     let sub = m.select_columns(&columns);
     let solved = sub
         .svd(true, true)
-        .solve(b, 1e-14 * m.amax().max(1.0))
+        .solve(b, 1e-14 * largest.max(1.0))
         .unwrap_or_else(|_| DVector::zeros(columns.len()));
     let mut z = DVector::zeros(passive.len());
     for (k, &j) in columns.iter().enumerate() {

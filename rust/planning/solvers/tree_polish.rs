@@ -20,7 +20,7 @@ use crate::error::Result;
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::problem::tree_ranges::RangeRow;
 use crate::planning::solvers::tree_program::{
-    carried, envelope_hessian, pressed, program, range_matrix, restored, Pressed, Step,
+    carried, envelope_hessian, pressed, program, range_matrix, restored, Pressed, Program, Step,
 };
 
 /// A polished tree motion.
@@ -130,12 +130,16 @@ fn step_towards(
     multiplier: f64,
 ) -> Option<Step> {
     let k = c.nrows() - 1;
-    [1.0, 0.5, 0.25, 0.1, 0.01, 0.0]
-        .into_iter()
-        .find_map(|share| {
-            let mut scaled = residual.clone();
-            scaled[k] *= share;
-            program(hessian, fallback, gradient, (c, &scaled), ranges)
+    // The shares differ in the right side alone: the program is factored once for all of them.
+    Program::new(hessian, fallback, gradient, c, ranges)
+        .and_then(|program| {
+            [1.0, 0.5, 0.25, 0.1, 0.01, 0.0]
+                .into_iter()
+                .find_map(|share| {
+                    let mut scaled = residual.clone();
+                    scaled[k] *= share;
+                    program.solve(&scaled)
+                })
         })
         .or_else(|| {
             let (ends, kept) = (c.rows(0, k).into_owned(), residual.rows(0, k).into_owned());

@@ -3,7 +3,7 @@
 //! accelerations) as inequalities, as a least distance program ([`least_distance`]); and the least change of a
 //! motion into the limits ([`restored`]).
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Dyn, LU};
 
 use crate::controls::basis::SplineBasis;
 use crate::optim::nnls::least_distance;
@@ -20,16 +20,16 @@ pub struct Step {
     pub mu: DVector<f64>,
 }
 
-/// The null space of `c`'s rows (`m x d`). Where they are independent (no eigenvalue of the small `c c^T`
+/// The null space of `c`'s rows (`m x d`), `gram` their `c c^T`. Where they are independent (no eigenvalue of the small `c c^T`
 /// within `1e-10` of the largest, the rank test of [`eigen_null_space`]), the last `d - m` columns of `Q` of
 /// `c^T = Q R` by Householder reflections: an orthonormal complement of `c`'s rows at a small share of the
 /// `d x d` eigen-decomposition's cost (which was a tenth of a cold plan); that decomposition where not.
-fn null_space(c: &DMatrix<f64>) -> DMatrix<f64> {
+fn null_space(c: &DMatrix<f64>, gram: &DMatrix<f64>) -> DMatrix<f64> {
     let (m, d) = c.shape();
     if m == 0 || m >= d {
         return eigen_null_space(c);
     }
-    let small = (c * c.transpose()).symmetric_eigenvalues();
+    let small = gram.clone().symmetric_eigenvalues();
     if small.min() <= 1e-10 * small.amax().max(1e-300) {
         return eigen_null_space(c);
     }
@@ -88,48 +88,110 @@ pub fn program(
     inequalities: (&DMatrix<f64>, &DVector<f64>),
 ) -> Option<Step> {
     let (c, residual) = equalities;
-    let (e, f) = inequalities;
-    let particular = c.transpose() * (c * c.transpose()).lu().solve(&(-residual))?;
-    let z = null_space(c);
-    if z.ncols() == 0 {
-        // The equalities fix the step: it is the program's solution where it meets the inequalities.
-        if (e * &particular - f)
-            .iter()
-            .any(|&v| v > 1e-12 * (1.0 + f.amax()))
-        {
+    Program::new(hessian, fallback, gradient, c, inequalities)?.solve(residual)
+}
+
+/// The quadratic program of [`program`] factored for any right side `-c` of its equalities: what depends on
+/// the rows alone (`C C^T`'s factors, `C`'s null space, the reduced Hessian's Cholesky factor and the least
+/// distance program's rows) is computed once, so a caller that tries several right sides (a share of the
+/// residual after another) pays for the factors once. Each solve is [`program`]'s arithmetic, to the bit.
+pub struct Program<'a> {
+    c: &'a DMatrix<f64>,
+    gram: LU<f64, Dyn, Dyn>,
+    gradient: &'a DVector<f64>,
+    inequalities: (&'a DMatrix<f64>, &'a DVector<f64>),
+    /// `hessian`, where the equalities fix the step.
+    hessian: &'a DMatrix<f64>,
+    /// `None` where the equalities fix the step.
+    reduced: Option<Reduced<'a>>,
+}
+
+/// The program on `C`'s null space `z`: the Hessian `h` used (the caller's or its fallback), `map = L^-T` of
+/// `z^T h z = L L^T`, and the least distance program's rows `E z L^-T`.
+struct Reduced<'a> {
+    z: DMatrix<f64>,
+    h: &'a DMatrix<f64>,
+    l: DMatrix<f64>,
+    map: DMatrix<f64>,
+    ez: DMatrix<f64>,
+}
+
+impl<'a> Program<'a> {
+    /// The factors, or `None` where `C C^T` is singular or neither Hessian is positive on `C`'s null space.
+    pub fn new(
+        hessian: &'a DMatrix<f64>,
+        fallback: &'a DMatrix<f64>,
+        gradient: &'a DVector<f64>,
+        c: &'a DMatrix<f64>,
+        inequalities: (&'a DMatrix<f64>, &'a DVector<f64>),
+    ) -> Option<Self> {
+        let small = c * c.transpose();
+        let z = null_space(c, &small);
+        let gram = small.lu();
+        if !gram.is_invertible() {
             return None;
         }
-        let stationary = gradient + hessian * &particular;
-        let nu = (c * c.transpose()).lu().solve(&(-(c * stationary)))?;
-        return Some(Step {
-            d: particular,
-            nu,
-            mu: DVector::zeros(e.nrows()),
-        });
+        let reduced = if z.ncols() == 0 {
+            None
+        } else {
+            let cholesky = |h: &DMatrix<f64>| (z.transpose() * h * &z).cholesky();
+            let (h, chol) = match cholesky(hessian) {
+                Some(chol) => (hessian, chol),
+                None => (fallback, cholesky(fallback)?),
+            };
+            let l = chol.l();
+            let map = l
+                .transpose()
+                .solve_upper_triangular(&DMatrix::identity(z.ncols(), z.ncols()))?;
+            let ez = inequalities.0 * &z * &map;
+            Some(Reduced { z, h, l, map, ez })
+        };
+        Some(Self {
+            c,
+            gram,
+            gradient,
+            inequalities,
+            hessian,
+            reduced,
+        })
     }
-    let reduced = |h: &DMatrix<f64>| (z.transpose() * h * &z).cholesky();
-    let (h, chol) = match reduced(hessian) {
-        Some(chol) => (hessian, chol),
-        None => (fallback, reduced(fallback)?),
-    };
-    let q = z.transpose() * (gradient + h * &particular);
-    // With y = L^-T (x - L^-1 q) the program in x is a least distance one.
-    let l = chol.l();
-    let l_inv_q = l.solve_lower_triangular(&q)?;
-    let map = l
-        .transpose()
-        .solve_upper_triangular(&DMatrix::identity(z.ncols(), z.ncols()))?;
-    let ez = e * &z * &map;
-    let ldp = least_distance(&ez, &(f - e * &particular + &ez * &l_inv_q))?;
-    let d = &particular + &z * (&map * (&ldp.z - &l_inv_q));
-    // The equalities' multipliers from the Lagrangian's stationarity, by least squares.
-    let stationary = gradient + h * &d + e.transpose() * &ldp.multipliers;
-    let nu = (c * c.transpose()).lu().solve(&(-(c * stationary)))?;
-    Some(Step {
-        d,
-        nu,
-        mu: ldp.multipliers,
-    })
+
+    /// The step where the equalities' right side is `-residual`, or `None` where no step meets the rows.
+    pub fn solve(&self, residual: &DVector<f64>) -> Option<Step> {
+        let (c, gradient) = (self.c, self.gradient);
+        let (e, f) = self.inequalities;
+        let particular = c.transpose() * self.gram.solve(&(-residual))?;
+        let Some(reduced) = &self.reduced else {
+            // The equalities fix the step: it is the program's solution where it meets the inequalities.
+            if (e * &particular - f)
+                .iter()
+                .any(|&v| v > 1e-12 * (1.0 + f.amax()))
+            {
+                return None;
+            }
+            let stationary = gradient + self.hessian * &particular;
+            let nu = self.gram.solve(&(-(c * stationary)))?;
+            return Some(Step {
+                d: particular,
+                nu,
+                mu: DVector::zeros(e.nrows()),
+            });
+        };
+        let Reduced { z, h, l, map, ez } = reduced;
+        let q = z.transpose() * (gradient + *h * &particular);
+        // With y = L^-T (x - L^-1 q) the program in x is a least distance one.
+        let l_inv_q = l.solve_lower_triangular(&q)?;
+        let ldp = least_distance(ez, &(f - e * &particular + ez * &l_inv_q))?;
+        let d = &particular + z * (map * (&ldp.z - &l_inv_q));
+        // The equalities' multipliers from the Lagrangian's stationarity, by least squares.
+        let stationary = gradient + *h * &d + e.transpose() * &ldp.multipliers;
+        let nu = self.gram.solve(&(-(c * stationary)))?;
+        Some(Step {
+            d,
+            nu,
+            mu: ldp.multipliers,
+        })
+    }
 }
 
 /// `x` moved within every limit by the least change in the energy's `metric` that keeps the end rows `ends`
@@ -238,7 +300,7 @@ mod tests {
     #[test]
     fn the_reflections_give_the_eigen_decompositions_null_space() {
         let c = rows(5, 16);
-        let z = null_space(&c);
+        let z = null_space(&c, &(&c * c.transpose()));
         assert_eq!(z.shape(), (16, 11));
         // Orthonormal, orthogonal to every row, and the same space (the same projector) as the eigenvectors'.
         assert!((z.transpose() * &z - DMatrix::identity(11, 11)).amax() < 1e-14);
@@ -252,7 +314,7 @@ mod tests {
         let mut c = rows(4, 9);
         let sum = c.row(0) + c.row(1);
         c.row_mut(3).copy_from(&sum);
-        let z = null_space(&c);
+        let z = null_space(&c, &(&c * c.transpose()));
         assert_eq!(z.ncols(), 6, "rank 3 of 9 columns");
         assert!((&c * &z).amax() < 1e-12 * c.amax());
     }
