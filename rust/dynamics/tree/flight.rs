@@ -18,6 +18,8 @@ use std::cell::Cell;
 
 use nalgebra::{DMatrix, DVector};
 
+mod paired;
+
 use super::closed::Derivatives;
 use super::lanes::{Stages, STAGE_LANES};
 use super::PlanarTree;
@@ -233,10 +235,16 @@ impl TreeControls<'_> {
     }
 
     /// `(r(T), theta(T))` alone by `steps` RK4 steps, [`TreeControls::fly`]'s `final_state` to the last bit
-    /// (what a line search's trial needs). The AVX2 build runs where the processor has it: a step's four lanes
-    /// in one register, the same operations in the same order (no fused multiply-adds), so the same bits as the
-    /// portable build.
+    /// (what a line search's trial needs). The AVX-512 build runs where the processor has it (two steps'
+    /// eight lanes in one register, [`paired`]), else the AVX2 one (a step's four lanes in one register): the
+    /// same operations in the same order (no fused multiply-adds), so the same bits as the portable build.
     pub fn fly_end(&self, steps: usize) -> Vec<f64> {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx512() {
+            #[allow(unsafe_code)]
+            // SAFETY: the processor supports AVX-512F, checked just above.
+            return unsafe { paired::fly_end_avx512(self, steps) };
+        }
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             #[allow(unsafe_code)]
@@ -417,6 +425,13 @@ fn give_back(b: StageBuffers) {
 fn has_avx2() -> bool {
     static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+}
+
+/// Whether the processor has AVX-512F (asked once).
+#[cfg(target_arch = "x86_64")]
+fn has_avx512() -> bool {
+    static AVX512: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX512.get_or_init(|| std::arch::is_x86_feature_detected!("avx512f"))
 }
 
 /// [`TreeControls::fly_end`] compiled for AVX2.
@@ -620,13 +635,14 @@ mod tests {
             start_rates: &[],
             momentum: 0.15,
         };
-        // 37 steps straddle the knots.
+        // 37 steps straddle the knots; 1 and 37 leave the paired flight a last step alone.
         let bits = |q: Vec<f64>| q.into_iter().map(f64::to_bits).collect::<Vec<_>>();
-        for steps in [4, 37] {
-            // The end alone (the dispatched build, AVX2 where the processor has it, and the portable one) is
-            // the derivatives' flight's end to the last bit.
+        for steps in [1, 4, 37] {
+            // The end alone (the dispatched build, AVX-512 or AVX2 where the processor has it, the portable
+            // one and the paired one in the portable build) is the derivatives' flight's end to the last bit.
             let end = bits(controls.fly_end(steps));
             assert_eq!(end, bits(controls.fly_end_portable(steps)));
+            assert_eq!(end, bits(controls.fly_end_paired(steps)));
             assert_eq!(end, bits(controls.fly(steps, true).final_state));
             // The derivatives' flight likewise, gradient and Hessian and all.
             for hessian in [false, true] {

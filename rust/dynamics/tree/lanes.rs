@@ -1,5 +1,6 @@
 //! The number types of the tree's momentum map, and the plane's vector algebra over them: `f64` for one
-//! evaluation, [`Stages`] for the four RK4 stages of a step side by side.
+//! evaluation, [`Stages`] for the four RK4 stages of a step side by side, [`StepPairs`] for two steps' stages
+//! (the AVX-512 build of the search's flight).
 //!
 //! `theta` never feeds back, so a step's four stages' `(r, u)` are known before any rate is: their maps are
 //! the same sequence of operations on four sets of numbers, which the compiler runs in vector lanes. Each lane
@@ -48,19 +49,34 @@ impl Lane for f64 {
 /// Lanes of a step's stages.
 pub(super) const STAGE_LANES: usize = 4;
 
-/// One number per RK4 stage of a step.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub(super) struct Stages(pub(super) [f64; STAGE_LANES]);
+/// Lanes of two steps' stages.
+pub(super) const PAIR_LANES: usize = 2 * STAGE_LANES;
 
-impl Stages {
+/// One number per lane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Lanes<const N: usize>(pub(super) [f64; N]);
+
+/// One number per RK4 stage of a step.
+pub(super) type Stages = Lanes<STAGE_LANES>;
+
+/// One number per RK4 stage of two consecutive steps, the first's in the low lanes.
+pub(super) type StepPairs = Lanes<PAIR_LANES>;
+
+impl<const N: usize> Default for Lanes<N> {
+    fn default() -> Self {
+        Self([0.0; N])
+    }
+}
+
+impl<const N: usize> Lanes<N> {
     #[inline(always)]
-    #[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the AVX2 builds of the flights
+    #[allow(clippy::inline_always)] // the lanes' arithmetic, inlined whole into the SIMD builds of the flights
     fn map(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
         Self(std::array::from_fn(|l| f(self.0[l], other.0[l])))
     }
 }
 
-impl Add for Stages {
+impl<const N: usize> Add for Lanes<N> {
     type Output = Self;
     #[inline(always)]
     #[allow(clippy::inline_always)]
@@ -69,7 +85,7 @@ impl Add for Stages {
     }
 }
 
-impl Sub for Stages {
+impl<const N: usize> Sub for Lanes<N> {
     type Output = Self;
     #[inline(always)]
     #[allow(clippy::inline_always)]
@@ -78,7 +94,7 @@ impl Sub for Stages {
     }
 }
 
-impl Mul for Stages {
+impl<const N: usize> Mul for Lanes<N> {
     type Output = Self;
     #[inline(always)]
     #[allow(clippy::inline_always)]
@@ -87,7 +103,7 @@ impl Mul for Stages {
     }
 }
 
-impl Div for Stages {
+impl<const N: usize> Div for Lanes<N> {
     type Output = Self;
     #[inline(always)]
     #[allow(clippy::inline_always)]
@@ -96,7 +112,7 @@ impl Div for Stages {
     }
 }
 
-impl AddAssign for Stages {
+impl<const N: usize> AddAssign for Lanes<N> {
     #[inline(always)]
     #[allow(clippy::inline_always)]
     fn add_assign(&mut self, other: Self) {
@@ -104,7 +120,7 @@ impl AddAssign for Stages {
     }
 }
 
-impl SubAssign for Stages {
+impl<const N: usize> SubAssign for Lanes<N> {
     #[inline(always)]
     #[allow(clippy::inline_always)]
     fn sub_assign(&mut self, other: Self) {
@@ -112,7 +128,7 @@ impl SubAssign for Stages {
     }
 }
 
-impl Neg for Stages {
+impl<const N: usize> Neg for Lanes<N> {
     type Output = Self;
     #[inline(always)]
     #[allow(clippy::inline_always)]
@@ -121,22 +137,22 @@ impl Neg for Stages {
     }
 }
 
-impl Lane for Stages {
+impl<const N: usize> Lane for Lanes<N> {
     fn splat(x: f64) -> Self {
-        Self([x; STAGE_LANES])
+        Self([x; N])
     }
 
     /// `f64`'s in every lane, without a branch per lane where every angle is within the polynomial's range.
     #[inline(always)]
     #[allow(clippy::inline_always)] // inlined whole into the AVX2 build of fly_end
     fn cos_sin(self) -> (Self, Self) {
-        let (mut cos, mut sin) = ([0.0; STAGE_LANES], [0.0; STAGE_LANES]);
+        let (mut cos, mut sin) = ([0.0; N], [0.0; N]);
         if self.0.iter().all(|x| x.abs() <= 1e6) {
-            for l in 0..STAGE_LANES {
+            for l in 0..N {
                 (sin[l], cos[l]) = sincos::sin_cos(self.0[l]);
             }
         } else {
-            for l in 0..STAGE_LANES {
+            for l in 0..N {
                 (cos[l], sin[l]) = self.0[l].cos_sin();
             }
         }
@@ -211,9 +227,9 @@ mod tests {
 
     #[test]
     fn every_lane_is_its_own_f64() {
-        let y = Stages([1.5, 0.25, -3.0, 1e-3]);
+        let y = Lanes([1.5, 0.25, -3.0, 1e-3]);
         // Every angle within the polynomial's range, and one beyond it (the C library's for every lane).
-        for x in [Stages([0.3, -2.0, 7.0, 4.5]), Stages([0.3, -2.0, 1e7, 4.5])] {
+        for x in [Lanes([0.3, -2.0, 7.0, 4.5]), Lanes([0.3, -2.0, 1e7, 4.5])] {
             let (cos, sin) = x.cos_sin();
             let bits = |v: Stages, l: usize| v.0[l].to_bits();
             for l in 0..STAGE_LANES {

@@ -775,14 +775,14 @@ pub(crate) mod tests {
     #[test]
     fn every_lane_is_its_state_alone_to_the_bit() {
         use super::closed::Derivatives;
-        use super::lanes::Stages;
+        use super::lanes::{Lanes, Stages};
         for base_mass in [4.0, f64::INFINITY] {
             let tree = mixed_tree(base_mass);
             let k = tree.joints();
             let states = four_states(k);
             let side_by_side = |of: &dyn Fn(usize, usize) -> f64| -> Vec<Stages> {
                 (0..k)
-                    .map(|j| Stages(std::array::from_fn(|l| of(l, j))))
+                    .map(|j| Lanes(std::array::from_fn(|l| of(l, j))))
                     .collect()
             };
             let r = side_by_side(&|l, j| states[l].0[j]);
