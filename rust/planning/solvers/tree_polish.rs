@@ -119,13 +119,10 @@ fn held(
 /// One iteration's program: towards `theta_f` as far as the ranges let the linearised target go (a share of
 /// the residual, the next iteration going on from there), or, where no share can be met, back within the
 /// ranges with `theta` left free (its multiplier kept).
-#[allow(clippy::too_many_arguments)]
 fn step_towards(
-    hessian: &DMatrix<f64>,
-    fallback: &DMatrix<f64>,
+    (hessian, fallback): (&DMatrix<f64>, &DMatrix<f64>),
     gradient: &DVector<f64>,
-    c: &DMatrix<f64>,
-    residual: &DVector<f64>,
+    (c, residual): (&DMatrix<f64>, &DVector<f64>),
     ranges: (&DMatrix<f64>, &DVector<f64>),
     multiplier: f64,
 ) -> Option<Step> {
@@ -148,6 +145,22 @@ fn step_towards(
                 ..step
             })
         })
+}
+
+/// The linearisation at an iterate that both of its programs share ([`Polish::linearised`]).
+struct Linearised {
+    c: DMatrix<f64>,
+    residual: DVector<f64>,
+    e: DMatrix<f64>,
+    f: DVector<f64>,
+    gradient: DVector<f64>,
+    miss: f64,
+}
+
+/// The Lagrangian's Hessian of one program and its fallback ([`Polish::hessians`]).
+struct Hessians {
+    lagrangian: DMatrix<f64>,
+    fallback: DMatrix<f64>,
 }
 
 /// The state of the polish at one point.
@@ -193,18 +206,9 @@ impl Polish<'_> {
         Point { x, flight, breach }
     }
 
-    /// The quadratic program at `point` with the range rows `rows`, their envelopes weighted by `mu`, the
-    /// rows `working` held as equalities where that leaves the Lagrangian's Hessian positive on what is left
-    /// free (at a constrained optimum it need be so only there: on `theta(T)`'s and the ends' null space alone
-    /// it is often not, and the program would fall back to the energy's Hessian and converge only linearly).
-    fn program_at(
-        &self,
-        point: &Point,
-        multiplier: f64,
-        rows: &[RangeRow],
-        mu: &[f64],
-        working: &[usize],
-    ) -> Option<Step> {
+    /// What both programs of an iteration at `point` share: the equalities (the end rows and `theta(T)`'s
+    /// gradient) and their residual, the range rows `rows` as `E d <= f`, the energy's gradient.
+    fn linearised(&self, point: &Point, rows: &[RangeRow]) -> Linearised {
         let (k, d, n) = (
             self.problem.tree.joints(),
             self.problem.dimension(),
@@ -212,39 +216,97 @@ impl Polish<'_> {
         );
         let (a, b) = &self.ends;
         let miss = point.flight.final_state[k] - self.problem.target[k];
-        let fallback = &self.energy_hessian + envelope_hessian(rows, mu, n, d);
-        // Far from theta_f the multiplier's estimate is poor and the Lagrangian's Hessian with it: the energy's
-        // alone steers there, the Lagrangian's near the optimum (for Newton's quadratic convergence).
-        let lagrangian = match &point.flight.hessian {
-            Some(hess_theta) if miss.abs() <= 1e-3 => &fallback + hess_theta * multiplier,
-            _ => fallback.clone(),
-        };
         let mut c = DMatrix::zeros(k + 1, d);
         c.rows_mut(0, k).copy_from(a);
         c.row_mut(k).copy_from(&point.flight.gradient.transpose());
         let ends = a * &point.x - b;
         let residual = DVector::from_iterator(k + 1, ends.iter().copied().chain([miss]));
         let (e, f) = range_matrix(rows, n, d);
-        if !working.is_empty() && miss.abs() <= 1e-3 {
-            if let Some(step) = held(
-                &lagrangian,
-                &self.energy_gradient(&point.x),
-                (&c, &residual),
-                (&e, &f),
-                working,
-            ) {
-                return Some(step);
-            }
+        Linearised {
+            c,
+            residual,
+            e,
+            f,
+            gradient: self.energy_gradient(&point.x),
+            miss,
         }
-        step_towards(
-            &lagrangian,
-            &fallback,
-            &self.energy_gradient(&point.x),
-            &c,
-            &residual,
-            (&e, &f),
-            multiplier,
-        )
+    }
+
+    /// The Lagrangian's Hessian at `point` and its fallback, the energy's with the envelopes of `rows` weighted
+    /// by `mu`. Far from theta_f the multiplier's estimate is poor and the Lagrangian's Hessian with it: the
+    /// energy's alone steers there, the Lagrangian's near the optimum (for Newton's quadratic convergence).
+    fn hessians(
+        &self,
+        point: &Point,
+        miss: f64,
+        multiplier: f64,
+        (rows, mu): (&[RangeRow], &[f64]),
+    ) -> Hessians {
+        let (d, n) = (self.problem.dimension(), self.basis.len());
+        let fallback = &self.energy_hessian + envelope_hessian(rows, mu, n, d);
+        let lagrangian = match &point.flight.hessian {
+            Some(hess_theta) if miss.abs() <= 1e-3 => &fallback + hess_theta * multiplier,
+            _ => fallback.clone(),
+        };
+        Hessians {
+            lagrangian,
+            fallback,
+        }
+    }
+
+    /// One iteration's step at `point` with the range rows `rows`: the program with the envelopes weighted by
+    /// `carried` (the last iteration's multipliers), then the one with them weighted by that program's own
+    /// multipliers and the rows it presses held as equalities where that leaves the Lagrangian's Hessian
+    /// positive on what is left free (at a constrained optimum it need be so only there: on `theta(T)`'s and
+    /// the ends' null space alone it is often not, and the program would fall back to the energy's Hessian
+    /// and converge only linearly); the first where the second has none. `None` where the first has none.
+    fn iteration_step(
+        &self,
+        point: &Point,
+        multiplier: f64,
+        rows: &[RangeRow],
+        carried: &[f64],
+    ) -> Option<Step> {
+        let linear = self.linearised(point, rows);
+        let towards = |h: &Hessians| {
+            step_towards(
+                (&h.lagrangian, &h.fallback),
+                &linear.gradient,
+                (&linear.c, &linear.residual),
+                (&linear.e, &linear.f),
+                multiplier,
+            )
+        };
+        let carried_hessians = self.hessians(point, linear.miss, multiplier, (rows, carried));
+        let first = towards(&carried_hessians)?;
+        let own: Vec<f64> = rows
+            .iter()
+            .zip(first.mu.iter())
+            .map(|(row, &mu)| if row.envelope.is_some() { mu } else { 0.0 })
+            .collect();
+        let working: Vec<usize> = (0..rows.len()).filter(|&i| first.mu[i] > 0.0).collect();
+        // Where the own weights are the carried ones to the bit, the second program without held rows is the
+        // first one again: only the held rows' is new.
+        let same = own
+            .iter()
+            .zip(carried)
+            .all(|(a, b)| a.to_bits() == b.to_bits());
+        let own_hessians =
+            (!same).then(|| self.hessians(point, linear.miss, multiplier, (rows, &own)));
+        let hessians = own_hessians.as_ref().unwrap_or(&carried_hessians);
+        let held_step = (!working.is_empty() && linear.miss.abs() <= 1e-3)
+            .then(|| {
+                held(
+                    &hessians.lagrangian,
+                    &linear.gradient,
+                    (&linear.c, &linear.residual),
+                    (&linear.e, &linear.f),
+                    &working,
+                )
+            })
+            .flatten();
+        let second = held_step.or_else(|| own_hessians.as_ref().and_then(towards));
+        Some(second.unwrap_or(first))
     }
 
     /// The theta(T) row and the end rows at `point`, for the line search.
@@ -344,20 +406,11 @@ fn polished_until(
         // The envelopes' weights are the bounds' multipliers: carried from the last iteration, then those of
         // this iteration's program once (an extreme that became active or left the set changes them).
         let carried_mu = carried(&rows, &last, spacing);
-        let Some(first) = polish.program_at(&point, multiplier, &rows, &carried_mu, &[]) else {
+        let Some(step) = polish.iteration_step(&point, multiplier, &rows, &carried_mu) else {
             return Ok(TreeOutcome::Polished(finish(
                 point, multiplier, iteration, false,
             )));
         };
-        let own: Vec<f64> = rows
-            .iter()
-            .zip(first.mu.iter())
-            .map(|(row, &mu)| if row.envelope.is_some() { mu } else { 0.0 })
-            .collect();
-        let working: Vec<usize> = (0..rows.len()).filter(|&i| first.mu[i] > 0.0).collect();
-        let step = polish
-            .program_at(&point, multiplier, &rows, &own, &working)
-            .unwrap_or(first);
         let gradient = polish.energy_gradient(&point.x);
         if miss.abs() <= THETA_TOLERANCE
             && point.breach <= BREACH_TOLERANCE
