@@ -302,9 +302,16 @@ impl TreeControls<'_> {
     }
 
     /// The flight's end by `steps` RK4 steps, with `theta(T)`'s exact gradient and (where `hessian`) Hessian; a
-    /// step's four stages' rate gradients (or jets) side by side. The AVX2 build runs where the processor has
-    /// it, with the same bits as the portable build (as [`TreeControls::fly_end`]'s).
+    /// step's four stages' rate gradients (or jets) side by side. The AVX-512 build (two steps' eight stages,
+    /// [`paired`]) or the AVX2 one runs where the processor has it, with the same bits as the portable build
+    /// (as [`TreeControls::fly_end`]'s).
     pub fn fly(&self, steps: usize, hessian: bool) -> TreeFlight {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx512() {
+            #[allow(unsafe_code)]
+            // SAFETY: the processor supports AVX-512F, checked just above.
+            return unsafe { paired::fly_avx512(self, steps, hessian) };
+        }
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             #[allow(unsafe_code)]
@@ -331,19 +338,7 @@ impl TreeControls<'_> {
         self.first_rates(&mut b.rates);
         for step in 0..steps {
             self.next_rates(&mut b.rates, step, h);
-            Self::stage_states(&mut b, r, h);
-            let (ws, momentum) = (&mut b.derivatives, self.momentum);
-            let rates = if hessian {
-                self.tree.rate_jet_into(ws, &b.r, &b.u, momentum)
-            } else {
-                self.tree.rate_gradient_into(ws, &b.r, &b.u, momentum)
-            };
-            theta += increment(rates, h);
-            let rows = StepRows::new(&dr, &b.rates.phi, h);
-            rows.add_gradient(gradient.as_mut_slice(), &ws.gradient);
-            if let Some(hess) = hess.as_mut() {
-                rows.add_hessian(hess.as_mut_slice(), k, &ws.hessian);
-            }
+            theta += self.derivative_step(&mut b, r, &dr, h, (&mut gradient, hess.as_mut()));
             simpson(r, h, &b.rates.u);
             simpson(&mut dr, h, &b.rates.phi);
         }
@@ -359,6 +354,33 @@ impl TreeControls<'_> {
             hessian: hess,
             energy: self.energy(),
         }
+    }
+
+    /// One step of the derivatives' flight from `r` (its rows `dr`) under the rates in `b`: the step's terms of
+    /// `theta(T)`'s gradient and (where there is one) Hessian added, `theta`'s increment returned.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build, the derivatives with it
+    fn derivative_step(
+        &self,
+        b: &mut StageBuffers,
+        r: &[f64],
+        dr: &[f64],
+        h: f64,
+        (gradient, hess): (&mut DVector<f64>, Option<&mut DMatrix<f64>>),
+    ) -> f64 {
+        Self::stage_states(b, r, h);
+        let (ws, momentum) = (&mut b.derivatives, self.momentum);
+        let rates = if hess.is_some() {
+            self.tree.rate_jet_into(ws, &b.r, &b.u, momentum)
+        } else {
+            self.tree.rate_gradient_into(ws, &b.r, &b.u, momentum)
+        };
+        let rows = StepRows::new(dr, &b.rates.phi, h);
+        rows.add_gradient(gradient.as_mut_slice(), &ws.gradient);
+        if let Some(hess) = hess {
+            rows.add_hessian(hess.as_mut_slice(), self.joints(), &ws.hessian);
+        }
+        increment(rates, h)
     }
 
     /// The motion at `samples` equally spaced times of `[0, T]`, each reached by RK4 steps of at most `T /
@@ -644,20 +666,23 @@ mod tests {
             assert_eq!(end, bits(controls.fly_end_portable(steps)));
             assert_eq!(end, bits(controls.fly_end_paired(steps)));
             assert_eq!(end, bits(controls.fly(steps, true).final_state));
-            // The derivatives' flight likewise, gradient and Hessian and all.
+            // The derivatives' flight likewise (the dispatched build and the paired one), gradient and Hessian
+            // and all.
             for hessian in [false, true] {
-                let (fast, portable) = (
+                let portable = controls.fly_portable(steps, hessian);
+                for fast in [
                     controls.fly(steps, hessian),
-                    controls.fly_portable(steps, hessian),
-                );
-                assert_eq!(bits(fast.final_state), bits(portable.final_state));
-                assert_eq!(
-                    bits(fast.gradient.as_slice().to_vec()),
-                    bits(portable.gradient.as_slice().to_vec())
-                );
-                let hessians = [fast.hessian, portable.hessian]
-                    .map(|h| h.map(|h| bits(h.as_slice().to_vec())));
-                assert_eq!(hessians[0], hessians[1]);
+                    controls.fly_paired(steps, hessian),
+                ] {
+                    assert_eq!(bits(fast.final_state), bits(portable.final_state.clone()));
+                    assert_eq!(
+                        bits(fast.gradient.as_slice().to_vec()),
+                        bits(portable.gradient.as_slice().to_vec())
+                    );
+                    let hessians = [&fast.hessian, &portable.hessian]
+                        .map(|h| h.as_ref().map(|h| bits(h.as_slice().to_vec())));
+                    assert_eq!(hessians[0], hessians[1]);
+                }
             }
             let theta = controls.fly_theta(steps).to_bits();
             assert_eq!(theta, controls.fly(steps, false).final_state[5].to_bits());

@@ -1,21 +1,30 @@
-//! The search's flight (`(r(T), theta(T))` alone) with two steps' stages side by side: `theta` never feeds
-//! back, so the next step's `r` (Simpson's rule on the rates) is known before this step's map is, and two
-//! steps' eight stages fill one AVX-512 register where a step's four fill an AVX2 one. Each lane does what
-//! `f64` does (no fused multiply-adds, the same order), and `theta` gains the two steps' increments in turn:
-//! the same bits as [`TreeControls::fly_end_portable`].
+//! A tree's flights with two steps' stages side by side: `theta` never feeds back, so the next step's `r`
+//! (Simpson's rule on the rates) is known before this step's map is, and two steps' eight stages fill one
+//! AVX-512 register where a step's four fill an AVX2 one. Each lane does what `f64` does (no fused
+//! multiply-adds, the same order), and `theta`, its gradient and its Hessian gain the two steps' terms in
+//! turn: the same bits as [`TreeControls::fly_end_portable`] and [`TreeControls::fly_portable`].
 
 use std::cell::Cell;
 
-use super::{increment, simpson, TreeControls, STAGES};
-use crate::dynamics::tree::lanes::{Lanes, StepPairs, STAGE_LANES};
-use crate::dynamics::tree::map::MapBuffers;
+use nalgebra::{DMatrix, DVector};
 
-/// What the paired flight reuses: the map's buffers in eight lanes and two steps' stages' `(r, u)`.
+use super::{increment, simpson, StepRows, TreeControls, TreeFlight, STAGES};
+use crate::dynamics::tree::closed::Derivatives;
+use crate::dynamics::tree::lanes::{Lanes, Stages, StepPairs, STAGE_LANES};
+
+/// What the paired flights reuse: the closed form's buffers in eight lanes, two steps' stages' `(r, u)`, and
+/// the first step's rows and rate derivatives while the second's are read.
 #[derive(Default)]
 struct PairBuffers {
-    map: MapBuffers<StepPairs>,
+    derivatives: Derivatives<StepPairs>,
     r: Vec<StepPairs>,
     u: Vec<StepPairs>,
+    /// The first step's `dr` and basis values.
+    dr: Vec<f64>,
+    phi: [Vec<f64>; 3],
+    /// One step's rate gradients and Hessians, four lanes each.
+    gradient: Vec<Stages>,
+    hessian: Vec<Stages>,
 }
 
 thread_local! {
@@ -31,11 +40,7 @@ impl TreeControls<'_> {
         let k = self.joints();
         let h = self.duration() / steps as f64;
         let mut b = self.stage_buffers(false);
-        let mut p = SPARE.with(Cell::take).unwrap_or_default();
-        for stages in [&mut p.r, &mut p.u] {
-            stages.clear();
-            stages.resize(k, Lanes::default());
-        }
+        let mut p = pair_buffers(k);
         let mut end = self.start.to_vec();
         let r = &mut end[..k];
         let mut theta = self.start[k];
@@ -47,7 +52,8 @@ impl TreeControls<'_> {
                 pair_states(&mut p, half * STAGE_LANES, r, h, &b.rates.u);
                 simpson(r, h, &b.rates.u);
             }
-            let rates = self.tree.rate_into(&mut p.map, &p.r, &p.u, self.momentum);
+            let map = &mut p.derivatives.map;
+            let rates = self.tree.rate_into(map, &p.r, &p.u, self.momentum);
             for half in 0..2 {
                 let lanes = std::array::from_fn(|l| rates.0[half * STAGE_LANES + l]);
                 theta += increment(Lanes(lanes), h);
@@ -66,6 +72,28 @@ impl TreeControls<'_> {
     }
 }
 
+/// The thread's spare paired buffers, the stages sized for `k` joints.
+fn pair_buffers(k: usize) -> PairBuffers {
+    let mut p = SPARE.with(Cell::take).unwrap_or_default();
+    for stages in [&mut p.r, &mut p.u] {
+        stages.clear();
+        stages.resize(k, Lanes::default());
+    }
+    p
+}
+
+/// The lanes of step `half` (`0`, `1`) of `pairs` into `into`, four lanes each.
+#[inline(always)]
+#[allow(clippy::inline_always)] // inlined whole into the AVX-512 build
+fn split(pairs: &[StepPairs], half: usize, into: &mut Vec<Stages>) {
+    into.clear();
+    into.extend(
+        pairs
+            .iter()
+            .map(|x| Lanes(std::array::from_fn(|l| x.0[half * STAGE_LANES + l]))),
+    );
+}
+
 /// A step's four stages' `(r, u)` into the lanes from `offset`, as [`TreeControls::stage_states`] forms them.
 #[inline(always)]
 #[allow(clippy::inline_always)] // inlined whole into the AVX-512 build
@@ -77,6 +105,90 @@ fn pair_states(p: &mut PairBuffers, offset: usize, r: &[f64], h: f64, u: &[Vec<f
             p.u[j].0[offset + l] = u[at][j];
         }
     }
+}
+
+impl TreeControls<'_> {
+    /// [`TreeControls::fly_portable`] two steps at a time (and the last step of an odd count alone).
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX-512 build, the derivatives with it
+    pub(super) fn fly_paired(&self, steps: usize, hessian: bool) -> TreeFlight {
+        let (k, n) = (self.joints(), self.basis.len());
+        let h = self.duration() / steps as f64;
+        let mut b = self.stage_buffers(true);
+        let mut p = pair_buffers(k);
+        let mut final_state = self.start.to_vec();
+        let r = &mut final_state[..k];
+        let mut dr = vec![0.0; n];
+        let mut theta = self.start[k];
+        let mut gradient = DVector::zeros(k * n);
+        let mut hess = hessian.then(|| DMatrix::zeros(k * n, k * n));
+        self.first_rates(&mut b.rates);
+        let mut step = 0;
+        while step + 1 < steps {
+            for half in 0..2 {
+                self.next_rates(&mut b.rates, step + half, h);
+                pair_states(&mut p, half * STAGE_LANES, r, h, &b.rates.u);
+                if half == 0 {
+                    // The first step's rows, before its rates and `dr` move on.
+                    p.dr.clone_from(&dr);
+                    p.phi.clone_from(&b.rates.phi);
+                    simpson(r, h, &b.rates.u);
+                    simpson(&mut dr, h, &b.rates.phi);
+                }
+            }
+            let (ws, momentum) = (&mut p.derivatives, self.momentum);
+            let rates = if hessian {
+                self.tree.rate_jet_into(ws, &p.r, &p.u, momentum)
+            } else {
+                self.tree.rate_gradient_into(ws, &p.r, &p.u, momentum)
+            };
+            for half in 0..2 {
+                let lanes = std::array::from_fn(|l| rates.0[half * STAGE_LANES + l]);
+                theta += increment(Lanes(lanes), h);
+                let rows = if half == 0 {
+                    StepRows::new(&p.dr, &p.phi, h)
+                } else {
+                    StepRows::new(&dr, &b.rates.phi, h)
+                };
+                split(&p.derivatives.gradient, half, &mut p.gradient);
+                rows.add_gradient(gradient.as_mut_slice(), &p.gradient);
+                if let Some(hess) = hess.as_mut() {
+                    split(&p.derivatives.hessian, half, &mut p.hessian);
+                    rows.add_hessian(hess.as_mut_slice(), k, &p.hessian);
+                }
+            }
+            simpson(r, h, &b.rates.u);
+            simpson(&mut dr, h, &b.rates.phi);
+            step += 2;
+        }
+        if step < steps {
+            self.next_rates(&mut b.rates, step, h);
+            theta += self.derivative_step(&mut b, r, &dr, h, (&mut gradient, hess.as_mut()));
+            simpson(r, h, &b.rates.u);
+            simpson(&mut dr, h, &b.rates.phi);
+        }
+        SPARE.with(|spare| spare.set(Some(p)));
+        super::give_back(b);
+        if let Some(hess) = hess.as_mut() {
+            // The blocks below the diagonal, and the lower halves of the diagonal ones: exactly symmetric.
+            hess.fill_lower_triangle_with_upper_triangle();
+        }
+        final_state[k] = theta;
+        TreeFlight {
+            final_state,
+            gradient,
+            hessian: hess,
+            energy: self.energy(),
+        }
+    }
+}
+
+/// [`TreeControls::fly_paired`] compiled for AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline(never)]
+pub(super) fn fly_avx512(controls: &TreeControls<'_>, steps: usize, hessian: bool) -> TreeFlight {
+    controls.fly_paired(steps, hessian)
 }
 
 /// [`TreeControls::fly_end_paired`] compiled for AVX-512F.
