@@ -15,7 +15,7 @@ use crate::controls::basis::SplineBasis;
 use crate::controls::roots::{sign_changes, sign_changes_fast};
 use crate::controls::spline::{piece_derivative, piece_value, Piece};
 use crate::planning::problem::tree::TreeProblem;
-use crate::planning::problem::tree_ranges::{Envelope, Quantity, RangeRow, NEAR};
+use crate::planning::problem::tree_ranges::{Envelope, Quantity, RangeRow, RangeSamples, NEAR};
 
 /// `f` of a piece `p` whose control is `u`: `u(s)` for a speed, `u'(s)` for an acceleration.
 fn value(quantity: Quantity, p: &Piece, s: f64) -> f64 {
@@ -102,8 +102,18 @@ impl TreeProblem {
         values: &[f64],
         per_interval: usize,
     ) -> Vec<RangeRow> {
-        let mut rows = self.range_rows(basis, values, per_interval);
-        rows.extend(self.motor_rows(basis, values, per_interval));
+        self.limit_rows_at(basis, values, &RangeSamples::new(basis, per_interval))
+    }
+
+    /// [`TreeProblem::limit_rows`] with the ranges' sample rows `samples` formed before (for `basis`).
+    pub fn limit_rows_at(
+        &self,
+        basis: &SplineBasis,
+        values: &[f64],
+        samples: &RangeSamples,
+    ) -> Vec<RangeRow> {
+        let mut rows = self.range_rows_at(basis, values, samples);
+        rows.extend(self.motor_rows(basis, values, samples.per_interval()));
         rows
     }
 

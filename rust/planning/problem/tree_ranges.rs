@@ -60,6 +60,30 @@ pub struct RangeRow {
 /// line search (whose breach is the exact one) and the next iteration reads the rows again.
 pub(crate) const NEAR: f64 = 0.25;
 
+/// The range rows' fixed sample times ([`sample_times`]) and their rows `Phi(t)` (with the first knot value's
+/// integral there): the same for every joint and bound and at every `values`, so that a polish forms them once
+/// for all its iterations.
+pub struct RangeSamples {
+    per_interval: usize,
+    rows: Vec<(f64, Vec<f64>, f64)>,
+}
+
+impl RangeSamples {
+    /// The rows at `per_interval` times per knot interval of `basis`.
+    pub fn new(basis: &SplineBasis, per_interval: usize) -> Self {
+        let rows = sample_times(basis, per_interval)
+            .into_iter()
+            .map(|t| (t, integrals_at(basis, t), first_integral_at(basis, t)))
+            .collect();
+        Self { per_interval, rows }
+    }
+
+    /// The sample times per knot interval.
+    pub fn per_interval(&self) -> usize {
+        self.per_interval
+    }
+}
+
 impl TreeProblem {
     /// The rows of every ranged joint near its bounds at `values`: one at each highest (lowest) point of its
     /// position for the high (low) bound, with its [`Envelope`], and one at each of `per_interval` equally
@@ -71,14 +95,18 @@ impl TreeProblem {
         values: &[f64],
         per_interval: usize,
     ) -> Vec<RangeRow> {
-        let n = basis.len();
+        self.range_rows_at(basis, values, &RangeSamples::new(basis, per_interval))
+    }
+
+    /// [`TreeProblem::range_rows`] with the sample times' rows `samples` formed before (for `basis`).
+    pub fn range_rows_at(
+        &self,
+        basis: &SplineBasis,
+        values: &[f64],
+        samples: &RangeSamples,
+    ) -> Vec<RangeRow> {
+        let (n, per_interval) = (basis.len(), samples.per_interval);
         let mut rows = Vec::new();
-        // The sample times' rows `Phi(t)` (and the first knot value's integral), the same for every joint and
-        // bound: computed once, not per joint and bound.
-        let samples: Vec<(f64, Vec<f64>, f64)> = sample_times(basis, per_interval)
-            .into_iter()
-            .map(|t| (t, integrals_at(basis, t), first_integral_at(basis, t)))
-            .collect();
         for (j, range) in self.ranges.iter().enumerate() {
             let Some((low, high)) = *range else { continue };
             let own = &values[j * n..(j + 1) * n];
@@ -121,7 +149,7 @@ impl TreeProblem {
                     push(time, &row, first, Some(Envelope { phi, weight }));
                 }
                 let spacing = self.duration / (self.intervals * per_interval.max(1)) as f64;
-                for (time, row, first) in &samples {
+                for (time, row, first) in &samples.rows {
                     if !moving
                         .iter()
                         .any(|&(t, _)| (t - time).abs() < spacing / 2.0)

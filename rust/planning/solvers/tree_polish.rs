@@ -18,7 +18,7 @@ use crate::controls::basis::SplineBasis;
 use crate::dynamics::tree::flight::TreeFlight;
 use crate::error::Result;
 use crate::planning::problem::tree::TreeProblem;
-use crate::planning::problem::tree_ranges::RangeRow;
+use crate::planning::problem::tree_ranges::{RangeRow, RangeSamples};
 use crate::planning::solvers::tree_program::{
     carried, envelope_hessian, pressed, program, range_matrix, restored, Pressed, Program, Step,
 };
@@ -180,6 +180,8 @@ struct Polish<'a> {
     energy_linear: Option<DVector<f64>>,
     /// `I - A^T (A A^T)^-1 A`, onto the end rows' null space (the second-order correction's direction).
     projector: DMatrix<f64>,
+    /// The range rows' fixed sample times' rows, the same at every iteration.
+    samples: RangeSamples,
 }
 
 impl Polish<'_> {
@@ -369,6 +371,7 @@ fn polished_until(
         ends,
         energy_hessian: problem.energy_hessian(&basis),
         energy_linear: problem.energy_linear(&basis),
+        samples: RangeSamples::new(&basis, SAMPLES),
         basis,
         problem,
     };
@@ -402,7 +405,7 @@ fn polished_until(
             return Ok(TreeOutcome::Joined(known));
         }
         let miss = point.flight.final_state[k] - theta_f;
-        let rows = problem.limit_rows(&polish.basis, point.x.as_slice(), SAMPLES);
+        let rows = problem.limit_rows_at(&polish.basis, point.x.as_slice(), &polish.samples);
         // The envelopes' weights are the bounds' multipliers: carried from the last iteration, then those of
         // this iteration's program once (an extreme that became active or left the set changes them).
         let carried_mu = carried(&rows, &last, spacing);
