@@ -20,7 +20,8 @@ use crate::error::Result;
 use crate::planning::problem::tree::TreeProblem;
 use crate::planning::problem::tree_ranges::{RangeRow, RangeSamples};
 use crate::planning::solvers::tree_program::{
-    carried, envelope_hessian, pressed, program, range_matrix, restored, Pressed, Program, Step,
+    carried, envelope_hessian, pressed, program, range_matrix, restored, Pressed, Program,
+    ProgramRows, Step,
 };
 
 /// A polished tree motion.
@@ -123,12 +124,13 @@ fn step_towards(
     (hessian, fallback): (&DMatrix<f64>, &DMatrix<f64>),
     gradient: &DVector<f64>,
     (c, residual): (&DMatrix<f64>, &DVector<f64>),
-    ranges: (&DMatrix<f64>, &DVector<f64>),
+    (ranges, rows): ((&DMatrix<f64>, &DVector<f64>), Option<&ProgramRows<'_>>),
     multiplier: f64,
 ) -> Option<Step> {
     let k = c.nrows() - 1;
-    // The shares differ in the right side alone: the program is factored once for all of them.
-    Program::new(hessian, fallback, gradient, c, ranges)
+    // The shares differ in the right side alone: the program is factored once for all of them (on `rows`,
+    // the factors of `c` and the ranges, `None` where `c c^T` is singular).
+    rows.and_then(|rows| Program::new(rows, hessian, fallback, gradient))
         .and_then(|program| {
             [1.0, 0.5, 0.25, 0.1, 0.01, 0.0]
                 .into_iter()
@@ -270,12 +272,14 @@ impl Polish<'_> {
         carried: &[f64],
     ) -> Option<Step> {
         let linear = self.linearised(point, rows);
+        // Both programs without held rows have the same rows: their factors are formed once.
+        let program_rows = ProgramRows::new(&linear.c, (&linear.e, &linear.f));
         let towards = |h: &Hessians| {
             step_towards(
                 (&h.lagrangian, &h.fallback),
                 &linear.gradient,
                 (&linear.c, &linear.residual),
-                (&linear.e, &linear.f),
+                ((&linear.e, &linear.f), program_rows.as_ref()),
                 multiplier,
             )
         };

@@ -88,40 +88,25 @@ pub fn program(
     inequalities: (&DMatrix<f64>, &DVector<f64>),
 ) -> Option<Step> {
     let (c, residual) = equalities;
-    Program::new(hessian, fallback, gradient, c, inequalities)?.solve(residual)
+    let rows = ProgramRows::new(c, inequalities)?;
+    Program::new(&rows, hessian, fallback, gradient)?.solve(residual)
 }
 
-/// The quadratic program of [`program`] factored for any right side `-c` of its equalities: what depends on
-/// the rows alone (`C C^T`'s factors, `C`'s null space, the reduced Hessian's Cholesky factor and the least
-/// distance program's rows) is computed once, so a caller that tries several right sides (a share of the
-/// residual after another) pays for the factors once. Each solve is [`program`]'s arithmetic, to the bit.
-pub struct Program<'a> {
+/// What the quadratic programs of [`program`] on the same rows share, whatever their Hessian and right side:
+/// `C C^T`'s factors, `C`'s null space `z` and `E z`.
+pub struct ProgramRows<'a> {
     c: &'a DMatrix<f64>,
-    gram: LU<f64, Dyn, Dyn>,
-    gradient: &'a DVector<f64>,
     inequalities: (&'a DMatrix<f64>, &'a DVector<f64>),
-    /// `hessian`, where the equalities fix the step.
-    hessian: &'a DMatrix<f64>,
-    /// `None` where the equalities fix the step.
-    reduced: Option<Reduced<'a>>,
-}
-
-/// The program on `C`'s null space `z`: the Hessian `h` used (the caller's or its fallback), `map = L^-T` of
-/// `z^T h z = L L^T`, and the least distance program's rows `E z L^-T`.
-struct Reduced<'a> {
+    gram: LU<f64, Dyn, Dyn>,
     z: DMatrix<f64>,
-    h: &'a DMatrix<f64>,
-    l: DMatrix<f64>,
-    map: DMatrix<f64>,
+    /// `z^T`, and `E z` (empty where `z` has no columns).
+    zt: DMatrix<f64>,
     ez: DMatrix<f64>,
 }
 
-impl<'a> Program<'a> {
-    /// The factors, or `None` where `C C^T` is singular or neither Hessian is positive on `C`'s null space.
+impl<'a> ProgramRows<'a> {
+    /// The rows' factors, or `None` where `C C^T` is singular.
     pub fn new(
-        hessian: &'a DMatrix<f64>,
-        fallback: &'a DMatrix<f64>,
-        gradient: &'a DVector<f64>,
         c: &'a DMatrix<f64>,
         inequalities: (&'a DMatrix<f64>, &'a DVector<f64>),
     ) -> Option<Self> {
@@ -131,10 +116,57 @@ impl<'a> Program<'a> {
         if !gram.is_invertible() {
             return None;
         }
+        let ez = if z.ncols() == 0 {
+            DMatrix::zeros(0, 0)
+        } else {
+            inequalities.0 * &z
+        };
+        Some(Self {
+            c,
+            inequalities,
+            gram,
+            zt: z.transpose(),
+            z,
+            ez,
+        })
+    }
+}
+
+/// The quadratic program of [`program`] factored for any right side `-c` of its equalities: what depends on
+/// the rows and the Hessian alone (besides [`ProgramRows`], the reduced Hessian's Cholesky factor and the
+/// least distance program's rows) is computed once, so a caller that tries several right sides (a share of
+/// the residual after another) pays for the factors once. Each solve is [`program`]'s arithmetic, to the bit.
+pub struct Program<'a> {
+    rows: &'a ProgramRows<'a>,
+    gradient: &'a DVector<f64>,
+    /// `hessian`, where the equalities fix the step.
+    hessian: &'a DMatrix<f64>,
+    /// `None` where the equalities fix the step.
+    reduced: Option<Reduced<'a>>,
+}
+
+/// The program on `C`'s null space `z`: the Hessian `h` used (the caller's or its fallback), `map = L^-T` of
+/// `z^T h z = L L^T`, and the least distance program's rows `E z L^-T`.
+struct Reduced<'a> {
+    h: &'a DMatrix<f64>,
+    l: DMatrix<f64>,
+    map: DMatrix<f64>,
+    ez: DMatrix<f64>,
+}
+
+impl<'a> Program<'a> {
+    /// The factors on `rows`, or `None` where neither Hessian is positive on `C`'s null space.
+    pub fn new(
+        rows: &'a ProgramRows<'a>,
+        hessian: &'a DMatrix<f64>,
+        fallback: &'a DMatrix<f64>,
+        gradient: &'a DVector<f64>,
+    ) -> Option<Self> {
+        let (z, zt) = (&rows.z, &rows.zt);
         let reduced = if z.ncols() == 0 {
             None
         } else {
-            let cholesky = |h: &DMatrix<f64>| (z.transpose() * h * &z).cholesky();
+            let cholesky = |h: &DMatrix<f64>| (zt * h * z).cholesky();
             let (h, chol) = match cholesky(hessian) {
                 Some(chol) => (hessian, chol),
                 None => (fallback, cholesky(fallback)?),
@@ -143,14 +175,12 @@ impl<'a> Program<'a> {
             let map = l
                 .transpose()
                 .solve_upper_triangular(&DMatrix::identity(z.ncols(), z.ncols()))?;
-            let ez = inequalities.0 * &z * &map;
-            Some(Reduced { z, h, l, map, ez })
+            let ez = &rows.ez * &map;
+            Some(Reduced { h, l, map, ez })
         };
         Some(Self {
-            c,
-            gram,
+            rows,
             gradient,
-            inequalities,
             hessian,
             reduced,
         })
@@ -158,9 +188,9 @@ impl<'a> Program<'a> {
 
     /// The step where the equalities' right side is `-residual`, or `None` where no step meets the rows.
     pub fn solve(&self, residual: &DVector<f64>) -> Option<Step> {
-        let (c, gradient) = (self.c, self.gradient);
-        let (e, f) = self.inequalities;
-        let particular = c.transpose() * self.gram.solve(&(-residual))?;
+        let (c, gradient, gram) = (self.rows.c, self.gradient, &self.rows.gram);
+        let (e, f) = self.rows.inequalities;
+        let particular = c.transpose() * gram.solve(&(-residual))?;
         let Some(reduced) = &self.reduced else {
             // The equalities fix the step: it is the program's solution where it meets the inequalities.
             if (e * &particular - f)
@@ -170,22 +200,23 @@ impl<'a> Program<'a> {
                 return None;
             }
             let stationary = gradient + self.hessian * &particular;
-            let nu = self.gram.solve(&(-(c * stationary)))?;
+            let nu = gram.solve(&(-(c * stationary)))?;
             return Some(Step {
                 d: particular,
                 nu,
                 mu: DVector::zeros(e.nrows()),
             });
         };
-        let Reduced { z, h, l, map, ez } = reduced;
-        let q = z.transpose() * (gradient + *h * &particular);
+        let Reduced { h, l, map, ez } = reduced;
+        let (z, zt) = (&self.rows.z, &self.rows.zt);
+        let q = zt * (gradient + *h * &particular);
         // With y = L^-T (x - L^-1 q) the program in x is a least distance one.
         let l_inv_q = l.solve_lower_triangular(&q)?;
         let ldp = least_distance(ez, &(f - e * &particular + ez * &l_inv_q))?;
         let d = &particular + z * (map * (&ldp.z - &l_inv_q));
         // The equalities' multipliers from the Lagrangian's stationarity, by least squares.
         let stationary = gradient + *h * &d + e.transpose() * &ldp.multipliers;
-        let nu = self.gram.solve(&(-(c * stationary)))?;
+        let nu = gram.solve(&(-(c * stationary)))?;
         Some(Step {
             d,
             nu,
