@@ -11,8 +11,8 @@ pub fn nnls(m: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
     let mut u = DVector::zeros(n);
     let mut passive = vec![false; n];
     // The largest entry of `m`, read once: the tolerances below scale with it, and it does not change.
-    let largest = m.amax();
-    let scale = largest.max(b.amax()).max(1.0);
+    let largest = amax(m.as_slice());
+    let scale = largest.max(amax(b.as_slice())).max(1.0);
     let tolerance = 1e3 * f64::EPSILON * scale * scale * (m.nrows() + n) as f64;
     // The transpose once: the gradient below is the same product every outer iteration.
     let mt = m.transpose();
@@ -50,6 +50,12 @@ pub fn nnls(m: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
         }
     }
     u
+}
+
+/// The largest `|x|` of finite `values` (0 for none): nalgebra's `amax` in a plain loop over the slice, which
+/// the compiler vectorises (the matrix's iterator was a tenth of a polish's least distance programs).
+fn amax(values: &[f64]) -> f64 {
+    values.iter().fold(0.0, |most: f64, x| most.max(x.abs()))
 }
 
 /// The least-squares solution on the passive columns, zero elsewhere (`largest`: `m`'s largest entry).
@@ -91,11 +97,7 @@ pub fn least_distance(e: &DMatrix<f64>, f: &DVector<f64>) -> Option<LeastDistanc
         });
     }
     // Lawson-Hanson 23.27 for -E z >= -f: NNLS on [-E^T; -f^T] u ~ e_{n+1}.
-    let mut stacked = DMatrix::zeros(n + 1, m);
-    stacked
-        .view_mut((0, 0), (n, m))
-        .copy_from(&(-e.transpose()));
-    stacked.row_mut(n).copy_from(&(-f.transpose()));
+    let stacked = DMatrix::from_fn(n + 1, m, |i, k| if i < n { -e[(k, i)] } else { -f[k] });
     let mut unit = DVector::zeros(n + 1);
     unit[n] = 1.0;
     let u = nnls(&stacked, &unit);
