@@ -21,7 +21,7 @@ use nalgebra::{DMatrix, DVector};
 mod paired;
 
 use super::closed::Derivatives;
-use super::lanes::{Stages, STAGE_LANES};
+use super::lanes::{Lanes, Stages, STAGE_LANES};
 use super::PlanarTree;
 use crate::controls::basis::SplineBasis;
 use crate::controls::spline::{piece_value, Piece};
@@ -376,9 +376,9 @@ impl TreeControls<'_> {
             self.tree.rate_gradient_into(ws, &b.r, &b.u, momentum)
         };
         let rows = StepRows::new(dr, &b.rates.phi, h);
-        rows.add_gradient(gradient.as_mut_slice(), &ws.gradient);
+        rows.add_gradient(gradient.as_mut_slice(), (&ws.gradient, 0));
         if let Some(hess) = hess {
-            rows.add_hessian(hess.as_mut_slice(), self.joints(), &ws.hessian);
+            rows.add_hessian(hess.as_mut_slice(), self.joints(), (&ws.hessian, 0));
         }
         increment(rates, h)
     }
@@ -531,15 +531,20 @@ impl<'a> StepRows<'a> {
         }
     }
 
-    /// Adds the step's `sum_s w_s grad g_s . [A_s; B_s]` (`g` the stages' rate gradients, `r` then `u`).
+    /// Adds the step's `sum_s w_s grad g_s . [A_s; B_s]` (`g` the stages' rate gradients, `r` then `u`, in
+    /// the lanes from `offset`: a step's own, or one of two steps' side by side).
     #[inline(always)]
     #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
-    fn add_gradient(&self, gradient: &mut [f64], g: &[Stages]) {
+    fn add_gradient<const N: usize>(
+        &self,
+        gradient: &mut [f64],
+        (g, offset): (&[Lanes<N>], usize),
+    ) {
         let k = g.len() / 2;
         for (j, columns) in gradient.chunks_exact_mut(self.v[0].len()).enumerate() {
             let mut c = [0.0; 4];
             for (l, &(by, shift, at, weight)) in self.stages.iter().enumerate() {
-                let (by_r, by_u) = (weight * g[j].0[l], weight * g[k + j].0[l]);
+                let (by_r, by_u) = (weight * g[j].0[offset + l], weight * g[k + j].0[offset + l]);
                 c[0] += by_r;
                 c[by] += by_r * shift;
                 c[at] += by_u;
@@ -549,13 +554,19 @@ impl<'a> StepRows<'a> {
     }
 
     /// Adds the step's `sum_s w_s [A_s; B_s]^T (hess g_s) [A_s; B_s]` to the blocks on and above the diagonal
-    /// of `hessian` (`k n x k n`, column by column; `hg` the stages' `2k x 2k` rate Hessians, `r` then `u`; the
+    /// of `hessian` (`k n x k n`, column by column; `hg` the stages' `2k x 2k` rate Hessians, `r` then `u`, in
+    /// the lanes from `offset`; the
     /// flight mirrors the blocks at its end): block `(a, b)`'s `C` gains `w_s (g_{r_a r_b} d_s d_s^T + g_{r_a
     /// u_b} d_s f_s^T + g_{u_a r_b} f_s d_s^T)` from each stage (`d_s`, `f_s` its rows' coordinates in `v`,
     /// `g_uu = 0`).
     #[inline(always)]
     #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
-    fn add_hessian(&self, hessian: &mut [f64], k: usize, hg: &[Stages]) {
+    fn add_hessian<const N: usize>(
+        &self,
+        hessian: &mut [f64],
+        k: usize,
+        (hg, offset): (&[Lanes<N>], usize),
+    ) {
         let n = self.v[0].len();
         let (d, two_k) = (k * n, 2 * k);
         for b in 0..k {
@@ -567,7 +578,11 @@ impl<'a> StepRows<'a> {
                 );
                 let mut c = [[0.0; 4]; 4];
                 for (l, &(by, shift, at, weight)) in self.stages.iter().enumerate() {
-                    let (rr, ru, ur) = (weight * rr.0[l], weight * ru.0[l], weight * ur.0[l]);
+                    let (rr, ru, ur) = (
+                        weight * rr.0[offset + l],
+                        weight * ru.0[offset + l],
+                        weight * ur.0[offset + l],
+                    );
                     // d_s = e_0 + shift e_by, f_s = e_at.
                     c[0][0] += rr;
                     c[0][by] += rr * shift;

@@ -10,10 +10,10 @@ use nalgebra::{DMatrix, DVector};
 
 use super::{increment, simpson, StepRows, TreeControls, TreeFlight, STAGES};
 use crate::dynamics::tree::closed::Derivatives;
-use crate::dynamics::tree::lanes::{Lanes, Stages, StepPairs, STAGE_LANES};
+use crate::dynamics::tree::lanes::{Lanes, StepPairs, STAGE_LANES};
 
 /// What the paired flights reuse: the closed form's buffers in eight lanes, two steps' stages' `(r, u)`, and
-/// the first step's rows and rate derivatives while the second's are read.
+/// the first step's rows while the second's are read.
 #[derive(Default)]
 struct PairBuffers {
     derivatives: Derivatives<StepPairs>,
@@ -22,9 +22,6 @@ struct PairBuffers {
     /// The first step's `dr` and basis values.
     dr: Vec<f64>,
     phi: [Vec<f64>; 3],
-    /// One step's rate gradients and Hessians, four lanes each.
-    gradient: Vec<Stages>,
-    hessian: Vec<Stages>,
 }
 
 thread_local! {
@@ -80,18 +77,6 @@ fn pair_buffers(k: usize) -> PairBuffers {
         stages.resize(k, Lanes::default());
     }
     p
-}
-
-/// The lanes of step `half` (`0`, `1`) of `pairs` into `into`, four lanes each.
-#[inline(always)]
-#[allow(clippy::inline_always)] // inlined whole into the AVX-512 build
-fn split(pairs: &[StepPairs], half: usize, into: &mut Vec<Stages>) {
-    into.clear();
-    into.extend(
-        pairs
-            .iter()
-            .map(|x| Lanes(std::array::from_fn(|l| x.0[half * STAGE_LANES + l]))),
-    );
 }
 
 /// A step's four stages' `(r, u)` into the lanes from `offset`, as [`TreeControls::stage_states`] forms them.
@@ -150,11 +135,10 @@ impl TreeControls<'_> {
                 } else {
                     StepRows::new(&dr, &b.rates.phi, h)
                 };
-                split(&p.derivatives.gradient, half, &mut p.gradient);
-                rows.add_gradient(gradient.as_mut_slice(), &p.gradient);
+                let (ws, offset) = (&p.derivatives, half * STAGE_LANES);
+                rows.add_gradient(gradient.as_mut_slice(), (&ws.gradient, offset));
                 if let Some(hess) = hess.as_mut() {
-                    split(&p.derivatives.hessian, half, &mut p.hessian);
-                    rows.add_hessian(hess.as_mut_slice(), k, &p.hessian);
+                    rows.add_hessian(hess.as_mut_slice(), k, (&ws.hessian, offset));
                 }
             }
             simpson(r, h, &b.rates.u);
