@@ -555,10 +555,9 @@ impl<'a> StepRows<'a> {
 
     /// Adds the step's `sum_s w_s [A_s; B_s]^T (hess g_s) [A_s; B_s]` to the blocks on and above the diagonal
     /// of `hessian` (`k n x k n`, column by column; `hg` the stages' `2k x 2k` rate Hessians, `r` then `u`, in
-    /// the lanes from `offset`; the
-    /// flight mirrors the blocks at its end): block `(a, b)`'s `C` gains `w_s (g_{r_a r_b} d_s d_s^T + g_{r_a
-    /// u_b} d_s f_s^T + g_{u_a r_b} f_s d_s^T)` from each stage (`d_s`, `f_s` its rows' coordinates in `v`,
-    /// `g_uu = 0`).
+    /// the lanes from `offset`; the flight mirrors the blocks at its end): block `(a, b)`'s `C` gains `w_s
+    /// (g_{r_a r_b} d_s d_s^T + g_{r_a u_b} d_s f_s^T + g_{u_a r_b} f_s d_s^T)` from each stage (`d_s`, `f_s`
+    /// its rows' coordinates in `v`, `g_uu = 0`).
     #[inline(always)]
     #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
     fn add_hessian<const N: usize>(
