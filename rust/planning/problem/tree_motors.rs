@@ -143,7 +143,7 @@ impl TreeProblem {
                             joint: j,
                             quantity,
                             time: knots[interval] + s,
-                            row,
+                            row: row.into(),
                             breach,
                             sign,
                             envelope,

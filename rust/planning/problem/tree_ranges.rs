@@ -10,6 +10,8 @@
 //! Lagrangian's Hessian converges as Newton's method does. Rows at fixed sample times beside them keep a
 //! step from breaking a range between the extremes it knows.
 
+use std::sync::Arc;
+
 use crate::controls::basis::SplineBasis;
 use crate::controls::roots::{sign_changes, sign_changes_fast};
 use crate::controls::spline::{piece_derivative, piece_integral};
@@ -46,8 +48,9 @@ pub struct RangeRow {
     /// The instant.
     pub time: f64,
     /// `d f(t) / d lambda_j`: `Phi_m(t)` for a position, `phi_m(t)` for a speed, `phi_m'(t)` for an
-    /// acceleration.
-    pub row: Vec<f64>,
+    /// acceleration. Shared: a fixed sample time's row is the same for every joint, bound and iterate (one
+    /// allocation per polish, not one per row and iteration).
+    pub row: Arc<[f64]>,
     /// `sign (f(t) - bound)`: the breach where positive.
     pub breach: f64,
     /// `+1` (the high bound) or `-1` (the low).
@@ -65,7 +68,7 @@ pub(crate) const NEAR: f64 = 0.25;
 /// for all its iterations.
 pub struct RangeSamples {
     per_interval: usize,
-    rows: Vec<(f64, Vec<f64>, f64)>,
+    rows: Vec<(f64, Arc<[f64]>, f64)>,
 }
 
 impl RangeSamples {
@@ -73,7 +76,13 @@ impl RangeSamples {
     pub fn new(basis: &SplineBasis, per_interval: usize) -> Self {
         let rows = sample_times(basis, per_interval)
             .into_iter()
-            .map(|t| (t, integrals_at(basis, t), first_integral_at(basis, t)))
+            .map(|t| {
+                (
+                    t,
+                    integrals_at(basis, t).into(),
+                    first_integral_at(basis, t),
+                )
+            })
             .collect();
         Self { per_interval, rows }
     }
@@ -116,25 +125,26 @@ impl TreeProblem {
                 let near = -NEAR * (high - low);
                 // The row at `time` (`Phi(time)` and the first knot value's integral there), kept where it is
                 // near its bound.
-                let mut push = |time: f64, row: &[f64], first: f64, envelope: Option<Envelope>| {
-                    let mut position =
-                        self.start[j] + row.iter().zip(own).map(|(p, v)| p * v).sum::<f64>();
-                    if rate != 0.0 {
-                        position += rate * first;
-                    }
-                    let breach = sign * (position - bound);
-                    if breach >= near {
-                        rows.push(RangeRow {
-                            joint: j,
-                            quantity: Quantity::Position,
-                            time,
-                            row: row.to_vec(),
-                            breach,
-                            sign,
-                            envelope,
-                        });
-                    }
-                };
+                let mut push =
+                    |time: f64, row: &Arc<[f64]>, first: f64, envelope: Option<Envelope>| {
+                        let mut position =
+                            self.start[j] + row.iter().zip(own).map(|(p, v)| p * v).sum::<f64>();
+                        if rate != 0.0 {
+                            position += rate * first;
+                        }
+                        let breach = sign * (position - bound);
+                        if breach >= near {
+                            rows.push(RangeRow {
+                                joint: j,
+                                quantity: Quantity::Position,
+                                time,
+                                row: Arc::clone(row),
+                                breach,
+                                sign,
+                                envelope,
+                            });
+                        }
+                    };
                 // A highest point has u' < 0: sign * u' < 0 picks the high bound's extremes, and the low's.
                 let moving: Vec<(f64, f64)> = extremes
                     .iter()
@@ -145,8 +155,13 @@ impl TreeProblem {
                     let mut phi = vec![0.0; n];
                     basis.values_at(time, &mut phi);
                     let weight = 1.0 / slope.abs();
-                    let (row, first) = (integrals_at(basis, time), first_integral_at(basis, time));
-                    push(time, &row, first, Some(Envelope { phi, weight }));
+                    let row = integrals_at(basis, time).into();
+                    push(
+                        time,
+                        &row,
+                        first_integral_at(basis, time),
+                        Some(Envelope { phi, weight }),
+                    );
                 }
                 let spacing = self.duration / (self.intervals * per_interval.max(1)) as f64;
                 for (time, row, first) in &samples.rows {
