@@ -18,8 +18,10 @@ use std::cell::Cell;
 
 use nalgebra::{DMatrix, DVector};
 
+mod paired;
+
 use super::closed::Derivatives;
-use super::lanes::{Stages, STAGE_LANES};
+use super::lanes::{Lanes, Stages, STAGE_LANES};
 use super::PlanarTree;
 use crate::controls::basis::SplineBasis;
 use crate::controls::spline::{piece_value, Piece};
@@ -233,10 +235,16 @@ impl TreeControls<'_> {
     }
 
     /// `(r(T), theta(T))` alone by `steps` RK4 steps, [`TreeControls::fly`]'s `final_state` to the last bit
-    /// (what a line search's trial needs). The AVX2 build runs where the processor has it: a step's four lanes
-    /// in one register, the same operations in the same order (no fused multiply-adds), so the same bits as the
-    /// portable build.
+    /// (what a line search's trial needs). The AVX-512 build runs where the processor has it (two steps'
+    /// eight lanes in one register, [`paired`]), else the AVX2 one (a step's four lanes in one register): the
+    /// same operations in the same order (no fused multiply-adds), so the same bits as the portable build.
     pub fn fly_end(&self, steps: usize) -> Vec<f64> {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx512() {
+            #[allow(unsafe_code)]
+            // SAFETY: the processor supports AVX-512F, checked just above.
+            return unsafe { paired::fly_end_avx512(self, steps) };
+        }
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             #[allow(unsafe_code)]
@@ -294,9 +302,16 @@ impl TreeControls<'_> {
     }
 
     /// The flight's end by `steps` RK4 steps, with `theta(T)`'s exact gradient and (where `hessian`) Hessian; a
-    /// step's four stages' rate gradients (or jets) side by side. The AVX2 build runs where the processor has
-    /// it, with the same bits as the portable build (as [`TreeControls::fly_end`]'s).
+    /// step's four stages' rate gradients (or jets) side by side. The AVX-512 build (two steps' eight stages,
+    /// [`paired`]) or the AVX2 one runs where the processor has it, with the same bits as the portable build
+    /// (as [`TreeControls::fly_end`]'s).
     pub fn fly(&self, steps: usize, hessian: bool) -> TreeFlight {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx512() {
+            #[allow(unsafe_code)]
+            // SAFETY: the processor supports AVX-512F, checked just above.
+            return unsafe { paired::fly_avx512(self, steps, hessian) };
+        }
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             #[allow(unsafe_code)]
@@ -323,19 +338,7 @@ impl TreeControls<'_> {
         self.first_rates(&mut b.rates);
         for step in 0..steps {
             self.next_rates(&mut b.rates, step, h);
-            Self::stage_states(&mut b, r, h);
-            let (ws, momentum) = (&mut b.derivatives, self.momentum);
-            let rates = if hessian {
-                self.tree.rate_jet_into(ws, &b.r, &b.u, momentum)
-            } else {
-                self.tree.rate_gradient_into(ws, &b.r, &b.u, momentum)
-            };
-            theta += increment(rates, h);
-            let rows = StepRows::new(&dr, &b.rates.phi, h);
-            rows.add_gradient(gradient.as_mut_slice(), &ws.gradient);
-            if let Some(hess) = hess.as_mut() {
-                rows.add_hessian(hess.as_mut_slice(), k, &ws.hessian);
-            }
+            theta += self.derivative_step(&mut b, r, &dr, h, (&mut gradient, hess.as_mut()));
             simpson(r, h, &b.rates.u);
             simpson(&mut dr, h, &b.rates.phi);
         }
@@ -351,6 +354,33 @@ impl TreeControls<'_> {
             hessian: hess,
             energy: self.energy(),
         }
+    }
+
+    /// One step of the derivatives' flight from `r` (its rows `dr`) under the rates in `b`: the step's terms of
+    /// `theta(T)`'s gradient and (where there is one) Hessian added, `theta`'s increment returned.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined whole into the AVX2 build, the derivatives with it
+    fn derivative_step(
+        &self,
+        b: &mut StageBuffers,
+        r: &[f64],
+        dr: &[f64],
+        h: f64,
+        (gradient, hess): (&mut DVector<f64>, Option<&mut DMatrix<f64>>),
+    ) -> f64 {
+        Self::stage_states(b, r, h);
+        let (ws, momentum) = (&mut b.derivatives, self.momentum);
+        let rates = if hess.is_some() {
+            self.tree.rate_jet_into(ws, &b.r, &b.u, momentum)
+        } else {
+            self.tree.rate_gradient_into(ws, &b.r, &b.u, momentum)
+        };
+        let rows = StepRows::new(dr, &b.rates.phi, h);
+        rows.add_gradient(gradient.as_mut_slice(), (&ws.gradient, 0));
+        if let Some(hess) = hess {
+            rows.add_hessian(hess.as_mut_slice(), self.joints(), (&ws.hessian, 0));
+        }
+        increment(rates, h)
     }
 
     /// The motion at `samples` equally spaced times of `[0, T]`, each reached by RK4 steps of at most `T /
@@ -417,6 +447,13 @@ fn give_back(b: StageBuffers) {
 fn has_avx2() -> bool {
     static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+}
+
+/// Whether the processor has AVX-512F (asked once).
+#[cfg(target_arch = "x86_64")]
+fn has_avx512() -> bool {
+    static AVX512: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX512.get_or_init(|| std::arch::is_x86_feature_detected!("avx512f"))
 }
 
 /// [`TreeControls::fly_end`] compiled for AVX2.
@@ -494,15 +531,20 @@ impl<'a> StepRows<'a> {
         }
     }
 
-    /// Adds the step's `sum_s w_s grad g_s . [A_s; B_s]` (`g` the stages' rate gradients, `r` then `u`).
+    /// Adds the step's `sum_s w_s grad g_s . [A_s; B_s]` (`g` the stages' rate gradients, `r` then `u`, in
+    /// the lanes from `offset`: a step's own, or one of two steps' side by side).
     #[inline(always)]
     #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
-    fn add_gradient(&self, gradient: &mut [f64], g: &[Stages]) {
+    fn add_gradient<const N: usize>(
+        &self,
+        gradient: &mut [f64],
+        (g, offset): (&[Lanes<N>], usize),
+    ) {
         let k = g.len() / 2;
         for (j, columns) in gradient.chunks_exact_mut(self.v[0].len()).enumerate() {
             let mut c = [0.0; 4];
             for (l, &(by, shift, at, weight)) in self.stages.iter().enumerate() {
-                let (by_r, by_u) = (weight * g[j].0[l], weight * g[k + j].0[l]);
+                let (by_r, by_u) = (weight * g[j].0[offset + l], weight * g[k + j].0[offset + l]);
                 c[0] += by_r;
                 c[by] += by_r * shift;
                 c[at] += by_u;
@@ -512,13 +554,18 @@ impl<'a> StepRows<'a> {
     }
 
     /// Adds the step's `sum_s w_s [A_s; B_s]^T (hess g_s) [A_s; B_s]` to the blocks on and above the diagonal
-    /// of `hessian` (`k n x k n`, column by column; `hg` the stages' `2k x 2k` rate Hessians, `r` then `u`; the
-    /// flight mirrors the blocks at its end): block `(a, b)`'s `C` gains `w_s (g_{r_a r_b} d_s d_s^T + g_{r_a
-    /// u_b} d_s f_s^T + g_{u_a r_b} f_s d_s^T)` from each stage (`d_s`, `f_s` its rows' coordinates in `v`,
-    /// `g_uu = 0`).
+    /// of `hessian` (`k n x k n`, column by column; `hg` the stages' `2k x 2k` rate Hessians, `r` then `u`, in
+    /// the lanes from `offset`; the flight mirrors the blocks at its end): block `(a, b)`'s `C` gains `w_s
+    /// (g_{r_a r_b} d_s d_s^T + g_{r_a u_b} d_s f_s^T + g_{u_a r_b} f_s d_s^T)` from each stage (`d_s`, `f_s`
+    /// its rows' coordinates in `v`, `g_uu = 0`).
     #[inline(always)]
     #[allow(clippy::inline_always)] // inlined whole into the AVX2 builds
-    fn add_hessian(&self, hessian: &mut [f64], k: usize, hg: &[Stages]) {
+    fn add_hessian<const N: usize>(
+        &self,
+        hessian: &mut [f64],
+        k: usize,
+        (hg, offset): (&[Lanes<N>], usize),
+    ) {
         let n = self.v[0].len();
         let (d, two_k) = (k * n, 2 * k);
         for b in 0..k {
@@ -530,7 +577,11 @@ impl<'a> StepRows<'a> {
                 );
                 let mut c = [[0.0; 4]; 4];
                 for (l, &(by, shift, at, weight)) in self.stages.iter().enumerate() {
-                    let (rr, ru, ur) = (weight * rr.0[l], weight * ru.0[l], weight * ur.0[l]);
+                    let (rr, ru, ur) = (
+                        weight * rr.0[offset + l],
+                        weight * ru.0[offset + l],
+                        weight * ur.0[offset + l],
+                    );
                     // d_s = e_0 + shift e_by, f_s = e_at.
                     c[0][0] += rr;
                     c[0][by] += rr * shift;
@@ -620,28 +671,32 @@ mod tests {
             start_rates: &[],
             momentum: 0.15,
         };
-        // 37 steps straddle the knots.
+        // 37 steps straddle the knots; 1 and 37 leave the paired flight a last step alone.
         let bits = |q: Vec<f64>| q.into_iter().map(f64::to_bits).collect::<Vec<_>>();
-        for steps in [4, 37] {
-            // The end alone (the dispatched build, AVX2 where the processor has it, and the portable one) is
-            // the derivatives' flight's end to the last bit.
+        for steps in [1, 4, 37] {
+            // The end alone (the dispatched build, AVX-512 or AVX2 where the processor has it, the portable
+            // one and the paired one in the portable build) is the derivatives' flight's end to the last bit.
             let end = bits(controls.fly_end(steps));
             assert_eq!(end, bits(controls.fly_end_portable(steps)));
+            assert_eq!(end, bits(controls.fly_end_paired(steps)));
             assert_eq!(end, bits(controls.fly(steps, true).final_state));
-            // The derivatives' flight likewise, gradient and Hessian and all.
+            // The derivatives' flight likewise (the dispatched build and the paired one), gradient and Hessian
+            // and all.
             for hessian in [false, true] {
-                let (fast, portable) = (
+                let portable = controls.fly_portable(steps, hessian);
+                for fast in [
                     controls.fly(steps, hessian),
-                    controls.fly_portable(steps, hessian),
-                );
-                assert_eq!(bits(fast.final_state), bits(portable.final_state));
-                assert_eq!(
-                    bits(fast.gradient.as_slice().to_vec()),
-                    bits(portable.gradient.as_slice().to_vec())
-                );
-                let hessians = [fast.hessian, portable.hessian]
-                    .map(|h| h.map(|h| bits(h.as_slice().to_vec())));
-                assert_eq!(hessians[0], hessians[1]);
+                    controls.fly_paired(steps, hessian),
+                ] {
+                    assert_eq!(bits(fast.final_state), bits(portable.final_state.clone()));
+                    assert_eq!(
+                        bits(fast.gradient.as_slice().to_vec()),
+                        bits(portable.gradient.as_slice().to_vec())
+                    );
+                    let hessians = [&fast.hessian, &portable.hessian]
+                        .map(|h| h.as_ref().map(|h| bits(h.as_slice().to_vec())));
+                    assert_eq!(hessians[0], hessians[1]);
+                }
             }
             let theta = controls.fly_theta(steps).to_bits();
             assert_eq!(theta, controls.fly(steps, false).final_state[5].to_bits());
