@@ -343,15 +343,27 @@ impl TreeControls<'_> {
             simpson(&mut dr, h, &b.rates.phi);
         }
         give_back(b);
-        if let Some(hess) = hess.as_mut() {
+        self.ended(final_state, theta, gradient, hess)
+    }
+
+    /// The derivatives' flight that ended at `final_state`'s `r(T)` and `theta`, with `theta(T)`'s gradient and
+    /// the upper triangle of its Hessian (where there is one).
+    pub(super) fn ended(
+        &self,
+        mut final_state: Vec<f64>,
+        theta: f64,
+        gradient: DVector<f64>,
+        mut hessian: Option<DMatrix<f64>>,
+    ) -> TreeFlight {
+        if let Some(hess) = hessian.as_mut() {
             // The blocks below the diagonal, and the lower halves of the diagonal ones: exactly symmetric.
             hess.fill_lower_triangle_with_upper_triangle();
         }
-        final_state[k] = theta;
+        final_state[self.joints()] = theta;
         TreeFlight {
             final_state,
             gradient,
-            hessian: hess,
+            hessian,
             energy: self.energy(),
         }
     }

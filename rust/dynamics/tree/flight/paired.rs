@@ -153,17 +153,7 @@ impl TreeControls<'_> {
         }
         SPARE.with(|spare| spare.set(Some(p)));
         super::give_back(b);
-        if let Some(hess) = hess.as_mut() {
-            // The blocks below the diagonal, and the lower halves of the diagonal ones: exactly symmetric.
-            hess.fill_lower_triangle_with_upper_triangle();
-        }
-        final_state[k] = theta;
-        TreeFlight {
-            final_state,
-            gradient,
-            hessian: hess,
-            energy: self.energy(),
-        }
+        self.ended(final_state, theta, gradient, hess)
     }
 }
 
