@@ -202,10 +202,11 @@ class Replanner(ClosedLoop):
         :meth:`reference` itself, within the robot's hip and leg limits (a first-order lag's output is a
         running average of its input, so a command within a joint's range keeps the joint within it;
         :attr:`servo_lags` are the lags fitted so far). Every replan keeps this command within the ranges
-        itself (its robot's ``Limits.command_lead`` is the lags), so that the servos follow the plan to the
-        end; the clamp acts only on the first plan, on a joint whose target is on a bound (which a servo with
-        its command in range reaches only as ``t -> infinity``) and on a lag fitted since the plan in force
-        began. Without a lag it is the reference's ``(psi, l)``."""
+        itself (its robot's ``Limits.command_lead`` is the lags), and so does the first plan, led before the
+        flight, so that the servos follow the plan to the end; the clamp acts only on a plan in force without
+        the lead (a first plan no led motion was found for, or a replan that went without it), on a joint whose
+        target is on a bound (which a servo with its command in range reaches only as ``t -> infinity``) and on
+        a lag fitted since the plan in force began. Without a lag it is the reference's ``(psi, l)``."""
         out: tuple[float, float] = self._core.command(self._time("t", t))
         return out
 

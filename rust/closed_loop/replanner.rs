@@ -180,8 +180,10 @@ impl Replanner {
     /// The servos' position command `(psi, l)` at `t`: the plan in force led by the servos' lag,
     /// `r + tau r'`, within the hip's and the leg's limits (a first-order lag's output is a running average
     /// of its input, so a command within a joint's range keeps the joint within it). A replan holds the
-    /// command within them itself ([`command_lead`]); the clamp acts only on the first plan, planned without
-    /// the lead, on a joint whose target is on a bound, and on a lag fitted since the plan in force began.
+    /// command within them itself ([`command_lead`]), and so does the first plan, led before the flight; the
+    /// clamp acts only on a plan in force without the lead (a first plan no led motion was found for, or a
+    /// replan that went without it), on a joint whose target is on a bound, and on a lag fitted since the
+    /// plan in force began.
     /// Without a lag, the reference's `(psi, l)`.
     pub fn command(&self, t: f64) -> [f64; 2] {
         let [psi, l, u1, u2] = self.reference(t);
