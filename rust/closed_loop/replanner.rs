@@ -119,6 +119,25 @@ pub struct Tick {
 /// How [`Replanner::planned`] begins the reason of a replan that was refused (no motion meets its problem).
 const REFUSED: &str = "the replan was refused";
 
+/// A replan that put no plan in force: what the tick logs, its SQP iterations, and whether the tick's deadline
+/// stopped it (where it did not, the replan found nothing in the time it had).
+struct Unplanned {
+    status: Status,
+    iterations: usize,
+    due: bool,
+}
+
+impl Unplanned {
+    /// A replan that found nothing it could put in force, for the reason `why`, after `iterations`.
+    fn kept(why: impl Into<String>, iterations: usize) -> Self {
+        Self {
+            status: Status::Kept(why.into()),
+            iterations,
+            due: false,
+        }
+    }
+}
+
 /// The names of a measurement's six values, in order.
 const MEASURED: [&str; 6] = ["psi", "l", "theta", "psi_rate", "l_rate", "theta_rate"];
 
@@ -304,7 +323,7 @@ impl Replanner {
         let mut found = self.planned(t, problem, deadline);
         // No tick proves that no led motion exists (the deadline leaves the proof out): a led replan that
         // found nothing with time left is taken as one.
-        let failed = matches!(&found, Err((Status::Kept(why), _)) if !why.contains("deadline"))
+        let failed = matches!(&found, Err(Unplanned { due: false, .. }))
             && deadline.is_none_or(|d| Instant::now() < d);
         let unled = |p: &Problem| p.robot.limits.command_lead.is_none();
         let first = self.horizon.segments().len() == 1;
@@ -313,6 +332,7 @@ impl Replanner {
             unled.robot.limits.command_lead = None;
             found = self.planned(t, &unled, deadline);
         }
+        let found = found.map_err(|u| (u.status, u.iterations));
         self.horizon.settle(found, began, self.settings.budget)
     }
 
@@ -325,7 +345,7 @@ impl Replanner {
         t: f64,
         problem: &Problem,
         deadline: Option<Instant>,
-    ) -> std::result::Result<(Segment, usize), (Status, usize)> {
+    ) -> std::result::Result<(Segment, usize), Unplanned> {
         problem.validate().map_err(refused)?;
         let initial = self
             .horizon
@@ -363,7 +383,10 @@ impl Replanner {
                 } else {
                     "the replan did not converge".into()
                 };
-                Err((Status::Kept(why), iterations))
+                Err(Unplanned {
+                    due,
+                    ..Unplanned::kept(why, iterations)
+                })
             }
             Ending::Stalled => self.rescued(t, problem, &initial, (iterations, deadline)),
         }
@@ -379,7 +402,7 @@ impl Replanner {
         problem: &Problem,
         initial: &[f64],
         (iterations, deadline): (usize, Option<Instant>),
-    ) -> std::result::Result<(Segment, usize), (Status, usize)> {
+    ) -> std::result::Result<(Segment, usize), Unplanned> {
         let polish = &self.settings.polish;
         let mut spent = iterations;
         let leash = deadline
@@ -407,10 +430,13 @@ impl Replanner {
                 let why = format!(
                     "the replan stalled and its {name} reached the deadline after {spent} SQP iterations"
                 );
-                return Err((Status::Kept(why), spent));
+                return Err(Unplanned {
+                    due: true,
+                    ..Unplanned::kept(why, spent)
+                });
             }
         }
-        Err((Status::Kept("the replan did not converge".into()), spent))
+        Err(Unplanned::kept("the replan did not converge", spent))
     }
 }
 
@@ -436,8 +462,8 @@ fn led(problem: &Problem, params: &[f64], polish: &PolishSettings) -> Option<Seg
 
 /// A replan refused by the core, as the tick logs it (a `map_err` hands the error over by value).
 #[allow(clippy::needless_pass_by_value)]
-fn refused(e: HoprsError) -> (Status, usize) {
-    (Status::Kept(format!("{REFUSED} ({e})")), 0)
+fn refused(e: HoprsError) -> Unplanned {
+    Unplanned::kept(format!("{REFUSED} ({e})"), 0)
 }
 
 /// The plan `params` of `planner`'s problem from `t`, to put in force; what to log where it is not a spline
@@ -447,13 +473,9 @@ fn in_force(
     planner: &Planner,
     params: Vec<f64>,
     iterations: usize,
-) -> std::result::Result<Segment, (Status, usize)> {
-    Segment::new(t, planner, params).map_err(|_| {
-        (
-            Status::Kept("the replan is not a spline plan".into()),
-            iterations,
-        )
-    })
+) -> std::result::Result<Segment, Unplanned> {
+    Segment::new(t, planner, params)
+        .map_err(|_| Unplanned::kept("the replan is not a spline plan", iterations))
 }
 
 /// The servos' lags as the replans' command leads (`Limits::command_lead`): `None` without a lag, and no
