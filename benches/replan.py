@@ -10,7 +10,8 @@ and ``docs/figures/replan_flight.png`` (the last robot's flight with seed 0). Th
 of 0.25-0.6 s, a takeoff rate of 0.3 rad/s, true lags of 5-20 ms believed 20% short, loops of 200-1000 Hz with a
 budget of one tick: the landing, the ticks that came late (by the wall clock, and by the tick's own CPU time),
 those that kept the plan in force and the tick's time (median, p99).
-Run: ``python benches/replan.py [--core 0] [--seeds 3] [--hops] [--robots heavy_thigh.xml] [--out docs/figures]``."""
+The replans' RK4 error against their steps (``--rk4``), what ``hoprs.Replanner``'s default ``rk4_steps`` rests on.
+Run: ``python benches/replan.py [--core 0] [--seeds 3] [--hops | --rk4] [--robots heavy_thigh.xml] [--out docs/figures]``."""
 
 from __future__ import annotations
 
@@ -30,6 +31,10 @@ from hoprs.plotting import flight_figure, new_figure, save
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 ROBOTS = ("paper_20kg.xml", "paper_20kg_planar.xml", "heavy_thigh.xml")
+# A hop's target: the hopper's leg strokes 0 to 0.15 m, and a target on a range's end is one a lagging servo
+# whose command keeps within the range reaches only as t -> infinity (as in benches/hop_servos.py).
+TARGET = (-0.4, 0.15, 0.1)
+TARGETS = {"hopper.xml": (-0.4, 0.1, 0.1)}
 
 
 def mistaken(name: str, **problem: object) -> hoprs.Problem:
@@ -128,7 +133,7 @@ def hops(seeds: int, robots: tuple[str, ...]) -> None:
     )
     for name in robots:
         for duration in (0.25, 0.4, 0.6):
-            problem = mistaken(name, duration=duration, target=(-0.4, 0.15, 0.1))
+            problem = mistaken(name, duration=duration, target=TARGETS.get(name, TARGET))
             plan = hoprs.optimize(problem)
             for lag in (0.005, 0.01, 0.02):
                 for rate in (200.0, 500.0, 1000.0):
@@ -158,18 +163,43 @@ def hops(seeds: int, robots: tuple[str, ...]) -> None:
                     )
 
 
+def rk4(robots: tuple[str, ...]) -> None:
+    """The error of a replan's ``theta(T)`` against its fixed RK4 steps: each hop's first plan flown with that
+    many steps against 2,000. The knots are uniform over the flight, so the error depends on the steps per
+    knot interval, not on the flight's length."""
+    print()
+    print("theta(T) of a hop's first plan, fixed RK4 steps against 2,000 (rad); 5 knot intervals")
+    counts = (10, 15, 20, 30, 50)
+    print(f"{'robot':22} {'T [s]':>6} " + " ".join(f"{n:>8}" for n in counts))
+    for name in robots:
+        for duration in (0.25, 0.4, 0.6):
+            problem = mistaken(name, duration=duration, target=TARGETS.get(name, TARGET))
+            plan = hoprs.optimize(problem)
+
+            def theta(steps: int, problem: hoprs.Problem = problem, plan: hoprs.Result = plan) -> float:
+                flown = dataclasses.replace(problem, rk4_steps=steps, rk4_tolerance=None)
+                return float(hoprs.simulate(flown, plan.params).final_state[2])
+
+            exact = theta(2000)
+            errors = " ".join(f"{abs(theta(n) - exact):8.1e}" for n in counts)
+            print(f"{name:22} {duration:6.2f} {errors}", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--core", type=int, default=0, help="the one core to run on (-1: any)")
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--hops", action="store_true", help="real hops only, not the tutorial's flight")
+    parser.add_argument("--rk4", action="store_true", help="the replans' RK4 error against their steps only")
     parser.add_argument("--robots", nargs="+", default=list(ROBOTS), help="the robots of examples/ to fly")
     parser.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "docs" / "figures"))
     args = parser.parse_args()
     if args.core >= 0 and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {args.core})
     print(f"hoprs {hoprs.__version__}, {platform.machine()}, {os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}")
-    if args.hops:
+    if args.rk4:
+        rk4(tuple(args.robots))
+    elif args.hops:
         hops(args.seeds, tuple(args.robots))
     else:
         tutorial(args.seeds, Path(args.out))

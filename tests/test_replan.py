@@ -211,3 +211,21 @@ def test_a_replan_starts_the_joints_on_the_reference_or_where_measured(plan: hop
     assert measuring.step(1.0, **seen).replanned
     assert measuring.plan.problem.start == pytest.approx((seen["psi"], seen["l"], seen["theta"]), abs=1e-15)
     assert measuring.plan.problem.start_controls == pytest.approx(ref[2:], abs=1e-15)
+
+
+@pytest.mark.parametrize("intervals", [5, 8])
+def test_the_replans_default_rk4_steps_keep_theta_far_below_a_sensors_noise(intervals: int) -> None:
+    # A replan's knots are uniform over the flight left: four RK4 steps per interval, whatever its length.
+    problem = hoprs.Problem(duration=0.4, intervals=intervals, target=(-0.4, 0.15, 0.1))
+    plan = hoprs.optimize(problem, seed=0)
+    rp = hoprs.Replanner(problem, rate=500.0, plan=plan, budget=None)
+    assert rp.rk4_steps == 4 * intervals
+
+    def theta(steps: int) -> float:
+        flown = dataclasses.replace(problem, rk4_steps=steps, rk4_tolerance=None)
+        return float(hoprs.simulate(flown, plan.params).final_state[2])
+
+    exact = theta(4000)
+    error, finer = abs(theta(rp.rk4_steps) - exact), abs(theta(2 * rp.rk4_steps) - exact)
+    assert error < 1e-6  # a hundredth of a sensor's noise of 1e-4 rad
+    assert 12.0 < error / finer < 20.0  # RK4's fourth order: twice the steps, 16 times less error

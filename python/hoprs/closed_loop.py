@@ -14,6 +14,11 @@ from typing_extensions import Self
 from .config import checked_int
 from .hop import checked_nonnegative, checked_positive
 
+#: A :class:`hoprs.Replanner`'s RK4 steps per knot interval where ``rk4_steps`` is not given: the knots are
+#: uniform over the flight left, so the error of ``theta(T)`` depends on the steps per interval alone, not on
+#: the flight's length (four: 2.3-2.8e-7 rad with 5 intervals on the robots of examples/, ``benches/replan.py --rk4``).
+REPLAN_STEPS_PER_INTERVAL = 4
+
 __all__ = ["Tick"]
 
 
@@ -64,7 +69,7 @@ class ClosedLoop:
         hold: float | None,
         tolerance: float,
         joints: str,
-        rk4_steps: int,
+        rk4_steps: int | None,
         servo_lag: float,
         fit_lag: bool,
         search: bool,
@@ -76,7 +81,11 @@ class ClosedLoop:
             budget = 1.0 / self.rate
         self.budget = None if budget is None else checked_positive("budget", budget)
         self.hold = max(10.0 / self.rate, 0.05 * duration) if hold is None else checked_positive("hold", hold)
-        self.rk4_steps = checked_int("rk4_steps", rk4_steps, intervals, 10_000_000)
+        self.rk4_steps = (
+            REPLAN_STEPS_PER_INTERVAL * intervals
+            if rk4_steps is None
+            else checked_int("rk4_steps", rk4_steps, intervals, 10_000_000)
+        )
         if (
             isinstance(tolerance, bool)
             or not isinstance(tolerance, (int, float))

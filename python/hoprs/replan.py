@@ -62,9 +62,10 @@ class Replanner(ClosedLoop):
     which the plan in force is held to the end (default 5% of the flight, at least ten ticks: closer to the
     end a small correction of the attitude asks for fast joints, which the servos' lag then spoils; on
     ``examples/heavy_thigh.xml`` behind a 10 ms lag, replanning down to 50 ms left ends the joints 1e-2 off
-    their targets, down to 250 ms left 7e-4). ``rk4_steps`` are the replans' fixed RK4 steps (50: an error
-    near 1e-8 rad, SPEC "Structure worth exploiting", far below any sensor's noise, at a quarter of the
-    time of 200). Measured joint positions within
+    their targets, down to 250 ms left 7e-4). ``rk4_steps`` are the replans' fixed RK4 steps (default four per knot
+    interval, 20 for the default 5: `theta(T)` within 2.3-2.8e-7 rad of a 2,000-step flight on the robots of
+    ``examples/``, whatever the flight's length, ``python benches/replan.py --rk4``; 400 times below a
+    sensor's noise of 1e-4, and a replan 0.74x the time it takes with 50 steps). Measured joint positions within
     ``tolerance`` of a hip or leg limit are taken as on it; farther outside they are refused.
 
     ``joints`` says where a replan starts the hip and the leg. ``"reference"`` (the default): where the plan in
@@ -104,7 +105,7 @@ class Replanner(ClosedLoop):
         hold: float | None = None,
         tolerance: float = 1e-3,
         joints: str = "reference",
-        rk4_steps: int = 50,
+        rk4_steps: int | None = None,
         servo_lag: float = 0.0,
         fit_lag: bool = True,
         iterations: int | None = None,
