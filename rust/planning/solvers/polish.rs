@@ -155,6 +155,8 @@ fn polish_within(
     }
     let polisher = Polisher::new(planner, settings, deadline);
     let mut x = DVector::from_column_slice(start);
+    // `q(T)` and the limits' violation at `x` where the line search that found `x` computed them.
+    let mut known: Option<(Vector3<f64>, Option<f64>)> = None;
     let mut rho = 1.0;
     let mut iterations = 0;
     let mut stalled = false;
@@ -164,7 +166,10 @@ fn polish_within(
         if let Some(known) = joins(x.as_slice()).filter(|_| iterations > 0) {
             return Ok((Outcome::Joined(known), false));
         }
-        let q = planner.final_state(x.as_slice())?;
+        let (q, known_violation) = match known.take() {
+            Some(found) => found,
+            None => (planner.final_state(x.as_slice())?, None),
+        };
         let Derivatives {
             jacobian: a,
             theta_hessian,
@@ -174,7 +179,7 @@ fn polish_within(
         let constraints = polisher.constraints(&x);
         let first = first_order(&a, &g, &constraints);
         // The exact violation at `x` once: the check and the line search's merit at `x` both need it.
-        let violation = polisher.violation(&x);
+        let violation = known_violation.unwrap_or_else(|| polisher.violation(&x));
         let check = polisher.check(violation, &c, &g, &first);
         let now = Instant::now();
         longest = longest.max(now - began);
@@ -198,10 +203,25 @@ fn polish_within(
         let recut =
             |trial: &DVector<f64>| polisher.recut(&x, trial, &a, &c, &g, &w, &first, &constraints);
         match polisher.line_search(&x, violation, &p, &a, &c, &g, rho, recut)? {
-            Some(next) => x = next,
+            Some(Trial {
+                x: next,
+                q,
+                violation,
+            }) => {
+                x = next;
+                known = Some((q, violation));
+            }
             None => stalled = true,
         }
     }
+}
+
+/// A point the line search accepted, with what it computed there: `q(T)`, and the limits' exact violation
+/// where the merit needed it.
+struct Trial {
+    x: DVector<f64>,
+    q: Vector3<f64>,
+    violation: Option<f64>,
 }
 
 /// The polish of `planner`'s problem: its energy, its terminal condition and its limits, and the
@@ -258,11 +278,6 @@ impl<'a> Polisher<'a> {
             None => x.dot(&(&self.h * x)),
             Some(_) => self.planner.energy(x.as_slice()),
         }
-    }
-
-    /// `q(T) - q_f` at `x`.
-    fn residual(&self, x: &DVector<f64>) -> Result<Vector3<f64>> {
-        Ok(self.planner.final_state(x.as_slice())? - self.target)
     }
 
     /// The limits' exact violation at `x`, the pinned slopes at the ends included.
@@ -453,11 +468,28 @@ impl<'a> Polisher<'a> {
         g: &DVector<f64>,
         rho: f64,
         recut: impl Fn(&DVector<f64>) -> Option<DVector<f64>>,
-    ) -> Result<Option<DVector<f64>>> {
+    ) -> Result<Option<Trial>> {
         let merit_with = |x: &DVector<f64>, c: &DVector<f64>, violation: f64| {
             self.energy(x) + rho * (c.lp_norm(1) + violation)
         };
-        let merit = |x: &DVector<f64>, c: &DVector<f64>| merit_with(x, c, self.violation(x));
+        // A point: its `q(T)`, its residual `c`, and its violation once the merit asks for it.
+        let at = |x: DVector<f64>| -> Result<(Trial, DVector<f64>)> {
+            let q = self.planner.final_state(x.as_slice())?;
+            let c = DVector::from_column_slice((q - self.target).as_slice());
+            Ok((
+                Trial {
+                    x,
+                    q,
+                    violation: None,
+                },
+                c,
+            ))
+        };
+        let merit = |t: &mut Trial, c: &DVector<f64>| {
+            let violation = self.violation(&t.x);
+            t.violation = Some(violation);
+            merit_with(&t.x, c, violation)
+        };
         let here = merit_with(x, c, violation);
         let slope_along = |p: &DVector<f64>| g.dot(p) - rho * (c.lp_norm(1) + violation);
         let mut p = p.clone();
@@ -479,9 +511,8 @@ impl<'a> Polisher<'a> {
                 self.due.set(true);
                 return Ok(None);
             }
-            let trial = x + &p * alpha;
-            let ct = DVector::from_column_slice(self.residual(&trial)?.as_slice());
-            if below_rounding(slope) || merit(&trial, &ct) <= here + 1e-4 * alpha * slope {
+            let (mut trial, ct) = at(x + &p * alpha)?;
+            if below_rounding(slope) || merit(&mut trial, &ct) <= here + 1e-4 * alpha * slope {
                 accepted = Some(trial);
                 break;
             }
@@ -494,9 +525,8 @@ impl<'a> Polisher<'a> {
                         .lu()
                         .solve(&ct)
                         .unwrap_or_else(|| ct.clone());
-                let corrected = &trial - correction;
-                let cc = DVector::from_column_slice(self.residual(&corrected)?.as_slice());
-                if merit(&corrected, &cc) <= here + 1e-4 * slope {
+                let (mut corrected, cc) = at(&trial.x - correction)?;
+                if merit(&mut corrected, &cc) <= here + 1e-4 * slope {
                     accepted = Some(corrected);
                     break;
                 }
@@ -504,16 +534,16 @@ impl<'a> Polisher<'a> {
                 let projected = self
                     .settings
                     .limit_corrections
-                    .then(|| self.onto_limits(&corrected, a, &cc))
+                    .then(|| self.onto_limits(&corrected.x, a, &cc))
                     .flatten();
                 if let Some(projected) = projected {
-                    let cp = DVector::from_column_slice(self.residual(&projected)?.as_slice());
-                    if merit(&projected, &cp) <= here + 1e-4 * slope {
+                    let (mut projected, cp) = at(projected)?;
+                    if merit(&mut projected, &cp) <= here + 1e-4 * slope {
                         accepted = Some(projected);
                         break;
                     }
                 }
-                full.get_or_insert(trial);
+                full.get_or_insert(trial.x);
             } else if alpha == RECUT_BELOW {
                 // A step halved twice that breaks the limits still is one the rows at `x` misjudge: the
                 // step re-solved with the rows of the extremes the full step breaks, searched from its
@@ -530,7 +560,7 @@ impl<'a> Polisher<'a> {
         // A step that does not move `x` (halved into rounding) is no step: the point is then as good as the
         // linearisation can tell, so the polish stops there.
         let floor = f64::EPSILON * (1.0 + x.amax());
-        Ok(accepted.filter(|t| (t - x).amax() > floor))
+        Ok(accepted.filter(|t| (&t.x - x).amax() > floor))
     }
 }
 
