@@ -43,6 +43,13 @@ pub struct PolishSettings {
     /// flat extreme grows a second hump or the leg starts a hair from its bound, where the polish stalled
     /// without them; a plan's polish, from a search's best, is left as it was.
     pub limit_corrections: bool,
+    /// True: the polish ends where an iteration's check finds every residual at its tolerance. False: also at
+    /// the point a step reaches from a point whose KKT residual already met its tolerance, where the terminal
+    /// residual and the limits' exact violation the line search computed there meet theirs, without the
+    /// derivatives and multipliers there (the step is then Newton's near its solution, and those would only
+    /// confirm it). A replan saves that last evaluation, a fifth of a tick's four iterations; the multipliers,
+    /// active limits and KKT residual it reports are then those of the point before.
+    pub last_step_checked: bool,
 }
 
 impl Default for PolishSettings {
@@ -52,6 +59,7 @@ impl Default for PolishSettings {
             kkt_tolerance: 1e-10,
             max_iterations: 100,
             limit_corrections: false,
+            last_step_checked: true,
         }
     }
 }
@@ -67,9 +75,10 @@ pub struct Polished {
     pub final_state: Vector3<f64>,
     /// The multipliers `nu` of `q(T) = q_f`, with `grad E + A^T nu + G^T mu = 0` at the optimum.
     pub multipliers: Vector3<f64>,
-    /// The limits active at the returned point, with their multipliers `mu >= 0`.
+    /// The limits active at the returned point, with their multipliers `mu >= 0` (as `kkt_residual`).
     pub active: Vec<ActiveLimit>,
-    /// `max |grad E + A^T nu + G^T mu|` at the returned point.
+    /// `max |grad E + A^T nu + G^T mu|` at the returned point (at the point before it where its last step
+    /// was not checked, [`PolishSettings::last_step_checked`]).
     pub kkt_residual: f64,
     /// The largest amount by which a limit is broken at the returned point (0 where all hold).
     pub violation: f64,
@@ -208,6 +217,10 @@ fn polish_within(
                 q,
                 violation,
             }) => {
+                if let Some(done) = polisher.unchecked_end(q, violation, &check) {
+                    let polished = polisher.polished(&next, q, &first, &done, iterations);
+                    return Ok((Outcome::Polished(polished), false));
+                }
                 x = next;
                 known = Some((q, violation));
             }
@@ -247,6 +260,8 @@ struct Polisher<'a> {
 struct Check {
     /// `max |grad E + A^T nu + G^T mu|`.
     kkt: f64,
+    /// True when `kkt` meets its tolerance.
+    kkt_met: bool,
     /// The largest amount by which a limit is broken.
     worst: f64,
     /// True when the residuals meet their tolerances.
@@ -278,6 +293,15 @@ impl<'a> Polisher<'a> {
             None => x.dot(&(&self.h * x)),
             Some(_) => self.planner.energy(x.as_slice()),
         }
+    }
+
+    /// The point `x` as a line search's trial: its `q(T)` and its terminal residual, its violation left for
+    /// the merit to compute where it needs it.
+    fn trial(&self, x: DVector<f64>) -> Result<(Trial, DVector<f64>)> {
+        let q = self.planner.final_state(x.as_slice())?;
+        let c = DVector::from_column_slice((q - self.target).as_slice());
+        let violation = None;
+        Ok((Trial { x, q, violation }, c))
     }
 
     /// The limits' exact violation at `x`, the pinned slopes at the ends included.
@@ -316,14 +340,35 @@ impl<'a> Polisher<'a> {
         // The rows leave out extremes beside a pinned end (`LimitSet::constraints`); the exact violation
         // counts them, so that no motion is called converged while one breaks a limit.
         let worst = first.worst.max(violation);
+        let kkt_met = kkt <= self.kkt_tolerance * g.amax().max(1.0);
         let converged = c.amax() <= self.settings.constraint_tolerance
             && worst <= self.settings.constraint_tolerance
-            && kkt <= self.kkt_tolerance * g.amax().max(1.0);
+            && kkt_met;
         Check {
             kkt,
+            kkt_met,
             worst,
             converged,
         }
+    }
+
+    /// The check of the point a step reached from a point whose check was `before`, where the polish may end
+    /// there unchecked ([`PolishSettings::last_step_checked`]): the KKT residual met before the step, and the
+    /// new point's terminal residual (from its `q(T)`) and exact `violation` (where the line search computed
+    /// it) within the tolerance. The exact violation, not the rows at the point before, says every limit holds.
+    fn unchecked_end(
+        &self,
+        q: Vector3<f64>,
+        violation: Option<f64>,
+        before: &Check,
+    ) -> Option<Check> {
+        let tolerance = self.settings.constraint_tolerance;
+        let violation = violation.filter(|_| !self.settings.last_step_checked && before.kkt_met)?;
+        ((q - self.target).amax() <= tolerance && violation <= tolerance).then_some(Check {
+            worst: violation,
+            converged: true,
+            ..*before
+        })
     }
 
     /// The polished motion `x`, whose final state is `q`.
@@ -472,19 +517,7 @@ impl<'a> Polisher<'a> {
         let merit_with = |x: &DVector<f64>, c: &DVector<f64>, violation: f64| {
             self.energy(x) + rho * (c.lp_norm(1) + violation)
         };
-        // A point: its `q(T)`, its residual `c`, and its violation once the merit asks for it.
-        let at = |x: DVector<f64>| -> Result<(Trial, DVector<f64>)> {
-            let q = self.planner.final_state(x.as_slice())?;
-            let c = DVector::from_column_slice((q - self.target).as_slice());
-            Ok((
-                Trial {
-                    x,
-                    q,
-                    violation: None,
-                },
-                c,
-            ))
-        };
+        let at = |x: DVector<f64>| self.trial(x);
         let merit = |t: &mut Trial, c: &DVector<f64>| {
             let violation = self.violation(&t.x);
             t.violation = Some(violation);
@@ -652,5 +685,66 @@ mod tests {
         ];
         let p = polish(&planner, &start, &PolishSettings::default()).unwrap();
         assert!(p.converged && p.iterations < 30, "{p:?}");
+    }
+
+    #[test]
+    fn a_polish_that_ends_unchecked_ends_at_a_point_its_check_certifies() {
+        // The paper's task with its leg's stroke past its ends cut by half, so that a limit is active (the polish
+        // of an active extreme converges more slowly than the terminal rows): ended unchecked, the point
+        // meets the target and every limit, and the check there (a polish from it) finds the optimum at
+        // once, with no step.
+        let free = Planner::new(Problem::default()).unwrap();
+        let start = [-0.05, -0.25, -0.25, -0.2, 0.3, 0.1, 0.0, -0.2];
+        let free_optimum = polish(&free, &start, &PolishSettings::default()).unwrap();
+        let swing = free.trajectory(&free_optimum.params, 2001).unwrap();
+        let highest = swing.q.iter().fold(f64::MIN, |h, q| h.max(q.y));
+        let mut problem = Problem::default();
+        let ends = problem.start.y.max(problem.target.y);
+        assert!(
+            highest > ends + 0.01,
+            "the leg strokes past its ends: {highest} {ends}"
+        );
+        problem.robot.limits.leg = Some((-1.0, ends + 0.5 * (highest - ends)));
+        let planner = Planner::new(problem).unwrap();
+        let limits = planner.limit_set().unwrap();
+        let optimum = polish(&planner, &free_optimum.params, &PolishSettings::default()).unwrap();
+        assert!(
+            optimum.converged && !optimum.active.is_empty(),
+            "{optimum:?}"
+        );
+        let checked = PolishSettings {
+            constraint_tolerance: 1e-9,
+            kkt_tolerance: 1e-6,
+            limit_corrections: true,
+            ..PolishSettings::default()
+        };
+        let unchecked = PolishSettings {
+            last_step_checked: false,
+            ..checked
+        };
+        let mut ended_unchecked = 0;
+        for k in 0..8 {
+            // As a replan's: the optimum of the same task with its body's target moved a little.
+            let mut moved = planner.problem().clone();
+            moved.target.z += 2e-3 * (f64::from(k) * 0.9).sin();
+            let moved = Planner::new(moved).unwrap();
+            let a = polish(&moved, &optimum.params, &checked).unwrap();
+            let b = polish(&moved, &optimum.params, &unchecked).unwrap();
+            assert!(
+                a.converged && b.converged && b.iterations <= a.iterations,
+                "{a:?} {b:?}"
+            );
+            assert!((b.final_state - moved.problem().target).amax() <= 1e-9);
+            assert!(b.violation <= 1e-9 && limits.violation(&b.params) <= 1e-9);
+            let again = polish(&moved, &b.params, &checked).unwrap();
+            assert!(again.converged && again.iterations == 0, "{again:?}");
+            assert!((again.energy - a.energy).abs() < 1e-9 * a.energy);
+            // The same steps to the same point, the last check left out: the residual reported is the one
+            // before the last step.
+            assert_eq!(b.params, a.params);
+            ended_unchecked += usize::from(b.kkt_residual > a.kkt_residual);
+        }
+        // Not a vacuous check: one of these polishes (k = 6) ended before its last check.
+        assert!(ended_unchecked >= 1, "{ended_unchecked}");
     }
 }
