@@ -103,7 +103,6 @@ def test_a_trees_problem_given_to_a_two_joint_function_says_where_it_goes() -> N
     calls = [
         lambda: hoprs.plan_many(problem, [(0.0, 0.0, 0.0)]),  # type: ignore[arg-type]
         lambda: hoprs.simulate(problem, np.zeros(8)),  # type: ignore[arg-type]
-        lambda: hoprs.Replanner(problem, rate=100.0),  # type: ignore[arg-type]
         lambda: hoprs.shortest_duration(problem),  # type: ignore[arg-type]
     ]
     for call in calls:

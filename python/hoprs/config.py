@@ -376,7 +376,8 @@ def two_joint(problem: Any, name: str = "problem") -> Problem:
     if isinstance(problem.robot, PlanarTree):
         raise TypeError(
             f"{name} is a planar tree's (its robot is a hoprs.PlanarTree): this takes a hoprs.Robot's problem; a "
-            "tree is planned by hoprs.optimize, batched by hoprs.plan_trees and replanned by hoprs.TreeReplanner"
+            "tree is planned by hoprs.optimize, batched by hoprs.plan_trees and replanned by hoprs.Replanner (a "
+            "hoprs.TreeReplanner)"
         )
     return problem
 

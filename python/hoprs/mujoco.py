@@ -435,8 +435,8 @@ def fly(
     and ``bandwidth`` are :func:`replay`'s; the step is made to divide the tick as well. The replanner is
     stepped in place: its :attr:`~hoprs.Replanner.log` is the flight's.
 
-    A :class:`hoprs.TreeReplanner` flies its tree by :func:`hoprs.mujoco_tree.fly_tree` (``hip`` and ``leg`` not
-    given)."""
+    A :class:`hoprs.TreeReplanner` (which :class:`hoprs.Replanner` makes of a tree's problem) flies its tree by
+    :func:`hoprs.mujoco_tree.fly_tree` (``hip`` and ``leg`` not given)."""
     if isinstance(replanner, TreeReplanner):
         if hip is not None or leg is not None:
             raise TypeError("hip and leg name the two-joint robot's joints; a tree's are found by name")

@@ -37,6 +37,7 @@ not put in force.
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -46,6 +47,9 @@ from .closed_loop import ClosedLoop, Tick, measured
 from .config import Problem, checked_int, two_joint
 from .planning import POLISHED_SWARM, optimize, warm_only
 from .results import Result
+from .tree import PlanarTree
+from .tree_planning import TreeProblem, TreeResult
+from .tree_replan import TreeReplanner
 
 __all__ = ["Replanner", "Tick"]
 
@@ -92,14 +96,31 @@ class Replanner(ClosedLoop):
 
     A ``rate``, ``budget``, ``hold``, ``tolerance``, ``joints``, ``rk4_steps``, ``servo_lag`` or
     ``iterations`` out of range raises ``ValueError`` naming it (``TypeError`` for a ``fit_lag`` or ``search``
-    that is not a bool)."""
+    that is not a bool).
+
+    A planar tree's problem (a :class:`hoprs.TreeProblem`, or a :class:`Problem` whose robot is a
+    :class:`hoprs.PlanarTree`) makes a :class:`hoprs.TreeReplanner` with the same arguments instead (``plan``
+    then a :class:`hoprs.TreeResult`, ``iterations`` up to 150, and ``fit_masses``, the tree's setting, True
+    where not given): ``hoprs.Replanner(problem, ...)`` is a closed loop for any robot, and
+    :func:`hoprs.mujoco.fly` flies either. A ``fit_masses`` given for a two-joint robot raises ``TypeError``
+    (its replanner fits no masses)."""
+
+    def __new__(cls, problem: Any = None, *args: Any, **settings: Any) -> Any:
+        # A tree's measurement, reference and plans have k joints (TreeReplanner's docstring says why it is a
+        # class of its own); returning one here, not an instance of cls, skips Replanner.__init__.
+        tree = isinstance(problem, TreeProblem) or (
+            isinstance(problem, Problem) and isinstance(problem.robot, PlanarTree)
+        )
+        if tree:
+            return TreeReplanner(problem, *args, **settings)
+        return super().__new__(cls)
 
     def __init__(
         self,
-        problem: Problem,
+        problem: Problem | Problem[PlanarTree] | TreeProblem,
         rate: float = 200.0,
         *,
-        plan: Result | None = None,
+        plan: Result | TreeResult | None = None,
         budget: float | None = -1.0,
         hold: float | None = None,
         tolerance: float = 1e-3,
@@ -109,8 +130,14 @@ class Replanner(ClosedLoop):
         fit_lag: bool = True,
         iterations: int | None = None,
         search: bool = True,
+        fit_masses: bool | None = None,
     ) -> None:
-        two_joint(problem)
+        problem = two_joint(problem)
+        if fit_masses is not None:
+            raise TypeError(
+                "fit_masses is a planar tree's setting (hoprs.TreeReplanner fits its links' masses to the ticks); "
+                "a hoprs.Robot's replanner fits none: leave it out"
+            )
         if problem.basis != "spline":
             raise ValueError(
                 f'problem.basis must be "spline" to replan (a replan starts from the current control), '

@@ -8,7 +8,9 @@ fitted from the ticks).
 
 A class of its own rather than :class:`hoprs.Replanner` taking a tree: a tree's measurement is a joint per
 name (``joints=``, ``joint_rates=``), its reference and command are arrays of ``k`` joints, and its plans are
-:class:`hoprs.TreeResult`; the two-joint API (``psi=``, ``l=``, tuples of four) stays as it is.
+:class:`hoprs.TreeResult`; the two-joint API (``psi=``, ``l=``, tuples of four) stays as it is. But
+``hoprs.Replanner(problem, ...)`` with a tree's problem makes one, with the same arguments, so that one call
+makes the closed loop of any robot.
 """
 
 from __future__ import annotations
