@@ -8,7 +8,8 @@
 //! Horner's rule and the result is classical RK4 to rounding.
 //!
 //! The arithmetic is written without fused multiply-adds and in a fixed order, so the SIMD builds chosen at
-//! run time (AVX-512, AVX2) and the portable one give bit-identical results.
+//! run time (AVX-512, AVX2; capped by `HOPRS_SIMD`, [`crate::dynamics::simd`]) and the portable one give
+//! bit-identical results.
 
 // The kernel must be inlined into each target-feature build to be compiled for that instruction set.
 #![allow(clippy::inline_always)]
@@ -19,6 +20,7 @@ use crate::controls::basis::SplineBasis;
 use crate::controls::spline::{piece_integral, Piece};
 use crate::dynamics::model::Robot;
 use crate::dynamics::multibody::MomentumMap;
+use crate::dynamics::simd::{self, Simd};
 
 /// Steps evaluated together: one plain loop over a chunk's steps, with no dependence between them, that the
 /// compiler's loop vectoriser turns into SIMD.
@@ -187,19 +189,20 @@ build!(
     pub final_state_built_portable, final_state_built_body, MomentumMap
 );
 
-/// The widest of a loop's builds the processor runs, chosen once into `cell`.
+/// The widest of a loop's builds the processor runs within `HOPRS_SIMD`'s cap ([`simd::chosen`]), chosen
+/// once into `cell`.
 macro_rules! chosen {
     ($cell:ident, $model:ty, $avx512:ident, $avx2:ident, $portable:ident) => {{
         static $cell: std::sync::OnceLock<Build<$model>> = std::sync::OnceLock::new();
         *$cell.get_or_init(|| {
             #[cfg(target_arch = "x86_64")]
             {
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the processor supports AVX-512F, checked just above.
+                if simd::chosen() == Simd::Avx512 {
+                    // SAFETY: the processor supports AVX-512F: `chosen` is at most the processor's build.
                     return |r, b, v1, v2, q, n| unsafe { $avx512(r, b, v1, v2, q, n) };
                 }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the processor supports AVX2, checked just above.
+                if simd::chosen() == Simd::Avx2 {
+                    // SAFETY: the processor supports AVX2: `chosen` is at most the processor's build.
                     return |r, b, v1, v2, q, n| unsafe { $avx2(r, b, v1, v2, q, n) };
                 }
             }

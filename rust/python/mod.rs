@@ -14,6 +14,7 @@ use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::dynamics::simd;
 use crate::planning::problem::objective::Planner;
 use crate::planning::problem::trajectory::Trajectory;
 use crate::planning::run::optimize::{optimize_timed, warm_start};
@@ -370,9 +371,18 @@ fn shaped(flat: Vec<f64>, rows: usize, columns: usize) -> PyResult<Array2<f64>> 
         .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
 }
 
+/// The build of the hot loops this process runs (`"avx512"`, `"avx2"` or `"portable"`): the processor's widest
+/// within `HOPRS_SIMD`'s cap.
+#[pyfunction]
+fn simd_build() -> &'static str {
+    simd::chosen().name()
+}
+
 /// The compiled core of hoprs.
 #[pymodule]
 fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // A HOPRS_SIMD that names no build is refused at import (ValueError naming it), not ignored.
+    simd::requested()?;
     // Load NumPy's C API now: loaded lazily, its import could meet a pending KeyboardInterrupt later, inside
     // a conversion, where the numpy crate can only panic.
     numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
@@ -393,6 +403,7 @@ fn _hoprs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tree::tree_rate_jet, m)?)?;
     m.add_function(wrap_pyfunction!(tree::tree_flight, m)?)?;
     m.add_function(wrap_pyfunction!(tree::tree_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(simd_build, m)?)?;
     m.add(
         "InfeasibleError",
         m.py().get_type::<errors::InfeasibleError>(),

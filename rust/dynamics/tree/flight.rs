@@ -25,6 +25,7 @@ use super::lanes::{Lanes, Stages, STAGE_LANES};
 use super::PlanarTree;
 use crate::controls::basis::SplineBasis;
 use crate::controls::spline::{piece_value, Piece};
+use crate::dynamics::simd::{self, Simd};
 use crate::error::{finite, HoprsError, Result};
 
 /// A flight's end and the exact derivatives of its body angle.
@@ -236,19 +237,20 @@ impl TreeControls<'_> {
 
     /// `(r(T), theta(T))` alone by `steps` RK4 steps, [`TreeControls::fly`]'s `final_state` to the last bit
     /// (what a line search's trial needs). The AVX-512 build runs where the processor has it (two steps'
-    /// eight lanes in one register, [`paired`]), else the AVX2 one (a step's four lanes in one register): the
-    /// same operations in the same order (no fused multiply-adds), so the same bits as the portable build.
+    /// eight lanes in one register, [`paired`]), else the AVX2 one (a step's four lanes in one register), each
+    /// within `HOPRS_SIMD`'s cap ([`simd`]): the same operations in the same order (no fused multiply-adds), so
+    /// the same bits as the portable build.
     pub fn fly_end(&self, steps: usize) -> Vec<f64> {
         #[cfg(target_arch = "x86_64")]
-        if has_avx512() {
+        if runs_avx512() {
             #[allow(unsafe_code)]
-            // SAFETY: the processor supports AVX-512F, checked just above.
+            // SAFETY: the processor supports AVX-512F (`simd::chosen` is at most its build).
             return unsafe { paired::fly_end_avx512(self, steps) };
         }
         #[cfg(target_arch = "x86_64")]
-        if has_avx2() {
+        if runs_avx2() {
             #[allow(unsafe_code)]
-            // SAFETY: the processor supports AVX2, checked just above.
+            // SAFETY: the processor supports AVX2 (`simd::chosen` is at most its build).
             return unsafe { fly_end_avx2(self, steps) };
         }
         self.fly_end_portable(steps)
@@ -307,15 +309,15 @@ impl TreeControls<'_> {
     /// (as [`TreeControls::fly_end`]'s).
     pub fn fly(&self, steps: usize, hessian: bool) -> TreeFlight {
         #[cfg(target_arch = "x86_64")]
-        if has_avx512() {
+        if runs_avx512() {
             #[allow(unsafe_code)]
-            // SAFETY: the processor supports AVX-512F, checked just above.
+            // SAFETY: the processor supports AVX-512F (`simd::chosen` is at most its build).
             return unsafe { paired::fly_avx512(self, steps, hessian) };
         }
         #[cfg(target_arch = "x86_64")]
-        if has_avx2() {
+        if runs_avx2() {
             #[allow(unsafe_code)]
-            // SAFETY: the processor supports AVX2, checked just above.
+            // SAFETY: the processor supports AVX2 (`simd::chosen` is at most its build).
             return unsafe { fly_avx2(self, steps, hessian) };
         }
         self.fly_portable(steps, hessian)
@@ -454,18 +456,17 @@ fn give_back(b: StageBuffers) {
     SPARE.with(|spare| spare.set(Some(b)));
 }
 
-/// Whether the processor has AVX2 (asked once).
+/// Whether the AVX2 build runs: the processor has AVX2 and `HOPRS_SIMD` allows no wider build
+/// ([`simd::chosen`], asked once per process).
 #[cfg(target_arch = "x86_64")]
-fn has_avx2() -> bool {
-    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *AVX2.get_or_init(|| std::arch::is_x86_feature_detected!("avx2"))
+fn runs_avx2() -> bool {
+    simd::chosen() == Simd::Avx2
 }
 
-/// Whether the processor has AVX-512F (asked once).
+/// Whether the AVX-512 build runs: the processor has AVX-512F and `HOPRS_SIMD` does not cap it.
 #[cfg(target_arch = "x86_64")]
-fn has_avx512() -> bool {
-    static AVX512: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *AVX512.get_or_init(|| std::arch::is_x86_feature_detected!("avx512f"))
+fn runs_avx512() -> bool {
+    simd::chosen() == Simd::Avx512
 }
 
 /// [`TreeControls::fly_end`] compiled for AVX2.
