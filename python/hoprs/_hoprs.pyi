@@ -20,6 +20,7 @@ __all__ = [
     "optimize",
     "plan_many",
     "row_seed",
+    "simd_build",
     "simulate",
     "tree_flight",
     "tree_momentum",
