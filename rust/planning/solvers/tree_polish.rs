@@ -210,6 +210,27 @@ impl Polish<'_> {
         Point { x, flight, breach }
     }
 
+    /// A line search's trial at `x` where its energy and breach alone leave its merit `E + rho (|theta(T) -
+    /// theta_f| + breach)` within `bound`, as [`Polish::at`] without derivatives; `None`, unflown, where they
+    /// do not (its miss of `theta(T)` can only add to the merit). A polish pressing on a speed or acceleration
+    /// bound backtracks along steps whose breach grows with the square of the step (the bounded quadruped: 7-9
+    /// trials a line search), and the breach alone refuses about half of those trials.
+    fn trial(&self, x: DVector<f64>, rho: f64, bound: f64) -> Option<Point> {
+        let controls = self.problem.controls(&self.basis, x.as_slice());
+        let energy = controls.energy();
+        let breach = self.problem.breach(&self.basis, x.as_slice());
+        if energy + rho * breach > bound {
+            return None;
+        }
+        let flight = TreeFlight {
+            final_state: controls.fly_end(self.problem.steps),
+            gradient: DVector::zeros(0),
+            hessian: None,
+            energy,
+        };
+        Some(Point { x, flight, breach })
+    }
+
     /// What both programs of an iteration at `point` share: the equalities (the end rows and `theta(T)`'s
     /// gradient) and their residual, the range rows `rows` as `E d <= f`, the energy's gradient.
     fn linearised(&self, point: &Point, rows: &[RangeRow]) -> Linearised {
@@ -438,7 +459,9 @@ fn polished_until(
             &gradient,
             (&c, &polish.projector),
             (theta_f, k, rho),
-            &|x, h| polish.at(x, h),
+            (&|x, h| polish.at(x, h), &|x, bound| {
+                polish.trial(x, rho, bound)
+            }),
             &restore,
         ) else {
             return Ok(TreeOutcome::Polished(finish(
@@ -466,7 +489,10 @@ fn line_search(
     gradient: &DVector<f64>,
     (c, projector): (&DMatrix<f64>, &DMatrix<f64>),
     (theta_f, k, rho): (f64, usize, f64),
-    at: &impl Fn(DVector<f64>, bool) -> Point,
+    (at, trial): (
+        &impl Fn(DVector<f64>, bool) -> Point,
+        &impl Fn(DVector<f64>, f64) -> Option<Point>,
+    ),
     restore: &dyn Fn(DVector<f64>) -> Option<DVector<f64>>,
 ) -> Option<DVector<f64>> {
     let merit =
@@ -474,7 +500,8 @@ fn line_search(
     let now = merit(point);
     let slope =
         gradient.dot(d) - rho * ((point.flight.final_state[k] - theta_f).abs() + point.breach);
-    let accepts = |p: &Point, t: f64| merit(p) <= now + 1e-4 * t * slope.min(0.0);
+    let bound = |t: f64| now + 1e-4 * t * slope.min(0.0);
+    let accepts = |p: &Point, t: f64| merit(p) <= bound(t);
     let full = at(&point.x + d, false);
     if accepts(&full, 1.0) {
         return Some(full.x);
@@ -503,8 +530,8 @@ fn line_search(
     }
     let mut t = 0.5;
     while t >= SHORTEST {
-        let trial = at(&point.x + d * t, false);
-        if accepts(&trial, t) {
+        // A trial `trial` leaves unflown is refused by `accepts` too: the same merit, less its miss.
+        if let Some(trial) = trial(&point.x + d * t, bound(t)).filter(|p| accepts(p, t)) {
             return Some(trial.x);
         }
         t *= 0.5;
