@@ -20,6 +20,7 @@ __all__ = [
     "optimize",
     "plan_many",
     "row_seed",
+    "simd_build",
     "simulate",
     "tree_flight",
     "tree_momentum",
@@ -198,3 +199,4 @@ def tree_plan(
     accelerations: list[float | None] | None = None,
     fallback: bool = True,
 ) -> dict[str, Any] | None: ...
+def simd_build() -> str: ...
