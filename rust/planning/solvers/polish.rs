@@ -47,7 +47,7 @@ pub struct PolishSettings {
     /// the point a step reaches from a point whose KKT residual already met its tolerance, where the terminal
     /// residual and the limits' exact violation the line search computed there meet theirs, without the
     /// derivatives and multipliers there (the step is then Newton's near its solution, and those would only
-    /// confirm it). A replan saves that last evaluation, a fifth of a tick's four iterations; the multipliers,
+    /// confirm it). A replan saves that last evaluation, a fifth of a tick's four iterations where it applies; the multipliers,
     /// active limits and KKT residual it reports are then those of the point before.
     pub last_step_checked: bool,
 }
@@ -260,8 +260,8 @@ struct Polisher<'a> {
 struct Check {
     /// `max |grad E + A^T nu + G^T mu|`.
     kkt: f64,
-    /// True when `kkt` meets its tolerance.
-    kkt_met: bool,
+    /// True when `kkt` is within a tenth of its tolerance ([`Polisher::unchecked_end`]).
+    kkt_well_met: bool,
     /// The largest amount by which a limit is broken.
     worst: f64,
     /// True when the residuals meet their tolerances.
@@ -340,22 +340,23 @@ impl<'a> Polisher<'a> {
         // The rows leave out extremes beside a pinned end (`LimitSet::constraints`); the exact violation
         // counts them, so that no motion is called converged while one breaks a limit.
         let worst = first.worst.max(violation);
-        let kkt_met = kkt <= self.kkt_tolerance * g.amax().max(1.0);
+        let kkt_tolerance = self.kkt_tolerance * g.amax().max(1.0);
         let converged = c.amax() <= self.settings.constraint_tolerance
             && worst <= self.settings.constraint_tolerance
-            && kkt_met;
+            && kkt <= kkt_tolerance;
         Check {
             kkt,
-            kkt_met,
+            kkt_well_met: kkt <= UNCHECKED_KKT * kkt_tolerance,
             worst,
             converged,
         }
     }
 
     /// The check of the point a step reached from a point whose check was `before`, where the polish may end
-    /// there unchecked ([`PolishSettings::last_step_checked`]): the KKT residual met before the step, and the
-    /// new point's terminal residual (from its `q(T)`) and exact `violation` (where the line search computed
-    /// it) within the tolerance. The exact violation, not the rows at the point before, says every limit holds.
+    /// there unchecked ([`PolishSettings::last_step_checked`]): the KKT residual within [`UNCHECKED_KKT`] of
+    /// its tolerance before the step, and the new point's terminal residual (from its `q(T)`) and exact
+    /// `violation` (where the line search computed it) within theirs. The exact violation, not the rows at the
+    /// point before, says every limit holds.
     fn unchecked_end(
         &self,
         q: Vector3<f64>,
@@ -363,7 +364,8 @@ impl<'a> Polisher<'a> {
         before: &Check,
     ) -> Option<Check> {
         let tolerance = self.settings.constraint_tolerance;
-        let violation = violation.filter(|_| !self.settings.last_step_checked && before.kkt_met)?;
+        let violation =
+            violation.filter(|_| !self.settings.last_step_checked && before.kkt_well_met)?;
         ((q - self.target).amax() <= tolerance && violation <= tolerance).then_some(Check {
             worst: violation,
             converged: true,
@@ -609,6 +611,14 @@ fn merit_penalty(rho: f64, first: &FirstOrder<'_>, step_mu: f64) -> f64 {
         rho.max(needed)
     }
 }
+
+/// The share of the KKT tolerance a point's residual must be within for the polish to end unchecked at the
+/// point its next step reaches ([`PolishSettings::last_step_checked`]). The residual falls quadratically over
+/// such a step as a rule, but where the step changes which limits are active, the multipliers fitted at the
+/// new point can leave it larger: over `hoprs hop examples/hopper.xml --speed 0.5`'s 231 such ends, the two
+/// whose residual rose past its tolerance (to 1.2 and 1.5 times it) began at 2.4e-7 and 2.6e-7 of a tolerance
+/// of 1e-6; from within a tenth of it (109 of them) the residual ended below 1.7e-11.
+const UNCHECKED_KKT: f64 = 0.1;
 
 /// The rounding of the terminal residual's l1 norm, `q(T)` computed to some tens of ulps.
 const RESIDUAL_ROUNDING: f64 = 1e-14;
