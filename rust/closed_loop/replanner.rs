@@ -33,13 +33,15 @@ use crate::planning::solvers::polish::PolishSettings;
 /// its optimum; a plan's own polish asks for 1e-12 and 1e-10, which cost a replan one more SQP iteration in
 /// two (median 3 instead of 2 on a 0.4 s hop at 500 Hz). The line search corrects refused steps for the limits
 /// too ([`PolishSettings::limit_corrections`]), and the replan ends at the point its last Newton step reaches
-/// once that meets the target and every limit, unchecked ([`PolishSettings::last_step_checked`]).
+/// once that meets the target and every limit, unchecked ([`PolishSettings::last_step_checked`]); the merit's
+/// penalty makes every step a descent direction ([`PolishSettings::descent_penalty`]).
 pub const REPLAN_POLISH: PolishSettings = PolishSettings {
     constraint_tolerance: 1e-9,
     kkt_tolerance: 1e-6,
     max_iterations: 100,
     limit_corrections: true,
     last_step_checked: false,
+    descent_penalty: true,
 };
 
 /// The share of a tick's budget its replan may work for: the rest is left for what follows the last SQP
