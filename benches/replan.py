@@ -10,8 +10,9 @@ and ``docs/figures/replan_flight.png`` (the last robot's flight with seed 0). Th
 of 0.25-0.6 s, a takeoff rate of 0.3 rad/s, true lags of 5-20 ms believed 20% short, loops of 200-1000 Hz with a
 budget of one tick: the landing, the ticks that came late (by the wall clock, and by the tick's own CPU time),
 those that kept the plan in force and the tick's time (median, p99).
-The replans' RK4 error against their steps (``--rk4``), what ``hoprs.Replanner``'s default ``rk4_steps`` rests on.
-Run: ``python benches/replan.py [--core 0] [--seeds 3] [--hops | --rk4] [--robots heavy_thigh.xml] [--out docs/figures]``."""
+The replans' RK4 error against their steps (``--rk4``), what ``hoprs.Replanner``'s default ``rk4_steps`` rests
+on. Run: ``python benches/replan.py [--core 0] [--seeds 3] [--hops | --rk4] [--robots heavy_thigh.xml]
+[--out docs/figures]``."""
 
 from __future__ import annotations
 
@@ -164,16 +165,19 @@ def hops(seeds: int, robots: tuple[str, ...]) -> None:
 
 
 def rk4(robots: tuple[str, ...]) -> None:
-    """The error of a replan's ``theta(T)`` against its fixed RK4 steps: each hop's first plan flown with that
+    """The error of a replan's ``theta(T)`` against its fixed RK4 steps: each flight's first plan flown with that
     many steps against 2,000. The knots are uniform over the flight, so the error depends on the steps per
     knot interval, not on the flight's length."""
     print()
-    print("theta(T) of a hop's first plan, fixed RK4 steps against 2,000 (rad); 5 knot intervals")
+    print("theta(T) of a flight's first plan, fixed RK4 steps against 2,000 (rad); 5 knot intervals")
     counts = (10, 15, 20, 30, 50)
     print(f"{'robot':22} {'T [s]':>6} " + " ".join(f"{n:>8}" for n in counts))
     for name in robots:
-        for duration in (0.25, 0.4, 0.6):
-            problem = mistaken(name, duration=duration, target=TARGETS.get(name, TARGET))
+        # Real hops, then the Sec. 5 task (5 s, the paper's target where the leg's stroke has it), whose
+        # swings are wider.
+        for duration in (0.25, 0.4, 0.6, 5.0):
+            target = TARGETS.get(name, TARGET if duration < 1.0 else hoprs.Problem().target)
+            problem = mistaken(name, duration=duration, target=target)
             plan = hoprs.optimize(problem)
 
             def theta(steps: int, problem: hoprs.Problem = problem, plan: hoprs.Result = plan) -> float:

@@ -16,7 +16,9 @@ from .hop import checked_nonnegative, checked_positive
 
 #: A :class:`hoprs.Replanner`'s RK4 steps per knot interval where ``rk4_steps`` is not given: the knots are
 #: uniform over the flight left, so the error of ``theta(T)`` depends on the steps per interval alone, not on
-#: the flight's length (four: 2.3-2.8e-7 rad with 5 intervals on the robots of examples/, ``benches/replan.py --rk4``).
+#: the flight's length (four: 2.3-2.8e-7 rad on the hops of examples/' robots with 5 intervals, 1.4e-6 at
+#: most on the Sec. 5 task; ``benches/replan.py --rk4``). A tree's replanner keeps its 50 steps: a knee's or a
+#: tail's swings are wider.
 REPLAN_STEPS_PER_INTERVAL = 4
 
 __all__ = ["Tick"]

@@ -66,10 +66,11 @@ class Replanner(ClosedLoop):
     which the plan in force is held to the end (default 5% of the flight, at least ten ticks: closer to the
     end a small correction of the attitude asks for fast joints, which the servos' lag then spoils; on
     ``examples/heavy_thigh.xml`` behind a 10 ms lag, replanning down to 50 ms left ends the joints 1e-2 off
-    their targets, down to 250 ms left 7e-4). ``rk4_steps`` are the replans' fixed RK4 steps (default four per knot
-    interval, 20 for the default 5: `theta(T)` within 2.3-2.8e-7 rad of a 2,000-step flight on the robots of
-    ``examples/``, whatever the flight's length, ``python benches/replan.py --rk4``; 400 times below a
-    sensor's noise of 1e-4, and a replan 0.74x the time it takes with 50 steps). Measured joint positions within
+    their targets, down to 250 ms left 7e-4). ``rk4_steps`` are the replans' fixed RK4 steps (default four
+    per knot interval, 20 for the default 5: `theta(T)` within 2.3-2.8e-7 rad of a 2,000-step flight on the
+    hops of ``examples/``'s robots, of any length, and within 1.4e-6 on the Sec. 5 task's wider swings,
+    ``python benches/replan.py --rk4``; 70-400 times below a sensor's noise of 1e-4, for 0.4 of the flights'
+    work of 50 steps). Measured joint positions within
     ``tolerance`` of a hip or leg limit are taken as on it; farther outside they are refused.
 
     ``joints`` says where a replan starts the hip and the leg. ``"reference"`` (the default): where the plan in
