@@ -36,6 +36,10 @@ ROBOTS = ("paper_20kg.xml", "paper_20kg_planar.xml", "heavy_thigh.xml")
 # whose command keeps within the range reaches only as t -> infinity (as in benches/hop_servos.py).
 TARGET = (-0.4, 0.15, 0.1)
 TARGETS = {"hopper.xml": (-0.4, 0.1, 0.1)}
+# The hops fly every robot of examples/; the hopper at MuJoCo's step of 1e-4 s, where the stiff servo that plays
+# the lag's output follows a fast-stopping joint (as tests/test_servo.py flies it).
+HOPPERS = (*ROBOTS, "hopper.xml")
+TIMESTEPS = {"hopper.xml": 1e-4}
 
 
 def mistaken(name: str, **problem: object) -> hoprs.Problem:
@@ -146,7 +150,15 @@ def hops(seeds: int, robots: tuple[str, ...]) -> None:
                         rp = hoprs.Replanner(problem, rate=rate, plan=plan, servo_lag=0.8 * lag)
                         cpu: list[float] = []
                         walls = timed(rp, cpu)
-                        f = fly(EXAMPLES / name, rp, body_rate=0.3, servo_lag=lag, noise=1e-4, seed=seed)
+                        f = fly(
+                            EXAMPLES / name,
+                            rp,
+                            body_rate=0.3,
+                            servo_lag=lag,
+                            noise=1e-4,
+                            seed=seed,
+                            timestep=TIMESTEPS.get(name),
+                        )
                         theta = max(theta, abs(math.degrees(f.theta_error)))
                         joints = max(joints, float(np.abs(f.landing_error[:2]).max()))
                         late += sum(1 for t in f.log if "over the budget" in t.status)
@@ -195,16 +207,16 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--hops", action="store_true", help="real hops only, not the tutorial's flight")
     parser.add_argument("--rk4", action="store_true", help="the replans' RK4 error against their steps only")
-    parser.add_argument("--robots", nargs="+", default=list(ROBOTS), help="the robots of examples/ to fly")
+    parser.add_argument("--robots", nargs="+", help="the robots of examples/ to fly (default: all)")
     parser.add_argument("--out", default=str(Path(__file__).resolve().parent.parent / "docs" / "figures"))
     args = parser.parse_args()
     if args.core >= 0 and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {args.core})
     print(f"hoprs {hoprs.__version__}, {platform.machine()}, {os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}")
     if args.rk4:
-        rk4(tuple(args.robots))
+        rk4(tuple(args.robots or HOPPERS))
     elif args.hops:
-        hops(args.seeds, tuple(args.robots))
+        hops(args.seeds, tuple(args.robots or HOPPERS))
     else:
         tutorial(args.seeds, Path(args.out))
 
