@@ -10,11 +10,12 @@ use hoprs::dynamics::limits::Limits;
 use hoprs::dynamics::multibody::Links;
 use hoprs::planning::run::optimize::optimize;
 use hoprs::planning::run::replan::replanned;
+use hoprs::planning::solvers::polish::PolishSettings;
 use hoprs::{search_dimension, Accuracy, Planner, Problem, Robot, RunOptions, SwarmConfig};
 use nalgebra::{Vector2, Vector3};
 
 /// The rest of the flight from a tick: `Robot.from_mjcf("examples/paper_20kg.xml")` with the body and thigh
-/// 10% heavy, the leg's stroke its one limit, on the replanner's 50 RK4 steps.
+/// 10% heavy, the leg's stroke its one limit, on 50 RK4 steps (the replanner's when these ticks were met).
 fn tick(start: [f64; 3], start_controls: [f64; 2], momentum: f64, duration: f64) -> Problem {
     Problem {
         robot: Robot {
@@ -128,5 +129,43 @@ fn a_leg_that_starts_beside_its_bound() {
         0.650_177_307_807_126_1,
         -2.926_503_175_516_585,
     ];
+    assert_joins_the_cold_optimum(&problem, &initial);
+}
+
+/// The first tick of a 0.25 s hop (500 Hz, servo lag 5 ms believed 4 ms, on the replanner's 20 RK4 steps): a
+/// takeoff rate of 0.3 rad/s the plan was not told of leaves the plan in force 0.067 rad off the body's target.
+/// The merit with the multipliers' penalty (9.5) rises along the step that reaches it, and the polish stalled
+/// (its rescue then took 17-32 SQP iterations, 2-3.5 ms, a late tick); with the penalty that makes every step
+/// a descent direction it joins the cold optimum.
+#[test]
+fn a_first_tick_far_from_the_body_s_target() {
+    let mut problem = tick(
+        [
+            0.000_112_733_462_410_184_63,
+            0.000_249_369_276_594_513_45,
+            0.000_654_954_357_369_144_1,
+        ],
+        [0.112_681_171_877_628_83, 0.249_315_742_858_093_16],
+        5.519_423_125_271_413,
+        0.248,
+    );
+    problem.robot.limits.command_lead = Some((0.0, 0.004_003_188_331_026_126));
+    problem.accuracy = Accuracy::Steps(20);
+    let initial = [
+        1.113_989_261_466_22,
+        -3.221_312_470_432_005_5,
+        -4.235_056_355_525_28,
+        -1.880_260_910_133_234_2,
+        4.596_506_087_519_558_5,
+        2.751_024_944_601_382,
+        -0.159_941_519_158_146_08,
+        -4.261_556_611_162_605,
+    ];
+    let without = PolishSettings {
+        descent_penalty: false,
+        ..REPLAN_POLISH
+    };
+    let (_, stalled, _) = replanned(&problem, &initial, &without, None).unwrap();
+    assert!(!stalled.converged && stalled.iterations < 10, "{stalled:?}");
     assert_joins_the_cold_optimum(&problem, &initial);
 }

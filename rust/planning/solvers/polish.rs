@@ -660,7 +660,6 @@ const RECUT_ROUNDS: usize = 4;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::limits::Limits;
     use crate::planning::problem::definition::Problem;
 
     #[test]
@@ -784,75 +783,5 @@ mod tests {
         }
         // Not a vacuous check: one of these polishes (k = 6) ended before its last check.
         assert!(ended_unchecked >= 1, "{ended_unchecked}");
-    }
-
-    #[test]
-    fn with_the_descent_penalty_a_far_target_is_reached_where_the_multipliers_penalty_stalls() {
-        // A replan's first tick, as `examples/paper_20kg.xml`'s 0.25 s hop at 500 Hz met it (its model 10%
-        // heavy, a takeoff rate of 0.3 rad/s it was not told of, the leg's command led by 4 ms): the plan in
-        // force at the new knots misses the body's target by 0.067 rad. With the penalty of the multipliers the
-        // merit rises along the step that reaches it, and the polish stalls; with the penalty that makes every
-        // step a descent direction it converges, to a point its own check certifies.
-        let problem = Problem {
-            robot: crate::Robot {
-                body_inertia: 16.66,
-                leg_mass: 10.0,
-                upper_leg: 0.5,
-                momentum: 5.519_423_125_271_413,
-                limits: Limits {
-                    leg: Some((0.0, 0.5)),
-                    command_lead: Some((0.0, 0.004_003_188_331_026_126)),
-                    ..Limits::NONE
-                },
-                links: crate::dynamics::multibody::Links {
-                    body_mass: 22.0,
-                    hip: [0.0, 0.0],
-                    thigh_mass: 1.1e-9,
-                    thigh_inertia: 1e-12,
-                    thigh_com: [0.0, 0.0],
-                    foot_inertia: 1e-9,
-                },
-            },
-            duration: 0.248,
-            start: nalgebra::Vector3::new(
-                0.000_112_733_462_410_184_63,
-                0.000_249_369_276_594_513_45,
-                0.000_654_954_357_369_144_1,
-            ),
-            start_controls: nalgebra::Vector2::new(
-                0.112_681_171_877_628_83,
-                0.249_315_742_858_093_16,
-            ),
-            target: nalgebra::Vector3::new(-0.4, 0.15, 0.1),
-            accuracy: crate::Accuracy::Steps(20),
-            ..Problem::default()
-        };
-        let warm = [
-            1.113_989_261_466_22,
-            -3.221_312_470_432_005_5,
-            -4.235_056_355_525_28,
-            -1.880_260_910_133_234_2,
-            4.596_506_087_519_558_5,
-            2.751_024_944_601_382,
-            -0.159_941_519_158_146_08,
-            -4.261_556_611_162_605,
-        ];
-        let planner = Planner::new(problem).unwrap();
-        let plain = PolishSettings {
-            constraint_tolerance: 1e-9,
-            kkt_tolerance: 1e-6,
-            limit_corrections: true,
-            ..PolishSettings::default()
-        };
-        let stalled = polish(&planner, &warm, &plain).unwrap();
-        assert!(!stalled.converged && stalled.iterations < 10, "{stalled:?}");
-        let descent = PolishSettings {
-            descent_penalty: true,
-            ..plain
-        };
-        let p = polish(&planner, &warm, &descent).unwrap();
-        assert!(p.converged && p.iterations <= 12, "{p:?}");
-        let again = polish(&planner, &p.params, &plain).unwrap();
-        assert!(again.converged && again.iterations == 0, "{again:?}");
     }
 }
