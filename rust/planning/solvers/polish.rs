@@ -44,13 +44,14 @@ pub struct PolishSettings {
     /// without them; a plan's polish, from a search's best, is left as it was.
     pub limit_corrections: bool,
     /// True: the polish ends where an iteration's check finds every residual at its tolerance. False: also at
-    /// the point a step reaches from a point whose KKT residual already met its tolerance, where the terminal
-    /// residual and the limits' exact violation the line search computed there meet theirs, without the
-    /// derivatives and multipliers there (the step is then Newton's near its solution, and those would only
-    /// confirm it). A replan saves that last evaluation, a fifth of a tick's four iterations where it applies; the multipliers,
-    /// active limits and KKT residual it reports are then those of the point before.
+    /// the point a step reaches from a point whose KKT residual was within a tenth of its tolerance
+    /// (`UNCHECKED_KKT`), where the terminal residual and the limits' exact violation the line search
+    /// computed there meet theirs, without the derivatives and multipliers there (the step is then Newton's
+    /// near its solution, and those would only confirm it). A replan saves that last evaluation, a fifth of a
+    /// tick's four iterations where it applies; the multipliers, active limits and KKT residual it reports are
+    /// then those of the point before.
     pub last_step_checked: bool,
-    /// True: the merit's penalty is raised, where the multipliers' rule ([`merit_penalty`]) leaves it too
+    /// True: the merit's penalty is raised, where the multipliers' rule (`merit_penalty`) leaves it too
     /// small, until the step is a descent direction of the merit with room to spare (Nocedal & Wright,
     /// Eq. 18.36). Where a step far from the target buys its reach with much energy, as a replan's first tick
     /// after a takeoff rate the plan was not told of, the merit with the multipliers' penalty rises along the
@@ -726,10 +727,10 @@ mod tests {
 
     #[test]
     fn a_polish_that_ends_unchecked_ends_at_a_point_its_check_certifies() {
-        // The paper's task with its leg's stroke past its ends cut by half, so that a limit is active (the polish
-        // of an active extreme converges more slowly than the terminal rows): ended unchecked, the point
-        // meets the target and every limit, and the check there (a polish from it) finds the optimum at
-        // once, with no step.
+        // The paper's task with its leg's stroke past its ends cut by half, so that a limit is active (the
+        // polish of an active extreme converges more slowly than the terminal rows): ended unchecked, the
+        // point meets the target and every limit, and the check there (a polish from it) finds the optimum
+        // at once, with no step.
         let free = Planner::new(Problem::default()).unwrap();
         let start = [-0.05, -0.25, -0.25, -0.2, 0.3, 0.1, 0.0, -0.2];
         let free_optimum = polish(&free, &start, &PolishSettings::default()).unwrap();
