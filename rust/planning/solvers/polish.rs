@@ -218,9 +218,11 @@ fn polish_within(
             continue;
         };
         rho = merit_penalty(rho, &first, step_mu);
-        let infeasibility = c.lp_norm(1) + violation;
-        if settings.descent_penalty && infeasibility > settings.constraint_tolerance {
-            rho = rho.max(descent_penalty(&p, &g, &w, infeasibility));
+        if settings.descent_penalty {
+            let infeasibility = c.lp_norm(1) + violation;
+            if infeasibility > settings.constraint_tolerance {
+                rho = rho.max(descent_penalty(&p, &g, &w, infeasibility));
+            }
         }
         let recut =
             |trial: &DVector<f64>| polisher.recut(&x, trial, &a, &c, &g, &w, &first, &constraints);
@@ -532,7 +534,6 @@ impl<'a> Polisher<'a> {
         let merit_with = |x: &DVector<f64>, c: &DVector<f64>, violation: f64| {
             self.energy(x) + rho * (c.lp_norm(1) + violation)
         };
-        let at = |x: DVector<f64>| self.trial(x);
         let merit = |t: &mut Trial, c: &DVector<f64>| {
             let violation = self.violation(&t.x);
             t.violation = Some(violation);
@@ -559,7 +560,7 @@ impl<'a> Polisher<'a> {
                 self.due.set(true);
                 return Ok(None);
             }
-            let (mut trial, ct) = at(x + &p * alpha)?;
+            let (mut trial, ct) = self.trial(x + &p * alpha)?;
             if below_rounding(slope) || merit(&mut trial, &ct) <= here + 1e-4 * alpha * slope {
                 accepted = Some(trial);
                 break;
@@ -573,7 +574,7 @@ impl<'a> Polisher<'a> {
                         .lu()
                         .solve(&ct)
                         .unwrap_or_else(|| ct.clone());
-                let (mut corrected, cc) = at(&trial.x - correction)?;
+                let (mut corrected, cc) = self.trial(&trial.x - correction)?;
                 if merit(&mut corrected, &cc) <= here + 1e-4 * slope {
                     accepted = Some(corrected);
                     break;
@@ -585,7 +586,7 @@ impl<'a> Polisher<'a> {
                     .then(|| self.onto_limits(&corrected.x, a, &cc))
                     .flatten();
                 if let Some(projected) = projected {
-                    let (mut projected, cp) = at(projected)?;
+                    let (mut projected, cp) = self.trial(projected)?;
                     if merit(&mut projected, &cp) <= here + 1e-4 * slope {
                         accepted = Some(projected);
                         break;
